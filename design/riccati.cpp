@@ -1,17 +1,29 @@
-// Algebraic Riccati equations by Laub's Schur method, refined by Newton steps.
+// Algebraic Riccati equations by structure-preserving doubling, with Laub's
+// Schur method as the fallback, refined by Newton steps.
 //
 // Definition: see riccati.h (CARE and DARE with cross term S and descriptor E).
 //
 // Algorithm
 //  1. Checks before any arithmetic: shapes, finiteness, symmetry of Q and R,
-//     R positive definite (Cholesky), E nonsingular (LU rcond), then the PBH
-//     conditions by orthogonal staircase reduction (Van Dooren 1981, as in
-//     SLICOT AB01OD): the uncontrollable part of (E^-1 A, E^-1 B) must be
-//     stable (else "not_stabilizable") and the unobservable part of
+//     R positive definite (Cholesky), E nonsingular (LU rcond).
+//  2. E = I and R well conditioned (the common case): structure-preserving
+//     doubling (SDA; Chu, Fan, Lin, Wang 2004 for the DARE, Chu, Fan, Lin
+//     2005 for the CARE through a Cayley transform; see SolveDoubling). Its
+//     cost is about 15 n^3 flops a step and it converges quadratically (5
+//     steps on a 12-state quadrotor CARE, 13 on a 500 Hz 16-state DARE),
+//     where the Schur form of the 2n x 2n Hamiltonian costs about 25 (2n)^3.
+//     The result is accepted only if its closed loop A - B K is stable and
+//     off the stability boundary (the test of step 6), which also proves
+//     (A, B) stabilisable. Detectability is implied when Q - S R^-1 S' is
+//     positive definite; otherwise the staircase test of step 3 runs first.
+//     If doubling breaks down or does not converge, steps 3 to 5 follow.
+//  3. The PBH conditions by orthogonal staircase reduction (Van Dooren 1981,
+//     as in SLICOT AB01OD): the uncontrollable part of (E^-1 A, E^-1 B) must
+//     be stable (else "not_stabilizable") and the unobservable part of
 //     (A - B R^-1 S', C) with C'C = Q - S R^-1 S' must be stable (else
 //     "not_detectable"; skipped, with a diagnostic, when that matrix is
 //     indefinite).
-//  2. CARE, E = I, R well conditioned: the Hamiltonian
+//  4. CARE, E = I, R well conditioned: the Hamiltonian
 //        H = [F  -G; -Qf  -F'],  F = A - B R^-1 S', G = B R^-1 B', Qf = Q - S R^-1 S'
 //     (R^-1 applied through its Cholesky factor), after the scalar scaling
 //     X = s Y, s = sqrt(||Qf||/||G||), which balances the two off-diagonal
@@ -26,27 +38,38 @@
 //     dgges with a selection function orders the stable generalized
 //     eigenvalues (Re < 0, resp. |.| < 1) first. The cost terms Q, S, R are
 //     scaled by 1/s, which scales X by 1/s.
-//  3. With [U1; U2] the first n Schur vectors, X = U2 (E U1)^-1 from the LU
+//  5. With [U1; U2] the first n Schur vectors, X = U2 (E U1)^-1 from the LU
 //     factorisation of (E U1)' (dgetrf/dgetrs); rcond is dgecon's 1-norm
 //     estimate for that factorisation. X is symmetrised.
-//  4. Refinement: Newton-Kleinman (CARE) / Hewer (DARE) corrections on the
+//  6. Refinement: Newton-Kleinman (CARE) / Hewer (DARE) corrections on the
 //     residual, X <- X + D with (A-BK)'D E + E'D (A-BK) = -res(X) (CARE) or
 //     (A-BK)'D (A-BK) - E'D E = -res(X) (DARE), solved by Bartels-Stewart on
 //     the real Schur form of (A-BK) E^-1 (dgees + dtrsyl, resp. a
 //     block-triangular Stein recursion). A step is kept only if it lowers
 //     the relative residual; at most max_refinement_iterations steps, and
 //     none once the residual is below refinement_target_residual.
-//  5. Boundary: any Hamiltonian eigenvalue with |Re| <= tol ||H||_F (pencil:
+//  7. Boundary: any Hamiltonian eigenvalue with |Re| <= tol ||H||_F (pencil:
 //     relative to ||L||/||M||), or a count of stable eigenvalues != n, is
 //     reported as "eigenvalues_on_imaginary_axis" ("..._unit_circle" for the
 //     DARE: ||lambda| - 1| <= tol). The closed loop is checked for
 //     stability at the end, so a returned X is always stabilising.
 //
-// Cost: the real Schur form of the 2n x 2n Hamiltonian, about 25 (2n)^3
-// flops (QZ on the 2n pencil: about 66 (2n)^3), plus O(n^3) for the checks,
-// the solve and each refinement step.
+//     For the doubling path the same test is made on the eigenvalues of the
+//     closed loop (the stable Hamiltonian eigenvalues): |Re| <= tol ||H||_F,
+//     resp. 1 - |lambda| <= tol, sends the problem to the Schur method,
+//     which names the failure.
+//
+// Cost: doubling about 15 n^3 flops a step; the real Schur form of the
+// 2n x 2n Hamiltonian about 25 (2n)^3 flops (QZ on the 2n pencil: about
+// 66 (2n)^3), plus O(n^3) for the checks, the solve and each refinement step.
 //
 // References
+//  E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, C.-S. Wang, "Structure-preserving
+//    algorithms for periodic discrete-time algebraic Riccati equations",
+//    Int. J. Control 77(8), 767-788, 2004.
+//  E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, "A structure-preserving doubling
+//    algorithm for continuous-time algebraic Riccati equations", Linear
+//    Algebra Appl. 396, 55-80, 2005.
 //  A. J. Laub, "A Schur method for solving algebraic Riccati equations",
 //    IEEE Trans. Automat. Control 24(6), 913-921, 1979.
 //  W. F. Arnold III and A. J. Laub, "Generalized eigenproblem algorithms and
@@ -252,18 +275,22 @@ std::string ComplexText(std::complex<double> z) {
   return Num(z.real()) + (z.imag() < 0 ? " - " : " + ") + Num(std::abs(z.imag())) + "i";
 }
 
-// PBH conditions through the staircase forms. Adds diagnostics; throws on failure.
-void CheckStabilizableDetectable(const Problem& p, const RiccatiOptions& options,
-                                 std::vector<std::string>& diagnostics) {
+double MarginalThreshold(const Problem& p, const RiccatiOptions& options, const MatrixXd& A) {
+  const double a_norm = std::max(1.0, A.norm());
+  return p.kind == Kind::kContinuous ? -options.marginal_tolerance * a_norm
+                                     : -options.marginal_tolerance;
+}
+
+// PBH stabilisability through the staircase form. Adds diagnostics; throws on failure.
+void CheckStabilizable(const Problem& p, const RiccatiOptions& options,
+                       std::vector<std::string>& diagnostics) {
   MatrixXd A = p.A;
   MatrixXd B = p.B;
   if (p.has_e) {
     A = p.e_lu.solve(p.A);
     B = p.e_lu.solve(p.B);
   }
-  const double a_norm = std::max(1.0, A.norm());
-  const double threshold = p.kind == Kind::kContinuous ? -options.marginal_tolerance * a_norm
-                                                       : -options.marginal_tolerance;
+  const double threshold = MarginalThreshold(p, options, A);
   const MatrixXd uncontrollable = UncontrollablePart(A, B, options.rank_tolerance);
   if (auto mode = WorstMode(uncontrollable, p.kind, threshold)) {
     throw NumericalError(
@@ -277,22 +304,46 @@ void CheckStabilizableDetectable(const Problem& p, const RiccatiOptions& options
     diagnostics.push_back(std::to_string(uncontrollable.rows()) +
                           " uncontrollable modes, all stable");
   }
+}
 
-  // Detectability of (A - B R^-1 S', C), C'C = Q - S R^-1 S'.
-  MatrixXd F = A;
+// Q - S R^-1 S' (E^-T (.) E^-1 for a descriptor system): the weight whose
+// square root C enters the detectability test.
+MatrixXd FreeStateWeight(const Problem& p) {
   MatrixXd Qf = p.Q;
   if (p.has_s) {
     const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());  // L^-1 S'
     Qf -= V.transpose() * V;
-    F -= B * p.r_chol.solve(p.S.transpose());
   }
   if (p.has_e) {
-    // The observability test of the descriptor pair uses E^-T Qf E^-1 with E^-1 A.
     const MatrixXd W = p.et_lu.solve(Qf);
     Qf = p.et_lu.solve(W.transpose());
-    Qf = (0.5 * (Qf + Qf.transpose())).eval();
   }
-  Eigen::SelfAdjointEigenSolver<MatrixXd> qe(0.5 * (Qf + Qf.transpose()));
+  return 0.5 * (Qf + Qf.transpose());
+}
+
+// Qf positive definite (with rcond above the staircase's rank tolerance):
+// then every mode is weighted and (Q, A) is observable, so detectable.
+bool WeightPositiveDefinite(const Problem& p, const RiccatiOptions& options) {
+  const Eigen::LLT<MatrixXd> llt(FreeStateWeight(p));
+  return llt.info() == Eigen::Success && llt.rcond() > options.rank_tolerance;
+}
+
+// PBH detectability of (A - B R^-1 S', C), C'C = Qf, through the staircase
+// form of the dual pair. Adds diagnostics; throws on failure.
+void CheckDetectable(const Problem& p, const RiccatiOptions& options,
+                     std::vector<std::string>& diagnostics) {
+  MatrixXd A = p.A;
+  MatrixXd B = p.B;
+  if (p.has_e) {
+    A = p.e_lu.solve(p.A);
+    B = p.e_lu.solve(p.B);
+  }
+  const double threshold = MarginalThreshold(p, options, A);
+  MatrixXd F = A;
+  if (p.has_s) F -= B * p.r_chol.solve(p.S.transpose());
+  // The observability test of a descriptor pair uses E^-T Qf E^-1 with E^-1 A.
+  const MatrixXd Qf = FreeStateWeight(p);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> qe(Qf);
   const VectorXd lam = qe.eigenvalues();
   const double lam_max = std::max(std::abs(lam.minCoeff()), std::abs(lam.maxCoeff()));
   if (lam_max > 0.0 && lam.minCoeff() < -1e3 * kEps * p.n * lam_max) {
@@ -636,10 +687,192 @@ SchurSolution SolvePencil(const Problem& p, const RiccatiOptions& options,
   return sol;
 }
 
+// Structure-preserving doubling (SDA) for E = I. Both equations are first
+// written in the first standard symplectic form
+//    [E0 0; -P0 I] [I; X] = [I G0; 0 E0'] [I; X] S,   rho(S) < 1,
+// and then doubled: with W = I + G P,
+//    E <- E W^-1 E,   G <- G + E W^-1 G E',   P <- P + E' P W^-1 E,
+// so that P -> X and E ~ S^(2^k) -> 0 quadratically.
+//  DARE (Chu, Fan, Lin, Wang 2004): E0 = F, G0 = B R^-1 B', P0 = Qf; S is
+//    the closed loop A - B K itself.
+//  CARE (Chu, Fan, Lin 2005): the Cayley transform (H - g I)^-1 (H + g I) of
+//    the scaled Hamiltonian H = [F -G; -Qf -F'] maps the stable eigenvalues
+//    lambda to (lambda + g) / (lambda - g) inside the unit circle. With
+//    Ag = F - g I and V = Ag' + Qf Ag^-1 G:
+//    E0 = I + 2g V^-T,  G0 = 2g Ag^-1 G V^-1,  P0 = 2g V^-1 Qf Ag^-1.
+//    g is the geometric mean of the moduli of the Hamiltonian's eigenvalues,
+//    |det H|^(1/2n), which for the stable eigenvalues -b..-a (real) is the
+//    optimal sqrt(ab) when they are symmetric on a log scale.
+// Returns nothing when it breaks down (a singular W, Ag or V, non-finite
+// values) or does not converge within max_doubling_iterations; the caller
+// then uses the Schur method. rcond is the smallest reciprocal condition
+// estimate of the linear systems solved.
+// M <- (M + M') / 2 in place.
+void Symmetrize(MatrixXd& M) {
+  for (Eigen::Index j = 0; j < M.cols(); ++j) {
+    for (Eigen::Index i = 0; i < j; ++i) {
+      const double v = 0.5 * (M(i, j) + M(j, i));
+      M(i, j) = v;
+      M(j, i) = v;
+    }
+  }
+}
+
+struct DoublingSolution {
+  MatrixXd X;
+  double rcond = 1.0;
+  int iterations = 0;
+  double gamma = 0;
+};
+
+std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOptions& options,
+                                              double& h_norm) {
+  const Eigen::Index n = p.n;
+  const MatrixXd W = p.r_chol.matrixL().solve(p.B.transpose());  // L^-1 B'
+  MatrixXd F = p.A;
+  MatrixXd Qf = p.Q;
+  if (p.has_s) {
+    const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());
+    F -= W.transpose() * V;
+    Qf -= V.transpose() * V;
+  }
+  MatrixXd G = W.transpose() * W;
+  DoublingSolution sol;
+  const auto rcond_of = [&sol](const Eigen::PartialPivLU<MatrixXd>& lu) {
+    const double rc = lu.rcond();
+    sol.rcond = std::min(sol.rcond, rc);
+    return rc > static_cast<double>(lu.rows()) * kEps;
+  };
+  MatrixXd E, P;
+  double s = 1.0;
+  if (p.kind == Kind::kContinuous) {
+    s = ScaleFactor(Qf.norm(), G.norm());
+    G *= s;
+    Qf /= s;
+    const double f2 = F.squaredNorm();
+    h_norm = std::sqrt(2.0 * f2 + G.squaredNorm() + Qf.squaredNorm());
+    MatrixXd H(2 * n, 2 * n);
+    H << F, -G, -Qf, -F.transpose();
+    const double log_det = H.partialPivLu().matrixLU().diagonal().cwiseAbs().array().log().sum();
+    double gamma = std::exp(log_det / static_cast<double>(2 * n));
+    if (!std::isfinite(gamma) || !(gamma > 1e-8 * h_norm)) return std::nullopt;
+    sol.gamma = gamma;
+    const Eigen::PartialPivLU<MatrixXd> ag_lu(F - gamma * MatrixXd::Identity(n, n));
+    if (!rcond_of(ag_lu)) return std::nullopt;
+    const MatrixXd AgInv = ag_lu.inverse();
+    const MatrixXd AgInvG = AgInv * G;
+    const MatrixXd QAgInv = Qf * AgInv;
+    const Eigen::PartialPivLU<MatrixXd> v_lu(F.transpose() - gamma * MatrixXd::Identity(n, n) +
+                                             Qf * AgInvG);
+    if (!rcond_of(v_lu)) return std::nullopt;
+    const MatrixXd VInvT = v_lu.inverse().transpose();
+    E = MatrixXd::Identity(n, n) + 2.0 * gamma * VInvT;
+    G = 2.0 * gamma * AgInvG * VInvT.transpose();
+    P = 2.0 * gamma * v_lu.solve(QAgInv);
+  } else {
+    h_norm = 0.0;
+    E = F;
+    P = Qf;
+  }
+  Symmetrize(G);
+  Symmetrize(P);
+
+  // Buffers reused by every step; W's LU is checked by its pivots (a
+  // breakdown), its rcond estimated once at the end.
+  MatrixXd Wm(n, n), WE(n, n), WG(n, n), T(n, n), D(n, n);
+  Eigen::PartialPivLU<MatrixXd> w_lu(n);
+  for (int k = 0; k < options.max_doubling_iterations; ++k) {
+    Wm.noalias() = G * P;
+    Wm.diagonal().array() += 1.0;
+    w_lu.compute(Wm);
+    const auto pivots = w_lu.matrixLU().diagonal().cwiseAbs();
+    if (!(pivots.minCoeff() > static_cast<double>(n) * kEps * pivots.maxCoeff())) {
+      return std::nullopt;
+    }
+    WE = w_lu.solve(E);
+    WG = w_lu.solve(G);
+    // P W^-1 = W'^-1 P, so P + E' P W^-1 E = P + (E' P) (W^-1 E), and
+    // likewise G + E W^-1 G E'. E is updated last: both use the old E.
+    T.noalias() = E.transpose() * P;
+    D.noalias() = T * WE;
+    P += D;
+    T.noalias() = E * WG;
+    G.noalias() += T * E.transpose();
+    T.noalias() = E * WE;
+    E.swap(T);
+    Symmetrize(P);
+    Symmetrize(G);
+    const double change = D.norm();
+    const double size = P.norm();
+    sol.iterations = k + 1;
+    if (!std::isfinite(change) || !std::isfinite(size) || !std::isfinite(G.norm())) {
+      return std::nullopt;
+    }
+    // Quadratic convergence: the change of this step is about the error of
+    // P before it, and the error after it about that error squared, so a
+    // relative change below doubling_tolerance (1e-10) leaves P at rounding
+    // level.
+    if (change <= options.doubling_tolerance * size) {
+      if (!E.allFinite()) return std::nullopt;
+      Wm.noalias() = G * P;
+      Wm.diagonal().array() += 1.0;
+      w_lu.compute(Wm);
+      rcond_of(w_lu);
+      sol.X = s * P;
+      return sol;
+    }
+  }
+  return std::nullopt;
+}
+
 VectorXcd ClosedLoopEigenvalues(const Problem& p, const MatrixXd& K) {
   MatrixXd Ac = p.A - p.B * K;
   if (p.has_e) Ac = p.e_lu.solve(Ac);
   return Eigen::EigenSolver<MatrixXd>(Ac, false).eigenvalues();
+}
+
+// The doubling solution with its gain, residual and closed-loop
+// eigenvalues, accepted only when that closed loop is stable and off the
+// boundary (as the Schur method's eigenvalue test would require).
+struct DoublingAttempt {
+  DoublingSolution solution;
+  Evaluation evaluation;
+  VectorXcd closed_loop_eigenvalues;
+};
+
+std::optional<DoublingAttempt> TryDoubling(const Problem& p, const RiccatiOptions& options,
+                                           std::vector<std::string>& diagnostics) {
+  double h_norm = 0;
+  std::optional<DoublingSolution> sol = SolveDoubling(p, options, h_norm);
+  const char* const fallback = p.kind == Kind::kContinuous
+                                   ? "; ordered Schur form of the Hamiltonian used instead"
+                                   : "; ordered generalized Schur form used instead";
+  if (!sol) {
+    diagnostics.push_back(std::string("doubling broke down or did not converge in ") +
+                          std::to_string(options.max_doubling_iterations) + " steps" + fallback);
+    return std::nullopt;
+  }
+  DoublingAttempt a;
+  a.evaluation = Evaluate(p, sol->X);
+  a.closed_loop_eigenvalues = ClosedLoopEigenvalues(p, a.evaluation.K);
+  double closest = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < a.closed_loop_eigenvalues.size(); ++i) {
+    const std::complex<double> z = a.closed_loop_eigenvalues(i);
+    closest = std::min(closest, p.kind == Kind::kContinuous ? -z.real() / h_norm
+                                                            : 1.0 - std::abs(z));
+  }
+  if (!(closest > options.boundary_tolerance) || !a.evaluation.residual_matrix.allFinite()) {
+    diagnostics.push_back("doubling gave no stabilising solution off the boundary (closest "
+                          "closed-loop eigenvalue at relative distance " + Num(closest) + ")" +
+                          fallback);
+    return std::nullopt;
+  }
+  std::string method = "method: structure-preserving doubling, " +
+                       std::to_string(sol->iterations) + " steps";
+  if (p.kind == Kind::kContinuous) method += " (Cayley parameter " + Num(sol->gamma) + ")";
+  diagnostics.push_back(method);
+  a.solution = std::move(*sol);
+  return a;
 }
 
 void CheckCostPositiveSemidefinite(const Problem& p);
@@ -651,24 +884,47 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
   const Problem p = Validate(kind, A, B, Q, R, S, E, options);
   if (check_cost) CheckCostPositiveSemidefinite(p);
   RiccatiResult result;
-  CheckStabilizableDetectable(p, options, result.diagnostics);
-
-  const bool hamiltonian = kind == Kind::kContinuous && !p.has_e &&
-                           p.r_rcond >= options.hamiltonian_min_rcond_r;
-  if (kind == Kind::kContinuous && !p.has_e && !hamiltonian) {
-    result.diagnostics.push_back("R is ill conditioned (rcond " + Num(p.r_rcond) +
-                                 "): extended pencil used");
+  const bool standard = !p.has_e && (kind == Kind::kDiscrete ||
+                                     p.r_rcond >= options.hamiltonian_min_rcond_r);
+  bool detectability_checked = false;
+  std::optional<DoublingAttempt> fast;
+  if (options.use_doubling && standard) {
+    if (!WeightPositiveDefinite(p, options)) {
+      CheckDetectable(p, options, result.diagnostics);
+      detectability_checked = true;
+    }
+    fast = TryDoubling(p, options, result.diagnostics);
   }
-  SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
-                                  : SolvePencil(p, options, result.diagnostics);
-  if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
-    throw NumericalError("no_convergence", "X",
-                         "the stable Schur vectors do not give a solution (rcond of U1 = " +
-                             Num(sol.rcond) + ")");
+  MatrixXd X;
+  Evaluation eval;
+  VectorXcd eigenvalues;
+  if (fast) {
+    // A stabilising K exists, so (A, B) is stabilisable: no staircase needed.
+    result.rcond = fast->solution.rcond;
+    X = std::move(fast->solution.X);
+    eval = std::move(fast->evaluation);
+    eigenvalues = std::move(fast->closed_loop_eigenvalues);
+  } else {
+    CheckStabilizable(p, options, result.diagnostics);
+    if (!detectability_checked) CheckDetectable(p, options, result.diagnostics);
+    const bool hamiltonian = kind == Kind::kContinuous && !p.has_e &&
+                             p.r_rcond >= options.hamiltonian_min_rcond_r;
+    if (kind == Kind::kContinuous && !p.has_e && !hamiltonian) {
+      result.diagnostics.push_back("R is ill conditioned (rcond " + Num(p.r_rcond) +
+                                   "): extended pencil used");
+    }
+    SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
+                                    : SolvePencil(p, options, result.diagnostics);
+    if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
+      throw NumericalError("no_convergence", "X",
+                           "the stable Schur vectors do not give a solution (rcond of U1 = " +
+                               Num(sol.rcond) + ")");
+    }
+    result.rcond = sol.rcond;
+    X = std::move(sol.X);
+    eval = Evaluate(p, X);
+    eigenvalues = std::move(sol.stable_eigenvalues);
   }
-  result.rcond = sol.rcond;
-  MatrixXd X = std::move(sol.X);
-  Evaluation eval = Evaluate(p, X);
   bool refined = false;
   const double initial_residual = eval.residual;
   while (result.iterations < options.max_refinement_iterations &&
@@ -689,7 +945,7 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
                                  " steps lowered the residual from " + Num(initial_residual) +
                                  " to " + Num(eval.residual));
   }
-  result.closed_loop_eigenvalues = refined ? ClosedLoopEigenvalues(p, eval.K) : sol.stable_eigenvalues;
+  result.closed_loop_eigenvalues = refined ? ClosedLoopEigenvalues(p, eval.K) : eigenvalues;
   for (Eigen::Index i = 0; i < result.closed_loop_eigenvalues.size(); ++i) {
     const std::complex<double> z = result.closed_loop_eigenvalues(i);
     const bool stable = kind == Kind::kContinuous ? z.real() < 0.0 : std::abs(z) < 1.0;

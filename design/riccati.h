@@ -42,6 +42,12 @@ struct RiccatiOptions {
   // The CARE (E = I) uses the 2n x 2n Hamiltonian when rcond(R) is at least
   // this; otherwise the R-free extended pencil of Arnold and Laub.
   double hamiltonian_min_rcond_r = 1e-8;
+  // Structure-preserving doubling (E = I, R well conditioned): at most this
+  // many doubling steps, stopping when the relative change of X is below
+  // doubling_tolerance; otherwise the Schur method is used.
+  int max_doubling_iterations = 60;
+  double doubling_tolerance = 1e-10;
+  bool use_doubling = true;
 };
 
 struct RiccatiResult {
@@ -49,7 +55,9 @@ struct RiccatiResult {
   Eigen::MatrixXd K;                    // m x n gain, u = -K x
   Eigen::VectorXcd closed_loop_eigenvalues;  // of (A - B K, E)
   double residual = 0;                  // ||res||_F / max(1, ||X||_F)
-  double rcond = 0;                     // reciprocal condition estimate of the solve for X
+  // Reciprocal condition estimate of the solve for X: Schur method, of U1
+  // in X = U2 U1^-1; doubling, the smallest over its linear systems.
+  double rcond = 0;
   int iterations = 0;                   // refinement iterations taken
   std::vector<std::string> diagnostics; // human-readable notes on the solve
 };

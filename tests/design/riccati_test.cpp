@@ -79,27 +79,44 @@ bool ClosedLoopStable(const RiccatiResult& r, bool discrete) {
   return true;
 }
 
+// Both methods: structure-preserving doubling (the default where E = I) and
+// the ordered Schur form it falls back to.
+RiccatiOptions Method(bool doubling) {
+  RiccatiOptions options;
+  options.use_doubling = doubling;
+  return options;
+}
+
 // Checks a CARE solution against its closed form: residual <= 1e-12 and
-// error <= 1e3 eps cond.
+// error <= 1e3 eps cond, for both methods.
 void ExpectCareMatches(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
                        const MatrixXd& X) {
-  const RiccatiResult r = ContinuousRiccati(A, B, Q, R);
-  const MatrixXd G = B * R.llt().solve(B.transpose());
-  const double cond = CareCondition(A, G, Q, X);
-  EXPECT_LE(r.residual, 1e-12);
-  EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
-  EXPECT_TRUE(ClosedLoopStable(r, false));
-  EXPECT_GT(r.rcond, 0.0);
+  for (const bool doubling : {true, false}) {
+    SCOPED_TRACE(doubling ? "doubling" : "Schur");
+    const RiccatiResult r =
+        ContinuousRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling));
+    const MatrixXd G = B * R.llt().solve(B.transpose());
+    const double cond = CareCondition(A, G, Q, X);
+    EXPECT_LE(r.residual, 1e-12);
+    EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
+    EXPECT_TRUE(ClosedLoopStable(r, false));
+    EXPECT_GT(r.rcond, 0.0);
+  }
 }
 
 void ExpectDareMatches(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
                        const MatrixXd& X) {
-  const RiccatiResult r = DiscreteRiccati(A, B, Q, R);
-  const MatrixXd G = B * R.llt().solve(B.transpose());
-  const double cond = DareCondition(A, G, Q, X);
-  EXPECT_LE(r.residual, 1e-12);
-  EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
-  EXPECT_TRUE(ClosedLoopStable(r, true));
+  for (const bool doubling : {true, false}) {
+    SCOPED_TRACE(doubling ? "doubling" : "Schur");
+    const RiccatiResult r =
+        DiscreteRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling));
+    const MatrixXd G = B * R.llt().solve(B.transpose());
+    const double cond = DareCondition(A, G, Q, X);
+    EXPECT_LE(r.residual, 1e-12);
+    EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
+    EXPECT_TRUE(ClosedLoopStable(r, true));
+    EXPECT_GT(r.rcond, 0.0);
+  }
 }
 
 MatrixXd Mat(int rows, int cols, std::initializer_list<double> v) {
@@ -414,7 +431,10 @@ TEST(ContinuousRiccati, FiftyRandomStabilizableSystems) {
     // draws with n = 10 are so nearly uncontrollable (huge X) that the
     // residual floor reached 5e-11.
     const RandomSystem s = MakeRandomSystem(rng, n, m, 1.0 / std::sqrt(n));
-    const RiccatiResult r = ContinuousRiccati(s.A, s.B, s.Q, s.R);
+    for (const bool doubling : {true, false}) {
+    SCOPED_TRACE(doubling ? "doubling" : "Schur");
+    const RiccatiResult r =
+        ContinuousRiccati(s.A, s.B, s.Q, s.R, std::nullopt, std::nullopt, Method(doubling));
     // Relative to the size of the terms of the equation: a nearly
     // uncontrollable draw has a huge X and a rounding floor to match.
     const MatrixXd XB = r.X * s.B;
@@ -430,6 +450,7 @@ TEST(ContinuousRiccati, FiftyRandomStabilizableSystems) {
     EXPECT_TRUE(ClosedLoopStable(r, false));
     ExpectSymmetricPsd(r.X);
     EXPECT_LE(r.iterations, RiccatiOptions{}.max_refinement_iterations);
+    }
   }
 }
 
@@ -440,10 +461,14 @@ TEST(DiscreteRiccati, FiftyRandomStabilizableSystems) {
     const int m = 1 + trial % 4;
     SCOPED_TRACE("trial " + std::to_string(trial));
     const RandomSystem s = MakeRandomSystem(rng, n, m, 1.0 / std::sqrt(n));
-    const RiccatiResult r = DiscreteRiccati(s.A, s.B, s.Q, s.R);
-    EXPECT_LE(r.residual, 1e-11);
-    EXPECT_TRUE(ClosedLoopStable(r, true));
-    ExpectSymmetricPsd(r.X);
+    for (const bool doubling : {true, false}) {
+      SCOPED_TRACE(doubling ? "doubling" : "Schur");
+      const RiccatiResult r =
+          DiscreteRiccati(s.A, s.B, s.Q, s.R, std::nullopt, std::nullopt, Method(doubling));
+      EXPECT_LE(r.residual, 1e-11);
+      EXPECT_TRUE(ClosedLoopStable(r, true));
+      ExpectSymmetricPsd(r.X);
+    }
   }
 }
 
@@ -671,6 +696,46 @@ TEST(RiccatiFailures, LqrRejectsAnIndefiniteCost) {
                                                MatrixXd::Constant(2, 2, 3.0));
             }),
             "cost_not_positive_semidefinite");
+}
+
+bool HasDiagnostic(const RiccatiResult& r, const std::string& text) {
+  for (const std::string& d : r.diagnostics) {
+    if (d.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+TEST(ContinuousRiccati, DoublingNamesItselfAndAgreesWithSchur) {
+  const MatrixXd A = Mat(2, 2, {0, 1, 0, 0});
+  const MatrixXd B = Mat(2, 1, {0, 1});
+  const MatrixXd Q = Mat(2, 2, {1, 0, 0, 2});
+  const MatrixXd R = Mat(1, 1, {1});
+  const RiccatiResult fast = ContinuousRiccati(A, B, Q, R);
+  const RiccatiResult schur =
+      ContinuousRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(false));
+  EXPECT_TRUE(HasDiagnostic(fast, "structure-preserving doubling")) << fast.diagnostics[0];
+  EXPECT_TRUE(HasDiagnostic(schur, "ordered real Schur form")) << schur.diagnostics[0];
+  EXPECT_LE((fast.X - schur.X).norm(), 1e-13 * schur.X.norm());
+  EXPECT_LE((fast.X - Mat(2, 2, {2, 1, 1, 2})).norm(), 1e-13);
+}
+
+TEST(RiccatiFailures, DoublingThatStopsEarlyFallsBackToSchur) {
+  RiccatiOptions options;
+  options.max_doubling_iterations = 1;  // too few for 1e-10: doubling gives up
+  for (const bool discrete : {false, true}) {
+    SCOPED_TRACE(discrete ? "DARE" : "CARE");
+    const MatrixXd A = discrete ? Mat(2, 2, {1, 1, 0, 1}) : Mat(2, 2, {0, 1, 0, 0});
+    const MatrixXd B = Mat(2, 1, {0, 1});
+    const MatrixXd Q = MatrixXd::Identity(2, 2);
+    const MatrixXd R = Mat(1, 1, {1});
+    const RiccatiResult r = discrete
+                                ? DiscreteRiccati(A, B, Q, R, std::nullopt, std::nullopt, options)
+                                : ContinuousRiccati(A, B, Q, R, std::nullopt, std::nullopt, options);
+    EXPECT_TRUE(HasDiagnostic(r, "did not converge in 1 steps"));
+    EXPECT_TRUE(HasDiagnostic(r, "Schur form"));
+    EXPECT_LE(r.residual, 1e-13);
+    EXPECT_TRUE(ClosedLoopStable(r, discrete));
+  }
 }
 
 TEST(RiccatiFailures, RefinementIsBounded) {
