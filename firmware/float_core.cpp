@@ -18,6 +18,11 @@
 //   4. anti-windup: an integrator whose increment would push a saturated
 //      virtual input further in the saturated direction keeps its value; the
 //      others commit their candidate if it is finite.
+//
+// The step is Step<R, P>, specialised on the rotor count and the curve length
+// (firmware/core_dimensions.h): run-time values on the host, the generated
+// header's constants in a Cortex-M image.
+#include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller.h"
 #include "firmware/mixer_core.h"
@@ -35,17 +40,33 @@ void FillCommands(const hl_config* config, float command, hl_output* output) {
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) output->virtual_input[j] = 0.0f;
 }
 
-bool InputValid(const hl_config* config, const hl_input* input) {
-  // x - x is 0 for every finite x and NaN for NaN and +-Inf: one compare for all 18.
-  float probe = 0.0f;
-  for (int i = 0; i < HL_NUM_STATES; ++i) probe += input->state[i] - input->state[i];
-  for (int i = 0; i < HL_NUM_SETPOINTS; ++i) probe += input->setpoint[i] - input->setpoint[i];
-  if (__builtin_isnan(probe)) return false;
-  bool ok = true;
+// |roll|, |pitch|, |yaw| and their setpoints within max_abs_angle_rad; false
+// for NaN and +-Inf too (the comparison fails), so these six need no other check.
+bool AnglesValid(const hl_config* config, const hl_input* input) {
   const float a = config->max_abs_angle_rad;
-  for (int i = HL_ROLL; i <= HL_YAW; ++i) ok = ok && Abs(input->state[i]) <= a;
-  for (int i = HL_SP_ROLL; i <= HL_SP_YAW; ++i) ok = ok && Abs(input->setpoint[i]) <= a;
+  bool ok = true;
+#pragma GCC unroll 3
+  for (int i = HL_ROLL; i <= HL_YAW; ++i) ok &= Abs(input->state[i]) <= a;
+#pragma GCC unroll 3
+  for (int i = HL_SP_ROLL; i <= HL_SP_YAW; ++i) ok &= Abs(input->setpoint[i]) <= a;
   return ok;
+}
+
+// The other twelve inputs finite: x - x is 0 for every finite x and NaN for NaN
+// and +-Inf, so one compare covers them all.
+bool OthersFinite(const hl_input* input) {
+  const float* x = input->state;
+  const float* r = input->setpoint;
+  float probe = (x[HL_X] - x[HL_X]) + (x[HL_Y] - x[HL_Y]) + (x[HL_Z] - x[HL_Z]);
+  probe += (x[HL_VX] - x[HL_VX]) + (x[HL_VY] - x[HL_VY]) + (x[HL_VZ] - x[HL_VZ]);
+  probe += (x[HL_P] - x[HL_P]) + (x[HL_Q] - x[HL_Q]) + (x[HL_R] - x[HL_R]);
+  probe += (r[HL_SP_X] - r[HL_SP_X]) + (r[HL_SP_Y] - r[HL_SP_Y]) + (r[HL_SP_Z] - r[HL_SP_Z]);
+  return !__builtin_isnan(probe);
+}
+
+// v_0..v_3 all finite (same x - x probe).
+bool AllFinite4(const float* v) {
+  return !__builtin_isnan((v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) + (v[3] - v[3]));
 }
 
 int SignOf(float x) { return x > 0.0f ? 1 : (x < 0.0f ? -1 : 0); }
@@ -102,10 +123,18 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
 }
 
 // LQR + LQI: v = u_trim - K e - Ki xi, increments dt (y - y_ref).
+//
+// No separate finiteness test of the inputs: every state and every position
+// setpoint enters every v_j through K e (all 12 columns are summed, whatever
+// their values), a non-finite e_i makes its product non-finite (0 * Inf is
+// NaN) and a non-finite partial sum stays non-finite; the angles are checked
+// before. So v is finite iff the inputs are, and iff the differences did not
+// overflow (3e38 - -3e38); the caller tests v.
 void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_input* input, float* v,
-                      float* increments, bool* finite) {
+                      float* increments) {
   const hl_lqr_config& lqr = config->lqr;
   float e[HL_NUM_STATES];
+#pragma GCC unroll 12
   for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = input->state[i];
   e[HL_X] -= input->setpoint[HL_SP_X];
   e[HL_Y] -= input->setpoint[HL_SP_Y];
@@ -113,20 +142,103 @@ void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   e[HL_ROLL] -= input->setpoint[HL_SP_ROLL];
   e[HL_PITCH] -= input->setpoint[HL_SP_PITCH];
   e[HL_YAW] = WrapPi(e[HL_YAW] - input->setpoint[HL_SP_YAW]);
-  // Differences of finite inputs can overflow (3e38 - -3e38): no commit then.
-  float probe = 0.0f;
-  for (int i = 0; i < HL_NUM_STATES; ++i) probe += e[i] - e[i];
-  *finite = *finite && !__builtin_isnan(probe);
+  float acc[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-    float acc = lqr.u_trim[j];
+    float a = lqr.u_trim[j];
 #pragma GCC unroll 12
-    for (int i = 0; i < HL_NUM_STATES; ++i) acc -= lqr.K[j][i] * e[i];
-    for (int m = 0; m < lqr.integral_count; ++m) acc -= lqr.Ki[j][m] * state->integrator[m];
-    v[j] = acc;
+    for (int i = 0; i < HL_NUM_STATES; ++i) a -= lqr.K[j][i] * e[i];
+    acc[j] = a;
   }
-  for (int m = 0; m < lqr.integral_count; ++m) increments[m] = config->dt_s * e[lqr.integral_state_index[m]];
+  // Integral terms after all of K e: per v_j the same order of operations.
+  for (int m = 0; m < lqr.integral_count; ++m) {
+    const float xi = state->integrator[m];
+#pragma GCC unroll 4
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) acc[j] -= lqr.Ki[j][m] * xi;
+    increments[m] = config->dt_s * e[lqr.integral_state_index[m]];
+  }
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = acc[j];
 }
+
+template <int R, int P>
+void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_output* output) {
+  if (output == nullptr) return;
+  if (config == nullptr || input == nullptr || !StateUsable(state)) {
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) output->motor[i] = 0.0f;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) output->virtual_input[j] = 0.0f;
+    output->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
+    return;
+  }
+  uint32_t flags = 0;
+  const bool is_pid = config->kind == HL_CONTROLLER_PID_AXES;
+  const bool stale = static_cast<uint32_t>(input->now_us - input->estimate_time_us) > config->stale_timeout_us;
+  // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the
+  // explicit test runs whenever its answer is reported without computing v.
+  bool valid = AnglesValid(config, input);
+  if (valid && (is_pid || stale || !state->armed)) valid = OthersFinite(input);
+  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
+  if (stale) flags |= HL_FLAG_INPUT_STALE;
+  if (!state->armed) {
+    FillCommands(config, config->disarmed_command, output);
+    output->flags = flags | HL_FLAG_DISARMED;
+    return;
+  }
+  if (!valid || stale) {
+    FillCommands(config, config->failsafe_command, output);
+    output->flags = flags | HL_FLAG_FAILSAFE;
+    state->failsafe = 1;
+    return;
+  }
+
+  float v[HL_NUM_VIRTUAL];
+  float increments[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
+  int8_t saturation[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  Candidate next;  // only the entries of configured axes are written and read
+  bool finite = true;
+  if (is_pid) {
+    PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
+  } else {
+    LqrVirtualInputs(state, config, input, v, increments);
+  }
+  if (!(finite && AllFinite4(v))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
+    FillCommands(config, config->failsafe_command, output);
+    output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
+    state->failsafe = 1;
+    return;
+  }
+
+  flags |= FloatMixer<R, P>::Run(config->mixer, v, output->motor, output->virtual_input, saturation);
+  const bool any_saturation = (saturation[0] | saturation[1] | saturation[2] | saturation[3]) != 0;
+
+  // Commit: integrators (with anti-windup) and filters, only finite values.
+  if (is_pid) {
+    for (int a = 0; a < config->pid.axis_count; ++a) {
+      const hl_axis_config& ax = config->pid.axes[a];
+      if (IsFinite(next.rate_filter[a])) state->rate_filter[a] = next.rate_filter[a];
+      if (Winds(saturation, ax.output_index, increments[a])) continue;
+      const float candidate = Clamp(state->integrator[a] + increments[a], -ax.integrator_limit, ax.integrator_limit);
+      if (IsFinite(candidate)) state->integrator[a] = candidate;
+    }
+    state->rate_filter_valid = 1;
+  } else {
+    const hl_lqr_config& l = config->lqr;
+    for (int m = 0; m < l.integral_count; ++m) {
+      bool winds = false;
+      for (int j = 0; any_saturation && j < HL_NUM_VIRTUAL; ++j)
+        winds = winds || Winds(saturation, j, -l.Ki[j][m] * increments[m]);
+      if (winds) continue;
+      const float candidate = Clamp(state->integrator[m] + increments[m], -l.integrator_limit[m], l.integrator_limit[m]);
+      if (IsFinite(candidate)) state->integrator[m] = candidate;
+    }
+  }
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->saturation_sign[j] = saturation[j];
+  state->failsafe = 0;
+  state->last_flags = static_cast<uint16_t>(flags);
+  output->flags = flags;
+}
+
 
 }  // namespace
 
@@ -157,7 +269,8 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
   *state = hl_state{};
   const hl_mixer_config& m = config->mixer;
   bool ok = m.rotor_count >= 1 && m.rotor_count <= HL_MAX_ROTORS && m.curve_points >= 2 &&
-            m.curve_points <= HL_MAX_CURVE_POINTS && config->dt_s > 0.0f && IsFinite(config->dt_s) &&
+            m.curve_points <= HL_MAX_CURVE_POINTS && DimensionsMatch(m.rotor_count, m.curve_points) &&
+            config->dt_s > 0.0f && IsFinite(config->dt_s) &&
             IsFinite(config->hover_thrust_n) && config->max_abs_angle_rad > 0.0f &&
             config->max_abs_angle_rad <= 1000.0f && config->failsafe_command >= 0.0f &&
             config->failsafe_command <= 1.0f && config->disarmed_command >= 0.0f &&
@@ -226,75 +339,7 @@ void hl_disarm(hl_state* state) {
 }
 
 void hl_step(hl_state* state, const hl_config* config, const hl_input* input, hl_output* output) {
-  if (output == nullptr) return;
-  if (config == nullptr || input == nullptr || !StateUsable(state)) {
-    for (int i = 0; i < HL_MAX_ROTORS; ++i) output->motor[i] = 0.0f;
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) output->virtual_input[j] = 0.0f;
-    output->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
-    return;
-  }
-  uint32_t flags = 0;
-  const bool valid = InputValid(config, input);
-  const bool stale = static_cast<uint32_t>(input->now_us - input->estimate_time_us) > config->stale_timeout_us;
-  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  if (!state->armed) {
-    FillCommands(config, config->disarmed_command, output);
-    output->flags = flags | HL_FLAG_DISARMED;
-    return;
-  }
-  if (!valid || stale) {
-    FillCommands(config, config->failsafe_command, output);
-    output->flags = flags | HL_FLAG_FAILSAFE;
-    state->failsafe = 1;
-    return;
-  }
-
-  float v[HL_NUM_VIRTUAL];
-  float increments[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
-  int8_t saturation[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
-  Candidate next;  // only the entries of configured axes are written and read
-  const bool is_pid = config->kind == HL_CONTROLLER_PID_AXES;
-  bool finite = true;
-  if (is_pid) {
-    PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
-  } else {
-    LqrVirtualInputs(state, config, input, v, increments, &finite);
-  }
-  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) finite = finite && IsFinite(v[j]);
-  if (!finite) {  // finite inputs that overflow the arithmetic: treat as invalid
-    FillCommands(config, config->failsafe_command, output);
-    output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
-    state->failsafe = 1;
-    return;
-  }
-
-  flags |= hl::core::MixAndCurve(config->mixer, v, output->motor, output->virtual_input, saturation);
-
-  // Commit: integrators (with anti-windup) and filters, only finite values.
-  if (is_pid) {
-    for (int a = 0; a < config->pid.axis_count; ++a) {
-      const hl_axis_config& ax = config->pid.axes[a];
-      if (IsFinite(next.rate_filter[a])) state->rate_filter[a] = next.rate_filter[a];
-      if (Winds(saturation, ax.output_index, increments[a])) continue;
-      const float candidate = Clamp(state->integrator[a] + increments[a], -ax.integrator_limit, ax.integrator_limit);
-      if (IsFinite(candidate)) state->integrator[a] = candidate;
-    }
-    state->rate_filter_valid = 1;
-  } else {
-    const hl_lqr_config& l = config->lqr;
-    for (int m = 0; m < l.integral_count; ++m) {
-      bool winds = false;
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) winds = winds || Winds(saturation, j, -l.Ki[j][m] * increments[m]);
-      if (winds) continue;
-      const float candidate = Clamp(state->integrator[m] + increments[m], -l.integrator_limit[m], l.integrator_limit[m]);
-      if (IsFinite(candidate)) state->integrator[m] = candidate;
-    }
-  }
-  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->saturation_sign[j] = saturation[j];
-  state->failsafe = 0;
-  state->last_flags = static_cast<uint16_t>(flags);
-  output->flags = flags;
+  Step<kCoreRotors, kCoreCurvePoints>(state, config, input, output);
 }
 
 }  // extern "C"

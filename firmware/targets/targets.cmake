@@ -102,13 +102,14 @@ function(hoverlab_cross_image name)
     endif()
     set(include_flags)
     if(ARG_GAINS)
-      set(include_flags -I${ARG_GAINS})
+      # The core is specialised on the header's dimensions (firmware/core_dimensions.h).
+      set(include_flags -I${ARG_GAINS} -DHL_CORE_DIMENSIONS_FROM_GAINS)
     endif()
     add_custom_command(OUTPUT ${obj}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${dir}
       COMMAND ${compiler} ${cpu} ${HOVERLAB_CROSS_COMMON} ${lang_flags} ${include_flags} ${ARG_EXTRA_FLAGS}
               -fstack-usage -c ${src} -o ${obj}
-      DEPENDS ${src} hoverlab_firmware_gains ${CMAKE_SOURCE_DIR}/firmware/hl_controller.h
+      DEPENDS ${src} hoverlab_firmware_gains ${CMAKE_SOURCE_DIR}/firmware/hl_controller.h ${CMAKE_SOURCE_DIR}/firmware/core_dimensions.h
               ${CMAKE_SOURCE_DIR}/firmware/hl_controller_fixed.h ${CMAKE_SOURCE_DIR}/firmware/core_math.h
               ${CMAKE_SOURCE_DIR}/firmware/mixer_core.h
       IMPLICIT_DEPENDS CXX ${src}
