@@ -55,6 +55,14 @@ inline int32_t ShiftRound32(int32_t x, int shift) {
   return (x + (static_cast<int32_t>(1) << (shift - 1))) >> shift;
 }
 
+// Arithmetic shift right by s in [0, 31] with round-half-up (ShiftRound32
+// for s >= 0, without the branch: (1 << s) >> 1 is 0 for s = 0). The sum
+// wraps like ShiftRound32's two's-complement add.
+inline int32_t RoundShiftRight32(int32_t x, int s) {
+  const uint32_t half = (1u << s) >> 1;
+  return static_cast<int32_t>(static_cast<uint32_t>(x) + half) >> s;
+}
+
 inline int32_t Saturate32(int64_t x, int32_t limit) {
   return x > limit ? limit : (x < -limit ? -limit : static_cast<int32_t>(x));
 }

@@ -7,6 +7,13 @@
 // sum_i |coef_i| * (2^B - 1) (+ the rounding half-LSB) fits the accumulator
 // (the bound is printed in the generated header), and the terms that can
 // exceed full scale are saturated to +-2^(B+1) before they are added.
+//
+// Step<B, R, P> is specialised on the rotor count and curve length like the
+// float core (firmware/core_dimensions.h). Q15 loops are unrolled (32-bit
+// products, a few instructions each); Q31 loops stay rolled, since every
+// 64-bit multiply-add is a libgcc call or a long inline sequence on a
+// Cortex-M0 and unrolling them costs flash, not time.
+#include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller_fixed.h"
 
@@ -22,7 +29,7 @@ struct Q<15> {
   using Acc = int32_t;
   static constexpr int32_t kMax = 32767;
   static Acc Mul(int32_t coef, int32_t sample) { return coef * sample; }  // |.| < 2^30
-  static int32_t ShiftRound(Acc x, int s) { return ShiftRound32(x, s); }
+  static int32_t ShiftRound(Acc x, int s) { return RoundShiftRight32(x, s); }  // every frac is >= 0
   static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
   static uint32_t Fraction(int32_t num, int32_t den) {
     return FractionBits32(static_cast<uint32_t>(num), static_cast<uint32_t>(den), 15);
@@ -61,12 +68,12 @@ inline __attribute__((always_inline)) int32_t Error(const hl_qconfig* c, int i, 
   const int shift = c->error_shift[i];
   if (i == HL_YAW) {
     const int32_t d = static_cast<int32_t>(static_cast<uint32_t>(x) - static_cast<uint32_t>(ref));
-    if (B == 15) return Saturate(ShiftRound32(d >> 1, 15 - shift), Q<B>::kMax);
+    if (B == 15) return Saturate(RoundShiftRight32(d >> 1, 15 - shift), Q<B>::kMax);
     return Saturate32(static_cast<int64_t>(d) * (static_cast<int64_t>(1) << shift), Q<B>::kMax);
   }
   if (B == 15) {
     const int32_t d = (x >> 1) - (ref >> 1);  // no overflow, one Q31 LSB lost
-    return Saturate(ShiftRound32(d, 15 - shift), Q<B>::kMax);
+    return Saturate(RoundShiftRight32(d, 15 - shift), Q<B>::kMax);
   }
   const int64_t d = static_cast<int64_t>(x) - ref;
   return Saturate32(d * (static_cast<int64_t>(1) << shift), Q<B>::kMax);
@@ -75,32 +82,52 @@ inline __attribute__((always_inline)) int32_t Error(const hl_qconfig* c, int i, 
 // Increment of a Q31 integrator: gain (frac bits) times a Q_B error.
 template <int B>
 int64_t IntegralIncrement(int32_t gain, int frac, int32_t error) {
-  return ShiftRound64(static_cast<int64_t>(gain) * error, B + frac - 31);
+  const int shift = B + frac - 31;
+  if (B == 15) {
+    // |gain|, |error| <= 2^15 - 1: the product fits 32 bits; only a left shift needs 64.
+    const int32_t p = gain * error;
+    if (shift > 0) return RoundShiftRight32(p, shift);
+    return static_cast<int64_t>(p) * (static_cast<int64_t>(1) << -shift);
+  }
+  return ShiftRound64(static_cast<int64_t>(gain) * error, shift);
 }
 
 int SignOf(int64_t x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
 bool Winds(const int8_t* saturation, int j, int64_t dv) { return saturation[j] != 0 && SignOf(dv) == saturation[j]; }
 
-template <int B>
+template <int B, int R, int P>
 struct Mixer {
   using T = Q<B>;
   using Acc = typename T::Acc;
   static constexpr Acc kTwo = static_cast<Acc>(2) * T::kMax + 1;  // |w| bound, 2^(B+1) - 1
 
-  // Largest s (Q_B of 1, s = 2^B meaning 1) with a feasible collective; see mixer_float.cpp.
-  static Acc MaxScale(const hl_qmixer_config& m, const Acc* base, const Acc* add) {
-    Acc s = static_cast<Acc>(T::kMax) + 1;
-    // Fast path, O(N): s = 1 fits iff max_i(lo_i - u_i) <= min_k(hi_k - u_k), u = base + add.
-    Acc lower = -4 * kTwo, upper = 4 * kTwo;
-    for (int i = 0; i < m.rotor_count; ++i) {
-      const Acc u = (base != nullptr ? base[i] : 0) + add[i];
-      const Acc lo = m.collective_lo[i] - u, hi = m.collective_hi[i] - u;
-      if (lo > lower) lower = lo;
-      if (hi < upper) upper = hi;
+  static int Rotors(const hl_qmixer_config& m) {
+    if (R > 0) return R;
+    return m.rotor_count <= HL_MAX_ROTORS ? m.rotor_count : HL_MAX_ROTORS;
+  }
+
+  // The collectives that fit every rotor, [max_i(lo_i - u_i), min_i(hi_i - u_i)],
+  // starting from [-bound, bound].
+  struct Interval {
+    Acc lower, upper;
+  };
+  static Interval Feasible(const hl_qmixer_config& m, int n, const Acc* u, Acc bound) {
+    Interval r{-bound, bound};
+    for (int i = 0; i < n; ++i) {
+      const Acc lo = m.collective_lo[i] - u[i], hi = m.collective_hi[i] - u[i];
+      if (lo > r.lower) r.lower = lo;
+      if (hi < r.upper) r.upper = hi;
     }
-    if (lower <= upper) return s;
-    for (int k = 0; k < m.rotor_count; ++k) {
-      for (int i = 0; i < m.rotor_count; ++i) {
+    return r;
+  }
+
+  // Largest s (Q_B of 1, s = 2^B meaning 1) with a feasible collective when
+  // s = 1 does not fit (the pairwise condition; see mixer_float.cpp).
+  static __attribute__((noinline)) Acc PairwiseScale(const hl_qmixer_config& m, const Acc* base, const Acc* add) {
+    Acc s = static_cast<Acc>(T::kMax) + 1;
+    const int n = Rotors(m);
+    for (int k = 0; k < n; ++k) {
+      for (int i = 0; i < n; ++i) {
         Acc room = static_cast<Acc>(m.collective_hi[k]) - m.collective_lo[i] - (base != nullptr ? base[k] - base[i] : 0);
         if (room < 0) room = 0;
         const Acc d = add[k] - add[i];
@@ -114,12 +141,12 @@ struct Mixer {
   }
 
   static int32_t Curve(const hl_qmixer_config& m, int i, int32_t t) {
-    const int last = m.curve_points - 1;
-    if (t < m.curve_thrust[i][0]) t = m.curve_thrust[i][0];
-    if (t > m.curve_thrust[i][last]) t = m.curve_thrust[i][last];
-    int k = 0;
-    while (k < last - 1 && t > m.curve_thrust[i][k + 1]) ++k;
-    const Acc delta = T::ShiftRound(T::Mul(m.curve_slope[i][k], t - m.curve_thrust[i][k]), m.curve_slope_frac);
+    const int last = (P > 0 ? P : m.curve_points) - 1;
+    const int32_t* x = m.curve_thrust[i];
+    if (t < x[0]) t = x[0];
+    if (t > x[last]) t = x[last];
+    const int k = CurveSegment<P>(x, m.curve_points, t);
+    const Acc delta = T::ShiftRound(T::Mul(m.curve_slope[i][k], t - x[k]), m.curve_slope_frac);
     const Acc c = static_cast<Acc>(m.curve_command[i][k]) + delta;
     return c < 0 ? 0 : (c > T::kMax ? T::kMax : static_cast<int32_t>(c));
   }
@@ -132,46 +159,52 @@ struct Mixer {
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
     Acc w_rp[HL_MAX_ROTORS];
     Acc w_yaw[HL_MAX_ROTORS];
-    const int n = m.rotor_count <= HL_MAX_ROTORS ? m.rotor_count : HL_MAX_ROTORS;
+    Acc w[HL_MAX_ROTORS];  // w_rp + s_yaw w_yaw
+    const int n = Rotors(m);
     for (int i = 0; i < n; ++i) {
       const Acc rp = T::ShiftRound(T::Mul(m.W[i][0], v[1]) + T::Mul(m.W[i][1], v[2]), m.W_frac);
       w_rp[i] = T::Clamp(rp, kTwo);
       w_yaw[i] = T::Clamp(T::ShiftRound(T::Mul(m.W[i][2], v[3]), m.W_frac), kTwo);
     }
     const Acc one = static_cast<Acc>(T::kMax) + 1;
-    const Acc s_rp = MaxScale(m, nullptr, w_rp);
-    if (s_rp < one) {
-      flags |= HL_FLAG_LIMIT_ROLL_PITCH;
-      for (int i = 0; i < n; ++i) w_rp[i] = (w_rp[i] * s_rp) >> B;  // |w| < 2^(B+1), s <= 2^B
-      saturation[1] = static_cast<int8_t>(SignOf(v[1]));
-      saturation[2] = static_cast<int8_t>(SignOf(v[2]));
+    Acc s_rp = one;
+    const Interval rp_only = Feasible(m, n, w_rp, 4 * kTwo);
+    if (rp_only.lower > rp_only.upper) {
+      s_rp = PairwiseScale(m, nullptr, w_rp);
+      if (s_rp < one) {
+        flags |= HL_FLAG_LIMIT_ROLL_PITCH;
+        for (int i = 0; i < n; ++i) w_rp[i] = (w_rp[i] * s_rp) >> B;  // |w| < 2^(B+1), s <= 2^B
+        saturation[1] = static_cast<int8_t>(SignOf(v[1]));
+        saturation[2] = static_cast<int8_t>(SignOf(v[2]));
+      }
     }
-    const Acc s_yaw = MaxScale(m, w_rp, w_yaw);
-    if (s_yaw < one) {
-      flags |= HL_FLAG_LIMIT_YAW;
-      saturation[3] = static_cast<int8_t>(SignOf(v[3]));
-    }
-    Acc lower = -kTwo * 2, upper = kTwo * 2;
-    for (int i = 0; i < n; ++i) {
-      w_rp[i] += s_yaw < one ? (w_yaw[i] * s_yaw) >> B : w_yaw[i];
-      const Acc lo = m.collective_lo[i] - w_rp[i];
-      const Acc hi = m.collective_hi[i] - w_rp[i];
-      if (lo > lower) lower = lo;
-      if (hi < upper) upper = hi;
+    for (int i = 0; i < n; ++i) w[i] = w_rp[i] + w_yaw[i];
+    Acc s_yaw = one;
+    // With yaw unscaled, this interval is also the collective's: its bounds
+    // differ from the +-2 kTwo start below only where no |v_0| <= 2^B - 1 reaches them.
+    Interval range = Feasible(m, n, w, 4 * kTwo);
+    if (range.lower > range.upper) {
+      s_yaw = PairwiseScale(m, w_rp, w_yaw);
+      if (s_yaw < one) {
+        flags |= HL_FLAG_LIMIT_YAW;
+        saturation[3] = static_cast<int8_t>(SignOf(v[3]));
+      }
+      for (int i = 0; i < n; ++i) w[i] = w_rp[i] + (s_yaw < one ? (w_yaw[i] * s_yaw) >> B : w_yaw[i]);
+      range = Feasible(m, n, w, 2 * kTwo);
     }
     Acc collective = v[0];
-    if (collective > upper) {
-      collective = upper;
+    if (collective > range.upper) {
+      collective = range.upper;
       flags |= HL_FLAG_LIMIT_THRUST_HIGH;
       saturation[0] = 1;
     }
-    if (collective < lower) {
-      collective = lower;
+    if (collective < range.lower) {
+      collective = range.lower;
       flags |= HL_FLAG_LIMIT_THRUST_LOW;
       saturation[0] = -1;
     }
     for (int i = 0; i < n; ++i) {
-      Acc u = collective + w_rp[i];
+      Acc u = collective + w[i];
       if (u < m.collective_lo[i]) u = m.collective_lo[i];
       if (u > m.collective_hi[i]) u = m.collective_hi[i];
       const int32_t thrust = static_cast<int32_t>(
@@ -201,7 +234,7 @@ hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   const int32_t max = Q<B>::kMax;
   const hl_qmixer_config& m = c->mixer;
   bool ok = c->word_bits == B && m.rotor_count >= 1 && m.rotor_count <= HL_MAX_ROTORS && m.curve_points >= 2 &&
-            m.curve_points <= HL_MAX_CURVE_POINTS && c->failsafe_command >= 0 && c->failsafe_command <= max &&
+            m.curve_points <= HL_MAX_CURVE_POINTS && DimensionsMatch(m.rotor_count, m.curve_points) && c->failsafe_command >= 0 && c->failsafe_command <= max &&
             c->disarmed_command >= 0 && c->disarmed_command <= max && c->error_shift[HL_YAW] == 0;
   for (int i = 0; i < HL_NUM_STATES; ++i) ok = ok && c->error_shift[i] >= 0 && c->error_shift[i] <= 15;
   auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
@@ -246,7 +279,22 @@ hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   return HL_OK;
 }
 
+// sum_i K_i e_i over the 12 states: unrolled 32-bit multiply-adds for Q15,
+// a rolled loop of 64-bit ones for Q31 (see the top of the file).
 template <int B>
+inline typename Q<B>::Acc Dot12(const int32_t* k, const int32_t* e) {
+  typename Q<B>::Acc acc = 0;
+  if constexpr (B == 15) {
+#pragma GCC unroll 12
+    for (int i = 0; i < HL_NUM_STATES; ++i) acc += Q<B>::Mul(k[i], e[i]);
+  } else {
+#pragma GCC unroll 1
+    for (int i = 0; i < HL_NUM_STATES; ++i) acc += Q<B>::Mul(k[i], e[i]);
+  }
+  return acc;
+}
+
+template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
   using Acc = typename T::Acc;
@@ -327,14 +375,12 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
   } else {
     const hl_qlqr_config& l = c->lqr;
     int32_t e[HL_NUM_STATES];
+#pragma GCC unroll 12
     for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
     int32_t xi[HL_MAX_INTEGRAL];
     for (int m = 0; m < l.integral_count; ++m) xi[m] = state->integrator[m] >> (31 - B);
-#pragma GCC unroll 4
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-      Acc acc = 0;
-#pragma GCC unroll 12
-      for (int i = 0; i < HL_NUM_STATES; ++i) acc += T::Mul(l.K[j][i], e[i]);
+      const Acc acc = Dot12<B>(l.K[j], e);
       Acc acc_i = 0;
       for (int m = 0; m < l.integral_count; ++m) acc_i += T::Mul(l.Ki[j][m], xi[m]);
       const Acc k_term = T::Clamp(T::ShiftRound(acc, l.K_frac), two);
@@ -345,7 +391,8 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       increments[m] = IntegralIncrement<B>(l.integral_gain[m], l.integral_gain_frac, e[l.integral_state_index[m]]);
   }
 
-  flags |= Mixer<B>::Run(c->mixer, v, out->motor, out->virtual_input, saturation);
+  flags |= Mixer<B, R, P>::Run(c->mixer, v, out->motor, out->virtual_input, saturation);
+  const bool any_saturation = (saturation[0] | saturation[1] | saturation[2] | saturation[3]) != 0;
 
   if (is_pid) {
     for (int a = 0; a < c->pid.axis_count; ++a) {
@@ -359,7 +406,8 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     const hl_qlqr_config& l = c->lqr;
     for (int m = 0; m < l.integral_count; ++m) {
       bool winds = false;
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) winds = winds || Winds(saturation, j, -static_cast<int64_t>(l.Ki[j][m]) * SignOf(increments[m]));
+      for (int j = 0; any_saturation && j < HL_NUM_VIRTUAL; ++j)
+        winds = winds || Winds(saturation, j, -static_cast<int64_t>(l.Ki[j][m]) * SignOf(increments[m]));
       if (winds) continue;
       state->integrator[m] = Saturate32(static_cast<int64_t>(state->integrator[m]) + increments[m], l.integrator_limit[m]);
     }
@@ -390,10 +438,10 @@ void hl_qdisarm(hl_qstate* state) {
 }
 
 void hl_q15_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* input, hl_qoutput* output) {
-  Step<15>(state, config, input, output);
+  Step<15, kCoreRotors, kCoreCurvePoints>(state, config, input, output);
 }
 void hl_q31_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* input, hl_qoutput* output) {
-  Step<31>(state, config, input, output);
+  Step<31, kCoreRotors, kCoreCurvePoints>(state, config, input, output);
 }
 
 }  // extern "C"
