@@ -375,8 +375,13 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
   } else {
     const hl_qlqr_config& l = c->lqr;
     int32_t e[HL_NUM_STATES];
+    if constexpr (B == 15) {
 #pragma GCC unroll 12
-    for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
+      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
+    } else {  // rolled: the 64-bit shift and saturation are long on a Cortex-M0
+#pragma GCC unroll 1
+      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
+    }
     int32_t xi[HL_MAX_INTEGRAL];
     for (int m = 0; m < l.integral_count; ++m) xi[m] = state->integrator[m] >> (31 - B);
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
