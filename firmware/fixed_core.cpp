@@ -146,8 +146,10 @@ struct Mixer {
     if (t < x[0]) t = x[0];
     if (t > x[last]) t = x[last];
     const int k = CurveSegment<P>(x, m.curve_points, t);
-    const Acc delta = T::ShiftRound(T::Mul(m.curve_slope[i][k], t - x[k]), m.curve_slope_frac);
-    const Acc c = static_cast<Acc>(m.curve_command[i][k]) + delta;
+    const int32_t* slope = m.curve_slope[i] + k;
+    const int32_t* command = m.curve_command[i] + k;
+    const Acc delta = T::ShiftRound(T::Mul(*slope, t - x[k]), m.curve_slope_frac);
+    const Acc c = static_cast<Acc>(*command) + delta;
     return c < 0 ? 0 : (c > T::kMax ? T::kMax : static_cast<int32_t>(c));
   }
 
