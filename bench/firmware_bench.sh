@@ -13,6 +13,11 @@
 # also sums the flash and RAM of the input sections from the core objects
 # (float_core.o, mixer_float.o, fixed_core.o) and, separately, of the libgcc
 # helpers the image pulls in.
+#
+# The images are built like the self-test images: the core specialised on the
+# generated header's rotor count and curve length (firmware/core_dimensions.h),
+# the soft-float M0 image from the same float core with -mfloat-abi=soft, so
+# the q15/soft-float ratio compares one controller in two number formats.
 set -euo pipefail
 machine=$1 image=$2 header=$3 map=${4:-}
 nm=${ARM_NM:-arm-none-eabi-nm}
