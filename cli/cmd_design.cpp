@@ -69,6 +69,20 @@ void PrintSummary(std::ostream& out, const design::HoverDesign& d) {
       out << " rad/s)\n";
     }
     PrintAnalysis(out, c.analysis, true);
+    if (!pid) {
+      const auto& p = d.pd_attitude_placement;
+      out << "pd, seed 001 form (u = -K x on roll pitch yaw p q r by " << p.placement.method
+          << "; designed without lag or delay, analysed with them; comparison, not for the firmware):\n";
+      out << "  K (N*m per rad | per rad/s):\n";
+      for (Eigen::Index i = 0; i < p.placement.K.rows(); ++i) {
+        out << "   ";
+        for (Eigen::Index j = 0; j < p.placement.K.cols(); ++j) out << " " << Format("%10.5g", p.placement.K(i, j));
+        out << "\n";
+      }
+      out << "  eigenvector conditioning " << Format("%.3g", p.placement.conditioning)
+          << ", off-axis coupling " << Format("%.2g", p.coupling) << "; on the flight loop (altitude by the pd):\n";
+      PrintAnalysis(out, p.analysis, true);
+    }
   }
   out << "lqr (dlqr + lqi on " << d.lqr_loops << ", integral on";
   for (const auto& s : d.lqr.integral_outputs) out << " " << s;

@@ -83,6 +83,27 @@ const char* UnitsFor(const std::string& axis, const char* which) {
   return z ? "N*s/m" : "N*m*s/rad";
 }
 
+// Seed 001's PD by pole placement (comparison only; the firmware runs the
+// per-axis PD above). See AttitudePlacement in design/hover_design.h.
+json AttitudePlacementJson(const AttitudePlacement& p, const HoverDesign& d) {
+  json requested = json::array();
+  for (Eigen::Index i = 0; i < p.requested_poles.size(); ++i) requested.push_back(ComplexJson(p.requested_poles(i)));
+  return {{"method", "u = -K x on the continuous 6-state attitude subsystem (seed 001 eq. 3.20-3.22), K by " +
+                         p.placement.method + " pole placement at the per-axis PD targets; no motor lag, no delay"},
+          {"state_names", p.state_names},
+          {"input_names", p.input_names},
+          {"units", "N*m per rad, N*m per rad/s"},
+          {"K", Matrix(p.placement.K)},
+          {"requested_poles", requested},
+          {"achieved_poles", Eigenvalues(p.placement.achieved_poles, 0.0)},
+          {"eigenvector_conditioning", p.placement.conditioning},
+          {"off_axis_coupling", p.coupling},
+          {"flight_loop_stable", p.analysis.stable},
+          {"flight_loop_closed_loop_eigenvalues", Eigenvalues(p.analysis.eigenvalues, true)},
+          {"flight_loop_spectral_radius", p.analysis.stability_measure},
+          {"margins", Margins(p.analysis, LoopDescription(d, false) + "; altitude by the per-axis PD")}};
+}
+
 json PidController(const PidAxesController& c, const HoverDesign& d, bool pid) {
   json axes, targets;
   for (const auto& a : c.axes) {
@@ -132,6 +153,7 @@ json PidController(const PidAxesController& c, const HoverDesign& d, bool pid) {
   out["closed_loop_eigenvalues"] = Eigenvalues(c.analysis.eigenvalues, true);
   out["closed_loop_spectral_radius"] = c.analysis.stability_measure;
   out["margins"] = Margins(c.analysis, LoopDescription(d, false));
+  if (!pid) out["design"]["seed001_state_feedback"] = AttitudePlacementJson(d.pd_attitude_placement, d);
   return out;
 }
 

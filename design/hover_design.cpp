@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -312,6 +313,89 @@ StateFeedbackController DesignLqi(const HoverDesign& d, const DesignSpec& spec,
   return c;
 }
 
+// Seed 001's PD by pole placement on the 6-state attitude subsystem, see
+// AttitudePlacement in hover_design.h.
+AttitudePlacement DesignAttitudePlacement(const HoverDesign& d) {
+  AttitudePlacement out;
+  out.state_names = {"roll", "pitch", "yaw", "p", "q", "r"};
+  out.input_names = {"tau_x", "tau_y", "tau_z"};
+  Eigen::MatrixXd A(6, 6), B(6, 3);
+  for (int i = 0; i < 6; ++i) {
+    const int si = IndexOf(kStateNames, out.state_names[i]);
+    for (int j = 0; j < 6; ++j) A(i, j) = d.linear.A(si, IndexOf(kStateNames, out.state_names[j]));
+    for (int j = 0; j < 3; ++j) B(i, j) = d.linear.B(si, IndexOf(kInputNames, out.input_names[j]));
+  }
+  out.requested_poles.resize(6);
+  int k = 0;
+  for (const AxisResult& a : d.pd.axes) {
+    if (a.axis == "z") continue;
+    const double z = a.targets.damping_ratio, w = a.targets.natural_frequency_rad_s;
+    const double im = z < 1 ? w * std::sqrt(1 - z * z) : 0.0;
+    const double re1 = z < 1 ? -z * w : -w * (z - std::sqrt(z * z - 1));
+    const double re2 = z < 1 ? -z * w : -w * (z + std::sqrt(z * z - 1));
+    out.requested_poles(k++) = {re1, im};
+    out.requested_poles(k++) = {re2, -im};
+  }
+  // With repeated targets (roll and pitch usually share theirs) the gain
+  // that places the poles is not unique, and the robust MIMO method may mix
+  // the axes. When the subsystem decouples at hover (axis i's angle and rate
+  // driven by its own states and torque only) each axis is placed on its own,
+  // which gives the unique block-diagonal K; otherwise KNV on all six states.
+  const double scale = std::max(A.cwiseAbs().maxCoeff(), B.cwiseAbs().maxCoeff());
+  bool decoupled = true;
+  for (int i = 0; i < 6; ++i) {
+    const int axis = i % 3;
+    for (int j = 0; j < 6; ++j) {
+      if (j % 3 != axis && std::abs(A(i, j)) > 1e-12 * scale) decoupled = false;
+    }
+    for (int j = 0; j < 3; ++j) {
+      if (j != axis && std::abs(B(i, j)) > 1e-12 * scale) decoupled = false;
+    }
+  }
+  if (decoupled) {
+    out.placement.K = Eigen::MatrixXd::Zero(3, 6);
+    out.placement.achieved_poles.resize(6);
+    out.placement.conditioning = 1;
+    for (int axis = 0; axis < 3; ++axis) {
+      const int idx[2] = {axis, axis + 3};
+      Eigen::Matrix2d Aa;
+      Eigen::Vector2d Ba;
+      for (int r = 0; r < 2; ++r) {
+        for (int c = 0; c < 2; ++c) Aa(r, c) = A(idx[r], idx[c]);
+        Ba(r) = B(idx[r], axis);
+      }
+      const PlacementResult r = PlacePoles(Aa, Ba, out.requested_poles.segment(2 * axis, 2));
+      for (int c = 0; c < 2; ++c) out.placement.K(axis, idx[c]) = r.K(0, c);
+      out.placement.achieved_poles.segment(2 * axis, 2) = r.achieved_poles;
+      out.placement.conditioning = std::max(out.placement.conditioning, r.conditioning);
+      out.placement.method = r.method + " per axis (the attitude subsystem decouples at hover)";
+    }
+  } else {
+    out.placement = PlacePoles(A, B, out.requested_poles);
+  }
+  const Eigen::MatrixXd& K = out.placement.K;
+  double off = 0;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      if (j != i && j != i + 3) off = std::max(off, std::abs(K(i, j)));
+    }
+  }
+  out.coupling = off / std::max(K.cwiseAbs().maxCoeff(), std::numeric_limits<double>::min());
+
+  // On the flight loop: the PD's altitude axis for thrust, u = -K x for the torques.
+  PidAxesController altitude;
+  for (const AxisResult& a : d.pd.axes) {
+    if (a.axis == "z") altitude.axes.push_back(a);
+  }
+  StateSpace ctrl = AxesControllerSystem(altitude, d.axes_kept_states, d.dt);
+  for (int i = 0; i < 3; ++i) {
+    const int o = IndexOf(kInputNames, out.input_names[i]);
+    for (int j = 0; j < 6; ++j) ctrl.D(o, IndexOf(d.axes_kept_states, out.state_names[j])) -= K(i, j);
+  }
+  out.analysis = AnalyzeClosedLoop(d.axes_flight_loop, ctrl, kInputNames);
+  return out;
+}
+
 }  // namespace
 
 HoverDesign DesignHoverControllers(const model::Airframe& airframe, const DesignSpec& spec) {
@@ -400,6 +484,12 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
       for (const auto& note : a.design.diagnostics) d.warnings.push_back((pid ? "pid: " : "pd: ") + note);
     }
     (pid ? d.pid : d.pd) = c;
+  }
+
+  d.pd_attitude_placement = DesignAttitudePlacement(d);
+  if (!d.pd_attitude_placement.analysis.stable) {
+    d.warnings.push_back("pd (seed 001 state feedback by pole placement): unstable once the motor lag and the "
+                         "computation delay are included");
   }
 
   // LQI, with the default backoff on R.

@@ -54,6 +54,7 @@
 #include "design/analysis.h"
 #include "design/design_spec.h"
 #include "design/pid_synthesis.h"
+#include "design/place.h"
 #include "design/riccati.h"
 #include "design/state_space.h"
 #include "linearize/linear_model.h"
@@ -98,6 +99,24 @@ struct StateFeedbackController {
   ClosedLoopAnalysis analysis;        // on the flight loop
 };
 
+// Seed 001's state-feedback PD (its eq. 3.20-3.22): u = -K x on the
+// continuous 6-state attitude subsystem x = (roll, pitch, yaw, p, q, r),
+// u = (tau_x, tau_y, tau_z), K by robust pole placement (Kautsky-Nichols-
+// Van Dooren, design/place.h) at the PD's per-axis targets
+// s = omega_n (-zeta +- j sqrt(1 - zeta^2)). Like the seed it ignores the
+// motor lag and the computation delay; the analysis puts them back (with the
+// PD's altitude axis closing z), which shows what that omission costs. On a
+// decoupled vehicle K is block diagonal with kp = J omega_n^2, kd = 2 zeta
+// omega_n J per axis; `coupling` measures how far it is from that.
+struct AttitudePlacement {
+  std::vector<std::string> state_names;   // roll pitch yaw p q r
+  std::vector<std::string> input_names;   // tau_x tau_y tau_z
+  Eigen::VectorXcd requested_poles;       // continuous, rad/s
+  PlacementResult placement;              // K 3 x 6
+  double coupling = 0;                    // max |off-axis K entry| / max |K entry|
+  ClosedLoopAnalysis analysis;            // on the PD/PID flight loop (lag, delay)
+};
+
 struct HoverDesign {
   std::string airframe_name, airframe_file, airframe_sha256;
   double loop_rate_hz = 0, dt = 0;
@@ -113,6 +132,7 @@ struct HoverDesign {
   StateSpace flight_loop_continuous;  // the same with lag, no delay, continuous
   StateSpace axes_flight_loop;        // discrete plant: v command -> axes_kept_states (PD/PID)
   PidAxesController pd, pid;
+  AttitudePlacement pd_attitude_placement;  // seed 001's PD, for comparison
   StateFeedbackController lqr;        // discrete, for the firmware
   StateFeedbackController lqr_continuous;  // comparison only
   std::string lqr_default_r_scale_reason;  // empty unless the default backoff acted

@@ -778,8 +778,8 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
   Symmetrize(P);
 
   // Buffers reused by every step; W's LU is checked by its pivots (a
-  // breakdown), its rcond estimated once at the end.
-  MatrixXd Wm(n, n), WE(n, n), WG(n, n), T(n, n), D(n, n);
+  // breakdown) and its rcond estimated once, after the last step.
+  MatrixXd Wm(n, n), EG(n, 2 * n), T(n, n), D(n, n);
   Eigen::PartialPivLU<MatrixXd> w_lu(n);
   for (int k = 0; k < options.max_doubling_iterations; ++k) {
     Wm.noalias() = G * P;
@@ -789,21 +789,33 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     if (!(pivots.minCoeff() > static_cast<double>(n) * kEps * pivots.maxCoeff())) {
       return std::nullopt;
     }
-    WE = w_lu.solve(E);
-    WG = w_lu.solve(G);
+    EG.leftCols(n) = E;
+    EG.rightCols(n) = G;
+    EG = w_lu.solve(EG);  // [W^-1 E, W^-1 G]
     // P W^-1 = W'^-1 P, so P + E' P W^-1 E = P + (E' P) (W^-1 E), and
-    // likewise G + E W^-1 G E'. E is updated last: both use the old E.
+    // likewise G + E W^-1 G E'; both are symmetrised from their lower
+    // triangles (Eigen's triangular products are slower at these sizes).
+    // E is updated last: both use the old E.
     T.noalias() = E.transpose() * P;
-    D.noalias() = T * WE;
-    P += D;
-    T.noalias() = E * WG;
+    D.noalias() = T * EG.leftCols(n);
+    T.noalias() = E * EG.rightCols(n);
     G.noalias() += T * E.transpose();
-    T.noalias() = E * WE;
+    T.noalias() = E * EG.leftCols(n);
     E.swap(T);
-    Symmetrize(P);
-    Symmetrize(G);
-    const double change = D.norm();
-    const double size = P.norm();
+    double change2 = 0.0;
+    double size2 = 0.0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      for (Eigen::Index i = j; i < n; ++i) {
+        const double w = i == j ? 1.0 : 2.0;
+        P(i, j) += D(i, j);
+        P(j, i) = P(i, j);
+        G(j, i) = G(i, j);
+        change2 += w * D(i, j) * D(i, j);
+        size2 += w * P(i, j) * P(i, j);
+      }
+    }
+    const double change = std::sqrt(change2);
+    const double size = std::sqrt(size2);
     sol.iterations = k + 1;
     if (!std::isfinite(change) || !std::isfinite(size) || !std::isfinite(G.norm())) {
       return std::nullopt;
@@ -814,10 +826,7 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     // level.
     if (change <= options.doubling_tolerance * size) {
       if (!E.allFinite()) return std::nullopt;
-      Wm.noalias() = G * P;
-      Wm.diagonal().array() += 1.0;
-      w_lu.compute(Wm);
-      rcond_of(w_lu);
+      rcond_of(w_lu);  // W of the last step; at convergence I + G X
       sol.X = s * P;
       return sol;
     }

@@ -50,6 +50,46 @@ TEST(DesignHoverControllers, EveryShippedAirframeGivesStableLoops) {
   }
 }
 
+// Seed 001's state-feedback PD by pole placement on the 6-state attitude
+// subsystem: the placement hits the requested poles; where the attitude axes
+// decouple at hover (diagonal inertia: dji-f450, seed002-quad, carbon-h) K is
+// block diagonal with the closed form of a PD on J s^2, kp = J omega_n^2,
+// kd = 2 zeta omega_n J; the Crazyflie's identified inertia has products of
+// inertia (Foerster 2015), so its axes couple and the robust MIMO method runs.
+TEST(DesignHoverControllers, Seed001AttitudePdByPolePlacementHasTheClosedForm) {
+  for (const char* path : kAirframes) {
+    SCOPED_TRACE(path);
+    const model::Airframe airframe = model::LoadAirframe(path);
+    const HoverDesign d = DesignHoverControllers(airframe, {});
+    const AttitudePlacement& p = d.pd_attitude_placement;
+    ASSERT_EQ(p.placement.K.rows(), 3);
+    ASSERT_EQ(p.placement.K.cols(), 6);
+    const bool coupled = std::string(path) == "airframes/crazyflie2.toml";
+    EXPECT_EQ(p.placement.method.find("per axis") == std::string::npos, coupled) << p.placement.method;
+    if (!coupled) {
+      EXPECT_LT(p.coupling, 1e-9);
+      for (const AxisResult& a : d.pd.axes) {
+        if (a.axis == "z") continue;
+        const int i = a.axis == "roll" ? 0 : a.axis == "pitch" ? 1 : 2;
+        const double J = a.plant.inertia;
+        const double w = a.targets.natural_frequency_rad_s, z = a.targets.damping_ratio;
+        EXPECT_NEAR(p.placement.K(i, i), J * w * w, 1e-8 * J * w * w) << a.axis;
+        EXPECT_NEAR(p.placement.K(i, i + 3), 2 * z * w * J, 1e-8 * 2 * z * w * J) << a.axis;
+      }
+    }
+    // Every requested pole is achieved.
+    for (Eigen::Index k = 0; k < p.requested_poles.size(); ++k) {
+      double nearest = 1e300;
+      for (Eigen::Index l = 0; l < p.placement.achieved_poles.size(); ++l) {
+        nearest = std::min(nearest, std::abs(p.requested_poles(k) - p.placement.achieved_poles(l)));
+      }
+      EXPECT_LT(nearest, 1e-8 * std::abs(p.requested_poles(k)));
+    }
+    EXPECT_GE(p.placement.conditioning, 1.0);
+    EXPECT_FALSE(p.analysis.eigenvalues.size() == 0);
+  }
+}
+
 // Steady state of the flight loop under a constant disturbance w entering
 // the plant state: x_ss = (I - A_cl)^-1 E w.
 Eigen::VectorXd SteadyState(const StateSpace& plant, const StateSpace& controller, const Eigen::VectorXd& e) {
