@@ -267,6 +267,10 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
     std::string text;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) text += (c ? "," : "") + mc.controllers[c];
     text += "\n";
+    // gnuplot's boxplot refuses a column without one finite value (a metric
+    // no run of that controller defines, e.g. a rise time never reached):
+    // such columns are left out of the panel, and an empty panel is skipped.
+    std::vector<bool> has_value(mc.controllers.size(), false);
     for (const MonteCarloRun& run : mc.runs) {
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
         std::optional<double> v;
@@ -274,17 +278,23 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
           const auto it = run.metrics[c].find(panel.output);
           if (it != run.metrics[c].end()) v = MetricValue(it->second, panel.metric);
         }
-        text += (c ? "," : "") + (v ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
+        const bool finite = v && std::isfinite(*v);
+        if (finite) has_value[c] = true;
+        text += (c ? "," : "") + (finite ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
       }
       text += "\n";
     }
     WriteText(data, text);
+    if (std::find(has_value.begin(), has_value.end(), true) == has_value.end()) continue;
     s += "set title '" + panel.title + "'\nplot ";
+    bool first = true;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      if (!has_value[c]) continue;
       char item[600];
-      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", c ? ", " : "", data.string().c_str(),
-                    c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
+      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", first ? "" : ", ",
+                    data.string().c_str(), c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
       s += item;
+      first = false;
     }
     s += "\n";
   }
