@@ -2,6 +2,7 @@
 // for the vehicle block and the warm start, Ipopt tuning, one atomic write.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <ostream>
 
 #include "design/design_spec.h"
@@ -9,9 +10,47 @@
 #include "design/hover_design.h"
 #include "design/tune.h"
 #include "model/airframe_loader.h"
+#include "model/errors.h"
 #include "model/file_io.h"
 
 namespace hoverlab::design {
+
+namespace {
+
+// `tune -o FILE` adds to an existing gains.json of the same airframe and loop
+// rate (its pd, pid and lqr stay as designed, e.g. with a custom design spec;
+// a previous pid_tuned is replaced). A file that is not a hoverlab gains file,
+// or one for another airframe or loop rate, is refused: mixing designs
+// silently would lose the user's file. Called before Ipopt runs, so a
+// refusal costs nothing.
+void MergeIntoExisting(const std::string& path, nlohmann::json& fresh) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return;
+  nlohmann::json existing;
+  try {
+    existing = nlohmann::json::parse(ReadFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, 0, "", std::string("exists and is not JSON (") + e.what() +
+                                      "); remove it or choose another -o");
+  }
+  if (!existing.is_object() || existing.value("format", "") != fresh["format"].get<std::string>()) {
+    throw InputError(path, 0, "format", "exists and is not a hoverlab gains file; remove it or choose another -o");
+  }
+  for (const char* key : {"airframe_sha256", "loop_rate_hz"}) {
+    if (!existing.contains(key) || existing[key] != fresh[key]) {
+      throw InputError(path, 0, key,
+                       "exists for a different " + std::string(key) + " (" +
+                           (existing.contains(key) ? existing[key].dump() : std::string("missing")) +
+                           ", this tune " + fresh[key].dump() + "); remove it or choose another -o");
+    }
+  }
+  if (!existing.contains("controllers") || !existing["controllers"].is_object()) {
+    throw InputError(path, 0, "controllers", "exists without a controllers object");
+  }
+  fresh = std::move(existing);
+}
+
+}  // namespace
 
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
                          const std::string& output_path, std::ostream& summary) {
@@ -22,6 +61,7 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
   design_spec.computation_delay_samples = spec.computation_delay ? 1 : 0;
   const HoverDesign design = DesignHoverControllers(airframe, design_spec);
   nlohmann::json gains = GainsJson(design, airframe);
+  MergeIntoExisting(output_path, gains);  // the warm start is then the file's own pid
   const std::optional<std::vector<PidAxisGains>> pid = PidGainsFromJson(gains, spec.integral ? "pid" : "pd");
   const double pid_ratio = pid ? CostRatioToLqr(airframe, spec, *pid) : std::nan("");
   const TuneResult result = TunePid(airframe, spec, pid);  // throws before anything is written
