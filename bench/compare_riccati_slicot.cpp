@@ -5,6 +5,7 @@
 //   g++ -O2 -I. -I/usr/include/eigen3 bench/compare_riccati_slicot.cpp -lslicot -llapack -lblas -lgfortran
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -21,6 +22,12 @@ extern "C" void sb02od_(const char* dico, const char* jobb, const char* fact, co
                         const double* tol, int* iwork, double* dwork, const int* ldwork,
                         int* bwork, int* info, std::size_t, std::size_t, std::size_t, std::size_t,
                         std::size_t, std::size_t);
+
+double CpuMicroseconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
 
 int main(int argc, char** argv) {
   if (argc < 3) {
@@ -52,10 +59,13 @@ int main(int argc, char** argv) {
   const int batch = 50;
   std::vector<double> per_call_us;
   for (int rep = 0; rep < 21; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
+    // Process CPU time: on a shared machine it is what the solver used,
+    // not what the scheduler gave to others (riccati_bench and SciPy are
+    // timed the same way by compare_riccati.py).
+    const double t0 = CpuMicroseconds();
     for (int i = 0; i < batch; ++i) solve();
-    const auto t1 = std::chrono::steady_clock::now();
-    per_call_us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count() / batch);
+    const double t1 = CpuMicroseconds();
+    per_call_us.push_back((t1 - t0) / batch);
   }
   std::sort(per_call_us.begin(), per_call_us.end());
   const Eigen::Map<const Eigen::MatrixXd> X(x.data(), n, n);

@@ -20,6 +20,10 @@ const Problem& Care12() {
   static const Problem p = hoverlab::bench::Hover12();
   return p;
 }
+const Problem& Care12Coupled() {
+  static const Problem p = hoverlab::bench::Rotated(hoverlab::bench::Hover12());
+  return p;
+}
 const Problem& Care16() {
   static const Problem p = hoverlab::bench::Hover16();
   return p;
@@ -68,6 +72,7 @@ void BM_PlaceRobust12(benchmark::State& state) {
 }
 
 BENCHMARK_CAPTURE(BM_Care, n12_m4, Care12)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_Care, n12_m4_rotated, Care12Coupled)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_Care, n16_m4, Care16)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_Dare)->Name("BM_Dare/n16_m4")->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_PlaceRobust12)->Name("BM_PlaceRobust/n12_m4")->Unit(benchmark::kMicrosecond);
@@ -80,6 +85,7 @@ int main(int argc, char** argv) {
     if (std::strncmp(argv[i], flag, std::strlen(flag)) == 0) {
       const std::string dir = argv[i] + std::strlen(flag);
       hoverlab::bench::WriteProblem(Care12(), dir + "/care12.txt");
+      hoverlab::bench::WriteProblem(Care12Coupled(), dir + "/care12r.txt");
       hoverlab::bench::WriteProblem(Care16(), dir + "/care16.txt");
       hoverlab::bench::WriteProblem(Dare16(), dir + "/dare16.txt");
       return 0;

@@ -72,6 +72,31 @@ inline Problem ZeroOrderHold(const Problem& c, double rate_hz) {
   return d;
 }
 
+// The same problem in rotated state coordinates x = T z with a fixed
+// orthogonal T (Householder QR of a seeded random matrix): identical
+// eigenstructure and solution X_T = T' X T, but no exact zeros, so the
+// solver's exact decoupling (riccati.cpp) cannot split it. Benchmarks the
+// general dense path on the same vehicle.
+inline Problem Rotated(const Problem& p) {
+  const Eigen::Index n = p.A.rows();
+  Eigen::MatrixXd M(n, n);
+  unsigned state = 12345u;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    for (Eigen::Index i = 0; i < n; ++i) {
+      state = state * 1664525u + 1013904223u;  // LCG: the same matrix everywhere
+      M(i, j) = static_cast<double>(state >> 8) / static_cast<double>(1u << 24) - 0.5;
+    }
+  }
+  const Eigen::MatrixXd T = Eigen::HouseholderQR<Eigen::MatrixXd>(M).householderQ();
+  Problem r;
+  r.A = T.transpose() * p.A * T;
+  r.B = T.transpose() * p.B;
+  r.Q = T.transpose() * p.Q * T;
+  r.Q = 0.5 * (r.Q + r.Q.transpose()).eval();
+  r.R = p.R;
+  return r;
+}
+
 inline void WriteProblem(const Problem& p, const std::string& path) {
   std::ofstream out(path);
   out.precision(17);

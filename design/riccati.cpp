@@ -6,6 +6,9 @@
 // Algorithm
 //  1. Checks before any arithmetic: shapes, finiteness, symmetry of Q and R,
 //     R positive definite (Cholesky), E nonsingular (LU rcond).
+//  1b. Exact decoupling (SolveDecoupled): if exact zeros make A, B, Q, R, S
+//     block diagonal under a permutation, each block is solved on its own
+//     by steps 2 to 7 (a symmetric quadrotor at hover: four blocks).
 //  2. E = I and R well conditioned (the common case): structure-preserving
 //     doubling (SDA; Chu, Fan, Lin, Wang 2004 for the DARE, Chu, Fan, Lin
 //     2005 for the CARE through a Cayley transform; see SolveDoubling). Its
@@ -498,17 +501,50 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
 
 // One Newton (Kleinman / Hewer) correction D for the current X; false if the
 // Lyapunov (Stein) solve failed.
-bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
-  MatrixXd Ac = p.A - p.B * e.K;
-  MatrixXd rhs = -e.residual_matrix;
-  if (p.has_e) {
-    // Work with Ac E^-1 and E^-T rhs E^-1, so the equation has E = I.
-    Ac = p.et_lu.solve(Ac.transpose()).transpose();
-    const MatrixXd W = p.et_lu.solve(rhs);
-    rhs = p.et_lu.solve(W.transpose());
-  }
+// A real Schur form Ac = U T U' of the closed loop, kept from the
+// eigenvalue computation so the first refinement step need not redo it.
+struct SchurForm {
   MatrixXd T, U;
-  if (!RealSchur(Ac, T, U)) return false;
+};
+
+// Eigenvalues from the 1x1 and 2x2 diagonal blocks of a real Schur form.
+VectorXcd SchurEigenvalues(const MatrixXd& T) {
+  const Eigen::Index n = T.rows();
+  VectorXcd ev(n);
+  for (Eigen::Index i = 0; i < n;) {
+    if (i + 1 < n && T(i + 1, i) != 0.0) {
+      const double a = T(i, i), b = T(i, i + 1), c = T(i + 1, i), d = T(i + 1, i + 1);
+      const double mean = 0.5 * (a + d);
+      const double disc = 0.25 * (a - d) * (a - d) + b * c;  // < 0 for a standardised block
+      const double im = std::sqrt(std::max(0.0, -disc));
+      ev(i) = {mean, im};
+      ev(i + 1) = {mean, -im};
+      i += 2;
+    } else {
+      ev(i) = T(i, i);
+      i += 1;
+    }
+  }
+  return ev;
+}
+
+bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D,
+                      const SchurForm* given = nullptr) {
+  MatrixXd rhs = -e.residual_matrix;
+  MatrixXd T, U;
+  if (given != nullptr && !p.has_e) {
+    T = given->T;
+    U = given->U;
+  } else {
+    MatrixXd Ac = p.A - p.B * e.K;
+    if (p.has_e) {
+      // Work with Ac E^-1 and E^-T rhs E^-1, so the equation has E = I.
+      Ac = p.et_lu.solve(Ac.transpose()).transpose();
+      const MatrixXd W = p.et_lu.solve(rhs);
+      rhs = p.et_lu.solve(W.transpose());
+    }
+    if (!RealSchur(Ac, T, U)) return false;
+  }
   MatrixXd C = U.transpose() * rhs * U;
   if (!SolveTriangularLyapunov(T, C, p.kind)) return false;
   D = U * C * U.transpose();
@@ -705,8 +741,10 @@ SchurSolution SolvePencil(const Problem& p, const RiccatiOptions& options,
 //    optimal sqrt(ab) when they are symmetric on a log scale.
 // Returns nothing when it breaks down (a singular W, Ag or V, non-finite
 // values) or does not converge within max_doubling_iterations; the caller
-// then uses the Schur method. rcond is the smallest reciprocal condition
-// estimate of the linear systems solved.
+// then uses the Schur method. rcond is the reciprocal condition estimate of
+// V, the system the Cayley transform solves (CARE), resp. of the first
+// W = I + G P (DARE); every other solve is only checked for a breakdown by
+// its pivots.
 // M <- (M + M') / 2 in place.
 void Symmetrize(MatrixXd& M) {
   for (Eigen::Index j = 0; j < M.cols(); ++j) {
@@ -716,6 +754,12 @@ void Symmetrize(MatrixXd& M) {
       M(j, i) = v;
     }
   }
+}
+
+// An LU factorisation whose pivots do not show a (numerically) singular matrix.
+bool PivotsNonsingular(const Eigen::PartialPivLU<MatrixXd>& lu) {
+  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
+  return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
 }
 
 struct DoublingSolution {
@@ -758,7 +802,7 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     if (!std::isfinite(gamma) || !(gamma > 1e-8 * h_norm)) return std::nullopt;
     sol.gamma = gamma;
     const Eigen::PartialPivLU<MatrixXd> ag_lu(F - gamma * MatrixXd::Identity(n, n));
-    if (!rcond_of(ag_lu)) return std::nullopt;
+    if (!PivotsNonsingular(ag_lu)) return std::nullopt;
     const MatrixXd AgInv = ag_lu.inverse();
     const MatrixXd AgInvG = AgInv * G;
     const MatrixXd QAgInv = Qf * AgInv;
@@ -785,10 +829,8 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     Wm.noalias() = G * P;
     Wm.diagonal().array() += 1.0;
     w_lu.compute(Wm);
-    const auto pivots = w_lu.matrixLU().diagonal().cwiseAbs();
-    if (!(pivots.minCoeff() > static_cast<double>(n) * kEps * pivots.maxCoeff())) {
-      return std::nullopt;
-    }
+    if (!PivotsNonsingular(w_lu)) return std::nullopt;
+    if (k == 0 && p.kind == Kind::kDiscrete) rcond_of(w_lu);
     EG.leftCols(n) = E;
     EG.rightCols(n) = G;
     EG = w_lu.solve(EG);  // [W^-1 E, W^-1 G]
@@ -826,7 +868,6 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     // level.
     if (change <= options.doubling_tolerance * size) {
       if (!E.allFinite()) return std::nullopt;
-      rcond_of(w_lu);  // W of the last step; at convergence I + G X
       sol.X = s * P;
       return sol;
     }
@@ -847,6 +888,7 @@ struct DoublingAttempt {
   DoublingSolution solution;
   Evaluation evaluation;
   VectorXcd closed_loop_eigenvalues;
+  SchurForm schur;  // of A - B K, for the first refinement step
 };
 
 std::optional<DoublingAttempt> TryDoubling(const Problem& p, const RiccatiOptions& options,
@@ -863,7 +905,13 @@ std::optional<DoublingAttempt> TryDoubling(const Problem& p, const RiccatiOption
   }
   DoublingAttempt a;
   a.evaluation = Evaluate(p, sol->X);
-  a.closed_loop_eigenvalues = ClosedLoopEigenvalues(p, a.evaluation.K);
+  {
+    const Eigen::RealSchur<MatrixXd> schur(p.A - p.B * a.evaluation.K, true);
+    if (schur.info() != Eigen::Success) return std::nullopt;
+    a.schur.T = schur.matrixT();
+    a.schur.U = schur.matrixU();
+    a.closed_loop_eigenvalues = SchurEigenvalues(a.schur.T);
+  }
   double closest = std::numeric_limits<double>::infinity();
   for (Eigen::Index i = 0; i < a.closed_loop_eigenvalues.size(); ++i) {
     const std::complex<double> z = a.closed_loop_eigenvalues(i);
@@ -889,9 +937,135 @@ void CheckCostPositiveSemidefinite(const Problem& p);
 RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
                     const MatrixXd& R, const std::optional<MatrixXd>& S,
                     const std::optional<MatrixXd>& E, const RiccatiOptions& options,
+                    bool check_cost);
+
+// Exact decoupling. When a permutation makes A, B, Q, R and S block diagonal
+// (no nonzero entry couples two groups of states and inputs, E = I), the
+// equation splits into independent smaller ones and X, K are block diagonal:
+// a symmetric quadrotor at hover with diagonal weights splits into four
+// (x-vx-pitch-q with tau_y, y-vy-roll-p with tau_x, z-vz with thrust,
+// yaw-r with tau_z), which cuts the cost by an order of magnitude. Only
+// entries that are exactly zero separate groups, so the result is the same
+// equation solved, not an approximation; the residual is recomputed on the
+// whole problem. Groups without an input, or with nothing to split, leave
+// the problem whole.
+std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptions& options) {
+  if (p.has_e) return std::nullopt;
+  const int n = p.n, m = p.m, N = n + m;
+  std::vector<int> parent(static_cast<std::size_t>(N));
+  for (int i = 0; i < N; ++i) parent[static_cast<std::size_t>(i)] = i;
+  const auto find = [&parent](int i) {
+    while (parent[static_cast<std::size_t>(i)] != i) {
+      parent[static_cast<std::size_t>(i)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
+      i = parent[static_cast<std::size_t>(i)];
+    }
+    return i;
+  };
+  const auto join = [&](int a, int b) { parent[static_cast<std::size_t>(find(a))] = find(b); };
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      if (i != j && (p.A(i, j) != 0.0 || p.Q(i, j) != 0.0)) join(i, j);
+    }
+    for (int k = 0; k < m; ++k) {
+      if (p.B(j, k) != 0.0 || p.S(j, k) != 0.0) join(j, n + k);
+    }
+  }
+  for (int k = 0; k < m; ++k) {
+    for (int l = 0; l < m; ++l) {
+      if (k != l && p.R(k, l) != 0.0) join(n + k, n + l);
+    }
+  }
+  std::vector<std::vector<int>> states, inputs;
+  std::vector<int> group_of(static_cast<std::size_t>(N), -1);
+  for (int i = 0; i < N; ++i) {
+    const int root = find(i);
+    if (group_of[static_cast<std::size_t>(root)] < 0) {
+      group_of[static_cast<std::size_t>(root)] = static_cast<int>(states.size());
+      states.emplace_back();
+      inputs.emplace_back();
+    }
+    const auto g = static_cast<std::size_t>(group_of[static_cast<std::size_t>(root)]);
+    (i < n ? states[g] : inputs[g]).push_back(i < n ? i : i - n);
+  }
+  std::size_t groups_with_states = 0;
+  for (std::size_t g = 0; g < states.size(); ++g) {
+    if (states[g].empty()) continue;
+    if (inputs[g].empty()) return std::nullopt;  // an unactuated group: solved whole
+    ++groups_with_states;
+  }
+  if (groups_with_states < 2) return std::nullopt;
+
+  RiccatiOptions sub_options = options;
+  sub_options.decouple = false;
+  RiccatiResult r;
+  r.X = MatrixXd::Zero(n, n);
+  r.K = MatrixXd::Zero(m, n);
+  r.closed_loop_eigenvalues.resize(n);
+  r.rcond = std::numeric_limits<double>::infinity();
+  Eigen::Index filled = 0;
+  double residual2 = 0;
+  std::string sizes;
+  std::vector<std::string> notes;
+  for (std::size_t g = 0; g < states.size(); ++g) {
+    const std::vector<int>& st = states[g];
+    const std::vector<int>& in = inputs[g];
+    if (st.empty()) continue;  // inputs that act on nothing: zero rows of K
+    const auto ns = static_cast<Eigen::Index>(st.size()), ni = static_cast<Eigen::Index>(in.size());
+    MatrixXd a(ns, ns), b(ns, ni), q(ns, ns), rr(ni, ni), sc(ns, ni);
+    for (Eigen::Index i = 0; i < ns; ++i) {
+      for (Eigen::Index j = 0; j < ns; ++j) {
+        a(i, j) = p.A(st[static_cast<std::size_t>(i)], st[static_cast<std::size_t>(j)]);
+        q(i, j) = p.Q(st[static_cast<std::size_t>(i)], st[static_cast<std::size_t>(j)]);
+      }
+      for (Eigen::Index k = 0; k < ni; ++k) {
+        b(i, k) = p.B(st[static_cast<std::size_t>(i)], in[static_cast<std::size_t>(k)]);
+        sc(i, k) = p.S(st[static_cast<std::size_t>(i)], in[static_cast<std::size_t>(k)]);
+      }
+    }
+    for (Eigen::Index k = 0; k < ni; ++k) {
+      for (Eigen::Index l = 0; l < ni; ++l) {
+        rr(k, l) = p.R(in[static_cast<std::size_t>(k)], in[static_cast<std::size_t>(l)]);
+      }
+    }
+    const std::optional<MatrixXd> s_block = p.has_s ? std::optional<MatrixXd>(sc) : std::nullopt;
+    const RiccatiResult sub = Solve(p.kind, a, b, q, rr, s_block, std::nullopt, sub_options, false);
+    for (Eigen::Index i = 0; i < ns; ++i) {
+      for (Eigen::Index j = 0; j < ns; ++j) {
+        r.X(st[static_cast<std::size_t>(i)], st[static_cast<std::size_t>(j)]) = sub.X(i, j);
+      }
+      for (Eigen::Index k = 0; k < ni; ++k) {
+        r.K(in[static_cast<std::size_t>(k)], st[static_cast<std::size_t>(i)]) = sub.K(k, i);
+      }
+    }
+    r.closed_loop_eigenvalues.segment(filled, ns) = sub.closed_loop_eigenvalues;
+    filled += ns;
+    r.rcond = std::min(r.rcond, sub.rcond);
+    const double x_scale = std::max(1.0, sub.X.norm());
+    residual2 += (sub.residual * x_scale) * (sub.residual * x_scale);
+    r.iterations = std::max(r.iterations, sub.iterations);
+    sizes += (sizes.empty() ? "" : ", ") + std::to_string(ns) + "x" + std::to_string(ni);
+    for (const std::string& d : sub.diagnostics) {
+      if (std::find(notes.begin(), notes.end(), d) == notes.end()) notes.push_back(d);
+    }
+  }
+  r.diagnostics.push_back("decoupled exactly into " + std::to_string(groups_with_states) +
+                          " independent problems (states x inputs: " + sizes + ")");
+  for (const std::string& d : notes) r.diagnostics.push_back("block: " + d);
+  // The residual is block diagonal too (every cross term is an exact zero),
+  // so its norm adds up from the blocks' absolute residuals.
+  r.residual = std::sqrt(residual2) / std::max(1.0, r.X.norm());
+  return r;
+}
+
+RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
+                    const MatrixXd& R, const std::optional<MatrixXd>& S,
+                    const std::optional<MatrixXd>& E, const RiccatiOptions& options,
                     bool check_cost) {
   const Problem p = Validate(kind, A, B, Q, R, S, E, options);
   if (check_cost) CheckCostPositiveSemidefinite(p);
+  if (options.decouple) {
+    if (std::optional<RiccatiResult> split = SolveDecoupled(p, options)) return *std::move(split);
+  }
   RiccatiResult result;
   const bool standard = !p.has_e && (kind == Kind::kDiscrete ||
                                      p.r_rcond >= options.hamiltonian_min_rcond_r);
@@ -936,10 +1110,12 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
   }
   bool refined = false;
   const double initial_residual = eval.residual;
+  const MatrixXd initial_K = eval.K;
   while (result.iterations < options.max_refinement_iterations &&
          eval.residual > options.refinement_target_residual) {
     MatrixXd D;
-    if (!NewtonCorrection(p, eval, D)) break;
+    const SchurForm* schur = (fast && result.iterations == 0) ? &fast->schur : nullptr;
+    if (!NewtonCorrection(p, eval, D, schur)) break;
     MatrixXd X_new = X + D;
     Evaluation eval_new = Evaluate(p, X_new);
     if (!(eval_new.residual < eval.residual)) break;
@@ -954,7 +1130,11 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
                                  " steps lowered the residual from " + Num(initial_residual) +
                                  " to " + Num(eval.residual));
   }
-  result.closed_loop_eigenvalues = refined ? ClosedLoopEigenvalues(p, eval.K) : eigenvalues;
+  // Refinement moves K at rounding level; the eigenvalues are recomputed
+  // only when it moved K by more than 1e-10 relative (they then moved by at
+  // most that times the eigenvector conditioning).
+  const bool k_moved = (eval.K - initial_K).norm() > 1e-10 * std::max(1.0, eval.K.norm());
+  result.closed_loop_eigenvalues = refined && k_moved ? ClosedLoopEigenvalues(p, eval.K) : eigenvalues;
   for (Eigen::Index i = 0; i < result.closed_loop_eigenvalues.size(); ++i) {
     const std::complex<double> z = result.closed_loop_eigenvalues(i);
     const bool stable = kind == Kind::kContinuous ? z.real() < 0.0 : std::abs(z) < 1.0;

@@ -48,6 +48,9 @@ struct RiccatiOptions {
   int max_doubling_iterations = 60;
   double doubling_tolerance = 1e-10;
   bool use_doubling = true;
+  // Split the problem into independent ones when exact zeros of A, B, Q, R
+  // and S make it block diagonal under a permutation (riccati.cpp).
+  bool decouple = true;
 };
 
 struct RiccatiResult {

@@ -472,6 +472,50 @@ TEST(DiscreteRiccati, FiftyRandomStabilizableSystems) {
   }
 }
 
+// Two independent random systems interleaved (states 0,2,4.. and inputs 0,2
+// belong to the first): exact decoupling splits them back, and the result
+// equals the undivided solve (decouple = false) for both equations.
+TEST(Riccati, ExactDecouplingEqualsTheWholeSolve) {
+  std::mt19937 rng(77);
+  const RandomSystem a = MakeRandomSystem(rng, 4, 2, 0.5);
+  const RandomSystem b = MakeRandomSystem(rng, 3, 2, 0.5);
+  const int n = 7, m = 4;
+  const std::vector<int> sa = {0, 2, 4, 6}, sb = {1, 3, 5}, ia = {0, 2}, ib = {1, 3};
+  MatrixXd A = MatrixXd::Zero(n, n), B = MatrixXd::Zero(n, m), Q = MatrixXd::Zero(n, n),
+           R = MatrixXd::Zero(m, m);
+  const auto place = [&](const RandomSystem& s, const std::vector<int>& st, const std::vector<int>& in) {
+    for (std::size_t i = 0; i < st.size(); ++i) {
+      for (std::size_t j = 0; j < st.size(); ++j) {
+        A(st[i], st[j]) = s.A(i, j);
+        Q(st[i], st[j]) = s.Q(i, j);
+      }
+      for (std::size_t k = 0; k < in.size(); ++k) B(st[i], in[k]) = s.B(i, k);
+    }
+    for (std::size_t k = 0; k < in.size(); ++k)
+      for (std::size_t l = 0; l < in.size(); ++l) R(in[k], in[l]) = s.R(k, l);
+  };
+  place(a, sa, ia);
+  place(b, sb, ib);
+  RiccatiOptions whole;
+  whole.decouple = false;
+  for (const bool discrete : {false, true}) {
+    SCOPED_TRACE(discrete ? "DARE" : "CARE");
+    const MatrixXd Ad = discrete ? MatrixXd(MatrixXd::Identity(n, n) + 0.1 * A) : A;
+    const RiccatiResult split = discrete ? DiscreteRiccati(Ad, B, Q, R) : ContinuousRiccati(Ad, B, Q, R);
+    const RiccatiResult full = discrete ? DiscreteRiccati(Ad, B, Q, R, std::nullopt, std::nullopt, whole)
+                                        : ContinuousRiccati(Ad, B, Q, R, std::nullopt, std::nullopt, whole);
+    ASSERT_FALSE(split.diagnostics.empty());
+    EXPECT_NE(split.diagnostics[0].find("decoupled exactly into 2"), std::string::npos) << split.diagnostics[0];
+    EXPECT_LE((split.X - full.X).norm(), 1e-12 * full.X.norm());
+    EXPECT_LE((split.K - full.K).norm(), 1e-12 * std::max(1.0, full.K.norm()));
+    EXPECT_LE(split.residual, 1e-13);
+    EXPECT_TRUE(ClosedLoopStable(split, discrete));
+    // Cross blocks are exact zeros.
+    for (int i : sa)
+      for (int j : sb) EXPECT_EQ(split.X(i, j), 0.0);
+  }
+}
+
 TEST(DiscreteRiccati, ApproachesTheContinuousSolutionAsTheStepShrinks) {
   std::mt19937 rng(5);
   const RandomSystem s = MakeRandomSystem(rng, 4, 2, 1.0);
