@@ -209,6 +209,12 @@ std::string Upper(std::string s) {
   return s;
 }
 
+std::string Hex(unsigned x) {
+  char buffer[16];
+  std::snprintf(buffer, sizeof buffer, "0x%03xu", x);
+  return buffer;
+}
+
 std::string G(double x) {
   char buffer[48];
   std::snprintf(buffer, sizeof buffer, "%.17g", x);
@@ -265,6 +271,48 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
   h << "HLG_STATIC_ASSERT(HLG_NUM_STATES == HL_NUM_STATES, num_states);\n";
   h << "HLG_STATIC_ASSERT(HLG_NUM_VIRTUAL == HL_NUM_VIRTUAL, num_virtual);\n\n";
 
+  // Build every controller first: the structure constants below are the union over them.
+  std::vector<hl_config> float_configs;
+  std::vector<FixedBuild> fixed_builds;
+  std::vector<GainStructure> structures;
+  for (const ControllerGains& c : g.controllers) {
+    if (!fixed) {
+      float_configs.push_back(BuildFloatConfig(g, c, options));
+      structures.push_back(FloatGainStructure(c, float_configs.back(), options));
+    } else {
+      fixed_builds.push_back(BuildFixedConfig(g, c, bits, options));
+      structures.push_back(fixed_builds.back().structure);
+    }
+  }
+  GainStructure all;
+  for (size_t n = 0; n < structures.size(); ++n) {
+    if (g.controllers[n].type != "state_feedback") continue;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      all.k_nonzero[j] = static_cast<uint16_t>(all.k_nonzero[j] | structures[n].k_nonzero[j]);
+      all.ki_nonzero[j] = static_cast<uint8_t>(all.ki_nonzero[j] | structures[n].ki_nonzero[j]);
+    }
+    all.integral_states = static_cast<uint16_t>(all.integral_states | structures[n].integral_states);
+  }
+  h << "/* Structure the Cortex-M core is specialised on (firmware/core_dimensions.h), the union over the\n"
+       " * state-feedback controllers below: bit i of HLG_K_NONZERO_j is set when some K[j][i] is not 0\n"
+       " * (bit m of HLG_KI_NONZERO_j: Ki[j][m]); HLG_INTEGRAL_STATES has the bit of every integral state.\n"
+       " * The image skips the zero entries (exact: they are stored as 0) and hl_init refuses a config\n"
+       " * with a nonzero entry outside these masks. Entries set to 0 by codegen: see sparsity.json. */\n";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_K_NONZERO_" << j << " " << Hex(all.k_nonzero[j]) << "\n";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KI_NONZERO_" << j << " " << Hex(all.ki_nonzero[j]) << "\n";
+  h << "#define HLG_INTEGRAL_STATES " << Hex(all.integral_states) << "\n";
+  if (fixed) {
+    // The error shifts come from the declared signal ranges only: the same for every controller.
+    h << "/* Working-error shifts (hl_qconfig.error_shift, the same for every controller): constants in the image. */\n";
+    h << "#define HLG_ERROR_SHIFTS {";
+    for (int i = 0; i < HL_NUM_STATES; ++i) {
+      const int shift = fixed_builds.empty() ? 0 : fixed_builds.front().config.error_shift[i];
+      h << (i ? ", " : " ") << shift;
+    }
+    h << " }\n";
+  }
+  h << "\n";
+
   report["hoverlab_version"] = Version();
   report["gains_sha256"] = g.sha256;
   report["airframe_sha256"] = g.airframe_sha256;
@@ -272,7 +320,28 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
   report["word_bits"] = bits;
   report["controllers"] = nlohmann::ordered_json::object();
 
-  for (const ControllerGains& c : g.controllers) {
+  nlohmann::ordered_json sparsity;
+  sparsity["hoverlab_version"] = Version();
+  sparsity["gains_sha256"] = g.sha256;
+  sparsity["airframe_sha256"] = g.airframe_sha256;
+  sparsity["numeric"] = NumericName(numeric);
+  sparsity["rule"] = fixed ? "an entry is a structural zero when it is 0 in gains.json or quantises to 0 (|q| < 0.5 LSB)"
+                           : "an entry is a structural zero when it is 0 in gains.json or |k_ji| <= relative_threshold * "
+                             "max_i |k_j.| of its row (then stored as exactly 0)";
+  if (!fixed) sparsity["relative_threshold"] = options.structural_zero_relative;
+  sparsity["signal_ranges"] = {{"position_error_m", options.position_error_range_m},
+                               {"velocity_error_m_s", options.velocity_error_range_m_s},
+                               {"angle_error_rad", options.angle_error_range_rad},
+                               {"yaw_error_rad", HL_QIN_ANGLE_SCALE},
+                               {"rate_rad_s", options.rate_range_rad_s},
+                               {"integral", "integrator_limit of the integral state"}};
+  sparsity["masks"] = {{"K_nonzero", std::vector<int>(all.k_nonzero, all.k_nonzero + HL_NUM_VIRTUAL)},
+                       {"Ki_nonzero", std::vector<int>(all.ki_nonzero, all.ki_nonzero + HL_NUM_VIRTUAL)},
+                       {"integral_states", all.integral_states}};
+  sparsity["controllers"] = nlohmann::ordered_json::object();
+
+  for (size_t n = 0; n < g.controllers.size(); ++n) {
+    const ControllerGains& c = g.controllers[n];
     const std::string up = Upper(c.name);
     h << "/* ---- controller '" << c.name << "' (" << c.type << ") ---- */\n";
     h << "#define HLG_HAS_" << up << " 1\n";
@@ -283,11 +352,48 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
       h << "#define HLG_" << up << "_INTEGRAL_COUNT " << c.integral_outputs.size() << "\n";
       h << "HLG_STATIC_ASSERT(HLG_" << up << "_INTEGRAL_COUNT <= HL_MAX_INTEGRAL, " << c.name << "_integrals);\n";
     }
+    if (c.type == "state_feedback") {
+      const GainStructure& st = structures[n];
+      nlohmann::ordered_json js;
+      nlohmann::ordered_json columns = nlohmann::ordered_json::array(), icolumns = nlohmann::ordered_json::array();
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+        std::vector<int> cols, icols;
+        for (int i = 0; i < HL_NUM_STATES; ++i)
+          if (st.k_nonzero[j] & (1u << i)) cols.push_back(i);
+        for (int m = 0; m < HL_MAX_INTEGRAL; ++m)
+          if (st.ki_nonzero[j] & (1u << m)) icols.push_back(m);
+        columns.push_back(cols);
+        icolumns.push_back(icols);
+      }
+      js["K_nonzero_columns"] = columns;
+      js["Ki_nonzero_columns"] = icolumns;
+      nlohmann::ordered_json dropped = nlohmann::ordered_json::array();
+      h << "/* Structural zeros of '" << c.name << "': K row nonzero masks";
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << " " << Hex(st.k_nonzero[j]);
+      h << ", Ki";
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << " " << Hex(st.ki_nonzero[j]);
+      h << ".\n";
+      if (st.dropped.empty()) h << " * No nonzero gain was set to 0.\n";
+      for (const DroppedEntry& d : st.dropped) {
+        h << " * set to 0: " << d.name << " = " << G(d.value) << " (|k| <= " << G(d.threshold) << ")\n";
+        dropped.push_back({{"name", d.name},
+                           {"value", d.value},
+                           {"threshold", d.threshold},
+                           {"signal_range", d.signal_range},
+                           {"output_change", std::fabs(d.value) * d.signal_range}});
+      }
+      h << " * Bound on |delta v_j| from these for the declared signal ranges:";
+      for (double b : st.output_change_bound) h << " " << G(b);
+      h << " */\n";
+      js["dropped"] = dropped;
+      js["output_change_bound"] = std::vector<double>(st.output_change_bound, st.output_change_bound + HL_NUM_VIRTUAL);
+      sparsity["controllers"][c.name] = js;
+    }
     if (!fixed) {
-      const hl_config cfg = BuildFloatConfig(g, c, options);
+      const hl_config& cfg = float_configs[n];
       h << "static const hl_config hlg_" << c.name << "_config = {" << RenderFloat(cfg) << "\n};\n\n";
     } else {
-      const FixedBuild b = BuildFixedConfig(g, c, bits, options);
+      const FixedBuild& b = fixed_builds[n];
       h << "/* Fixed-point tables (value = q / 2^frac in table units; bound = sum |q| * sample bound + rounding):\n";
       nlohmann::ordered_json tables = nlohmann::ordered_json::array();
       for (const QuantizedTable& t : b.tables) {
@@ -330,6 +436,7 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
   std::map<std::string, std::string> files;
   files["hoverlab_gains.h"] = h.str();
   if (fixed) files["quantization.json"] = report.dump(2) + "\n";
+  files["sparsity.json"] = sparsity.dump(2) + "\n";
   return files;
 }
 

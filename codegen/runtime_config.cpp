@@ -152,7 +152,58 @@ class Quantiser {
 
 int32_t Q(const QuantizedTable& t, size_t i) { return static_cast<int32_t>(t.entries.at(i).quantised); }
 
+// Float drop rule: |k| <= relative * (largest |k| of the row), k != 0.
+bool DroppedInFloat(double k, const std::vector<double>& row, double relative) {
+  double largest = 0;
+  for (double x : row) largest = std::max(largest, std::fabs(x));
+  return k != 0 && std::fabs(k) <= relative * largest;
+}
+
+double RowThreshold(const std::vector<double>& row, double relative) {
+  double largest = 0;
+  for (double x : row) largest = std::max(largest, std::fabs(x));
+  return relative * largest;
+}
+
+void AddBounds(GainStructure* s) {
+  for (double& b : s->output_change_bound) b = 0;
+  for (const DroppedEntry& d : s->dropped) s->output_change_bound[d.row] += std::fabs(d.value) * d.signal_range;
+}
+
 }  // namespace
+
+double ErrorRange(const CodegenOptions& o, int i) {
+  if (i <= HL_Z) return o.position_error_range_m;
+  if (i <= HL_VZ) return o.velocity_error_range_m_s;
+  if (i <= HL_PITCH) return o.angle_error_range_rad;
+  if (i == HL_YAW) return HL_QIN_ANGLE_SCALE;
+  return o.rate_range_rad_s;
+}
+
+GainStructure FloatGainStructure(const ControllerGains& c, const hl_config& cfg, const CodegenOptions& o) {
+  GainStructure s;
+  if (c.type != "state_feedback") return s;
+  const std::string where = "controllers." + c.name;
+  const hl_lqr_config& l = cfg.lqr;
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    for (int i = 0; i < HL_NUM_STATES; ++i) {
+      if (l.K[j][i] > 0.0f || l.K[j][i] < 0.0f) s.k_nonzero[j] = static_cast<uint16_t>(s.k_nonzero[j] | (1u << i));
+      if (DroppedInFloat(c.K[j][i], c.K[j], o.structural_zero_relative))
+        s.dropped.push_back({where + ".K" + Idx(j) + Idx(i), j, i, false, c.K[j][i],
+                             RowThreshold(c.K[j], o.structural_zero_relative), ErrorRange(o, i)});
+    }
+    for (size_t m = 0; m < c.integral_outputs.size(); ++m) {
+      if (l.Ki[j][m] > 0.0f || l.Ki[j][m] < 0.0f) s.ki_nonzero[j] = static_cast<uint8_t>(s.ki_nonzero[j] | (1u << m));
+      if (DroppedInFloat(c.Ki[j][m], c.Ki[j], o.structural_zero_relative))
+        s.dropped.push_back({where + ".Ki" + Idx(j) + Idx(m), j, static_cast<int>(m), true, c.Ki[j][m],
+                             RowThreshold(c.Ki[j], o.structural_zero_relative), c.integrator_limit[m]});
+    }
+  }
+  for (size_t m = 0; m < c.integral_outputs.size(); ++m)
+    s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
+  AddBounds(&s);
+  return s;
+}
 
 const ControllerGains& FindController(const GainsFile& gains, const std::string& name) {
   for (const auto& c : gains.controllers)
@@ -207,9 +258,14 @@ hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const C
     cfg.kind = HL_CONTROLLER_STATE_FEEDBACK;
     hl_lqr_config& l = cfg.lqr;
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-      l.u_trim[j] = static_cast<float>(c.u_trim[j]);
-      for (int i = 0; i < HL_NUM_STATES; ++i) l.K[j][i] = static_cast<float>(c.K[j][i]);
-      for (size_t k = 0; k < c.integral_outputs.size(); ++k) l.Ki[j][k] = static_cast<float>(c.Ki[j][k]);
+      l.u_trim[j] = static_cast<float>(c.u_trim[j]) + 0.0f;  // never -0 (firmware/core_dimensions.h)
+      // Structural zeros (FloatGainStructure lists them) are stored as exact zeros, so the
+      // host SIL and the image that skips them compute the same v.
+      for (int i = 0; i < HL_NUM_STATES; ++i)
+        l.K[j][i] = DroppedInFloat(c.K[j][i], c.K[j], o.structural_zero_relative) ? 0.0f : static_cast<float>(c.K[j][i]);
+      for (size_t k = 0; k < c.integral_outputs.size(); ++k)
+        l.Ki[j][k] =
+            DroppedInFloat(c.Ki[j][k], c.Ki[j], o.structural_zero_relative) ? 0.0f : static_cast<float>(c.Ki[j][k]);
     }
     l.integral_count = static_cast<uint8_t>(c.integral_outputs.size());
     for (size_t k = 0; k < c.integral_outputs.size(); ++k) {
@@ -526,6 +582,31 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.u_trim[j] = Q(tu, j);
       out.tables.push_back(tu);
     }
+  }
+  if (c.type == "state_feedback") {
+    GainStructure& s = out.structure;
+    const hl_qlqr_config& l = q.lqr;
+    for (const QuantizedTable& t : out.tables) {
+      const bool is_k = t.name == where + ".K", is_ki = t.name == where + ".Ki";
+      if (!is_k && !is_ki) continue;
+      const size_t cols = is_k ? HL_NUM_STATES : c.integral_outputs.size();
+      for (size_t n = 0; n < t.entries.size(); ++n) {
+        const QuantizedEntry& e = t.entries[n];
+        const int j = static_cast<int>(n / cols), i = static_cast<int>(n % cols);
+        if (e.quantised != 0) {
+          if (is_k) s.k_nonzero[j] = static_cast<uint16_t>(s.k_nonzero[j] | (1u << i));
+          else s.ki_nonzero[j] = static_cast<uint8_t>(s.ki_nonzero[j] | (1u << i));
+        } else if (e.value != 0) {
+          // half an LSB of this entry in physical units
+          const double half_lsb = std::ldexp(0.5, -t.frac) * std::fabs(e.value / e.normalised);
+          s.dropped.push_back({e.name, j, i, is_ki, e.value, half_lsb,
+                               is_k ? ErrorRange(o, i) : c.integrator_limit[static_cast<size_t>(i)]});
+        }
+      }
+    }
+    for (size_t m = 0; m < c.integral_outputs.size(); ++m)
+      s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
+    AddBounds(&s);
   }
   hl_qstate probe;
   const hl_status st_init = bits == 15 ? hl_q15_init(&probe, &q) : hl_q31_init(&probe, &q);

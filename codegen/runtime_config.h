@@ -49,6 +49,10 @@ struct CodegenOptions {
   double rate_range_rad_s = 16.0;
   double scale_headroom = 1.25;        // virtual, thrust and integral scales = headroom * largest value
   double min_significant = 1e-3;       // see the refusal rule above
+  // Float: a K or Ki entry with |k_ji| <= structural_zero_relative * max_i |k_j.| (its row's
+  // largest) is a structural zero: set to exactly 0 in the config, listed in sparsity.json and
+  // the header with the bound on the output change (GainStructure). 0 keeps every nonzero entry.
+  double structural_zero_relative = 1e-9;
 };
 
 struct QuantizedEntry {
@@ -71,10 +75,42 @@ struct QuantizedTable {
   std::vector<QuantizedEntry> entries;
 };
 
+// Structural zeros of one state-feedback controller's K (4 x 12) and Ki (4 x m): what the
+// Cortex-M image skips (firmware/core_dimensions.h). An entry is zero in the config either
+// because gains.json has an exact 0, or because codegen set it to 0: float, |k| at most the
+// relative threshold of its row; fixed point, the entry quantises to 0 (value already within
+// half an LSB). `dropped` lists the latter; output_change_bound[j] bounds |delta v_j| they
+// cause for signals within their declared ranges (CodegenOptions): sum |k_ji| * range_i,
+// range_i = the error range of state i (Ki: the integrator limit).
+struct DroppedEntry {
+  std::string name;      // "controllers.lqr.K[1][0]"
+  int row = 0, column = 0;
+  bool integral = false; // Ki rather than K
+  double value = 0;      // gains.json value
+  double threshold = 0;  // float: the row's drop threshold; fixed: half an LSB in physical units
+  double signal_range = 0;
+};
+struct GainStructure {
+  uint16_t k_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // bit i of row j: K[j][i] != 0 in the config
+  uint8_t ki_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // bit m of row j: Ki[j][m] != 0
+  uint16_t integral_states = 0;                       // bit of each integral_state_index
+  std::vector<DroppedEntry> dropped;
+  double output_change_bound[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+};
+
+// Declared range of the working error of state i (CodegenOptions; yaw: pi).
+double ErrorRange(const CodegenOptions& options, int state_index);
+
+// The structure of a built state-feedback config (float or fixed point: nonzero = the stored
+// entry is not 0) plus the entries codegen dropped on the way.
+GainStructure FloatGainStructure(const ControllerGains& controller, const hl_config& config,
+                                 const CodegenOptions& options = {});
+
 struct FixedBuild {
   hl_qconfig config{};
   int word_bits = 15;
   std::vector<QuantizedTable> tables;
+  GainStructure structure;  // state feedback only (empty masks for pid_axes)
 };
 
 // Float config of one controller, derived fields filled (hl_config_derive).

@@ -32,6 +32,82 @@ constexpr int kCoreRotors = 0;
 constexpr int kCoreCurvePoints = 0;
 #endif
 
+// Structure of the gains (the generated HLG_K_NONZERO_j / HLG_KI_NONZERO_j / HLG_INTEGRAL_STATES):
+// bit i of kCoreKNonzero[j] set when K[j][i] may be nonzero, bit m of kCoreKiNonzero[j] when
+// Ki[j][m] may be. The step leaves out the products of the other entries. That is exact, not an
+// approximation: those entries are exactly 0 in the config (hl_init refuses one that is not), so
+// each left-out term is +-0, and a - (+-0) = a in float for every a but -0. A sum starting at
+// u_trim_j != -0 is never -0 (x - y is -0 only for x = -0), so the init also refuses u_trim_j = -0
+// in an image (codegen never writes one); in fixed point the term is 0. The host library has every bit
+// set (dense, any config). Headers without the masks (older codegen) get the dense core too.
+#if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_K_NONZERO_0)
+constexpr uint16_t kCoreKNonzero[HL_NUM_VIRTUAL] = {HLG_K_NONZERO_0, HLG_K_NONZERO_1, HLG_K_NONZERO_2, HLG_K_NONZERO_3};
+constexpr uint8_t kCoreKiNonzero[HL_NUM_VIRTUAL] = {HLG_KI_NONZERO_0, HLG_KI_NONZERO_1, HLG_KI_NONZERO_2,
+                                                    HLG_KI_NONZERO_3};
+constexpr uint16_t kCoreIntegralStates = HLG_INTEGRAL_STATES;
+#else
+constexpr uint16_t kCoreKNonzero[HL_NUM_VIRTUAL] = {0xfffu, 0xfffu, 0xfffu, 0xfffu};
+constexpr uint8_t kCoreKiNonzero[HL_NUM_VIRTUAL] = {0xfu, 0xfu, 0xfu, 0xfu};
+constexpr uint16_t kCoreIntegralStates = 0xfffu;
+#endif
+// Columns some row of K uses: a non-finite error in one of them reaches v (float core).
+constexpr uint16_t kCoreKColumns = kCoreKNonzero[0] | kCoreKNonzero[1] | kCoreKNonzero[2] | kCoreKNonzero[3];
+constexpr bool KUses(int j, int i) { return ((kCoreKNonzero[j] >> i) & 1u) != 0; }
+constexpr bool KiUses(int j, int m) { return ((kCoreKiNonzero[j] >> m) & 1u) != 0; }
+
+// The nonzero columns of each row of K as a list (the masks above), for loops that run over
+// the nonzeros only: columns[j][0 .. count[j]-1], increasing.
+struct SparseRows {
+  uint8_t count[HL_NUM_VIRTUAL];
+  uint8_t columns[HL_NUM_VIRTUAL][HL_NUM_STATES];
+};
+constexpr SparseRows MakeSparseRows() {
+  SparseRows r{};
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    for (int i = 0; i < HL_NUM_STATES; ++i)
+      if (KUses(j, i)) r.columns[j][r.count[j]++] = static_cast<uint8_t>(i);
+  return r;
+}
+constexpr SparseRows kCoreKRows = MakeSparseRows();
+
+// The errors the LQR step needs: columns of K and the integral states.
+constexpr uint16_t kCoreErrorColumns = kCoreKColumns | kCoreIntegralStates;
+constexpr bool ErrorNeeded(int i) { return ((kCoreErrorColumns >> i) & 1u) != 0; }
+
+// Fixed point: the working-error shifts (hl_qconfig.error_shift), the same for every
+// controller of a header (they follow from the declared signal ranges only). In an image they
+// are constants (HLG_ERROR_SHIFTS) and hl_q*_init refuses a config with other shifts.
+#if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_ERROR_SHIFTS)
+constexpr bool kCoreErrorShiftsFixed = true;
+constexpr int8_t kCoreErrorShift[HL_NUM_STATES] = HLG_ERROR_SHIFTS;
+#else
+constexpr bool kCoreErrorShiftsFixed = false;
+constexpr int8_t kCoreErrorShift[HL_NUM_STATES] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+#endif
+
+inline bool IsNegativeZero(float x) { return !(x < 0.0f) && !(x > 0.0f) && __builtin_signbit(x); }
+inline bool IsNegativeZero(int32_t) { return false; }
+
+// True when a config's K (4 x 12) and Ki (4 x HL_MAX_INTEGRAL) are zero outside the compiled
+// masks and its integral states are among kCoreIntegralStates (T = float or int32_t).
+template <typename T>
+bool GainsMatchStructure(const T (&u_trim)[HL_NUM_VIRTUAL], const T (&K)[HL_NUM_VIRTUAL][HL_NUM_STATES],
+                         const T (&Ki)[HL_NUM_VIRTUAL][HL_MAX_INTEGRAL], int integral_count,
+                         const uint8_t* integral_state_index) {
+  bool ok = true;
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    uint32_t k_used = 0, ki_used = 0;
+    for (int i = 0; i < HL_NUM_STATES; ++i) k_used |= static_cast<uint32_t>(K[j][i] > T(0) || K[j][i] < T(0)) << i;
+    for (int m = 0; m < integral_count; ++m) ki_used |= static_cast<uint32_t>(Ki[j][m] > T(0) || Ki[j][m] < T(0)) << m;
+    const bool dense = kCoreKNonzero[j] == 0xfffu && kCoreKiNonzero[j] == 0xfu;
+    ok = ok && (k_used & ~static_cast<uint32_t>(kCoreKNonzero[j])) == 0 &&
+         (ki_used & ~static_cast<uint32_t>(kCoreKiNonzero[j])) == 0 && (dense || !IsNegativeZero(u_trim[j]));
+  }
+  for (int m = 0; m < integral_count; ++m)
+    ok = ok && integral_state_index[m] < HL_NUM_STATES && ((kCoreIntegralStates >> integral_state_index[m]) & 1u) != 0;
+  return ok;
+}
+
 // True when a config's run-time dimensions are the ones the core was built for.
 inline bool DimensionsMatch(int rotor_count, int curve_points) {
   return (kCoreRotors == 0 || rotor_count == kCoreRotors) && (kCoreCurvePoints == 0 || curve_points == kCoreCurvePoints);

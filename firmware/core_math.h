@@ -63,6 +63,12 @@ inline int32_t RoundShiftRight32(int32_t x, int s) {
   return static_cast<int32_t>(static_cast<uint32_t>(x) + half) >> s;
 }
 
+// 64-bit RoundShiftRight32 for s in [0, 63] (ShiftRound64 for s >= 0, without the branch).
+inline int64_t RoundShiftRight64(int64_t x, int s) {
+  const uint64_t half = (static_cast<uint64_t>(1) << s) >> 1;
+  return static_cast<int64_t>(static_cast<uint64_t>(x) + half) >> s;
+}
+
 inline int32_t Saturate32(int64_t x, int32_t limit) {
   return x > limit ? limit : (x < -limit ? -limit : static_cast<int32_t>(x));
 }

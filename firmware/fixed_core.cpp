@@ -41,7 +41,7 @@ struct Q<31> {
   using Acc = int64_t;
   static constexpr int32_t kMax = 2147483647;
   static Acc Mul(int32_t coef, int32_t sample) { return static_cast<int64_t>(coef) * sample; }
-  static int64_t ShiftRound(Acc x, int s) { return ShiftRound64(x, s); }
+  static int64_t ShiftRound(Acc x, int s) { return RoundShiftRight64(x, s); }  // every frac is >= 0
   static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
   static uint32_t Fraction(int64_t num, int64_t den) {
     return FractionBits(static_cast<uint64_t>(num), static_cast<uint64_t>(den), 31);
@@ -65,7 +65,7 @@ int32_t Reference(const hl_qinput* in, int i) {
 // Working error (x_i - ref_i) as Q_B of error_scale_i; yaw wraps (binary angle).
 template <int B>
 inline __attribute__((always_inline)) int32_t Error(const hl_qconfig* c, int i, int32_t x, int32_t ref) {
-  const int shift = c->error_shift[i];
+  const int shift = kCoreErrorShiftsFixed ? kCoreErrorShift[i] : c->error_shift[i];
   if (i == HL_YAW) {
     const int32_t d = static_cast<int32_t>(static_cast<uint32_t>(x) - static_cast<uint32_t>(ref));
     if (B == 15) return Saturate(RoundShiftRight32(d >> 1, 15 - shift), Q<B>::kMax);
@@ -93,6 +93,7 @@ int64_t IntegralIncrement(int32_t gain, int frac, int32_t error) {
 }
 
 int SignOf(int64_t x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
+int SignOf32(int32_t x) { return x > 0 ? 1 : (x < 0 ? -1 : 0); }
 bool Winds(const int8_t* saturation, int j, int64_t dv) { return saturation[j] != 0 && SignOf(dv) == saturation[j]; }
 
 template <int B, int R, int P>
@@ -238,7 +239,9 @@ hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   bool ok = c->word_bits == B && m.rotor_count >= 1 && m.rotor_count <= HL_MAX_ROTORS && m.curve_points >= 2 &&
             m.curve_points <= HL_MAX_CURVE_POINTS && DimensionsMatch(m.rotor_count, m.curve_points) && c->failsafe_command >= 0 && c->failsafe_command <= max &&
             c->disarmed_command >= 0 && c->disarmed_command <= max && c->error_shift[HL_YAW] == 0;
-  for (int i = 0; i < HL_NUM_STATES; ++i) ok = ok && c->error_shift[i] >= 0 && c->error_shift[i] <= 15;
+  for (int i = 0; i < HL_NUM_STATES; ++i)
+    ok = ok && c->error_shift[i] >= 0 && c->error_shift[i] <= 15 &&
+         (!kCoreErrorShiftsFixed || c->error_shift[i] == kCoreErrorShift[i]);
   auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
   auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
   ok = ok && frac_ok(m.W_frac) && frac_ok(m.to_thrust_frac) && frac_ok(m.curve_slope_frac);
@@ -273,6 +276,7 @@ hl_status Init(hl_qstate* state, const hl_qconfig* c) {
     }
     for (int k = 0; ok && k < l.integral_count; ++k)
       ok = l.integral_state_index[k] < HL_NUM_STATES && l.integrator_limit[k] >= 0 && in_range(l.integral_gain[k]);
+    ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index);
   } else {
     ok = false;
   }
@@ -281,17 +285,21 @@ hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   return HL_OK;
 }
 
-// sum_i K_i e_i over the 12 states: unrolled 32-bit multiply-adds for Q15,
-// a rolled loop of 64-bit ones for Q31 (see the top of the file).
+// sum_i K[j][i] e_i over the columns row j uses (kCoreKRows: all 12 on the host; the
+// generated structure in an image, firmware/core_dimensions.h; the others are exactly 0):
+// unrolled 32-bit multiply-adds for Q15, a rolled loop of 64-bit ones for Q31 (see the top of
+// the file).
 template <int B>
-inline typename Q<B>::Acc Dot12(const int32_t* k, const int32_t* e) {
+inline typename Q<B>::Acc SparseDot(const int32_t* k, const int32_t* e, int j) {
   typename Q<B>::Acc acc = 0;
+  const int count = kCoreKRows.count[j];
+  const uint8_t* columns = kCoreKRows.columns[j];
   if constexpr (B == 15) {
 #pragma GCC unroll 12
-    for (int i = 0; i < HL_NUM_STATES; ++i) acc += Q<B>::Mul(k[i], e[i]);
+    for (int t = 0; t < count; ++t) acc += Q<B>::Mul(k[columns[t]], e[columns[t]]);
   } else {
 #pragma GCC unroll 1
-    for (int i = 0; i < HL_NUM_STATES; ++i) acc += Q<B>::Mul(k[i], e[i]);
+    for (int t = 0; t < count; ++t) acc += Q<B>::Mul(k[columns[t]], e[columns[t]]);
   }
   return acc;
 }
@@ -376,23 +384,43 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     for (int j = 1; j < HL_NUM_VIRTUAL; ++j) v[j] = static_cast<int32_t>(T::Clamp(axis_out[j], max));
   } else {
     const hl_qlqr_config& l = c->lqr;
+    // Only the errors K and the integrators use (kCoreErrorColumns); the rest are 0, never read.
     int32_t e[HL_NUM_STATES];
     if constexpr (B == 15) {
 #pragma GCC unroll 12
-      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
+      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = ErrorNeeded(i) ? Error<B>(c, i, in->state[i], Reference(in, i)) : 0;
     } else {  // rolled: the 64-bit shift and saturation are long on a Cortex-M0
 #pragma GCC unroll 1
-      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = Error<B>(c, i, in->state[i], Reference(in, i));
+      for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = ErrorNeeded(i) ? Error<B>(c, i, in->state[i], Reference(in, i)) : 0;
     }
     int32_t xi[HL_MAX_INTEGRAL];
     for (int m = 0; m < l.integral_count; ++m) xi[m] = state->integrator[m] >> (31 - B);
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-      const Acc acc = Dot12<B>(l.K[j], e);
+    // Q15: rows unrolled, so the masks are constants. Q31: rolled (each row's 64-bit shifts and
+    // clamps are long on a Cortex-M0; unrolled they would not fit 8 KiB), masks read from a table.
+    auto row = [&](int j) __attribute__((always_inline)) {
+      const Acc acc = SparseDot<B>(l.K[j], e, j);
       Acc acc_i = 0;
-      for (int m = 0; m < l.integral_count; ++m) acc_i += T::Mul(l.Ki[j][m], xi[m]);
+      if constexpr (B == 15) {
+#pragma GCC unroll 4
+        for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+          if (m >= l.integral_count) break;
+          if (KiUses(j, m)) acc_i += T::Mul(l.Ki[j][m], xi[m]);
+        }
+      } else {
+#pragma GCC unroll 1
+        for (int m = 0; m < l.integral_count; ++m)
+          if (KiUses(j, m)) acc_i += T::Mul(l.Ki[j][m], xi[m]);
+      }
       const Acc k_term = T::Clamp(T::ShiftRound(acc, l.K_frac), two);
       const Acc i_term = T::Clamp(T::ShiftRound(acc_i, l.Ki_frac), two);
       v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(l.u_trim[j]) - k_term - i_term, max));
+    };
+    if constexpr (B == 15) {
+#pragma GCC unroll 4
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) row(j);
+    } else {
+#pragma GCC unroll 1
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) row(j);
     }
     for (int m = 0; m < l.integral_count; ++m)
       increments[m] = IntegralIncrement<B>(l.integral_gain[m], l.integral_gain_frac, e[l.integral_state_index[m]]);
@@ -411,12 +439,27 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     state->rate_filter_valid = 1;
   } else {
     const hl_qlqr_config& l = c->lqr;
-    for (int m = 0; m < l.integral_count; ++m) {
+    auto commit = [&](int m) __attribute__((always_inline)) {
+      // Winds when v_j moves by -Ki[j][m] * increment in a saturated direction: the sign of
+      // that move is -sign(Ki[j][m]) * sign(increment), 0 for a Ki entry that is 0.
       bool winds = false;
-      for (int j = 0; any_saturation && j < HL_NUM_VIRTUAL; ++j)
-        winds = winds || Winds(saturation, j, -static_cast<int64_t>(l.Ki[j][m]) * SignOf(increments[m]));
-      if (winds) continue;
-      state->integrator[m] = Saturate32(static_cast<int64_t>(state->integrator[m]) + increments[m], l.integrator_limit[m]);
+      if (any_saturation) {
+        const int direction = SignOf(increments[m]);
+        for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+          winds = winds || (KiUses(j, m) && saturation[j] != 0 && -SignOf32(l.Ki[j][m]) * direction == saturation[j]);
+      }
+      if (!winds)
+        state->integrator[m] = Saturate32(static_cast<int64_t>(state->integrator[m]) + increments[m], l.integrator_limit[m]);
+    };
+    if constexpr (B == 15) {
+#pragma GCC unroll 4
+      for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+        if (m >= l.integral_count) break;
+        commit(m);
+      }
+    } else {
+#pragma GCC unroll 1
+      for (int m = 0; m < l.integral_count; ++m) commit(m);
     }
   }
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->saturation_sign[j] = saturation[j];

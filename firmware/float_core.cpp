@@ -122,15 +122,19 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   v[HL_V_TAU_Z] = axis_out[HL_V_TAU_Z];
 }
 
-// LQR + LQI: v = u_trim - K e - Ki xi, increments dt (y - y_ref).
+// LQR + LQI: v = u_trim - K e - Ki xi, increments dt (y - y_ref). Returns false when an
+// input (or a difference of inputs) is not finite.
 //
-// No separate finiteness test of the inputs: every state and every position
-// setpoint enters every v_j through K e (all 12 columns are summed, whatever
-// their values), a non-finite e_i makes its product non-finite (0 * Inf is
-// NaN) and a non-finite partial sum stays non-finite; the angles are checked
-// before. So v is finite iff the inputs are, and iff the differences did not
-// overflow (3e38 - -3e38); the caller tests v.
-void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_input* input, float* v,
+// Only the entries of K and Ki that the generated structure marks as possibly nonzero are
+// multiplied (kCoreKNonzero, firmware/core_dimensions.h; every entry on the host); the others
+// are exactly 0 and their terms would leave each sum unchanged.
+//
+// Non-finite inputs: every error e_i of a column K uses enters some v_j through a product
+// (0 * Inf is NaN) and a non-finite partial sum stays non-finite; the angles are checked
+// before. The errors of the columns no row uses (x, y, vx, vy for an attitude-altitude
+// design) are probed here, as e_i - e_i (0 for finite, NaN otherwise). So the result is
+// false iff an input is non-finite or a difference overflowed (3e38 - -3e38), as with dense K.
+bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_input* input, float* v,
                       float* increments) {
   const hl_lqr_config& lqr = config->lqr;
   float e[HL_NUM_STATES];
@@ -142,23 +146,33 @@ void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   e[HL_ROLL] -= input->setpoint[HL_SP_ROLL];
   e[HL_PITCH] -= input->setpoint[HL_SP_PITCH];
   e[HL_YAW] = WrapPi(e[HL_YAW] - input->setpoint[HL_SP_YAW]);
+  float probe = 0.0f;
+#pragma GCC unroll 12
+  for (int i = 0; i < HL_NUM_STATES; ++i)
+    if (((kCoreKColumns >> i) & 1u) == 0) probe += e[i] - e[i];
   float acc[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
     float a = lqr.u_trim[j];
 #pragma GCC unroll 12
-    for (int i = 0; i < HL_NUM_STATES; ++i) a -= lqr.K[j][i] * e[i];
+    for (int i = 0; i < HL_NUM_STATES; ++i)
+      if (KUses(j, i)) a -= lqr.K[j][i] * e[i];
     acc[j] = a;
   }
-  // Integral terms after all of K e: per v_j the same order of operations.
-  for (int m = 0; m < lqr.integral_count; ++m) {
+  // Integral terms after all of K e: per v_j the same order of operations. The loop runs to
+  // the capacity (unrolled, so that KiUses is a constant) and stops at integral_count.
+#pragma GCC unroll 4
+  for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+    if (m >= lqr.integral_count) break;
     const float xi = state->integrator[m];
 #pragma GCC unroll 4
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) acc[j] -= lqr.Ki[j][m] * xi;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+      if (KiUses(j, m)) acc[j] -= lqr.Ki[j][m] * xi;
     increments[m] = config->dt_s * e[lqr.integral_state_index[m]];
   }
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = acc[j];
+  return !__builtin_isnan(probe);
 }
 
 template <int R, int P>
@@ -199,7 +213,7 @@ void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_ou
   if (is_pid) {
     PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
   } else {
-    LqrVirtualInputs(state, config, input, v, increments);
+    finite = LqrVirtualInputs(state, config, input, v, increments);
   }
   if (!(finite && AllFinite4(v))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
     FillCommands(config, config->failsafe_command, output);
@@ -223,10 +237,15 @@ void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_ou
     state->rate_filter_valid = 1;
   } else {
     const hl_lqr_config& l = config->lqr;
-    for (int m = 0; m < l.integral_count; ++m) {
-      bool winds = false;
-      for (int j = 0; any_saturation && j < HL_NUM_VIRTUAL; ++j)
-        winds = winds || Winds(saturation, j, -l.Ki[j][m] * increments[m]);
+#pragma GCC unroll 4
+    for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+      if (m >= l.integral_count) break;
+      bool winds = false;  // a Ki entry that is 0 cannot wind (SignOf(+-0) = 0)
+      if (any_saturation) {
+#pragma GCC unroll 4
+        for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+          winds = winds || (KiUses(j, m) && Winds(saturation, j, -l.Ki[j][m] * increments[m]));
+      }
       if (winds) continue;
       const float candidate = Clamp(state->integrator[m] + increments[m], -l.integrator_limit[m], l.integrator_limit[m]);
       if (IsFinite(candidate)) state->integrator[m] = candidate;
@@ -317,6 +336,7 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     for (int k = 0; ok && k < l.integral_count; ++k)
       ok = l.integral_state_index[k] < HL_NUM_STATES && l.integrator_limit[k] >= 0.0f &&
            IsFinite(l.integrator_limit[k]);
+    ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index);
   } else {
     ok = false;
   }
