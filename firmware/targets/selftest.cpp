@@ -1,7 +1,7 @@
 // Self-test program: runs every generated controller (hoverlab_gains.h from
 // the gains directory) on a fixed input sequence - hover with deterministic
-// perturbations, a saturating setpoint step, a NaN, an Inf, a stale estimate,
-// a denormal, disarming - and prints each step's outputs as exact hex words.
+// perturbations, a saturating setpoint step, NaNs, Infs, an overflowing error, a stale
+// estimate, a denormal, disarming - and prints each step's outputs as exact hex words.
 // The same source builds for the host (stdout) and the Cortex-M images
 // (semihosting); tests/firmware compares the two.
 #include <stdint.h>
@@ -63,6 +63,15 @@ void MakeInput(int k, hl_input* in) {
   if (k == 23) in->state[HL_VZ] = __builtin_inff();
   if (k == 26 || k == 27) in->estimate_time_us = in->now_us - 50000u;
   if (k == 28) in->state[HL_P] = 1e-40f;  // denormal
+  // Non-finite values in columns an attitude-altitude K leaves out (the image skips those
+  // products and probes the errors instead): NaN x, -Inf vx, and finite x, y whose error
+  // overflows (3e38 - -3e38).
+  if (k == 24) in->state[HL_X] = __builtin_nanf("");
+  if (k == 25) {
+    in->state[HL_Y] = 3e38f;
+    in->setpoint[HL_SP_Y] = -3e38f;
+  }
+  if (k == 29) in->state[HL_VX] = -__builtin_inff();
 }
 
 #if defined(HLG_NUMERIC_FLOAT)

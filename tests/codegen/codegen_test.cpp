@@ -75,7 +75,14 @@ static void dump(const char* n, const hl_config* c) {
   }
 }
 #define DUMP(name) dump(#name, &hlg_##name##_config);
-int main(void) { HLG_CONTROLLER_LIST(DUMP) return 0; }
+int main(void) {
+  const unsigned k[4] = { HLG_K_NONZERO_0, HLG_K_NONZERO_1, HLG_K_NONZERO_2, HLG_K_NONZERO_3 };
+  const unsigned ki[4] = { HLG_KI_NONZERO_0, HLG_KI_NONZERO_1, HLG_KI_NONZERO_2, HLG_KI_NONZERO_3 };
+  int j;
+  for (j = 0; j < 4; ++j) printf("mask K_nonzero %d %u\nmask Ki_nonzero %d %u\n", j, k[j], j, ki[j]);
+  printf("mask integral_states 0 %u\n", (unsigned)HLG_INTEGRAL_STATES);
+  HLG_CONTROLLER_LIST(DUMP) return 0;
+}
 )";
 
 std::map<std::string, double> Parse(const std::string& text) {
@@ -140,7 +147,75 @@ TEST(Codegen, FloatHeaderCompilesAsC99AndCxx17AndRoundTripsEveryGain) {
     }
   }
   EXPECT_GT(checked, 300);
+
+  // The sparse form: the masks are the nonzero pattern of the gains.json K and Ki (the
+  // fixture has no entry below the drop threshold), and sparsity.json lists the same columns.
+  const json sparsity = json::parse(hoverlab::ReadFile((dir / "sparsity.json").string()));
+  const auto& lqr = g["controllers"]["lqr"];
+  unsigned integral_states = 0;
+  for (const auto& name : lqr["integral_outputs"]) integral_states |= 1u << StateIndex(name.get<std::string>());
+  EXPECT_EQ(got.at("mask.integral_states.0"), integral_states);
+  for (int j = 0; j < 4; ++j) {
+    unsigned k = 0, ki = 0;
+    std::vector<int> columns;
+    for (int i = 0; i < 12; ++i)
+      if (lqr["K"][j][i].get<double>() != 0) {
+        k |= 1u << i;
+        columns.push_back(i);
+      }
+    for (int m = 0; m < 2; ++m)
+      if (lqr["Ki"][j][m].get<double>() != 0) ki |= 1u << m;
+    EXPECT_EQ(got.at("mask.K_nonzero." + std::to_string(j)), k) << j;
+    EXPECT_EQ(got.at("mask.Ki_nonzero." + std::to_string(j)), ki) << j;
+    EXPECT_EQ(sparsity["controllers"]["lqr"]["K_nonzero_columns"][j].get<std::vector<int>>(), columns) << j;
+    EXPECT_EQ(sparsity["masks"]["K_nonzero"][j].get<unsigned>(), k) << j;
+  }
+  EXPECT_TRUE(sparsity["controllers"]["lqr"]["dropped"].empty());
   fs::remove_all(dir);
+}
+
+TEST(Codegen, FloatDropsOnlyEntriesBelowTheRelativeThresholdAndBoundsTheOutputChange) {
+  json g = json::parse(hoverlab::ReadFile(kFixture));
+  g["controllers"]["lqr"]["K"][1][0] = 3e-13;  // row 1's largest is 0.744: below 1e-9 of it
+  g["controllers"]["lqr"]["K"][1][3] = 1e-6;   // above: kept
+  g["controllers"]["lqr"]["Ki"][0][1] = -1e-12;
+  const GainsFile gains = ParseGains("mem.json", g.dump());
+  const hl_config cfg = BuildFloatConfig(gains, FindController(gains, "lqr"));
+  EXPECT_EQ(cfg.lqr.K[1][0], 0.0f);
+  EXPECT_EQ(cfg.lqr.K[1][3], 1e-6f);
+  EXPECT_EQ(cfg.lqr.Ki[0][1], 0.0f);
+  const auto files = RenderCodegen(gains, Numeric::kFloat);
+  const json s = json::parse(files.at("sparsity.json"));
+  const auto& c = s["controllers"]["lqr"];
+  ASSERT_EQ(c["dropped"].size(), 2u);
+  EXPECT_EQ(c["dropped"][0]["name"], "controllers.lqr.Ki[0][1]");  // row by row
+  EXPECT_EQ(c["dropped"][1]["name"], "controllers.lqr.K[1][0]");
+  const CodegenOptions o;
+  EXPECT_DOUBLE_EQ(c["output_change_bound"][1].get<double>(), 3e-13 * o.position_error_range_m);
+  EXPECT_DOUBLE_EQ(c["output_change_bound"][0].get<double>(), 1e-12 * FindController(gains, "lqr").integrator_limit[1]);
+  EXPECT_EQ(c["K_nonzero_columns"][1].get<std::vector<int>>(), (std::vector<int>{1, 3, 4, 6, 9}));
+  const std::string& header = files.at("hoverlab_gains.h");
+  EXPECT_NE(header.find("set to 0: controllers.lqr.K[1][0] = 2.9999999999999998e-13"), std::string::npos);
+  EXPECT_NE(header.find("#define HLG_K_NONZERO_1 0x25au"), std::string::npos);  // columns 1, 3, 4, 6, 9
+  // With the threshold off, nothing is dropped.
+  CodegenOptions keep;
+  keep.structural_zero_relative = 0;
+  EXPECT_EQ(BuildFloatConfig(gains, FindController(gains, "lqr"), keep).lqr.K[1][0], 3e-13f);
+}
+
+TEST(Codegen, FixedPointStructureIsTheQuantisedNonzeroPattern) {
+  json g = json::parse(hoverlab::ReadFile(kFixture));
+  g["controllers"]["lqr"]["K"][3][0] = 1e-9;  // quantises to 0 in Q15 (below min_significant)
+  const GainsFile gains = ParseGains("mem.json", g.dump());
+  const FixedBuild b = BuildFixedConfig(gains, FindController(gains, "lqr"), 15);
+  EXPECT_EQ(b.config.lqr.K[3][0], 0);
+  EXPECT_EQ(b.structure.k_nonzero[3], (1u << 8) | (1u << 11));
+  ASSERT_EQ(b.structure.dropped.size(), 1u);
+  EXPECT_EQ(b.structure.dropped[0].name, "controllers.lqr.K[3][0]");
+  EXPECT_DOUBLE_EQ(b.structure.output_change_bound[3], 1e-9 * CodegenOptions{}.position_error_range_m);
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 12; ++i)
+      EXPECT_EQ(b.config.lqr.K[j][i] != 0, ((b.structure.k_nonzero[j] >> i) & 1u) != 0) << j << " " << i;
 }
 
 TEST(Codegen, HeaderStructEqualsTheRuntimeConfigTheSilRuns) {
