@@ -44,6 +44,11 @@ for name in $names; do
   shift 2
   echo "instructions_per_step $name $((step - empty))"
 done
+# Cortex-M4: also a cycles-equivalent of the same brackets (bench/firmware_cycles.py states the
+# timing model: Cortex-M4 TRM, loads 2, taken branches +2, VMLA 3, ...).
+if [[ "$machine" == mps2-an386 ]] && command -v python3 >/dev/null; then
+  python3 "$(dirname "$0")/firmware_cycles.py" "$log" "$image" "$begin" "$end" $names
+fi
 if [[ -n "$map" ]]; then
   awk '
     function hex(s,   i, c, v) { v = 0; s = tolower(s); sub(/^0x/, "", s);

@@ -131,6 +131,11 @@ std::string RenderFloat(const hl_config& c) {
   in.Floats("collective_lo", m.collective_lo);
   in.Floats("collective_hi", m.collective_hi);
   in.FloatRows("curve_slope", m.curve_slope);
+  in.Floats("curve_lo", m.curve_lo);
+  in.Floats("curve_hi", m.curve_hi);
+  in.Floats("curve_cell_scale", m.curve_cell_scale);
+  in.IntRows("curve_cell_segment", m.curve_cell_segment);
+  in.Int("curve_cells_usable", m.curve_cells_usable);
   in.Close();
   return in.str();
 }
@@ -301,6 +306,12 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_K_NONZERO_" << j << " " << Hex(all.k_nonzero[j]) << "\n";
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KI_NONZERO_" << j << " " << Hex(all.ki_nonzero[j]) << "\n";
   h << "#define HLG_INTEGRAL_STATES " << Hex(all.integral_states) << "\n";
+  if (!fixed) {
+    // The mixer (and so the curve table) is the vehicle's: the same in every controller.
+    const int usable = float_configs.empty() ? 0 : float_configs.front().mixer.curve_cells_usable;
+    h << "/* Thrust-curve segment lookup: 1 = the uniform cell table (hl_mixer_config.curve_cell_*), 0 = search. */\n";
+    h << "#define HLG_CURVE_CELLS_USABLE " << usable << "\n";
+  }
   if (fixed) {
     // The error shifts come from the declared signal ranges only: the same for every controller.
     h << "/* Working-error shifts (hl_qconfig.error_shift, the same for every controller): constants in the image. */\n";

@@ -55,6 +55,16 @@ constexpr uint16_t kCoreKColumns = kCoreKNonzero[0] | kCoreKNonzero[1] | kCoreKN
 constexpr bool KUses(int j, int i) { return ((kCoreKNonzero[j] >> i) & 1u) != 0; }
 constexpr bool KiUses(int j, int m) { return ((kCoreKiNonzero[j] >> m) & 1u) != 0; }
 
+// Thrust-curve segment lookup (hl_mixer_config.curve_cell_*): in an image the generated
+// HLG_CURVE_CELLS_USABLE (1: the table, 0: the search) selects one code path at compile time and
+// hl_init refuses a config whose curve_cells_usable differs; on the host (-1) the config decides.
+#if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_CURVE_CELLS_USABLE)
+constexpr int kCoreCurveCells = HLG_CURVE_CELLS_USABLE;
+#else
+constexpr int kCoreCurveCells = -1;
+#endif
+inline bool CurveCellsMatch(int usable) { return kCoreCurveCells < 0 || usable == kCoreCurveCells; }
+
 // The nonzero columns of each row of K as a list (the masks above), for loops that run over
 // the nonzeros only: columns[j][0 .. count[j]-1], increasing.
 struct SparseRows {

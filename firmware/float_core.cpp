@@ -31,6 +31,24 @@ namespace {
 
 using namespace hl::core;
 
+// Clamp(Clamp(T, tmin, tmax), x0, xl) = Clamp(T, lo, hi) with [lo, hi] the intersection of the
+// two intervals when they overlap; otherwise the composition is the constant x0 (tmax < x0) or
+// xl (tmin > xl), which lo = hi = that constant gives too. (Clamp is a selection: same bits.)
+void MergedCurveRange(const hl_mixer_config& m, int i, float* lo, float* hi) {
+  const float x0 = m.curve_thrust_n[i][0], xl = m.curve_thrust_n[i][m.curve_points - 1];
+  const float tmin = m.thrust_min_n[i], tmax = m.thrust_max_n[i];
+  if (tmax < x0) {
+    *lo = *hi = x0;
+  } else if (tmin > xl) {
+    *lo = *hi = xl;
+  } else {
+    *lo = Max(tmin, x0);
+    *hi = Min(tmax, xl);
+  }
+}
+
+bool SameFloat(float a, float b) { return !(a < b) && !(a > b); }
+
 bool StateUsable(const hl_state* state) { return state != nullptr && state->magic == kStateMagic; }
 
 void FillCommands(const hl_config* config, float command, hl_output* output) {
@@ -67,6 +85,12 @@ bool OthersFinite(const hl_input* input) {
 // v_0..v_3 all finite (same x - x probe).
 bool AllFinite4(const float* v) {
   return !__builtin_isnan((v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) + (v[3] - v[3]));
+}
+
+// |v_j| <= bound for all four (one branch; false when any is NaN or beyond).
+bool Within4(const float* v, float bound) {
+  return static_cast<int>(Abs(v[0]) <= bound) & static_cast<int>(Abs(v[1]) <= bound) &
+         static_cast<int>(Abs(v[2]) <= bound) & static_cast<int>(Abs(v[3]) <= bound);
 }
 
 int SignOf(float x) { return x > 0.0f ? 1 : (x < 0.0f ? -1 : 0); }
@@ -215,14 +239,17 @@ void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_ou
   } else {
     finite = LqrVirtualInputs(state, config, input, v, increments);
   }
-  if (!(finite && AllFinite4(v))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
+  // |v_j| <= kVirtualBound for all j (false for NaN, Inf): finite, and the mixer's bound is the
+  // identity. Otherwise test finiteness; a finite v beyond the bound is clamped by the mixer.
+  const bool bounded = Within4(v, kVirtualBound);
+  if (!(finite && (bounded || AllFinite4(v)))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
     FillCommands(config, config->failsafe_command, output);
     output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
     state->failsafe = 1;
     return;
   }
 
-  flags |= FloatMixer<R, P>::Run(config->mixer, v, output->motor, output->virtual_input, saturation);
+  flags |= FloatMixer<R, P>::Run(config->mixer, v, bounded, output->motor, output->virtual_input, saturation);
   const bool any_saturation = (saturation[0] | saturation[1] | saturation[2] | saturation[3]) != 0;
 
   // Commit: integrators (with anti-windup) and filters, only finite values.
@@ -279,7 +306,9 @@ hl_status hl_config_derive(hl_config* config) {
       if (!(dt > 0.0f)) return HL_ERR_CONFIG;
       m.curve_slope[i][k] = (m.curve_command[i][k + 1] - m.curve_command[i][k]) / dt;
     }
+    MergedCurveRange(m, i, &m.curve_lo[i], &m.curve_hi[i]);
   }
+  DeriveCurveCells(m);
   return HL_OK;
 }
 
@@ -302,6 +331,11 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     ok = ok && IsFinite(m.collective_lo[i]) && IsFinite(m.collective_hi[i]) && m.collective_lo[i] >= 0.0f &&
          m.collective_lo[i] <= m.collective_hi[i];
     ok = ok && m.thrust_min_n[i] >= 0.0f && m.thrust_min_n[i] < m.thrust_max_n[i];
+    if (ok) {
+      float lo = 0.0f, hi = 0.0f;
+      MergedCurveRange(m, i, &lo, &hi);
+      ok = SameFloat(m.curve_lo[i], lo) && SameFloat(m.curve_hi[i], hi);  // derived fields filled
+    }
     for (int k = 0; k < m.curve_points; ++k) {
       ok = ok && IsFinite(m.curve_thrust_n[i][k]) && m.curve_command[i][k] >= 0.0f && m.curve_command[i][k] <= 1.0f;
       if (k + 1 < m.curve_points)
@@ -313,7 +347,7 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     }
   }
   // Zero torque must be feasible for some collective: the desaturation relies on it.
-  ok = ok && max_lo <= min_hi;
+  ok = ok && max_lo <= min_hi && CurveCellsMatch(m.curve_cells_usable) && CurveCellsInRange(m);
   if (config->kind == HL_CONTROLLER_PID_AXES) {
     const hl_pid_config& p = config->pid;
     ok = ok && p.axis_count <= HL_MAX_PID_AXES && p.tilt_cos_min > 0.0f && p.tilt_cos_min <= 1.0f;

@@ -41,6 +41,7 @@ extern "C" {
 #define HL_MAX_CURVE_POINTS 16
 #define HL_MAX_PID_AXES 4
 #define HL_MAX_INTEGRAL 4    /* LQI integral states */
+#define HL_CURVE_CELLS 64    /* uniform cells of the thrust curve's segment lookup */
 
 /* State indices (ARCHITECTURE.md order). */
 enum {
@@ -136,6 +137,20 @@ typedef struct {
   float collective_lo[HL_MAX_ROTORS];   /* thrust_min_n[i] * collective_inverse[i] */
   float collective_hi[HL_MAX_ROTORS];   /* thrust_max_n[i] * collective_inverse[i] */
   float curve_slope[HL_MAX_ROTORS][HL_MAX_CURVE_POINTS - 1];
+  /* Rotor thrust clamped to [thrust_min_n, thrust_max_n] and then to the curve's range
+   * [curve_thrust_n[i][0], curve_thrust_n[i][last]] in one clamp to [curve_lo, curve_hi]:
+   * the intersection, or the constant the two clamps give when they do not overlap. */
+  float curve_lo[HL_MAX_ROTORS];
+  float curve_hi[HL_MAX_ROTORS];
+  /* Segment of the curve without a search (the curve itself is unchanged):
+   *   cell = (int)((t - curve_thrust_n[i][0]) * curve_cell_scale[i]),  k = curve_cell_segment[i][cell],
+   *   k += (t > curve_thrust_n[i][k + 1]).
+   * Exact: hl_config_derive builds the table from this same float arithmetic so that every
+   * thrust of a cell lies in segment k or k + 1; where some cell would span more segments
+   * (a segment narrower than a cell), curve_cells_usable = 0 and the step searches. */
+  float curve_cell_scale[HL_MAX_ROTORS];                        /* HL_CURVE_CELLS / (last - first knot) */
+  uint8_t curve_cell_segment[HL_MAX_ROTORS][HL_CURVE_CELLS + 1];
+  uint8_t curve_cells_usable;
 } hl_mixer_config;
 
 typedef struct {
@@ -182,7 +197,7 @@ typedef struct {
 hl_status hl_init(hl_state* state, const hl_config* config);
 
 /* Fills the derived mixer fields of a hand-filled config (collective_inverse,
- * curve_slope). HL_ERR_CONFIG when a collective allocation is <= 0 or a curve
+ * collective_lo/hi, curve_slope, curve_lo/hi, the curve cell table). HL_ERR_CONFIG when a collective allocation is <= 0 or a curve
  * is not strictly increasing in thrust. */
 hl_status hl_config_derive(hl_config* config);
 

@@ -31,6 +31,16 @@ float PairwiseFeasibleScale(const hl_mixer_config& mixer, const float* base, con
 
 constexpr float kVirtualBound = 1e6f;
 
+// Cell of thrust t (>= the first knot) in rotor i's segment lookup (hl_mixer_config).
+inline int CurveCell(const hl_mixer_config& m, int i, float t) {
+  return static_cast<int>((t - m.curve_thrust_n[i][0]) * m.curve_cell_scale[i]);
+}
+
+// Fills curve_cell_scale / curve_cell_segment / curve_cells_usable (mixer_float.cpp).
+void DeriveCurveCells(hl_mixer_config& m);
+// hl_init's check of those fields: every index the step can form is in range.
+bool CurveCellsInRange(const hl_mixer_config& m);
+
 template <int R, int P>
 struct FloatMixer {
   static int Rotors(const hl_mixer_config& m) {
@@ -52,16 +62,23 @@ struct FloatMixer {
     return r;
   }
 
-  static float Curve(const hl_mixer_config& m, int i, float thrust) {
-    const int last = (P > 0 ? P : m.curve_points) - 1;
+  // Command for a thrust t already within the curve's range (curve_lo/hi).
+  static float Curve(const hl_mixer_config& m, int i, float t) {
     const float* x = m.curve_thrust_n[i];
-    const float t = Clamp(thrust, x[0], x[last]);
-    const int k = CurveSegment<P>(x, m.curve_points, t);
+    int k;
+    if (kCoreCurveCells == 1 || (kCoreCurveCells < 0 && m.curve_cells_usable)) {
+      k = m.curve_cell_segment[i][CurveCell(m, i, t)];
+      k += t > x[k + 1];
+    } else {
+      k = CurveSegment<P>(x, m.curve_points, t);
+    }
     const float c = m.curve_command[i][k] + (t - x[k]) * m.curve_slope[i][k];
     return Clamp(c, 0.0f, 1.0f);
   }
 
-  static uint32_t Run(const hl_mixer_config& m, const float* v_in, float* motor, float* realised, int8_t* saturation) {
+  // `bounded`: the caller knows |v_in_j| <= kVirtualBound (the bound is then the identity).
+  static uint32_t Run(const hl_mixer_config& m, const float* v_in, bool bounded, float* motor, float* realised,
+                      int8_t* saturation) {
     uint32_t flags = 0;
     const int n = Rotors(m);
     // Entries [0, n) are written before they are read; GCC 12 cannot see it
@@ -75,7 +92,7 @@ struct FloatMixer {
     // products below cannot overflow; 1e6 N or N m is beyond any multirotor.
     float v[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = Clamp(v_in[j], -kVirtualBound, kVirtualBound);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = bounded ? v_in[j] : Clamp(v_in[j], -kVirtualBound, kVirtualBound);
 #pragma GCC unroll 8
     for (int i = 0; i < n; ++i) {
       const float inv = m.collective_inverse[i];
@@ -122,7 +139,8 @@ struct FloatMixer {
     }
 #pragma GCC unroll 8
     for (int i = 0; i < n; ++i) {
-      const float thrust = Clamp(m.allocation[i][0] * (collective + w[i]), m.thrust_min_n[i], m.thrust_max_n[i]);
+      // thrust limits and curve range in one clamp (curve_lo/hi, hl_mixer_config)
+      const float thrust = Clamp(m.allocation[i][0] * (collective + w[i]), m.curve_lo[i], m.curve_hi[i]);
       motor[i] = Curve(m, i, thrust);
     }
     for (int i = n; i < HL_MAX_ROTORS; ++i) motor[i] = 0.0f;

@@ -32,8 +32,78 @@ float MaxFeasibleScale(const hl_mixer_config& m, const float* base, const float*
   return PairwiseFeasibleScale(m, base, add);
 }
 
+namespace {
+
+uint32_t Bits(float x) {
+  uint32_t b;
+  __builtin_memcpy(&b, &x, sizeof b);
+  return b;
+}
+float FromBits(uint32_t b) {
+  float x;
+  __builtin_memcpy(&x, &b, sizeof x);
+  return x;
+}
+
+// Smallest float t in [first, last] (bit patterns of non-negative floats, ordered like the
+// values) with CurveCell(t) >= c; CurveCell is non-decreasing in t.
+uint32_t FirstOfCell(const hl_mixer_config& m, int i, uint32_t first, uint32_t last, int c) {
+  while (first < last) {
+    const uint32_t mid = first + (last - first) / 2;
+    if (CurveCell(m, i, FromBits(mid)) >= c) last = mid; else first = mid + 1;
+  }
+  return first;
+}
+
+bool DeriveRotorCells(hl_mixer_config& m, int i) {
+  const int points = m.curve_points;
+  const float* x = m.curve_thrust_n[i];
+  const float x0 = x[0], xl = x[points - 1];
+  if (!(x0 >= 0.0f) || !(xl > x0)) return false;
+  m.curve_cell_scale[i] = static_cast<float>(HL_CURVE_CELLS) / (xl - x0);
+  if (!IsFinite(m.curve_cell_scale[i])) return false;
+  const int last_cell = CurveCell(m, i, xl);
+  if (last_cell < 0 || last_cell > HL_CURVE_CELLS) return false;
+  const uint32_t lo = Bits(x0), hi = Bits(xl);
+  for (int c = 0; c <= HL_CURVE_CELLS; ++c) m.curve_cell_segment[i][c] = 0;
+  for (int c = 0; c <= last_cell; ++c) {
+    const uint32_t a = FirstOfCell(m, i, lo, hi, c);
+    const uint32_t b = c < last_cell ? FirstOfCell(m, i, lo, hi, c + 1) - 1 : hi;
+    if (b < a) continue;  // no float falls in this cell
+    const int k_lo = CurveSegment<0>(x, points, FromBits(a));
+    const int k_hi = CurveSegment<0>(x, points, FromBits(b));
+    if (k_hi - k_lo > 1) return false;
+    m.curve_cell_segment[i][c] = static_cast<uint8_t>(k_lo);
+  }
+  return true;
+}
+
+}  // namespace
+
+void DeriveCurveCells(hl_mixer_config& m) {
+  bool usable = true;
+  const int n = m.rotor_count <= HL_MAX_ROTORS ? m.rotor_count : HL_MAX_ROTORS;
+  for (int i = 0; i < n; ++i) usable = DeriveRotorCells(m, i) && usable;
+  m.curve_cells_usable = usable ? 1 : 0;
+}
+
+bool CurveCellsInRange(const hl_mixer_config& m) {
+  if (m.curve_cells_usable == 0) return true;
+  if (m.curve_cells_usable != 1) return false;
+  bool ok = true;
+  for (int i = 0; i < m.rotor_count; ++i) {
+    const float scale = m.curve_cell_scale[i];
+    ok = ok && scale > 0.0f && IsFinite(scale) && m.curve_thrust_n[i][0] >= 0.0f;
+    if (!ok) break;
+    const int last_cell = CurveCell(m, i, m.curve_thrust_n[i][m.curve_points - 1]);
+    ok = last_cell >= 0 && last_cell <= HL_CURVE_CELLS;
+    for (int c = 0; c <= HL_CURVE_CELLS; ++c) ok = ok && m.curve_cell_segment[i][c] + 2 <= m.curve_points;
+  }
+  return ok;
+}
+
 uint32_t MixAndCurve(const hl_mixer_config& m, const float* v, float* motor, float* realised, int8_t* saturation) {
-  return FloatMixer<0, 0>::Run(m, v, motor, realised, saturation);
+  return FloatMixer<0, 0>::Run(m, v, false, motor, realised, saturation);
 }
 
 }  // namespace hl::core

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <vector>
 
 #include "firmware/hl_controller.h"
 #include "firmware/mixer_core.h"
@@ -315,3 +316,79 @@ TEST_F(ControllerTest, RandomInputsIncludingNanInfDenormalsGiveFiniteCommandsInU
 }
 
 }  // namespace
+
+namespace {
+
+// Every float thrust from the first knot to the last that the step can see: the knots, their
+// float neighbours, the cell boundaries' neighbourhoods, and a dense sweep.
+std::vector<float> ThrustProbes(const hl_mixer_config& m, int i) {
+  std::vector<float> t;
+  const float x0 = m.curve_thrust_n[i][0], xl = m.curve_thrust_n[i][m.curve_points - 1];
+  for (int k = 0; k < m.curve_points; ++k)
+    for (float x = m.curve_thrust_n[i][k], n = 0; n < 3; ++n) {
+      t.push_back(x);
+      t.push_back(std::nextafter(x, -1e9f));
+      t.push_back(std::nextafter(x, 1e9f));
+      x = std::nextafter(x, 1e9f);
+    }
+  for (int c = 0; c <= HL_CURVE_CELLS; ++c) {
+    const float b = x0 + (xl - x0) * static_cast<float>(c) / HL_CURVE_CELLS;
+    t.push_back(b);
+    t.push_back(std::nextafter(b, -1e9f));
+    t.push_back(std::nextafter(b, 1e9f));
+  }
+  for (int s = 0; s <= 100000; ++s) t.push_back(x0 + (xl - x0) * static_cast<float>(s) * 1e-5f);
+  std::vector<float> in_range;
+  for (float x : t)
+    if (x >= x0 && x <= xl) in_range.push_back(x);
+  return in_range;
+}
+
+}  // namespace
+
+TEST_F(ControllerTest, CurveCellTableGivesTheSearchedSegmentForEveryThrust) {
+  hl_config c = hl_test::PidConfig(vehicle_.E);
+  ASSERT_EQ(c.mixer.curve_cells_usable, 1);
+  // Rotor 3: 16 knots evenly spaced in rotor speed like `hoverlab design` writes (dji-f450:
+  // 0.72 .. 43.2 N), the narrowest segment 1.2 cells wide.
+  c.mixer.curve_points = 16;
+  for (int i = 0; i < 4; ++i) {
+    c.mixer.thrust_max_n[i] = 43.2f;
+    for (int k = 0; k < 16; ++k) {
+      const float s = 0.12f + 0.88f * static_cast<float>(k) / 15.0f;
+      c.mixer.curve_thrust_n[i][k] = (i == 3 ? 43.2f : 30.0f + 2.0f * static_cast<float>(i)) * s * s;
+      c.mixer.curve_command[i][k] = s;
+    }
+  }
+  ASSERT_EQ(hl_config_derive(&c), HL_OK);
+  ASSERT_EQ(c.mixer.curve_cells_usable, 1);
+  for (int i = 0; i < c.mixer.rotor_count; ++i) {
+    for (float t : ThrustProbes(c.mixer, i)) {
+      const int searched = hl::core::CurveSegment<0>(c.mixer.curve_thrust_n[i], c.mixer.curve_points, t);
+      int k = c.mixer.curve_cell_segment[i][hl::core::CurveCell(c.mixer, i, t)];
+      k += t > c.mixer.curve_thrust_n[i][k + 1];
+      ASSERT_EQ(k, searched) << "rotor " << i << " t " << t;
+    }
+  }
+}
+
+TEST_F(ControllerTest, CurveWithTwoKnotsInOneCellFallsBackToTheSearch) {
+  hl_config c = hl_test::PidConfig(vehicle_.E);
+  for (int i = 0; i < 4; ++i) {  // knots 1 and 2 within 2 mN of knot 0: one cell spans three segments
+    c.mixer.curve_thrust_n[i][1] = c.mixer.curve_thrust_n[i][0] + 1e-3f;
+    c.mixer.curve_thrust_n[i][2] = c.mixer.curve_thrust_n[i][0] + 2e-3f;
+  }
+  ASSERT_EQ(hl_config_derive(&c), HL_OK);
+  EXPECT_EQ(c.mixer.curve_cells_usable, 0);
+  Start(c);
+  hl_input in = Hover(0);
+  hl_step(&state_, &c, &in, &out_);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_GT(out_.motor[i], 0.0f);
+    EXPECT_LT(out_.motor[i], 1.0f);
+  }
+  // A table entry that would index past the curve is refused.
+  hl_config bad = hl_test::PidConfig(vehicle_.E);
+  bad.mixer.curve_cell_segment[2][5] = static_cast<uint8_t>(bad.mixer.curve_points - 1);
+  EXPECT_EQ(hl_init(&state_, &bad), HL_ERR_CONFIG);
+}
