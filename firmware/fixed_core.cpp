@@ -141,11 +141,13 @@ struct Mixer {
     return s;
   }
 
-  static int32_t Curve(const hl_qmixer_config& m, int i, int32_t t) {
+  // Command for a thrust y (Q_B of thrust_scale, any Acc): clamped to the curve's range
+  // [x0, x_last] in one step. That range lies within +-kMax (hl_q*_init), so the +-kMax clamp of
+  // the thrust conversion that used to come first is implied: same result.
+  static int32_t Curve(const hl_qmixer_config& m, int i, Acc y) {
     const int last = (P > 0 ? P : m.curve_points) - 1;
     const int32_t* x = m.curve_thrust[i];
-    if (t < x[0]) t = x[0];
-    if (t > x[last]) t = x[last];
+    const int32_t t = y < x[0] ? x[0] : (y > x[last] ? x[last] : static_cast<int32_t>(y));
     const int k = CurveSegment<P>(x, m.curve_points, t);
     const int32_t* slope = m.curve_slope[i] + k;
     const int32_t* command = m.curve_command[i] + k;
@@ -210,9 +212,7 @@ struct Mixer {
       Acc u = collective + w[i];
       if (u < m.collective_lo[i]) u = m.collective_lo[i];
       if (u > m.collective_hi[i]) u = m.collective_hi[i];
-      const int32_t thrust = static_cast<int32_t>(
-          T::Clamp(T::ShiftRound(T::Mul(m.to_thrust[i], static_cast<int32_t>(u)), m.to_thrust_frac), T::kMax));
-      motor[i] = Curve(m, i, thrust);
+      motor[i] = Curve(m, i, T::ShiftRound(T::Mul(m.to_thrust[i], static_cast<int32_t>(u)), m.to_thrust_frac));
     }
     for (int i = n; i < HL_MAX_ROTORS; ++i) motor[i] = 0;
 #pragma GCC diagnostic pop
