@@ -1,5 +1,5 @@
 // hoverlab codegen gains.json --numeric float|q15|q31 -o DIR
-// Writes DIR/hoverlab_gains.h (and DIR/quantization.json for fixed point);
+// Writes DIR/hoverlab_gains.h, DIR/sparsity.json (and DIR/quantization.json for fixed point);
 // see codegen/header_writer.h. Exit 2 with the entry's name when a value
 // cannot be represented; nothing is written then.
 #include <iostream>

@@ -11,6 +11,12 @@
 //                       and accumulator bound as a comment. Only const data.
 //   quantization.json   q15/q31 only: every entry's value, integer, represented
 //                       value and error in LSB (<= 0.5).
+//   sparsity.json       every numeric: the structural zeros of each state-feedback
+//                       controller's K and Ki (nonzero columns per row, the masks the
+//                       header's HLG_K_NONZERO_j / HLG_KI_NONZERO_j carry), the entries
+//                       codegen set to 0 (float: |k| <= structural_zero_relative times the
+//                       row's largest; fixed: quantised to 0) and the bound on |delta v_j|
+//                       they cause for the declared signal ranges.
 //
 // The text is a pure function of the gains.json bytes and the options: no
 // time stamps, no paths; floats print with %.9g (round-trip for float).
