@@ -31,6 +31,24 @@ namespace {
 
 using namespace hl::core;
 
+// Clamp(Clamp(T, tmin, tmax), x0, xl) = Clamp(T, lo, hi) with [lo, hi] the intersection of the
+// two intervals when they overlap; otherwise the composition is the constant x0 (tmax < x0) or
+// xl (tmin > xl), which lo = hi = that constant gives too. (Clamp is a selection: same bits.)
+void MergedCurveRange(const hl_mixer_config& m, int i, float* lo, float* hi) {
+  const float x0 = m.curve_thrust_n[i][0], xl = m.curve_thrust_n[i][m.curve_points - 1];
+  const float tmin = m.thrust_min_n[i], tmax = m.thrust_max_n[i];
+  if (tmax < x0) {
+    *lo = *hi = x0;
+  } else if (tmin > xl) {
+    *lo = *hi = xl;
+  } else {
+    *lo = Max(tmin, x0);
+    *hi = Min(tmax, xl);
+  }
+}
+
+bool SameFloat(float a, float b) { return !(a < b) && !(a > b); }
+
 bool StateUsable(const hl_state* state) { return state != nullptr && state->magic == kStateMagic; }
 
 void FillCommands(const hl_config* config, float command, hl_output* output) {
@@ -67,6 +85,12 @@ bool OthersFinite(const hl_input* input) {
 // v_0..v_3 all finite (same x - x probe).
 bool AllFinite4(const float* v) {
   return !__builtin_isnan((v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) + (v[3] - v[3]));
+}
+
+// |v_j| <= bound for all four (one branch; false when any is NaN or beyond).
+bool Within4(const float* v, float bound) {
+  return static_cast<int>(Abs(v[0]) <= bound) & static_cast<int>(Abs(v[1]) <= bound) &
+         static_cast<int>(Abs(v[2]) <= bound) & static_cast<int>(Abs(v[3]) <= bound);
 }
 
 int SignOf(float x) { return x > 0.0f ? 1 : (x < 0.0f ? -1 : 0); }
@@ -122,15 +146,19 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   v[HL_V_TAU_Z] = axis_out[HL_V_TAU_Z];
 }
 
-// LQR + LQI: v = u_trim - K e - Ki xi, increments dt (y - y_ref).
+// LQR + LQI: v = u_trim - K e - Ki xi, increments dt (y - y_ref). Returns false when an
+// input (or a difference of inputs) is not finite.
 //
-// No separate finiteness test of the inputs: every state and every position
-// setpoint enters every v_j through K e (all 12 columns are summed, whatever
-// their values), a non-finite e_i makes its product non-finite (0 * Inf is
-// NaN) and a non-finite partial sum stays non-finite; the angles are checked
-// before. So v is finite iff the inputs are, and iff the differences did not
-// overflow (3e38 - -3e38); the caller tests v.
-void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_input* input, float* v,
+// Only the entries of K and Ki that the generated structure marks as possibly nonzero are
+// multiplied (kCoreKNonzero, firmware/core_dimensions.h; every entry on the host); the others
+// are exactly 0 and their terms would leave each sum unchanged.
+//
+// Non-finite inputs: every error e_i of a column K uses enters some v_j through a product
+// (0 * Inf is NaN) and a non-finite partial sum stays non-finite; the angles are checked
+// before. The errors of the columns no row uses (x, y, vx, vy for an attitude-altitude
+// design) are probed here, as e_i - e_i (0 for finite, NaN otherwise). So the result is
+// false iff an input is non-finite or a difference overflowed (3e38 - -3e38), as with dense K.
+bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_input* input, float* v,
                       float* increments) {
   const hl_lqr_config& lqr = config->lqr;
   float e[HL_NUM_STATES];
@@ -142,23 +170,33 @@ void LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   e[HL_ROLL] -= input->setpoint[HL_SP_ROLL];
   e[HL_PITCH] -= input->setpoint[HL_SP_PITCH];
   e[HL_YAW] = WrapPi(e[HL_YAW] - input->setpoint[HL_SP_YAW]);
+  float probe = 0.0f;
+#pragma GCC unroll 12
+  for (int i = 0; i < HL_NUM_STATES; ++i)
+    if (((kCoreKColumns >> i) & 1u) == 0) probe += e[i] - e[i];
   float acc[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
     float a = lqr.u_trim[j];
 #pragma GCC unroll 12
-    for (int i = 0; i < HL_NUM_STATES; ++i) a -= lqr.K[j][i] * e[i];
+    for (int i = 0; i < HL_NUM_STATES; ++i)
+      if (KUses(j, i)) a -= lqr.K[j][i] * e[i];
     acc[j] = a;
   }
-  // Integral terms after all of K e: per v_j the same order of operations.
-  for (int m = 0; m < lqr.integral_count; ++m) {
+  // Integral terms after all of K e: per v_j the same order of operations. The loop runs to
+  // the capacity (unrolled, so that KiUses is a constant) and stops at integral_count.
+#pragma GCC unroll 4
+  for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+    if (m >= lqr.integral_count) break;
     const float xi = state->integrator[m];
 #pragma GCC unroll 4
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) acc[j] -= lqr.Ki[j][m] * xi;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+      if (KiUses(j, m)) acc[j] -= lqr.Ki[j][m] * xi;
     increments[m] = config->dt_s * e[lqr.integral_state_index[m]];
   }
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = acc[j];
+  return !__builtin_isnan(probe);
 }
 
 template <int R, int P>
@@ -199,16 +237,19 @@ void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_ou
   if (is_pid) {
     PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
   } else {
-    LqrVirtualInputs(state, config, input, v, increments);
+    finite = LqrVirtualInputs(state, config, input, v, increments);
   }
-  if (!(finite && AllFinite4(v))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
+  // |v_j| <= kVirtualBound for all j (false for NaN, Inf): finite, and the mixer's bound is the
+  // identity. Otherwise test finiteness; a finite v beyond the bound is clamped by the mixer.
+  const bool bounded = Within4(v, kVirtualBound);
+  if (!(finite && (bounded || AllFinite4(v)))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
     FillCommands(config, config->failsafe_command, output);
     output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
     state->failsafe = 1;
     return;
   }
 
-  flags |= FloatMixer<R, P>::Run(config->mixer, v, output->motor, output->virtual_input, saturation);
+  flags |= FloatMixer<R, P>::Run(config->mixer, v, bounded, output->motor, output->virtual_input, saturation);
   const bool any_saturation = (saturation[0] | saturation[1] | saturation[2] | saturation[3]) != 0;
 
   // Commit: integrators (with anti-windup) and filters, only finite values.
@@ -223,10 +264,15 @@ void Step(hl_state* state, const hl_config* config, const hl_input* input, hl_ou
     state->rate_filter_valid = 1;
   } else {
     const hl_lqr_config& l = config->lqr;
-    for (int m = 0; m < l.integral_count; ++m) {
-      bool winds = false;
-      for (int j = 0; any_saturation && j < HL_NUM_VIRTUAL; ++j)
-        winds = winds || Winds(saturation, j, -l.Ki[j][m] * increments[m]);
+#pragma GCC unroll 4
+    for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+      if (m >= l.integral_count) break;
+      bool winds = false;  // a Ki entry that is 0 cannot wind (SignOf(+-0) = 0)
+      if (any_saturation) {
+#pragma GCC unroll 4
+        for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+          winds = winds || (KiUses(j, m) && Winds(saturation, j, -l.Ki[j][m] * increments[m]));
+      }
       if (winds) continue;
       const float candidate = Clamp(state->integrator[m] + increments[m], -l.integrator_limit[m], l.integrator_limit[m]);
       if (IsFinite(candidate)) state->integrator[m] = candidate;
@@ -260,7 +306,9 @@ hl_status hl_config_derive(hl_config* config) {
       if (!(dt > 0.0f)) return HL_ERR_CONFIG;
       m.curve_slope[i][k] = (m.curve_command[i][k + 1] - m.curve_command[i][k]) / dt;
     }
+    MergedCurveRange(m, i, &m.curve_lo[i], &m.curve_hi[i]);
   }
+  DeriveCurveCells(m);
   return HL_OK;
 }
 
@@ -283,6 +331,11 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     ok = ok && IsFinite(m.collective_lo[i]) && IsFinite(m.collective_hi[i]) && m.collective_lo[i] >= 0.0f &&
          m.collective_lo[i] <= m.collective_hi[i];
     ok = ok && m.thrust_min_n[i] >= 0.0f && m.thrust_min_n[i] < m.thrust_max_n[i];
+    if (ok) {
+      float lo = 0.0f, hi = 0.0f;
+      MergedCurveRange(m, i, &lo, &hi);
+      ok = SameFloat(m.curve_lo[i], lo) && SameFloat(m.curve_hi[i], hi);  // derived fields filled
+    }
     for (int k = 0; k < m.curve_points; ++k) {
       ok = ok && IsFinite(m.curve_thrust_n[i][k]) && m.curve_command[i][k] >= 0.0f && m.curve_command[i][k] <= 1.0f;
       if (k + 1 < m.curve_points)
@@ -294,7 +347,7 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     }
   }
   // Zero torque must be feasible for some collective: the desaturation relies on it.
-  ok = ok && max_lo <= min_hi;
+  ok = ok && max_lo <= min_hi && CurveCellsMatch(m.curve_cells_usable) && CurveCellsInRange(m);
   if (config->kind == HL_CONTROLLER_PID_AXES) {
     const hl_pid_config& p = config->pid;
     ok = ok && p.axis_count <= HL_MAX_PID_AXES && p.tilt_cos_min > 0.0f && p.tilt_cos_min <= 1.0f;
@@ -317,6 +370,7 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     for (int k = 0; ok && k < l.integral_count; ++k)
       ok = l.integral_state_index[k] < HL_NUM_STATES && l.integrator_limit[k] >= 0.0f &&
            IsFinite(l.integrator_limit[k]);
+    ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index);
   } else {
     ok = false;
   }
