@@ -229,6 +229,41 @@ TEST(TunePid, QuadConstraintsHoldAtTheSolution) {
   EXPECT_EQ(r.ipopt_status.rfind("solve", 0), 0u) << r.ipopt_status;
 }
 
+// aggregate = "worst" minimises the worst sample's cost ratio (epigraph
+// form): its worst ratio is no larger than the mean-aggregate solution's.
+TEST(TunePid, WorstCaseAggregateLowersTheWorstSample) {
+  TuneSpec spec = DefaultTuneSpec();
+  spec.samples.count = 4;
+  const TuneResult mean = TunePid(MakeQuad(), spec);
+  spec.aggregate = "worst";
+  const TuneResult worst = TunePid(MakeQuad(), spec);
+  EXPECT_EQ(worst.aggregate, "worst");
+  EXPECT_LE(worst.worst_sample_ratio, mean.worst_sample_ratio * (1 + 1e-6));
+  EXPECT_GE(worst.cost_ratio_to_lqr, mean.cost_ratio_to_lqr * (1 - 1e-6));  // mean is optimal for the mean
+  EXPECT_GE(worst.worst_sample_ratio, 1.0 - 1e-9);
+}
+
+// Fixed-point target: every gain lies on the q15 grid full_scale 2^-15 and
+// inside +-full_scale (1 - 2^-15), and the cost is re-scored after rounding.
+TEST(TunePid, Q15TargetGivesRepresentableGains) {
+  TuneSpec spec = DefaultTuneSpec();
+  spec.samples.count = 4;
+  spec.fixed_point.format = "q15";
+  spec.fixed_point.full_scale = 64.0;
+  const TuneResult r = TunePid(MakeQuad(), spec);
+  ASSERT_TRUE(r.quantization_step.has_value());
+  const double step = 64.0 * std::ldexp(1.0, -15);
+  EXPECT_DOUBLE_EQ(*r.quantization_step, step);
+  for (const PidAxisGains& g : r.gains) {
+    for (const double v : {g.kp, g.ki, g.kd}) {
+      EXPECT_LE(std::abs(v), 64.0 * (1 - std::ldexp(1.0, -15)));
+      EXPECT_NEAR(v / step, std::round(v / step), 1e-9);
+    }
+  }
+  ASSERT_TRUE(r.cost_ratio_before_rounding.has_value());
+  EXPECT_NEAR(r.cost_ratio_to_lqr, *r.cost_ratio_before_rounding, 1e-3 * *r.cost_ratio_before_rounding);
+}
+
 TEST(TunePid, TightPeakCommandMakesTheSpecInfeasibleAndNamesIt) {
   TuneSpec spec = DefaultTuneSpec();
   spec.samples.count = 2;
