@@ -43,6 +43,27 @@ void BM_TenSecondsAt1kHz(benchmark::State& state) {
 }
 BENCHMARK(BM_TenSecondsAt1kHz)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
+// The same flight into one RunResult kept across iterations, as a Monte
+// Carlo worker does: the 1.8 MB trace is written into buffers that already
+// exist, so the figure leaves out first-touch page faults of a fresh trace.
+void BM_TenSecondsAt1kHzReusedTrace(benchmark::State& state) {
+  static const char* kNames[] = {"pd", "pid", "lqr"};
+  const char* name = kNames[state.range(0)];
+  const codegen::GainsFile gains = testing::ParseTestGains(F450(), 1000.0);
+  Scenario scenario = FindScenario("seed001-recovery");
+  scenario.duration_s = 10.0;
+  const PlantSetup plant = MakePlant(F450(), gains, scenario);
+  SilController controller(gains, codegen::FindController(gains, name), Numeric::kFloat);
+  RunResult r;
+  for (auto _ : state) {
+    Simulate(scenario, plant, controller, {}, r);
+    benchmark::DoNotOptimize(r.trace.state.back());
+  }
+  state.SetLabel(std::string(name) + ", trace buffers reused");
+  state.counters["realtime_factor"] = benchmark::Counter(10.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_TenSecondsAt1kHzReusedTrace)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
 void BM_MonteCarlo1000WithReport(benchmark::State& state) {
   const nlohmann::json gains_json = testing::MakeTestGains(F450());
   const codegen::GainsFile gains = codegen::ParseGains("bench-gains.json", gains_json.dump());

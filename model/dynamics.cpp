@@ -66,11 +66,11 @@ struct BodyRates {
 // Translational and rotational accelerations (dynamics.h) for attitude R
 // (body->world), world velocity, body rate, the rotor speeds that produce
 // the forces, and the rotor accelerations whose reaction acts on the body.
-template <typename Scalar>
+template <typename Scalar, typename Rotors>
 BodyRates<Scalar> RigidBodyRates(const VehicleParameters& p, const Matrix3<Scalar>& rotation,
                                  const Vector3<Scalar>& velocity_world,
-                                 const Vector3<Scalar>& body_rate, const VectorX<Scalar>& rotor_speed,
-                                 const VectorX<Scalar>& rotor_acceleration,
+                                 const Vector3<Scalar>& body_rate, const Rotors& rotor_speed,
+                                 const Rotors& rotor_acceleration,
                                  const Vector3<Scalar>& force_world, const Vector3<Scalar>& torque_body) {
   const int n = p.rotor_count();
   Scalar thrust_total(0.0);
@@ -102,7 +102,7 @@ BodyRates<Scalar> RigidBodyRates(const VehicleParameters& p, const Matrix3<Scala
   force_body(2) += thrust_total;
 
   BodyRates<Scalar> rates;
-  rates.velocity_dot_world = (rotation * force_body + force_world) / p.mass_kg;
+  rates.velocity_dot_world = (rotation * force_body + force_world) * (1.0 / p.mass_kg);
   rates.velocity_dot_world(2) -= p.gravity_m_s2;
 
   const Matrix3<Scalar> inertia = p.inertia_kg_m2.template cast<Scalar>();
@@ -153,18 +153,28 @@ void SetInertia(VehicleParameters& parameters, const Eigen::Matrix3d& inertia_kg
   parameters.inertia_inverse = inertia_kg_m2.inverse();
 }
 
-template <typename Scalar>
-VectorX<Scalar> SimulationDerivative(const VehicleParameters& p, const VectorX<Scalar>& state,
-                                     const VectorX<Scalar>& rotor_speed_command,
-                                     const Vector3<Scalar>& external_force_world,
-                                     const Vector3<Scalar>& external_torque_body) {
+namespace {
+
+// The simulation-form derivative for any state vector type: VectorX<Scalar>
+// (double and AutoDiff, any N) or the stack-allocated SimulationState. The
+// rotor temporaries take the state's compile-time capacity, so the bounded
+// form never touches the heap.
+template <typename Scalar, typename State, typename Command>
+State SimulationDerivativeOf(const VehicleParameters& p, const State& state, const Command& rotor_speed_command,
+                             const Vector3<Scalar>& external_force_world,
+                             const Vector3<Scalar>& external_torque_body) {
   using I = SimulationIndex;
   using std::sqrt;
+  // Rotor temporaries with the state's compile-time size or capacity.
+  constexpr int kRows = State::RowsAtCompileTime, kMaxRows = State::MaxRowsAtCompileTime;
+  constexpr auto RotorsOf = [](int rows) { return rows == Eigen::Dynamic ? rows : rows - I::kSizeWithoutRotors; };
+  using Rotors = Eigen::Matrix<Scalar, RotorsOf(kRows), 1, 0, RotorsOf(kMaxRows), 1>;
   const int n = p.rotor_count();
   assert(state.size() == I::kSizeWithoutRotors + n);
   assert(rotor_speed_command.size() == n);
 
-  VectorX<Scalar> speed(n), acceleration(n), derivative(state.size());
+  Rotors speed(n), acceleration(n);
+  State derivative(state.size());
   for (int i = 0; i < n; ++i) {
     const Scalar command = ClampedCommand(p, i, rotor_speed_command(i));
     if (p.time_constant_s(i) > 0) {
@@ -179,9 +189,9 @@ VectorX<Scalar> SimulationDerivative(const VehicleParameters& p, const VectorX<S
 
   const Scalar qw = state(I::kQuaternion), qx = state(I::kQuaternion + 1),
                qy = state(I::kQuaternion + 2), qz = state(I::kQuaternion + 3);
-  const Scalar norm = sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
-  const Matrix3<Scalar> rotation = RotationFromUnitQuaternion<Scalar>(qw / norm, qx / norm,
-                                                                      qy / norm, qz / norm);
+  const Scalar inverse_norm = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz);
+  const Matrix3<Scalar> rotation = RotationFromUnitQuaternion<Scalar>(
+      qw * inverse_norm, qx * inverse_norm, qy * inverse_norm, qz * inverse_norm);
   const Vector3<Scalar> velocity = state.template segment<3>(I::kVelocity);
   const Vector3<Scalar> rate = state.template segment<3>(I::kBodyRate);
   const BodyRates<Scalar> rates = RigidBodyRates<Scalar>(p, rotation, velocity, rate, speed,
@@ -204,6 +214,141 @@ VectorX<Scalar> SimulationDerivative(const VehicleParameters& p, const VectorX<S
       derivative.template segment<I::kRotorSpeed>(0).setZero();
     } else if (velocity(2) < 0.0) {
       derivative(I::kPosition + 2) = Scalar(0.0);
+    }
+  }
+  return derivative;
+}
+
+template <typename State, typename Command>
+GroundContactStatus ProjectSimulationStateOf(const VehicleParameters& p, const Command& rotor_speed_command,
+                                             State& state) {
+  using I = SimulationIndex;
+  const int n = p.rotor_count();
+  assert(state.size() == I::kSizeWithoutRotors + n);
+  assert(rotor_speed_command.size() == n);
+  state.template segment<4>(I::kQuaternion).normalize();
+  for (int i = 0; i < n; ++i) {
+    if (!(p.time_constant_s(i) > 0)) {
+      state(I::kRotorSpeed + i) = ClampedCommand(p, i, rotor_speed_command(i));
+    }
+  }
+  GroundContactStatus status;
+  if (p.ground.enabled && state(I::kPosition + 2) <= p.ground.height_m) {
+    status.on_ground = true;
+    state(I::kPosition + 2) = p.ground.height_m;
+    if (state(I::kVelocity + 2) < 0) {
+      status.touchdown = true;
+      status.impact_speed_m_s = state.template segment<3>(I::kVelocity).norm();
+      status.impact_vertical_speed_m_s = -state(I::kVelocity + 2);
+      state.template segment<3>(I::kVelocity).setZero();
+      state.template segment<3>(I::kBodyRate).setZero();
+    }
+  }
+  return status;
+}
+
+}  // namespace
+
+template <typename Scalar>
+VectorX<Scalar> SimulationDerivative(const VehicleParameters& p, const VectorX<Scalar>& state,
+                                     const VectorX<Scalar>& rotor_speed_command,
+                                     const Vector3<Scalar>& external_force_world,
+                                     const Vector3<Scalar>& external_torque_body) {
+  return SimulationDerivativeOf<Scalar>(p, state, rotor_speed_command, external_force_world,
+                                        external_torque_body);
+}
+
+SimulationState SimulationDerivative(const VehicleParameters& p, const SimulationState& state,
+                                     const RotorVector& rotor_speed_command,
+                                     const Eigen::Vector3d& external_force_world,
+                                     const Eigen::Vector3d& external_torque_body) {
+  assert(p.rotor_count() <= kMaxSimulationRotors);
+  return SimulationDerivativeOf<double>(p, state, rotor_speed_command, external_force_world,
+                                        external_torque_body);
+}
+
+SimulationConstants SimulationConstantsFrom(const VehicleParameters& p) {
+  const int n = p.rotor_count();
+  assert(n <= kMaxSimulationRotors);
+  SimulationConstants c;
+  c.rotor_count = n;
+  c.inverse_mass = 1.0 / p.mass_kg;
+  c.gravity_m_s2 = p.gravity_m_s2;
+  c.inertia = p.inertia_kg_m2;
+  c.inertia_inverse = p.inertia_inverse;
+  c.linear_drag = p.linear_drag_n_s_m;
+  c.ground = p.ground;
+  for (int i = 0; i < n; ++i) {
+    c.thrust_coefficient[i] = p.thrust_coefficient(i);
+    c.roll_torque_coefficient[i] = p.rotor_arm_m(1, i) * p.thrust_coefficient(i);
+    c.pitch_torque_coefficient[i] = -p.rotor_arm_m(0, i) * p.thrust_coefficient(i);
+    c.yaw_torque_coefficient[i] = -p.spin(i) * p.drag_coefficient(i);
+    c.rotor_momentum_coefficient[i] = p.spin(i) * p.rotor_inertia_kg_m2(i);
+    c.lagged[i] = p.time_constant_s(i) > 0;
+    c.inverse_time_constant[i] = c.lagged[i] ? 1.0 / p.time_constant_s(i) : 0.0;
+    c.speed_max_rad_s[i] = p.speed_max_rad_s(i);
+  }
+  return c;
+}
+
+SimulationState SimulationDerivative(const SimulationConstants& c, const SimulationState& state,
+                                     const RotorVector& rotor_speed_command,
+                                     const Eigen::Vector3d& external_force_world,
+                                     const Eigen::Vector3d& external_torque_body) {
+  using I = SimulationIndex;
+  const int n = c.rotor_count;
+  assert(state.size() == I::kSizeWithoutRotors + n);
+  assert(rotor_speed_command.size() == n);
+  SimulationState derivative(state.size());
+
+  // Rotors: lag, then thrust, torques and angular momentum (RigidBodyRates).
+  double thrust_total = 0, rotor_momentum_z = 0;
+  Eigen::Vector3d torque = external_torque_body;
+  for (int i = 0; i < n; ++i) {
+    double command = rotor_speed_command(i);
+    if (command < 0.0) command = 0.0;
+    else if (command > c.speed_max_rad_s[i]) command = c.speed_max_rad_s[i];
+    const double speed = c.lagged[i] ? state(I::kRotorSpeed + i) : command;
+    const double acceleration = c.lagged[i] ? (command - speed) * c.inverse_time_constant[i] : 0.0;
+    derivative(I::kRotorSpeed + i) = acceleration;
+    const double w_squared = speed * speed;
+    thrust_total += c.thrust_coefficient[i] * w_squared;
+    torque(0) += c.roll_torque_coefficient[i] * w_squared;
+    torque(1) += c.pitch_torque_coefficient[i] * w_squared;
+    torque(2) += c.yaw_torque_coefficient[i] * w_squared - c.rotor_momentum_coefficient[i] * acceleration;
+    rotor_momentum_z += c.rotor_momentum_coefficient[i] * speed;
+  }
+
+  const double s = 1.0 / std::sqrt(state.segment<4>(I::kQuaternion).squaredNorm());
+  const double qw = state(I::kQuaternion), qx = state(I::kQuaternion + 1), qy = state(I::kQuaternion + 2),
+               qz = state(I::kQuaternion + 3);
+  const Eigen::Matrix3d rotation = RotationFromUnitQuaternion<double>(qw * s, qx * s, qy * s, qz * s);
+  const Eigen::Vector3d velocity = state.segment<3>(I::kVelocity);
+  const Eigen::Vector3d rate = state.segment<3>(I::kBodyRate);
+
+  Eigen::Vector3d force_body = -c.linear_drag.cwiseProduct(rotation.transpose() * velocity);
+  force_body(2) += thrust_total;
+  Eigen::Vector3d velocity_dot = (rotation * force_body + external_force_world) * c.inverse_mass;
+  velocity_dot(2) -= c.gravity_m_s2;
+
+  const Eigen::Vector3d momentum = c.inertia * rate;
+  torque -= rate.cross(momentum);
+  torque(0) -= rate(1) * rotor_momentum_z;  // omega x h_r, h_r = (0, 0, h)
+  torque(1) += rate(0) * rotor_momentum_z;
+
+  derivative.segment<3>(I::kPosition) = velocity;
+  derivative.segment<3>(I::kVelocity) = velocity_dot;
+  derivative(I::kQuaternion) = -0.5 * (qx * rate(0) + qy * rate(1) + qz * rate(2));
+  derivative(I::kQuaternion + 1) = 0.5 * (qw * rate(0) + qy * rate(2) - qz * rate(1));
+  derivative(I::kQuaternion + 2) = 0.5 * (qw * rate(1) + qz * rate(0) - qx * rate(2));
+  derivative(I::kQuaternion + 3) = 0.5 * (qw * rate(2) + qx * rate(1) - qy * rate(0));
+  derivative.segment<3>(I::kBodyRate) = c.inertia_inverse * torque;
+
+  if (c.ground.enabled && state(I::kPosition + 2) <= c.ground.height_m) {
+    if (velocity(2) <= 0.0 && velocity_dot(2) <= 0.0) {
+      derivative.segment<I::kRotorSpeed>(0).setZero();  // resting: the ground holds it
+    } else if (velocity(2) < 0.0) {
+      derivative(I::kPosition + 2) = 0.0;
     }
   }
   return derivative;
@@ -258,29 +403,12 @@ VectorX<Scalar> EulerDerivative(const VehicleParameters& p, const VectorX<Scalar
 GroundContactStatus ProjectSimulationState(const VehicleParameters& p,
                                            const Eigen::VectorXd& rotor_speed_command,
                                            Eigen::VectorXd& state) {
-  using I = SimulationIndex;
-  const int n = p.rotor_count();
-  assert(state.size() == I::kSizeWithoutRotors + n);
-  assert(rotor_speed_command.size() == n);
-  state.segment<4>(I::kQuaternion).normalize();
-  for (int i = 0; i < n; ++i) {
-    if (!(p.time_constant_s(i) > 0)) {
-      state(I::kRotorSpeed + i) = ClampedCommand(p, i, rotor_speed_command(i));
-    }
-  }
-  GroundContactStatus status;
-  if (p.ground.enabled && state(I::kPosition + 2) <= p.ground.height_m) {
-    status.on_ground = true;
-    state(I::kPosition + 2) = p.ground.height_m;
-    if (state(I::kVelocity + 2) < 0) {
-      status.touchdown = true;
-      status.impact_speed_m_s = state.segment<3>(I::kVelocity).norm();
-      status.impact_vertical_speed_m_s = -state(I::kVelocity + 2);
-      state.segment<3>(I::kVelocity).setZero();
-      state.segment<3>(I::kBodyRate).setZero();
-    }
-  }
-  return status;
+  return ProjectSimulationStateOf(p, rotor_speed_command, state);
+}
+
+GroundContactStatus ProjectSimulationState(const VehicleParameters& p, const RotorVector& rotor_speed_command,
+                                           SimulationState& state) {
+  return ProjectSimulationStateOf(p, rotor_speed_command, state);
 }
 
 Eigen::Vector4d QuaternionFromEuler(const Eigen::Vector3d& roll_pitch_yaw) {
@@ -337,6 +465,18 @@ Eigen::VectorXd EulerStateFromSimulation(const Eigen::VectorXd& simulation_state
   state.segment<3>(E::kBodyRate) = simulation_state.segment<3>(S::kBodyRate);
   if (with_rotors) state.tail(n) = simulation_state.tail(n);
   return state;
+}
+
+void EulerStateFromSimulation(const SimulationState& simulation_state, double (&out)[12]) {
+  using E = EulerIndex;
+  using S = SimulationIndex;
+  const Eigen::Vector3d attitude = EulerFromQuaternion(simulation_state.segment<4>(S::kQuaternion));
+  for (int k = 0; k < 3; ++k) {
+    out[E::kPosition + k] = simulation_state(S::kPosition + k);
+    out[E::kVelocity + k] = simulation_state(S::kVelocity + k);
+    out[E::kAttitude + k] = attitude(k);
+    out[E::kBodyRate + k] = simulation_state(S::kBodyRate + k);
+  }
 }
 
 #define HOVERLAB_INSTANTIATE_DYNAMICS(Scalar)                                                  \

@@ -119,6 +119,14 @@ struct EulerIndex {
                        kRotorSpeed = 12, kSizeWithoutRotors = 12;
 };
 
+// The simulator's allocation-free types: the simulation state and the rotor
+// vector with their storage on the stack, for up to kMaxSimulationRotors
+// rotors (octocopters). Same layout as above; N is still the run-time size.
+inline constexpr int kMaxSimulationRotors = 8;
+using SimulationState =
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, SimulationIndex::kSizeWithoutRotors + kMaxSimulationRotors, 1>;
+using RotorVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSimulationRotors, 1>;
+
 // Call with the scalar spelled out when an argument is an Eigen expression,
 // e.g. SimulationDerivative<double>(p, x, w_cmd, Eigen::Vector3d::Zero(), ...).
 //
@@ -140,6 +148,46 @@ VectorX<Scalar> SimulationDerivative(const VehicleParameters& parameters,
 // 12 + N states the rotor speeds are states with the motor lag (every tau_i
 // must then be > 0). No ground contact: this is the free-flight model that
 // linearize/ differentiates about hover.
+// The same derivative for double on the stack-allocated types (no heap
+// allocation). Bit-identical to SimulationDerivative<double>. Asserts N <=
+// kMaxSimulationRotors and state size 13 + N.
+SimulationState SimulationDerivative(const VehicleParameters& parameters, const SimulationState& state,
+                                     const RotorVector& rotor_speed_command,
+                                     const Eigen::Vector3d& external_force_world,
+                                     const Eigen::Vector3d& external_torque_body);
+
+// The simulator's hot path: the constants of the equations above folded
+// once per run (1/m, 1/tau_i, d_y,i k_T,i, -d_x,i k_T,i, -spin_i k_Q,i,
+// spin_i J_r,i, the clamp limits), in fixed arrays. Build it after the last
+// change to the VehicleParameters it comes from (a Monte Carlo draw).
+struct SimulationConstants {
+  int rotor_count = 0;
+  double inverse_mass = 0, gravity_m_s2 = 0;
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Identity(), inertia_inverse = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d linear_drag = Eigen::Vector3d::Zero();
+  double thrust_coefficient[kMaxSimulationRotors] = {};
+  double roll_torque_coefficient[kMaxSimulationRotors] = {};   // d_y k_T
+  double pitch_torque_coefficient[kMaxSimulationRotors] = {};  // -d_x k_T
+  double yaw_torque_coefficient[kMaxSimulationRotors] = {};    // -spin k_Q
+  double rotor_momentum_coefficient[kMaxSimulationRotors] = {};  // spin J_r (reaction: minus this times w_dot)
+  double inverse_time_constant[kMaxSimulationRotors] = {};     // 0 for an instantaneous rotor
+  bool lagged[kMaxSimulationRotors] = {};                      // tau_i > 0
+  double speed_max_rad_s[kMaxSimulationRotors] = {};
+  GroundContact ground;
+};
+
+// Asserts N <= kMaxSimulationRotors.
+SimulationConstants SimulationConstantsFrom(const VehicleParameters& parameters);
+
+// d/dt of the simulation state from the folded constants: the equations of
+// SimulationDerivative, the products regrouped, so it agrees with it to
+// rounding (tests/linearize/dynamics_test.cpp checks 1e-13 relative), not
+// bit for bit. No allocation, no AutoDiff.
+SimulationState SimulationDerivative(const SimulationConstants& constants, const SimulationState& state,
+                                     const RotorVector& rotor_speed_command,
+                                     const Eigen::Vector3d& external_force_world,
+                                     const Eigen::Vector3d& external_torque_body);
+
 template <typename Scalar>
 VectorX<Scalar> EulerDerivative(const VehicleParameters& parameters, const VectorX<Scalar>& state,
                                 const VectorX<Scalar>& rotor_speed_command,
@@ -162,6 +210,8 @@ struct GroundContactStatus {
 GroundContactStatus ProjectSimulationState(const VehicleParameters& parameters,
                                            const Eigen::VectorXd& rotor_speed_command,
                                            Eigen::VectorXd& state);
+GroundContactStatus ProjectSimulationState(const VehicleParameters& parameters,
+                                           const RotorVector& rotor_speed_command, SimulationState& state);
 
 // Attitude conversions (quaternion [w x y z], body->world; Euler [roll pitch
 // yaw], ZYX). EulerFromQuaternion returns pitch in [-pi/2, pi/2], roll and
@@ -178,5 +228,9 @@ Eigen::Matrix3d RotationFromQuaternion(const Eigen::Vector4d& quaternion_wxyz);
 Eigen::VectorXd SimulationStateFromEuler(const Eigen::VectorXd& euler_state,
                                          const Eigen::VectorXd& rotor_speed_rad_s);
 Eigen::VectorXd EulerStateFromSimulation(const Eigen::VectorXd& simulation_state, bool with_rotors);
+
+// The 12-state (no rotors) of a simulation state, without allocating:
+// out = [x y z, vx vy vz, roll pitch yaw, p q r].
+void EulerStateFromSimulation(const SimulationState& simulation_state, double (&out)[12]);
 
 }  // namespace hoverlab::model

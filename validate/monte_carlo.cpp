@@ -63,6 +63,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   std::atomic<int> next{0};
   const auto worker = [&]() {
     std::vector<SilController> own = controllers;  // each worker its own controller state
+    RunResult flown;                                // trace buffers reused run after run
     for (int i = next++; i < runs; i = next++) {
       MonteCarloRun& run = result.runs[static_cast<std::size_t>(i)];
       run.draw = DrawRun(scenario.monte_carlo, nominal.vehicle.rotor_count(), seed, static_cast<uint64_t>(i));
@@ -71,7 +72,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
       options.extra_delay_s = run.draw.extra_delay_s;
       options.noise_stream = static_cast<uint64_t>(i) + 1;
       for (SilController& controller : own) {
-        const RunResult flown = Simulate(scenario, plant, controller, options);
+        Simulate(scenario, plant, controller, options, flown);
         run.metrics.push_back(EvaluateRun(scenario, flown));
         run.success.push_back(RunSucceeded(scenario, run.metrics.back()));
       }

@@ -88,8 +88,16 @@ PlantSetup MakePlant(const model::Airframe& airframe, const codegen::GainsFile& 
 
 RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& controller,
                    const SimulationOptions& options) {
+  RunResult result;
+  Simulate(scenario, plant, controller, options, result);
+  return result;
+}
+
+void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& controller,
+              const SimulationOptions& options, RunResult& result) {
   const int n = plant.vehicle.rotor_count();
   assert(controller.rotor_count() == n);
+  assert(n <= model::kMaxSimulationRotors);
   const double period = 1.0 / controller.loop_rate_hz();
   const int substeps = options.substeps > 0
                            ? options.substeps
@@ -100,7 +108,15 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
   const double delay_s = (fx.output_delay.enabled ? fx.output_delay.delay_s : 0) + options.extra_delay_s;
   const int delay_ticks = 1 + static_cast<int>(std::lround(delay_s / period));
 
-  RunResult result;
+  // Reuse the trace buffers of a previous run (their capacity stays).
+  Trace kept = std::move(result.trace);
+  kept.t.clear();
+  kept.state.clear();
+  kept.setpoint.clear();
+  kept.motor.clear();
+  result = RunResult{};
+  result.trace = std::move(kept);
+  Trace& trace = result.trace;
   result.controller = controller.name();
   result.loop_period_s = period;
   result.substeps = substeps;
@@ -138,7 +154,7 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
       initial_command[i] = Interpolate(plant.curve_thrust_n[i], plant.curve_command[i], design_weight);
     }
   }
-  Eigen::VectorXd x = model::SimulationStateFromEuler(euler12, rotor_speed);
+  model::SimulationState x = model::SimulationStateFromEuler(euler12, rotor_speed);
 
   RandomStream noise(fx.sensor_noise.seed, options.noise_stream);
   SetpointSchedule schedule(scenario);
@@ -149,31 +165,34 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
     for (int i = 0; i < n; ++i) queue[d * n + i] = initial_command[i];
   }
   std::vector<double> command(static_cast<std::size_t>(n)), applied(static_cast<std::size_t>(n));
-  Eigen::VectorXd speed_command(n);
+  model::RotorVector speed_command(n);
+  const model::SimulationConstants constants = model::SimulationConstantsFrom(vehicle);
   Eigen::Vector3d force = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
 
-  Trace& trace = result.trace;
   trace.rotor_count = n;
   trace.t.reserve(static_cast<std::size_t>(ticks + 1));
   trace.state.reserve(static_cast<std::size_t>(ticks + 1));
   trace.setpoint.reserve(static_cast<std::size_t>(ticks + 1));
   trace.motor.reserve(static_cast<std::size_t>((ticks + 1) * n));
 
-  const auto record = [&](double t, const Eigen::VectorXd& state, const std::array<double, 6>& sp) {
-    const Eigen::VectorXd e = model::EulerStateFromSimulation(state, false);
+  const auto record = [&](double t, const double (&euler)[12], const std::array<double, 6>& sp) {
     std::array<double, 12> row;
-    for (int i = 0; i < 12; ++i) row[i] = e(i);
+    for (int i = 0; i < 12; ++i) row[i] = euler[i];
     trace.t.push_back(t);
     trace.state.push_back(row);
     trace.setpoint.push_back(sp);
   };
 
-  double measured[12];
+  // Tilt is acos(R33); compare R33 with cos(limit) each step and take the
+  // acos once (acos is decreasing, so max tilt = acos(min R33)).
+  const double min_r33_allowed = std::cos(scenario.crash.max_tilt_rad);
+  double min_r33 = 1;
+  double truth[12], measured[12];
   for (long k = 0; k < ticks; ++k) {
     const double t = static_cast<double>(k) * period;
     // Sample: true state plus noise and bias.
-    const Eigen::VectorXd e = model::EulerStateFromSimulation(x, false);
-    for (int i = 0; i < 12; ++i) measured[i] = e(i);
+    model::EulerStateFromSimulation(x, truth);
+    for (int i = 0; i < 12; ++i) measured[i] = truth[i];
     if (fx.sensor_noise.enabled) {
       const SensorNoise& s = fx.sensor_noise;
       for (int i = 0; i < 3; ++i) {
@@ -189,7 +208,7 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
       setpoint[0] = measured[0];
       setpoint[1] = measured[1];
     }
-    record(t, x, setpoint);
+    record(t, truth, setpoint);
     const uint32_t flags =
         controller.Step(measured, setpoint.data(), static_cast<uint32_t>(std::llround(t * 1e6)), command.data());
     result.flags_seen |= flags;
@@ -230,21 +249,21 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
           else force += d.force_world_n;
         }
       }
-      const auto f = [&](double, const Eigen::VectorXd& state) {
-        return model::SimulationDerivative<double>(vehicle, state, speed_command, force, torque);
+      const auto f = [&](double, const model::SimulationState& state) {
+        return model::SimulationDerivative(constants, state, speed_command, force, torque);
       };
       x = Rk4Step(f, ts, x, h);
       const model::GroundContactStatus contact = model::ProjectSimulationState(vehicle, speed_command, x);
 
       const double te = ts + h;
-      const Eigen::Vector4d q = x.segment<4>(model::SimulationIndex::kQuaternion);
-      const double r33 = 1 - 2 * (q(1) * q(1) + q(2) * q(2));
-      const double tilt = std::acos(std::clamp(r33, -1.0, 1.0));
-      result.max_tilt_rad = std::max(result.max_tilt_rad, tilt);
+      const auto q = x.segment<4>(model::SimulationIndex::kQuaternion);
+      const double r33 = std::clamp(1 - 2 * (q(1) * q(1) + q(2) * q(2)), -1.0, 1.0);
+      min_r33 = std::min(min_r33, r33);  // NaN-safe: std::min keeps min_r33 on NaN
       if (!x.allFinite()) {
         result.diverged = true;
         result.divergence_reason = Describe("state not finite at %.3f s", te, 0, 0);
-      } else if (tilt > scenario.crash.max_tilt_rad) {
+      } else if (r33 < min_r33_allowed + 1e-9 && std::acos(r33) > scenario.crash.max_tilt_rad) {
+        const double tilt = std::acos(r33);
         result.diverged = true;
         result.divergence_reason = Describe("tilt %.1f deg > %.1f deg at %.3f s", tilt * 180 / std::numbers::pi,
                                             scenario.crash.max_tilt_rad * 180 / std::numbers::pi, te);
@@ -265,13 +284,14 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
     }
     if (result.diverged) break;
   }
+  result.max_tilt_rad = std::acos(min_r33);
   if (!result.diverged || x.allFinite()) {
     const double t_end = result.diverged ? result.divergence_time_s
                                          : static_cast<double>(ticks) * period;
-    record(t_end, x, trace.setpoint.empty() ? schedule.At(t_end) : trace.setpoint.back());
+    model::EulerStateFromSimulation(x, truth);
+    record(t_end, truth, trace.setpoint.empty() ? schedule.At(t_end) : trace.setpoint.back());
     for (int i = 0; i < n; ++i) trace.motor.push_back(applied[i]);
   }
-  return result;
 }
 
 }  // namespace hoverlab::validate

@@ -90,4 +90,10 @@ struct RunResult {
 RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& controller,
                    const SimulationOptions& options = {});
 
+// The same run written into `result`, reusing the capacity of its trace
+// buffers (a Monte Carlo worker keeps one RunResult per controller, so a
+// run allocates nothing once the buffers have grown).
+void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& controller,
+              const SimulationOptions& options, RunResult& result);
+
 }  // namespace hoverlab::validate

@@ -267,5 +267,36 @@ TEST(Dynamics, InstantaneousRotorsTakeTheCommand) {
   EXPECT_EQ(x.tail(4), Eigen::Vector4d(420, 1000, 400, 380));  // clamped to speed_max
 }
 
+// The simulator's allocation-free paths against the reference template:
+// the bounded-size overload bit for bit, the folded-constant form to
+// rounding, on an asymmetric vehicle off hover (every torque term active),
+// with one instantaneous rotor, a clamped command, and on the ground (resting
+// and lifting off).
+TEST(Dynamics, AllocationFreePathsAgreeWithTheTemplate) {
+  VehicleParameters p = ParametersFrom(testing::AsymmetricQuad());
+  p.time_constant_s(2) = 0;  // one instantaneous rotor
+  Eigen::VectorXd command(4);
+  command << 430, 360, 1e6, -5;  // one above speed_max, one below 0
+  const Eigen::Vector3d force(0.3, -0.2, 0.5), torque(0.01, -0.02, 0.005);
+  Eigen::VectorXd flying = SimulationStateFromEuler(OffHoverEulerState(), Eigen::VectorXd());
+  flying(I::kQuaternion) *= 1.01;  // not exactly unit
+  Eigen::VectorXd resting = OnTheGround(Eigen::Vector4d::Constant(100));
+  Eigen::VectorXd lifting = OnTheGround(Eigen::Vector4d::Constant(900));
+  lifting(I::kVelocity + 2) = -0.1;  // touching and moving down: z_dot = 0
+  for (const Eigen::VectorXd& x : {flying, resting, lifting}) {
+    for (bool ground : {false, true}) {
+      p.ground.enabled = ground;
+      const SimulationConstants c = SimulationConstantsFrom(p);
+      const Eigen::VectorXd reference = SimulationDerivative<double>(p, x, command, force, torque);
+      const SimulationState bounded = SimulationDerivative(p, SimulationState(x), RotorVector(command), force, torque);
+      const SimulationState folded = SimulationDerivative(c, SimulationState(x), RotorVector(command), force, torque);
+      EXPECT_EQ(Eigen::VectorXd(bounded), reference);
+      const double scale = reference.cwiseAbs().maxCoeff();
+      EXPECT_LE((Eigen::VectorXd(folded) - reference).cwiseAbs().maxCoeff(), 1e-13 * scale)
+          << "ground " << ground << "\nfolded    " << folded.transpose() << "\nreference " << reference.transpose();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hoverlab::model
