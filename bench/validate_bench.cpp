@@ -5,7 +5,10 @@
 // LQR, on two threads in <= 5 s including the report.
 // Gains: tests/validate/test_gains.h (independent of design/, same format).
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <chrono>
 
 #include <filesystem>
 
@@ -69,8 +72,17 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
   const codegen::GainsFile gains = codegen::ParseGains("bench-gains.json", gains_json.dump());
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("hoverlab-bench-" + std::to_string(::getpid()));
-  double success = 0;
+  double success = 0, simulate_s = 0, report_s = 0, cpu_s = 0;
+  const auto process_cpu_s = [] {  // both worker threads and the gnuplot children
+    rusage self{}, children{};
+    getrusage(RUSAGE_SELF, &self);
+    getrusage(RUSAGE_CHILDREN, &children);
+    const auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+    return seconds(self.ru_utime) + seconds(self.ru_stime) + seconds(children.ru_utime) + seconds(children.ru_stime);
+  };
   for (auto _ : state) {
+    const double cpu_start = process_cpu_s();
+    const auto start = std::chrono::steady_clock::now();
     ValidationOptions options;
     options.scenarios = {"seed001-recovery"};
     options.monte_carlo_runs = static_cast<int>(state.range(0));
@@ -81,13 +93,21 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
     inputs.airframe = &F450();
     inputs.gains = gains_json;
     inputs.open_loop_poles = OpenLoopPoles(F450(), inputs.open_loop_note);
+    const auto simulated = std::chrono::steady_clock::now();
     WriteReport(inputs, v, (dir / "report").string());
+    const auto reported = std::chrono::steady_clock::now();
+    simulate_s = std::chrono::duration<double>(simulated - start).count();
+    report_s = std::chrono::duration<double>(reported - simulated).count();
+    cpu_s = process_cpu_s() - cpu_start;
     int ok = 0;
     for (const auto& run : v.monte_carlo.front().runs) ok += run.success[2];
     success = static_cast<double>(ok) / static_cast<double>(v.monte_carlo.front().runs.size());
   }
   std::filesystem::remove_all(dir);
   state.counters["lqr_success_rate"] = success;
+  state.counters["simulate_wall_s"] = simulate_s;
+  state.counters["report_wall_s"] = report_s;
+  state.counters["process_cpu_s"] = cpu_s;
   state.SetLabel("seed001-recovery x {pd, pid, lqr}, 2 threads, report included");
 }
 BENCHMARK(BM_MonteCarlo1000WithReport)->Arg(1000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -319,10 +319,15 @@ SimulationState SimulationDerivative(const SimulationConstants& c, const Simulat
     rotor_momentum_z += c.rotor_momentum_coefficient[i] * speed;
   }
 
-  const double s = 1.0 / std::sqrt(state.segment<4>(I::kQuaternion).squaredNorm());
+  // R(q / |q|) without the square root: every entry of R is quadratic in
+  // q, so with s = 2 / |q|^2, R = I + s (the quadratic terms of q).
   const double qw = state(I::kQuaternion), qx = state(I::kQuaternion + 1), qy = state(I::kQuaternion + 2),
                qz = state(I::kQuaternion + 3);
-  const Eigen::Matrix3d rotation = RotationFromUnitQuaternion<double>(qw * s, qx * s, qy * s, qz * s);
+  const double s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz);
+  Eigen::Matrix3d rotation;
+  rotation << 1.0 - s * (qy * qy + qz * qz), s * (qx * qy - qw * qz), s * (qx * qz + qw * qy),
+      s * (qx * qy + qw * qz), 1.0 - s * (qx * qx + qz * qz), s * (qy * qz - qw * qx),
+      s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1.0 - s * (qx * qx + qy * qy);
   const Eigen::Vector3d velocity = state.segment<3>(I::kVelocity);
   const Eigen::Vector3d rate = state.segment<3>(I::kBodyRate);
 
@@ -406,9 +411,29 @@ GroundContactStatus ProjectSimulationState(const VehicleParameters& p,
   return ProjectSimulationStateOf(p, rotor_speed_command, state);
 }
 
-GroundContactStatus ProjectSimulationState(const VehicleParameters& p, const RotorVector& rotor_speed_command,
+GroundContactStatus ProjectSimulationState(const SimulationConstants& c, const RotorVector& rotor_speed_command,
                                            SimulationState& state) {
-  return ProjectSimulationStateOf(p, rotor_speed_command, state);
+  using I = SimulationIndex;
+  const int n = c.rotor_count;
+  assert(state.size() == I::kSizeWithoutRotors + n);
+  assert(rotor_speed_command.size() == n);
+  state.segment<4>(I::kQuaternion).normalize();
+  for (int i = 0; i < n; ++i) {
+    if (!c.lagged[i]) state(I::kRotorSpeed + i) = std::clamp(rotor_speed_command(i), 0.0, c.speed_max_rad_s[i]);
+  }
+  GroundContactStatus status;
+  if (c.ground.enabled && state(I::kPosition + 2) <= c.ground.height_m) {
+    status.on_ground = true;
+    state(I::kPosition + 2) = c.ground.height_m;
+    if (state(I::kVelocity + 2) < 0) {
+      status.touchdown = true;
+      status.impact_speed_m_s = state.segment<3>(I::kVelocity).norm();
+      status.impact_vertical_speed_m_s = -state(I::kVelocity + 2);
+      state.segment<3>(I::kVelocity).setZero();
+      state.segment<3>(I::kBodyRate).setZero();
+    }
+  }
+  return status;
 }
 
 Eigen::Vector4d QuaternionFromEuler(const Eigen::Vector3d& roll_pitch_yaw) {

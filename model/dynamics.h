@@ -188,6 +188,7 @@ SimulationState SimulationDerivative(const SimulationConstants& constants, const
                                      const Eigen::Vector3d& external_force_world,
                                      const Eigen::Vector3d& external_torque_body);
 
+
 template <typename Scalar>
 VectorX<Scalar> EulerDerivative(const VehicleParameters& parameters, const VectorX<Scalar>& state,
                                 const VectorX<Scalar>& rotor_speed_command,
@@ -210,7 +211,8 @@ struct GroundContactStatus {
 GroundContactStatus ProjectSimulationState(const VehicleParameters& parameters,
                                            const Eigen::VectorXd& rotor_speed_command,
                                            Eigen::VectorXd& state);
-GroundContactStatus ProjectSimulationState(const VehicleParameters& parameters,
+// The same projection from the folded constants (the simulator's path).
+GroundContactStatus ProjectSimulationState(const SimulationConstants& constants,
                                            const RotorVector& rotor_speed_command, SimulationState& state);
 
 // Attitude conversions (quaternion [w x y z], body->world; Euler [roll pitch

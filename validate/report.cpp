@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "linearize/linear_model.h"
 #include "linearize/trim.h"
@@ -96,17 +97,49 @@ std::string ReadBytes(const fs::path& path) {
   return s.str();
 }
 
-void RunGnuplot(const std::string& program, const fs::path& script) {
-  const std::string command = program + " '" + script.string() + "' 2>'" + script.string() + ".log'";
-  const int status = std::system(command.c_str());
-  if (status != 0) {
+// A gnuplot script of the report, with a rough cost (data points drawn) so
+// the scripts can be shared out evenly between the two gnuplot processes.
+struct PlotScript {
+  fs::path path;       // relative to the report root
+  double cost = 0;
+};
+
+// Runs the scripts with at most two gnuplot processes in parallel (one per
+// core), each taking several scripts in one session (every script starts
+// with `reset`), from the report root so the scripts' relative paths hold
+// and they stay reproducible there (`cd DIR && gnuplot plots/NAME.gp`).
+void RunGnuplot(const std::string& program, const fs::path& root, std::vector<PlotScript> scripts) {
+  if (scripts.empty()) return;
+  std::sort(scripts.begin(), scripts.end(), [](const PlotScript& a, const PlotScript& b) { return a.cost > b.cost; });
+  const std::size_t groups = std::min<std::size_t>(2, scripts.size());
+  std::vector<std::vector<fs::path>> batch(groups);
+  std::vector<double> load(groups, 0.0);
+  for (const PlotScript& script : scripts) {  // largest first onto the lighter batch
+    const std::size_t g = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    batch[g].push_back(script.path);
+    load[g] += script.cost;
+  }
+  std::vector<int> status(groups, 0);
+  std::vector<std::string> logs(groups);
+  const auto run = [&](std::size_t g) {
+    logs[g] = "plots/gnuplot-" + std::to_string(g + 1) + ".log";
+    std::string command = "cd '" + root.string() + "' && " + program;
+    for (const fs::path& script : batch[g]) command += " '" + script.string() + "'";
+    command += " 2>'" + logs[g] + "'";
+    status[g] = std::system(command.c_str());
+  };
+  std::vector<std::thread> workers;
+  for (std::size_t g = 1; g < groups; ++g) workers.emplace_back(run, g);
+  run(0);
+  for (std::thread& w : workers) w.join();
+  for (std::size_t g = 0; g < groups; ++g) {
+    if (status[g] == 0) continue;
     std::string log;
     try {
-      log = ReadBytes(script.string() + ".log");
+      log = ReadBytes(root / logs[g]);
     } catch (const std::exception&) {
     }
-    throw std::runtime_error("gnuplot failed on " + script.filename().string() + " (status " +
-                             std::to_string(status) + "): " + log.substr(0, 600));
+    throw std::runtime_error("gnuplot failed (status " + std::to_string(status[g]) + "): " + log.substr(0, 600));
   }
 }
 
@@ -153,9 +186,9 @@ const char* kGnuplotPreamble =
     "set lmargin 10\n";
 
 // Roll, pitch, yaw, altitude and motor commands of every controller, overlaid.
-void PlotScenario(const std::string& gnuplot, const fs::path& root, const ScenarioOutcome& outcome,
-                  const fs::path& png) {
-  std::string s;
+// Paths in the script are relative to the report root.
+PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, const fs::path& png) {
+  std::string s = "reset\n";
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 1400, png.string().c_str());
   s += head;
@@ -174,7 +207,7 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
     std::string plot = "plot ";
     for (std::size_t i = 0; i < outcome.runs.size(); ++i) {
       const ControllerRun& r = outcome.runs[i];
-      const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, r.controller);
+      const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
       char item[700];
       std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines lw 2 lc rgb '%s' title '%s%s', ",
                     file.string().c_str(), p.column, p.scale, ColourOf(r.controller, i).c_str(),
@@ -182,7 +215,7 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
       plot += item;
     }
     if (!outcome.runs.empty()) {
-      const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, outcome.runs.front().controller);
+      const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, outcome.runs.front().controller);
       char item[600];
       std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines dt 2 lw 1.5 lc rgb '#333333' title 'setpoint'",
                     file.string().c_str(), p.sp_column, p.scale);
@@ -194,7 +227,7 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
   std::string plot = "plot ";
   for (std::size_t i = 0; i < outcome.runs.size(); ++i) {
     const ControllerRun& r = outcome.runs[i];
-    const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, r.controller);
+    const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
     for (int m = 0; m < r.run.trace.rotor_count; ++m) {
       char item[700];
       std::snprintf(item, sizeof item, "'%s' using 1:%d with lines lw 1 lc rgb '%s' %s, ", file.string().c_str(),
@@ -205,9 +238,11 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
   }
   if (plot.size() > 5) plot.resize(plot.size() - 2);
   s += plot + "\nunset multiplot\n";
-  const fs::path script = root / "plots" / (outcome.scenario.name + "_time.gp");
-  WriteText(script, s);
-  RunGnuplot(gnuplot, script);
+  const fs::path script = fs::path("plots") / (outcome.scenario.name + "_time.gp");
+  WriteText(root / script, s);
+  double points = 0;
+  for (const ControllerRun& r : outcome.runs) points += static_cast<double>(r.run.trace.t.size()) * (5 + r.run.trace.rotor_count);
+  return {script, points};
 }
 
 // One value per run for a Monte Carlo panel.
@@ -242,11 +277,12 @@ std::vector<McPanel> McPanels(const MonteCarloResult& mc, const Scenario& scenar
   return out;
 }
 
-void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const MonteCarloResult& mc,
-                    const Scenario& scenario, const fs::path& png) {
+// Empty path when there is nothing to plot. Paths relative to the root.
+PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, const Scenario& scenario,
+                          const fs::path& png) {
   const std::vector<McPanel> panels = McPanels(mc, scenario);
-  if (panels.empty()) return;
-  std::string s;
+  if (panels.empty()) return {};
+  std::string s = "reset\n";
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 700, png.string().c_str());
   s += head;
@@ -263,7 +299,7 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
   s += layout;
   for (std::size_t p = 0; p < panels.size(); ++p) {
     const McPanel& panel = panels[p];
-    const fs::path data = root / "plots" / ("mc_" + mc.scenario + "_" + std::to_string(p) + ".csv");
+    const fs::path data = fs::path("plots") / ("mc_" + mc.scenario + "_" + std::to_string(p) + ".csv");
     std::string text;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) text += (c ? "," : "") + mc.controllers[c];
     text += "\n";
@@ -278,7 +314,7 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
       }
       text += "\n";
     }
-    WriteText(data, text);
+    WriteText(root / data, text);
     s += "set title '" + panel.title + "'\nplot ";
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
       char item[600];
@@ -289,9 +325,9 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
     s += "\n";
   }
   s += "unset multiplot\n";
-  const fs::path script = root / "plots" / ("mc_" + mc.scenario + ".gp");
-  WriteText(script, s);
-  RunGnuplot(gnuplot, script);
+  const fs::path script = fs::path("plots") / ("mc_" + mc.scenario + ".gp");
+  WriteText(root / script, s);
+  return {script, static_cast<double>(mc.runs.size() * mc.controllers.size() * panels.size())};
 }
 
 json Nullable(const std::optional<double>& v) { return v && std::isfinite(*v) ? json(*v) : json(nullptr); }
@@ -722,10 +758,11 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     fs::create_directories(temp / "plots");
     std::vector<Figure> figures;
     std::map<std::string, std::string> scenario_figure, mc_figure;
+    std::vector<PlotScript> scripts;
     for (const ScenarioOutcome& s : v.scenarios) {
       for (const ControllerRun& r : s.runs) WriteTrace(temp / "traces" / TraceFileName(s.scenario.name, r.controller), r.run);
       const std::string rel = "plots/" + s.scenario.name + "_time.png";
-      PlotScenario(inputs.gnuplot, temp, s, temp / rel);
+      scripts.push_back(PlotScenario(temp, s, rel));
       scenario_figure[s.scenario.name] = rel;
     }
     for (const MonteCarloResult& mc : v.monte_carlo) {
@@ -735,8 +772,14 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
       }
       if (scenario == nullptr) continue;
       const std::string rel = "plots/mc_" + mc.scenario + ".png";
-      PlotMonteCarlo(inputs.gnuplot, temp, mc, *scenario, temp / rel);
-      if (fs::exists(temp / rel)) mc_figure[mc.scenario] = rel;
+      const PlotScript script = PlotMonteCarlo(temp, mc, *scenario, rel);
+      if (script.path.empty()) continue;
+      scripts.push_back(script);
+      mc_figure[mc.scenario] = rel;
+    }
+    RunGnuplot(inputs.gnuplot, temp, scripts);
+    for (const auto& [scenario, rel] : mc_figure) {
+      if (!fs::exists(temp / rel)) throw std::runtime_error("gnuplot wrote no " + rel);
     }
     // Plot scripts and their data stay beside the images (reproducible with gnuplot).
     WriteText(temp / "metrics.json", MetricsJson(v).dump(2) + "\n");

@@ -253,7 +253,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
         return model::SimulationDerivative(constants, state, speed_command, force, torque);
       };
       x = Rk4Step(f, ts, x, h);
-      const model::GroundContactStatus contact = model::ProjectSimulationState(vehicle, speed_command, x);
+      const model::GroundContactStatus contact = model::ProjectSimulationState(constants, speed_command, x);
 
       const double te = ts + h;
       const auto q = x.segment<4>(model::SimulationIndex::kQuaternion);
