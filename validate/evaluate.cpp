@@ -48,6 +48,9 @@ std::map<std::string, OutputMetrics> EvaluateRun(const Scenario& scenario, const
     }
     reference.front().time_s = trace.t.front();
     m.step = ComputeStepMetrics(trace.t, y, reference, StepOptionsFor(name));
+    StepMetricOptions wide = StepOptionsFor(name);
+    wide.band_fraction = scenario.monte_carlo.success_band_fraction;
+    m.recovery_time_s = ComputeStepMetrics(trace.t, y, reference, wide).settling_time_s;
   }
   return out;
 }

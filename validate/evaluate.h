@@ -17,6 +17,10 @@ struct OutputMetrics {
   MotorMetrics motor;
   double max_tilt_rad = 0;
   bool diverged = false;
+  // Settling time into the wider band scenario.monte_carlo.success_band_fraction
+  // (null when the output has no step or ends outside that band): the
+  // Monte Carlo "recovered" criterion. Not one of MetricNames().
+  std::optional<double> recovery_time_s;
 };
 
 // Outputs in scenario.outputs order (std::map sorts; use scenario.outputs to iterate).

@@ -42,6 +42,17 @@ bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMe
     const auto it = metrics.find(output);
     if (it == metrics.end()) continue;
     if (it->second.diverged) return false;
+    // overshoot_pct is defined exactly when the output has a step.
+    if (it->second.step.overshoot_pct && !it->second.recovery_time_s) return false;
+  }
+  return true;
+}
+
+bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics) {
+  for (const std::string& output : scenario.outputs) {
+    const auto it = metrics.find(output);
+    if (it == metrics.end()) continue;
+    if (it->second.diverged) return false;
     if (it->second.step.overshoot_pct && !it->second.step.settling_time_s) return false;
   }
   return true;
@@ -75,6 +86,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
         Simulate(scenario, plant, controller, options, flown);
         run.metrics.push_back(EvaluateRun(scenario, flown));
         run.success.push_back(RunSucceeded(scenario, run.metrics.back()));
+        run.settled.push_back(RunSettled(scenario, run.metrics.back()));
       }
     }
   };

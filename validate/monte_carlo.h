@@ -12,8 +12,13 @@
 // (tests/validate/monte_carlo_test.cpp). Workers take run indices from a
 // shared counter and write into their run's slot.
 //
-// A run succeeds for a controller when it did not diverge and every output
-// with a step settled within the run.
+// Two verdicts per run and controller (docs/scenarios.md):
+//  success (recovered): no divergence, and every output with a step ends
+//    inside scenario.monte_carlo.success_band_fraction (10 %) of its step and
+//    stays there;
+//  settled: no divergence, and every output with a step settles into the
+//    2 % band of validate/metrics.h (no steady offset: needs integral action
+//    on every stepped axis once the rotors differ).
 #pragma once
 
 #include <cstdint>
@@ -44,7 +49,8 @@ PlantSetup ApplyDraw(const PlantSetup& nominal, const MonteCarloDraw& draw);
 struct MonteCarloRun {
   MonteCarloDraw draw;
   std::vector<std::map<std::string, OutputMetrics>> metrics;  // per controller
-  std::vector<bool> success;                                  // per controller
+  std::vector<bool> success;                                  // per controller: recovered
+  std::vector<bool> settled;                                  // per controller: inside 2 %
 };
 
 struct MonteCarloResult {
@@ -56,7 +62,10 @@ struct MonteCarloResult {
   double wall_time_s = 0;
 };
 
+// Recovered: not diverged, every stepped output inside the success band at the end.
 bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics);
+// Settled: not diverged, every stepped output inside the 2 % band at the end.
+bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics);
 
 // Throws std::invalid_argument for runs < 1 or threads < 1.
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,

@@ -489,10 +489,12 @@ std::optional<double> WorstAttitude(const ControllerRun& r, const std::string& m
   return worst;
 }
 
-double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes = nullptr) {
+// Fraction of runs recovered (or, with settled, inside the 2 % band).
+double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes = nullptr, bool settled = false) {
   int ok = 0;
   for (const MonteCarloRun& run : mc.runs) {
-    if (c < run.success.size() && run.success[c]) ++ok;
+    const std::vector<bool>& verdict = settled ? run.settled : run.success;
+    if (c < verdict.size() && verdict[c]) ++ok;
   }
   if (successes) *successes = ok;
   return mc.runs.empty() ? 0 : static_cast<double>(ok) / static_cast<double>(mc.runs.size());
@@ -598,6 +600,9 @@ json MetricsJson(const Validation& v) {
         int successes = 0;
         jc["success_rate"] = SuccessRate(mc, c, &successes);
         jc["successes"] = successes;
+        int settled = 0;
+        jc["settled_rate"] = SuccessRate(mc, c, &settled, true);
+        jc["settled"] = settled;
         const std::vector<std::string> outputs =
             scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
         for (const std::string& output : outputs) {
@@ -739,8 +744,11 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
       const auto it = std::find(mc.controllers.begin(), mc.controllers.end(), name);
       if (it == mc.controllers.end()) continue;
       const std::size_t ci = static_cast<std::size_t>(it - mc.controllers.begin());
+      int settled = 0;
+      SuccessRate(mc, ci, &settled, true);
       text += " Monte Carlo " + mc.scenario + ": " + Fmt(100 * SuccessRate(mc, ci), 4) + " % of " +
-              std::to_string(mc.runs.size()) + " perturbed vehicles succeeded.";
+              std::to_string(mc.runs.size()) + " perturbed vehicles recovered (" + std::to_string(settled) +
+              " settled inside 2 % of the step).";
     }
     out.emplace_back(name, text);
   }
@@ -1054,21 +1062,32 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     }
 
     // Monte Carlo.
+    const auto scenario_of = [&v](const MonteCarloResult& mc) -> const Scenario* {
+      for (const ScenarioOutcome& s : v.scenarios) {
+        if (s.scenario.name == mc.scenario) return &s.scenario;
+      }
+      return nullptr;
+    };
     for (const MonteCarloResult& mc : v.monte_carlo) {
       html << "<section><h2>Monte Carlo — " << Escape(mc.scenario) << "</h2><p>" << mc.runs.size()
            << " vehicles drawn around the design model (seed " << mc.seed << ", " << mc.threads
            << " threads, " << Fmt(mc.wall_time_s, 3) << " s), each flown by every controller.</p>";
       md << "## Monte Carlo — " << mc.scenario << "\n\n" << mc.runs.size() << " runs, seed " << mc.seed << ".\n\n";
-      html << "<table><thead><tr><th>controller</th><th>success rate</th><th>successes</th></tr></thead><tbody>";
-      md << "| controller | success rate | successes |\n|---|---:|---:|\n";
+      const std::string band = Fmt(100 * (scenario_of(mc) ? scenario_of(mc)->monte_carlo.success_band_fraction : 0.1), 3);
+      html << "<table><thead><tr><th>controller</th><th>recovered (success, " << band
+           << " % band)</th><th>runs</th><th>settled (2 % band)</th><th>runs</th></tr></thead><tbody>";
+      md << "| controller | recovered (success, " << band << " % band) | runs | settled (2 % band) | runs |\n"
+         << "|---|---:|---:|---:|---:|\n";
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-        int ok = 0;
+        int ok = 0, settled = 0;
         const double rate = SuccessRate(mc, c, &ok);
+        const double settled_rate = SuccessRate(mc, c, &settled, true);
         html << "<tr><td><span class=\"swatch\" style=\"background:" << ColourOf(mc.controllers[c], c) << "\"></span>"
              << Escape(mc.controllers[c]) << "</td><td>" << Fmt(100 * rate, 4) << " %</td><td>" << ok << " / "
+             << mc.runs.size() << "</td><td>" << Fmt(100 * settled_rate, 4) << " %</td><td>" << settled << " / "
              << mc.runs.size() << "</td></tr>";
         md << "| " << mc.controllers[c] << " | " << Fmt(100 * rate, 4) << " % | " << ok << " / " << mc.runs.size()
-           << " |\n";
+           << " | " << Fmt(100 * settled_rate, 4) << " % | " << settled << " / " << mc.runs.size() << " |\n";
       }
       html << "</tbody></table>";
       if (mc_figure.count(mc.scenario)) {
@@ -1076,8 +1095,11 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
              << "\" src=\"data:image/png;base64," << Base64(ReadBytes(temp / mc_figure[mc.scenario])) << "\">";
         md << "\n![Monte Carlo distributions of " << mc.scenario << "](" << mc_figure[mc.scenario] << ")\n\n";
       }
-      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers. A run succeeds when it "
-              "does not diverge and every stepped output settles. Full distributions in metrics.json.</p></section>\n";
+      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers. A run recovers (succeeds) when it "
+              "does not diverge and every stepped output ends inside the success band of its step and stays there; "
+              "it settles when that holds for the 2 % band, which leaves no room for a steady offset (a controller "
+              "without integral action on an axis keeps one when the rotors differ). Full distributions in "
+              "metrics.json.</p></section>\n";
     }
     html << "<p class=\"muted\">Traces: traces/*.csv (SI units, one row per loop period). Metrics: metrics.json. "
             "Plot scripts: plots/*.gp.</p></main></body></html>\n";

@@ -335,6 +335,7 @@ Scenario ParseScenario(const std::string& text, const std::string& file) {
     m.drag_coefficient_rel_std = r.Number("drag_coefficient_rel_std", m.drag_coefficient_rel_std, 0, 0.3);
     m.motor_time_constant_rel_std = r.Number("motor_time_constant_rel_std", m.motor_time_constant_rel_std, 0, 0.3);
     m.delay_max_s = r.Number("delay_max_s", m.delay_max_s, 0, 0.1);
+    m.success_band_fraction = r.Number("success_band_fraction", m.success_band_fraction, 0.001, 1);
     r.Finish();
   }
   if (const toml::table* t = in.Table("crash")) {

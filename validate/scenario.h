@@ -112,6 +112,13 @@ struct MonteCarloSpread {
   double drag_coefficient_rel_std = 0.10;
   double motor_time_constant_rel_std = 0.20;
   double delay_max_s = 0.004;
+  // A run "recovers" when it does not diverge and every stepped output ends
+  // inside this fraction of its step and stays there (the settling band of
+  // validate/metrics.h widened from 2 %). 10 % of pi/4 is 0.079 rad (4.5 deg).
+  // The strict 2 % band is reported beside it as "settled" (docs/scenarios.md
+  // explains why a controller without integral action on an axis cannot meet
+  // 2 % under a per-rotor k_T spread).
+  double success_band_fraction = 0.10;
 };
 
 struct CrashLimits {

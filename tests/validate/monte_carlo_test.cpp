@@ -2,6 +2,8 @@
 // threads; different seeds, different draws; draws follow the spreads.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <cstring>
 
 #include "model/airframe_loader.h"
@@ -83,6 +85,43 @@ TEST(MonteCarlo, DrawsFollowTheSpreadsAndTheirClipping) {
   EXPECT_LE(max_delay, 0.004);
   EXPECT_GE(min_delay, 0.0);
   EXPECT_GT(max_delay, 0.0039);
+}
+
+// A recovery from pi/4 that ends at a steady offset (what a controller
+// without integral action does when the rotors differ): inside the 10 %
+// success band but not the 2 % settling band -> recovered, not settled.
+RunResult RecoveryEndingAt(double offset_fraction) {
+  RunResult r;
+  r.trace.rotor_count = 1;
+  const double d = std::acos(-1.0) / 4, tau = 0.3;
+  for (int k = 0; k <= 2500; ++k) {
+    const double t = 0.002 * k;
+    std::array<double, 12> x{};
+    x[6] = offset_fraction * d + (1 - offset_fraction) * d * std::exp(-t / tau);
+    r.trace.t.push_back(t);
+    r.trace.state.push_back(x);
+    r.trace.setpoint.push_back({});
+    r.trace.motor.push_back(0.5);
+  }
+  return r;
+}
+
+TEST(MonteCarlo, ASteadyOffsetInsideTheSuccessBandRecoversButDoesNotSettle) {
+  Scenario s = FindScenario("seed001-recovery");
+  s.outputs = {"roll"};
+  ASSERT_DOUBLE_EQ(s.monte_carlo.success_band_fraction, 0.10);
+  const auto exact = EvaluateRun(s, RecoveryEndingAt(0.0));
+  EXPECT_TRUE(RunSucceeded(s, exact));
+  EXPECT_TRUE(RunSettled(s, exact));
+  const auto offset = EvaluateRun(s, RecoveryEndingAt(0.05));  // 0.039 rad = 2.25 deg
+  EXPECT_TRUE(RunSucceeded(s, offset));
+  EXPECT_FALSE(RunSettled(s, offset));
+  const auto large = EvaluateRun(s, RecoveryEndingAt(0.15));
+  EXPECT_FALSE(RunSucceeded(s, large));
+  EXPECT_FALSE(RunSettled(s, large));
+  RunResult crashed = RecoveryEndingAt(0.0);
+  crashed.diverged = true;
+  EXPECT_FALSE(RunSucceeded(s, EvaluateRun(s, crashed)));
 }
 
 TEST(MonteCarlo, SummaryOfAKnownSample) {
