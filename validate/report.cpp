@@ -303,6 +303,7 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
     std::string text;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) text += (c ? "," : "") + mc.controllers[c];
     text += "\n";
+    std::vector<int> defined(mc.controllers.size(), 0);
     for (const MonteCarloRun& run : mc.runs) {
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
         std::optional<double> v;
@@ -310,19 +311,30 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
           const auto it = run.metrics[c].find(panel.output);
           if (it != run.metrics[c].end()) v = MetricValue(it->second, panel.metric);
         }
+        if (v) ++defined[c];
         text += (c ? "," : "") + (v ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
       }
       text += "\n";
     }
     WriteText(root / data, text);
-    s += "set title '" + panel.title + "'\nplot ";
+    // gnuplot refuses a box plot of a column with no value: such a
+    // controller gets no box, and the title says so.
+    std::string title = panel.title, missing;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-      char item[600];
-      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", c ? ", " : "", data.string().c_str(),
-                    c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
-      s += item;
+      if (defined[c] == 0) missing += (missing.empty() ? "" : ", ") + mc.controllers[c];
     }
-    s += "\n";
+    if (!missing.empty()) title += " (none for " + missing + ")";
+    s += "set title '" + title + "'\n";
+    std::string plot;
+    for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      if (defined[c] == 0) continue;
+      char item[600];
+      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", plot.empty() ? "plot " : ", ",
+                    data.string().c_str(), c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
+      plot += item;
+    }
+    // An empty panel keeps its place in the layout.
+    s += (plot.empty() ? std::string("set multiplot next") : plot) + "\n";
   }
   s += "unset multiplot\n";
   const fs::path script = fs::path("plots") / ("mc_" + mc.scenario + ".gp");

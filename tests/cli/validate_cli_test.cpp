@@ -1,0 +1,136 @@
+// End to end: the built `hoverlab validate` (ARCHITECTURE.md's contract):
+// exit 0 with every output present; bad input (scenario key, gains file,
+// scenario name, airframe) exits 2 naming the file, line and key and leaves
+// no report at all, and a previous report untouched; a failure of the
+// plotting tool exits 1, again without a partial report.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "model/airframe_loader.h"
+#include "tests/cli/cli_runner.h"
+#include "tests/validate/test_gains.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using hoverlab::testing::CliRun;
+using hoverlab::testing::RunCli;
+using hoverlab::testing::Slurp;
+
+// A scratch directory per test with a gains.json for the F450 (test gains,
+// independent of design/, so the test does not wait for a design run).
+struct Scratch {
+  fs::path dir;
+  std::string gains;
+  explicit Scratch(const std::string& name) {
+    dir = fs::path(::testing::TempDir()) / ("validate_cli_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const hoverlab::model::Airframe airframe = hoverlab::model::LoadAirframe("airframes/dji-f450.toml");
+    gains = (dir / "gains.json").string();
+    std::ofstream(gains) << hoverlab::validate::testing::MakeTestGains(airframe).dump(2);
+  }
+  ~Scratch() { fs::remove_all(dir); }
+  std::string Write(const std::string& file, const std::string& text) const {
+    const std::string path = (dir / file).string();
+    std::ofstream(path) << text;
+    return path;
+  }
+  // Nothing named like the report, hidden temporary siblings included.
+  bool NoTraceOf(const std::string& report) const {
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().filename().string().find(report) != std::string::npos) return false;
+    }
+    return true;
+  }
+};
+
+TEST(ValidateCli, WritesTheWholeReportAndExitsZero) {
+  const Scratch s("ok");
+  const std::string report = (s.dir / "report").string();
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                          " --scenario seed001-recovery --scenario disturbance --monte-carlo 6 --seed 3 --report " +
+                          report);
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.out.find("report: " + report + "/report.html"), std::string::npos) << r.out;
+  for (const char* file : {"report.html", "report.md", "metrics.json", "plots/seed001-recovery_time.png",
+                           "plots/disturbance_time.png", "plots/mc_seed001-recovery.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(fs::path(report) / file)) << file;
+    EXPECT_GT(fs::file_size(fs::path(report) / file), 0u) << file;
+  }
+  for (const char* scenario : {"seed001-recovery", "disturbance"}) {
+    for (const char* controller : {"pd", "pid", "lqr"}) {
+      const fs::path trace = fs::path(report) / "traces" / (std::string(scenario) + "_" + controller + ".csv");
+      EXPECT_TRUE(fs::is_regular_file(trace)) << trace;
+    }
+  }
+  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+  EXPECT_EQ(m.at("airframe_sha256").get<std::string>().size(), 64u);
+  for (const char* controller : {"pd", "pid", "lqr"}) {
+    EXPECT_TRUE(m["scenarios"]["disturbance"][controller]["roll"]["iae"].is_number()) << controller;
+    const nlohmann::json& mc = m["monte_carlo"]["seed001-recovery"][controller];
+    EXPECT_TRUE(mc["success_rate"].is_number()) << controller;
+    EXPECT_TRUE(mc["settled_rate"].is_number()) << controller;
+  }
+  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["runs"], 6);
+  // The plot scripts run from the report directory (relative paths).
+  EXPECT_EQ(Slurp(report + "/plots/seed001-recovery_time.gp").find(s.dir.string()), std::string::npos);
+}
+
+TEST(ValidateCli, AnUnknownScenarioKeyExitsTwoNamingFileLineAndKeyWithoutOutput) {
+  const Scratch s("bad_key");
+  const std::string scenario = s.Write("typo.toml", "name = \"typo\"\nduration_s = 2.0\ndurashun_s = 3.0\n");
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains + " --scenario " + scenario +
+                          " --report " + (s.dir / "report").string());
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find(scenario + ":3: key 'durashun_s'"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+TEST(ValidateCli, ABadGainsFileExitsTwoNamingItAndKeepsThePreviousReport) {
+  const Scratch s("bad_gains");
+  const std::string report = (s.dir / "report").string();
+  ASSERT_EQ(RunCli("validate airframes/dji-f450.toml --gains " + s.gains + " --scenario seed001-recovery --report " +
+                   report).exit_status, 0);
+  const std::string before = Slurp(report + "/metrics.json");
+  const std::string gains = s.Write("broken.json", "{\"format\": \"hoverlab-gains-1\"}\n");
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + gains +
+                          " --scenario disturbance --report " + report);
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find(gains + ": key 'hoverlab_version'"), std::string::npos) << r.err;
+  EXPECT_EQ(Slurp(report + "/metrics.json"), before);  // the old report, whole
+  EXPECT_FALSE(fs::exists(report + "/traces/disturbance_pd.csv"));
+}
+
+TEST(ValidateCli, AnUnknownScenarioNameOrAirframeExitsTwo) {
+  const Scratch s("bad_names");
+  const CliRun name = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                             " --scenario no-such-scenario --report " + (s.dir / "report").string());
+  EXPECT_EQ(name.exit_status, 2) << name.err;
+  EXPECT_NE(name.err.find("no-such-scenario"), std::string::npos) << name.err;
+  const CliRun airframe = RunCli("validate airframes/no-such.toml --gains " + s.gains + " --report " +
+                                 (s.dir / "report").string());
+  EXPECT_EQ(airframe.exit_status, 2) << airframe.err;
+  EXPECT_NE(airframe.err.find("airframes/no-such.toml"), std::string::npos) << airframe.err;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+TEST(ValidateCli, AMissingPlottingToolIsAnInternalFailureWithoutAPartialReport) {
+  const Scratch s("no_gnuplot");
+  // std::system's /bin/sh is found by its absolute path; gnuplot is not on this PATH.
+  const std::string command = std::string("env PATH=/nonexistent ") + HOVERLAB_CLI + " validate airframes/dji-f450.toml --gains " +
+                              s.gains + " --scenario seed001-recovery --report " + (s.dir / "report").string() +
+                              " >/dev/null 2>" + (s.dir / "err.txt").string();
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 1) << Slurp((s.dir / "err.txt").string());
+  EXPECT_NE(Slurp((s.dir / "err.txt").string()).find("gnuplot"), std::string::npos);
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+}  // namespace
