@@ -133,4 +133,39 @@ TEST(ValidateCli, AMissingPlottingToolIsAnInternalFailureWithoutAPartialReport) 
   EXPECT_TRUE(s.NoTraceOf("report"));
 }
 
+// Issue 5's "done when": on dji-f450 and seed002-quad the report of the whole
+// pipeline (design's own gains) shows PD, PID and LQR on every scenario:
+// traces, metrics and a table row for each.
+TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes) {
+  const char* scenarios[] = {"seed001-recovery", "seed002-takeoff", "seed003-steps",
+                             "disturbance",      "hover-noise",     "fault-motor-order"};
+  for (const char* airframe : {"dji-f450", "seed002-quad"}) {
+    SCOPED_TRACE(airframe);
+    const Scratch s(std::string("run_") + airframe);
+    const std::string report = (s.dir / "report").string();
+    const CliRun r = RunCli(std::string("run airframes/") + airframe + ".toml --monte-carlo 4 --report " + report);
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+    EXPECT_TRUE(fs::is_regular_file(s.dir / "report-build" / "gains.json"));
+    const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+    const std::string md = Slurp(report + "/report.md");
+    for (const char* scenario : scenarios) {
+      SCOPED_TRACE(scenario);
+      ASSERT_TRUE(m["scenarios"].contains(scenario));
+      const std::size_t section = md.find(std::string("## Scenario ") + scenario + "\n");
+      ASSERT_NE(section, std::string::npos);
+      EXPECT_NE(md.find("| output | metric | unit | pd | pid | lqr |", section), std::string::npos);
+      EXPECT_TRUE(fs::is_regular_file(fs::path(report) / "plots" / (std::string(scenario) + "_time.png")));
+      for (const char* controller : {"pd", "pid", "lqr"}) {
+        for (const char* output : {"roll", "pitch", "yaw", "z"}) {
+          EXPECT_TRUE(m["scenarios"][scenario][controller][output]["iae"].is_number()) << controller << " " << output;
+        }
+        EXPECT_TRUE(fs::is_regular_file(fs::path(report) / "traces" /
+                                        (std::string(scenario) + "_" + controller + ".csv")))
+            << controller;
+      }
+    }
+    EXPECT_NE(r.out.find("Seed 001 claims LQR settles"), std::string::npos) << r.out;
+  }
+}
+
 }  // namespace
