@@ -1034,6 +1034,14 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
           html << "<p><span class=\"badge fail\">" << Escape(r.controller) << " crashed</span> "
                << Escape(r.run.divergence_reason) << "</p>";
           md << "- **" << r.controller << " crashed**: " << r.run.divergence_reason << "\n";
+        } else if (s.scenario.expect_crash) {
+          // Said plainly: the fault did not bring this one down within the run
+          // (e.g. a swap of adjacent arms on a + frame mixes the axes instead
+          // of reversing one; docs/scenarios.md).
+          const std::string text = r.controller + " did not crash within " + Fmt(s.scenario.duration_s, 3) +
+                                   " s (max tilt " + Fmt(r.run.max_tilt_rad * 180 / std::numbers::pi, 3) + " deg)";
+          html << "<p><span class=\"badge\">" << Escape(r.controller) << " survived</span> " << Escape(text) << "</p>";
+          md << "- **" << r.controller << " survived**: " << text << "\n";
         }
       }
       const std::string& fig = scenario_figure[s.scenario.name];

@@ -8,6 +8,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "linearize/linear_model.h"
+#include <nlohmann/json.hpp>
 #include "model/airframe_loader.h"
 #include "model/dynamics.h"
 #include "tests/validate/test_gains.h"
@@ -84,6 +85,39 @@ TEST(Simulation, AWrongMotorOrderIsDetectedAsACrash) {
   }
 }
 
+// seed002-quad is a + frame (1 front CCW, 2 right CW, 3 rear CCW, 4 left
+// CW). The fault scenario's swap of motors 1 and 2 is an axis reversal on the
+// F450's X frame (both right-hand rotors: pitch and yaw commands trade
+// places with opposite sign), but on the + frame it swaps two adjacent arms:
+// the permuted mixer still has an eigenvalue -1, but in a direction mixing
+// roll, pitch and yaw that the (slow) yaw loop drives, so within the
+// scenario's 3 s the vehicle may barely move (test-gain LQR: 0.01 rad), and
+// over 10 s every controller loses attitude control (tilt > 0.5 rad) without
+// necessarily passing 90 deg. Swapping front and rear (1 and 3, same spin)
+// reverses pitch outright: every controller flips on take-off.
+TEST(Simulation, OnAPlusFrameSwappingFrontAndRearFlipsAndSwappingAdjacentArmsLosesControl) {
+  const model::Airframe airframe = model::LoadAirframe("airframes/seed002-quad.toml");
+  const codegen::GainsFile gains = testing::ParseTestGains(airframe);
+  Scenario s = FindScenario("fault-motor-order");
+  for (const char* name : {"pd", "pid", "lqr"}) {
+    SilController c(gains, codegen::FindController(gains, name), Numeric::kFloat);
+    Scenario front_rear = s;
+    front_rear.effects.motor_wiring.motor_order = {2, 1, 0, 3};
+    const RunResult flip = Simulate(front_rear, MakePlant(airframe, gains, front_rear), c);
+    EXPECT_TRUE(flip.diverged) << name;
+    EXPECT_LT(flip.divergence_time_s, s.duration_s) << name;
+    Scenario adjacent = s;
+    adjacent.duration_s = 10;
+    const RunResult lost = Simulate(adjacent, MakePlant(airframe, gains, adjacent), c);
+    EXPECT_GT(lost.max_tilt_rad, 0.5) << name << ": the 1-2 swap is applied and is not benign";
+    Scenario good = s;
+    good.effects.motor_wiring.enabled = false;
+    const RunResult ok = Simulate(good, MakePlant(airframe, gains, good), c);
+    EXPECT_FALSE(ok.diverged) << name << ": " << ok.divergence_reason;
+    EXPECT_LT(ok.max_tilt_rad, 0.05) << name;
+  }
+}
+
 TEST(Simulation, AReversedPropellerInFlightIsDetectedAsACrash) {
   const Fixture f;
   Scenario s = FindScenario("disturbance");
@@ -139,6 +173,56 @@ TEST(Simulation, NonlinearPlantAgreesWithTheLinearModelForASmallPerturbation) {
   EXPECT_LT((nonlinear - linear).norm(), 0.01 * linear.norm())
       << "nonlinear " << nonlinear.transpose() << "\nlinear    " << linear.transpose();
   (void)n;
+}
+
+// Closed loop: the firmware's LQR (float core, in the loop) flying the
+// nonlinear plant from a 0.01 rad roll offset, against the linear prediction
+// built independently from Linearize's 16-state model (motor lag) with ZOH at
+// the loop rate, the one-sample computation delay of the simulation
+// (validate/simulation.h), v = u_trim - K e - Ki xi and xi += T e. The
+// nonlinear terms are O(0.01^2): every sample of the 12 states within 1 % of
+// the largest deviation, over 2 s (the response has settled by then).
+TEST(Simulation, ClosedLoopLqrAgreesWithTheLinearPredictionForASmallRollOffset) {
+  const Fixture f;
+  const nlohmann::json lqr = testing::MakeTestGains(f.airframe)["controllers"]["lqr"];
+  Eigen::MatrixXd K(4, 12), Ki(4, 2);
+  for (int j = 0; j < 4; ++j) {
+    for (int i = 0; i < 12; ++i) K(j, i) = lqr["K"][j][i];
+    for (int m = 0; m < 2; ++m) Ki(j, m) = lqr["Ki"][j][m];
+  }
+  Scenario s = FindScenario("seed001-recovery");
+  s.initial.euler_rad = Eigen::Vector3d(0.01, 0, 0);
+  s.duration_s = 2.0;
+  SilController c = f.Controller("lqr");
+  const RunResult r = Simulate(s, MakePlant(f.airframe, f.gains, s), c);
+  ASSERT_FALSE(r.diverged) << r.divergence_reason;
+
+  linearize::LinearizeOptions options;
+  options.motors = true;
+  const linearize::LinearModel lm = linearize::Linearize(f.airframe, options);
+  const double T = r.loop_period_s;
+  const linearize::DiscreteModel d = linearize::DiscretizeZoh(lm.A, lm.B, T);
+  // z = [dx (16), v applied during this period (4), integrators of z and yaw (2)].
+  Eigen::VectorXd dx = Eigen::VectorXd::Zero(16), v_applied = Eigen::VectorXd::Zero(4), xi = Eigen::VectorXd::Zero(2);
+  dx(6) = 0.01;
+  double worst = 0, peak = 0;
+  for (std::size_t k = 0; k < r.trace.t.size(); ++k) {
+    for (int i = 0; i < 12; ++i) {
+      const double reference = i == 2 ? s.initial.position_m.z() : lm.x_trim(i);  // hover at 10 m
+      const double nonlinear = r.trace.state[k][static_cast<std::size_t>(i)] - reference;
+      worst = std::max(worst, std::abs(nonlinear - dx(i)));
+      peak = std::max(peak, std::abs(dx(i)));
+    }
+    Eigen::VectorXd e = dx.head(12);  // setpoint = trim (x = y = 0, z = 10 m, level, yaw 0)
+    const Eigen::VectorXd v = -K * e - Ki * xi;
+    xi(0) += T * e(2);
+    xi(1) += T * e(8);
+    dx = d.A * dx + d.B * v_applied;
+    v_applied = v;
+  }
+  EXPECT_GE(peak, 0.01);
+  EXPECT_LT(worst, 0.01 * peak) << "worst " << worst << " of peak " << peak;
+  EXPECT_LT(std::abs(r.trace.state.back()[6]), 0.05 * 0.01);  // settled: the comparison covers the response
 }
 
 // Q31 is left out: on this build the Q31 core flies the recovery far from
