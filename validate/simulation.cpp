@@ -272,7 +272,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
         result.divergence_reason = Describe("ground impact at %.2f m/s > %.2f m/s at %.3f s",
                                             contact.impact_vertical_speed_m_s,
                                             scenario.crash.max_impact_speed_m_s, te);
-      } else if (x.segment<3>(model::SimulationIndex::kVelocity).norm() > 100) {
+      } else if (x.segment<3>(model::SimulationIndex::kVelocity).squaredNorm() > 100.0 * 100.0) {
         result.diverged = true;
         result.divergence_reason = Describe("speed %.0f m/s > %.0f m/s at %.3f s",
                                             x.segment<3>(model::SimulationIndex::kVelocity).norm(), 100, te);
