@@ -186,12 +186,25 @@ const char* kGnuplotPreamble =
     "set lmargin 10\n";
 
 // Roll, pitch, yaw, altitude and motor commands of every controller, overlaid.
+// Time plots draw every k-th sample, k = ceil(samples / kMaxPlottedSamples):
+// a 1100-pixel-wide plot cannot show more, and gnuplot's time grows with the
+// points (seed003-steps, 15000 samples per line: 3.5x faster at k = 5). The
+// CSV traces and every metric keep all samples; the report's caption says k.
+constexpr std::size_t kMaxPlottedSamples = 3000;
+
+std::size_t PlotStride(const ScenarioOutcome& outcome) {
+  std::size_t samples = 0;
+  for (const ControllerRun& r : outcome.runs) samples = std::max(samples, r.run.trace.t.size());
+  return std::max<std::size_t>(1, (samples + kMaxPlottedSamples - 1) / kMaxPlottedSamples);
+}
+
 // Paths in the script are relative to the report root.
 PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, const fs::path& png) {
   std::string s = "reset\n";
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 1400, png.string().c_str());
   s += head;
+  const std::string every = "every " + std::to_string(PlotStride(outcome)) + " ";
   s += "set multiplot layout 5,1 title '" + outcome.scenario.name + "' font 'DejaVu Sans,13'\n";
   struct Panel {
     const char* label;
@@ -209,16 +222,16 @@ PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, co
       const ControllerRun& r = outcome.runs[i];
       const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
       char item[700];
-      std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines lw 2 lc rgb '%s' title '%s%s', ",
-                    file.string().c_str(), p.column, p.scale, ColourOf(r.controller, i).c_str(),
+      std::snprintf(item, sizeof item, "'%s' %susing 1:($%d*%.17g) with lines lw 2 lc rgb '%s' title '%s%s', ",
+                    file.string().c_str(), every.c_str(), p.column, p.scale, ColourOf(r.controller, i).c_str(),
                     r.controller.c_str(), r.run.diverged ? " (crashed)" : "");
       plot += item;
     }
     if (!outcome.runs.empty()) {
       const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, outcome.runs.front().controller);
       char item[600];
-      std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines dt 2 lw 1.5 lc rgb '#333333' title 'setpoint'",
-                    file.string().c_str(), p.sp_column, p.scale);
+      std::snprintf(item, sizeof item, "'%s' %susing 1:($%d*%.17g) with lines dt 2 lw 1.5 lc rgb '#333333' title 'setpoint'",
+                    file.string().c_str(), every.c_str(), p.sp_column, p.scale);
       plot += item;
     }
     s += plot + "\n";
@@ -230,7 +243,8 @@ PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, co
     const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
     for (int m = 0; m < r.run.trace.rotor_count; ++m) {
       char item[700];
-      std::snprintf(item, sizeof item, "'%s' using 1:%d with lines lw 1 lc rgb '%s' %s, ", file.string().c_str(),
+      std::snprintf(item, sizeof item, "'%s' %susing 1:%d with lines lw 1 lc rgb '%s' %s, ", file.string().c_str(),
+                    every.c_str(),
                     20 + m, ColourOf(r.controller, i).c_str(),
                     m == 0 ? ("title '" + r.controller + " (all motors)'").c_str() : "notitle");
       plot += item;
@@ -1048,6 +1062,12 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
       html << "<img class=\"plot\" alt=\"time histories of " << Escape(s.scenario.name)
            << "\" src=\"data:image/png;base64," << Base64(ReadBytes(temp / fig)) << "\">";
       md << "\n![time histories of " << s.scenario.name << "](" << fig << ")\n\n";
+      if (const std::size_t k = PlotStride(s); k > 1) {
+        const std::string note = "The plot draws every k-th sample (k = " + std::to_string(k) +
+                                 "); the traces and the metrics use all of them.";
+        html << "<p class=\"muted\">" << note << "</p>";
+        md << note << "\n\n";
+      }
       html << "<table><thead><tr><th>output</th><th class=\"l\">metric</th><th class=\"l\">unit</th>";
       md << "| output | metric | unit |";
       for (std::size_t c = 0; c < s.runs.size(); ++c) {
