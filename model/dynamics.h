@@ -35,8 +35,11 @@
 // command, its state derivative is 0, the impulse of its reaction torque is
 // left out, and ProjectSimulationState copies the command into its state.
 //
-// The force/torque code exists once (dynamics.cpp, RigidBodyRates); the
-// quaternion form and the Euler form differ only in the attitude kinematics.
+// The force/torque code of the templated forms exists once (dynamics.cpp,
+// RigidBodyRates); the quaternion form and the Euler form differ only in the
+// attitude kinematics. The simulator's double-only hot path
+// (SimulationConstants) regroups the same products with the per-run
+// constants folded; a test holds it to the template within 1e-13.
 // Both are explicitly instantiated for double and model::AutoDiff; include
 // <unsupported/Eigen/AutoDiff> where you use the latter.
 //
