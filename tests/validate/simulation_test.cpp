@@ -146,6 +146,8 @@ TEST(Simulation, TakeOffClimbsToOneMetreAndHolds) {
 // Open-loop plant about hover: a 0.01 rad roll perturbation integrated by the
 // simulation's RK4 on model/dynamics.h versus exp(A t) of Linearize's
 // 16-state model. The nonlinear part is O(0.01^2): agreement within 1 %.
+// It checks A (roll, roll rate and the lateral drift they cause), not B, the
+// motor states or any controller: the closed-loop test below covers those.
 TEST(Simulation, NonlinearPlantAgreesWithTheLinearModelForASmallPerturbation) {
   const Fixture f;
   linearize::LinearizeOptions options;
