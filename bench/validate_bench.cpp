@@ -72,7 +72,7 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
   const codegen::GainsFile gains = codegen::ParseGains("bench-gains.json", gains_json.dump());
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("hoverlab-bench-" + std::to_string(::getpid()));
-  double success = 0, simulate_s = 0, report_s = 0, cpu_s = 0;
+  double success = 0, settled_rate = 0, simulate_s = 0, report_s = 0, cpu_s = 0;
   const auto process_cpu_s = [] {  // both worker threads and the gnuplot children
     rusage self{}, children{};
     getrusage(RUSAGE_SELF, &self);
@@ -99,12 +99,17 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
     simulate_s = std::chrono::duration<double>(simulated - start).count();
     report_s = std::chrono::duration<double>(reported - simulated).count();
     cpu_s = process_cpu_s() - cpu_start;
-    int ok = 0;
-    for (const auto& run : v.monte_carlo.front().runs) ok += run.success[2];
+    int ok = 0, settled = 0;
+    for (const auto& run : v.monte_carlo.front().runs) {
+      ok += run.success[2];
+      settled += run.settled[2];
+    }
     success = static_cast<double>(ok) / static_cast<double>(v.monte_carlo.front().runs.size());
+    settled_rate = static_cast<double>(settled) / static_cast<double>(v.monte_carlo.front().runs.size());
   }
   std::filesystem::remove_all(dir);
-  state.counters["lqr_success_rate"] = success;
+  state.counters["lqr_success_rate"] = success;  // recovered (10 % band)
+  state.counters["lqr_settled_rate"] = settled_rate;  // inside 2 %
   state.counters["simulate_wall_s"] = simulate_s;
   state.counters["report_wall_s"] = report_s;
   state.counters["process_cpu_s"] = cpu_s;

@@ -445,13 +445,20 @@ Eigen::Vector4d QuaternionFromEuler(const Eigen::Vector3d& roll_pitch_yaw) {
                          cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy);
 }
 
-Eigen::Vector3d EulerFromQuaternion(const Eigen::Vector4d& quaternion_wxyz) {
-  const Eigen::Vector4d q = quaternion_wxyz.normalized();
-  const double w = q(0), x = q(1), y = q(2), z = q(3);
+namespace {
+
+Eigen::Vector3d EulerFromUnitQuaternion(double w, double x, double y, double z) {
   const double sin_pitch = std::clamp(2.0 * (w * y - z * x), -1.0, 1.0);
   return Eigen::Vector3d(std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)),
                          std::asin(sin_pitch),
                          std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)));
+}
+
+}  // namespace
+
+Eigen::Vector3d EulerFromQuaternion(const Eigen::Vector4d& quaternion_wxyz) {
+  const Eigen::Vector4d q = quaternion_wxyz.normalized();
+  return EulerFromUnitQuaternion(q(0), q(1), q(2), q(3));
 }
 
 Eigen::Matrix3d RotationFromEuler(const Eigen::Vector3d& roll_pitch_yaw) {
@@ -495,7 +502,8 @@ Eigen::VectorXd EulerStateFromSimulation(const Eigen::VectorXd& simulation_state
 void EulerStateFromSimulation(const SimulationState& simulation_state, double (&out)[12]) {
   using E = EulerIndex;
   using S = SimulationIndex;
-  const Eigen::Vector3d attitude = EulerFromQuaternion(simulation_state.segment<4>(S::kQuaternion));
+  const auto q = simulation_state.segment<4>(S::kQuaternion);  // unit: ProjectSimulationState
+  const Eigen::Vector3d attitude = EulerFromUnitQuaternion(q(0), q(1), q(2), q(3));
   for (int k = 0; k < 3; ++k) {
     out[E::kPosition + k] = simulation_state(S::kPosition + k);
     out[E::kVelocity + k] = simulation_state(S::kVelocity + k);

@@ -235,7 +235,8 @@ Eigen::VectorXd SimulationStateFromEuler(const Eigen::VectorXd& euler_state,
 Eigen::VectorXd EulerStateFromSimulation(const Eigen::VectorXd& simulation_state, bool with_rotors);
 
 // The 12-state (no rotors) of a simulation state, without allocating:
-// out = [x y z, vx vy vz, roll pitch yaw, p q r].
+// out = [x y z, vx vy vz, roll pitch yaw, p q r]. Takes the quaternion as
+// unit (as SimulationStateFromEuler and ProjectSimulationState leave it).
 void EulerStateFromSimulation(const SimulationState& simulation_state, double (&out)[12]);
 
 }  // namespace hoverlab::model

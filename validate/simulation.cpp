@@ -166,6 +166,8 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
   }
   std::vector<double> command(static_cast<std::size_t>(n)), applied(static_cast<std::size_t>(n));
   model::RotorVector speed_command(n);
+  double inverse_design_thrust_coefficient[model::kMaxSimulationRotors];
+  for (int i = 0; i < n; ++i) inverse_design_thrust_coefficient[i] = 1.0 / plant.design_thrust_coefficient[i];
   const model::SimulationConstants constants = model::SimulationConstantsFrom(vehicle);
   Eigen::Vector3d force = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
 
@@ -234,7 +236,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
       } else {
         const double thrust =
             Interpolate(plant.curve_command[rotor], plant.curve_thrust_n[rotor], applied[i]);
-        w = std::sqrt(std::max(thrust, 0.0) / plant.design_thrust_coefficient[rotor]);
+        w = std::sqrt(std::max(thrust, 0.0) * inverse_design_thrust_coefficient[rotor]);
       }
       speed_command(rotor) = w;
     }
