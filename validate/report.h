@@ -36,7 +36,7 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
 // metrics.json: {"hoverlab_version", "airframe_sha256", "gains_sha256",
 //  "scenarios": {NAME: {CONTROLLER: {OUTPUT: {METRIC: value}}}},
 //  "monte_carlo"?: {NAME: {"runs", "seed", "threads", CONTROLLER: {"success_rate",
-//   "successes", OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}}}
+//   "successes", "settled_rate", "settled", OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}}}
 // Undefined metrics are null.
 nlohmann::json MetricsJson(const Validation& validation);
 
