@@ -5,7 +5,10 @@
 // LQR, on two threads in <= 5 s including the report.
 // Gains: tests/validate/test_gains.h (independent of design/, same format).
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <unistd.h>
+
+#include <chrono>
 
 #include <filesystem>
 
@@ -43,13 +46,43 @@ void BM_TenSecondsAt1kHz(benchmark::State& state) {
 }
 BENCHMARK(BM_TenSecondsAt1kHz)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
+// The same flight into one RunResult kept across iterations, as a Monte
+// Carlo worker does: the 1.8 MB trace is written into buffers that already
+// exist, so the figure leaves out first-touch page faults of a fresh trace.
+void BM_TenSecondsAt1kHzReusedTrace(benchmark::State& state) {
+  static const char* kNames[] = {"pd", "pid", "lqr"};
+  const char* name = kNames[state.range(0)];
+  const codegen::GainsFile gains = testing::ParseTestGains(F450(), 1000.0);
+  Scenario scenario = FindScenario("seed001-recovery");
+  scenario.duration_s = 10.0;
+  const PlantSetup plant = MakePlant(F450(), gains, scenario);
+  SilController controller(gains, codegen::FindController(gains, name), Numeric::kFloat);
+  RunResult r;
+  for (auto _ : state) {
+    Simulate(scenario, plant, controller, {}, r);
+    benchmark::DoNotOptimize(r.trace.state.back());
+  }
+  state.SetLabel(std::string(name) + ", trace buffers reused");
+  state.counters["realtime_factor"] = benchmark::Counter(10.0, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_TenSecondsAt1kHzReusedTrace)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+
 void BM_MonteCarlo1000WithReport(benchmark::State& state) {
   const nlohmann::json gains_json = testing::MakeTestGains(F450());
   const codegen::GainsFile gains = codegen::ParseGains("bench-gains.json", gains_json.dump());
   const std::filesystem::path dir = std::filesystem::temp_directory_path() /
                                     ("hoverlab-bench-" + std::to_string(::getpid()));
-  double success = 0;
+  double success = 0, settled_rate = 0, simulate_s = 0, report_s = 0, cpu_s = 0;
+  const auto process_cpu_s = [] {  // both worker threads and the gnuplot children
+    rusage self{}, children{};
+    getrusage(RUSAGE_SELF, &self);
+    getrusage(RUSAGE_CHILDREN, &children);
+    const auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_usec); };
+    return seconds(self.ru_utime) + seconds(self.ru_stime) + seconds(children.ru_utime) + seconds(children.ru_stime);
+  };
   for (auto _ : state) {
+    const double cpu_start = process_cpu_s();
+    const auto start = std::chrono::steady_clock::now();
     ValidationOptions options;
     options.scenarios = {"seed001-recovery"};
     options.monte_carlo_runs = static_cast<int>(state.range(0));
@@ -60,13 +93,26 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
     inputs.airframe = &F450();
     inputs.gains = gains_json;
     inputs.open_loop_poles = OpenLoopPoles(F450(), inputs.open_loop_note);
+    const auto simulated = std::chrono::steady_clock::now();
     WriteReport(inputs, v, (dir / "report").string());
-    int ok = 0;
-    for (const auto& run : v.monte_carlo.front().runs) ok += run.success[2];
+    const auto reported = std::chrono::steady_clock::now();
+    simulate_s = std::chrono::duration<double>(simulated - start).count();
+    report_s = std::chrono::duration<double>(reported - simulated).count();
+    cpu_s = process_cpu_s() - cpu_start;
+    int ok = 0, settled = 0;
+    for (const auto& run : v.monte_carlo.front().runs) {
+      ok += run.success[2];
+      settled += run.settled[2];
+    }
     success = static_cast<double>(ok) / static_cast<double>(v.monte_carlo.front().runs.size());
+    settled_rate = static_cast<double>(settled) / static_cast<double>(v.monte_carlo.front().runs.size());
   }
   std::filesystem::remove_all(dir);
-  state.counters["lqr_success_rate"] = success;
+  state.counters["lqr_success_rate"] = success;  // recovered (10 % band)
+  state.counters["lqr_settled_rate"] = settled_rate;  // inside 2 %
+  state.counters["simulate_wall_s"] = simulate_s;
+  state.counters["report_wall_s"] = report_s;
+  state.counters["process_cpu_s"] = cpu_s;
   state.SetLabel("seed001-recovery x {pd, pid, lqr}, 2 threads, report included");
 }
 BENCHMARK(BM_MonteCarlo1000WithReport)->Arg(1000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();

@@ -42,6 +42,17 @@ bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMe
     const auto it = metrics.find(output);
     if (it == metrics.end()) continue;
     if (it->second.diverged) return false;
+    // overshoot_pct is defined exactly when the output has a step.
+    if (it->second.step.overshoot_pct && !it->second.recovery_time_s) return false;
+  }
+  return true;
+}
+
+bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics) {
+  for (const std::string& output : scenario.outputs) {
+    const auto it = metrics.find(output);
+    if (it == metrics.end()) continue;
+    if (it->second.diverged) return false;
     if (it->second.step.overshoot_pct && !it->second.step.settling_time_s) return false;
   }
   return true;
@@ -63,6 +74,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   std::atomic<int> next{0};
   const auto worker = [&]() {
     std::vector<SilController> own = controllers;  // each worker its own controller state
+    RunResult flown;                                // trace buffers reused run after run
     for (int i = next++; i < runs; i = next++) {
       MonteCarloRun& run = result.runs[static_cast<std::size_t>(i)];
       run.draw = DrawRun(scenario.monte_carlo, nominal.vehicle.rotor_count(), seed, static_cast<uint64_t>(i));
@@ -71,9 +83,10 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
       options.extra_delay_s = run.draw.extra_delay_s;
       options.noise_stream = static_cast<uint64_t>(i) + 1;
       for (SilController& controller : own) {
-        const RunResult flown = Simulate(scenario, plant, controller, options);
+        Simulate(scenario, plant, controller, options, flown);
         run.metrics.push_back(EvaluateRun(scenario, flown));
         run.success.push_back(RunSucceeded(scenario, run.metrics.back()));
+        run.settled.push_back(RunSettled(scenario, run.metrics.back()));
       }
     }
   };

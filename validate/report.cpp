@@ -12,6 +12,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "linearize/linear_model.h"
 #include "linearize/trim.h"
@@ -96,17 +97,49 @@ std::string ReadBytes(const fs::path& path) {
   return s.str();
 }
 
-void RunGnuplot(const std::string& program, const fs::path& script) {
-  const std::string command = program + " '" + script.string() + "' 2>'" + script.string() + ".log'";
-  const int status = std::system(command.c_str());
-  if (status != 0) {
+// A gnuplot script of the report, with a rough cost (data points drawn) so
+// the scripts can be shared out evenly between the two gnuplot processes.
+struct PlotScript {
+  fs::path path;       // relative to the report root
+  double cost = 0;
+};
+
+// Runs the scripts with at most two gnuplot processes in parallel (one per
+// core), each taking several scripts in one session (every script starts
+// with `reset`), from the report root so the scripts' relative paths hold
+// and they stay reproducible there (`cd DIR && gnuplot plots/NAME.gp`).
+void RunGnuplot(const std::string& program, const fs::path& root, std::vector<PlotScript> scripts) {
+  if (scripts.empty()) return;
+  std::sort(scripts.begin(), scripts.end(), [](const PlotScript& a, const PlotScript& b) { return a.cost > b.cost; });
+  const std::size_t groups = std::min<std::size_t>(2, scripts.size());
+  std::vector<std::vector<fs::path>> batch(groups);
+  std::vector<double> load(groups, 0.0);
+  for (const PlotScript& script : scripts) {  // largest first onto the lighter batch
+    const std::size_t g = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    batch[g].push_back(script.path);
+    load[g] += script.cost;
+  }
+  std::vector<int> status(groups, 0);
+  std::vector<std::string> logs(groups);
+  const auto run = [&](std::size_t g) {
+    logs[g] = "plots/gnuplot-" + std::to_string(g + 1) + ".log";
+    std::string command = "cd '" + root.string() + "' && " + program;
+    for (const fs::path& script : batch[g]) command += " '" + script.string() + "'";
+    command += " 2>'" + logs[g] + "'";
+    status[g] = std::system(command.c_str());
+  };
+  std::vector<std::thread> workers;
+  for (std::size_t g = 1; g < groups; ++g) workers.emplace_back(run, g);
+  run(0);
+  for (std::thread& w : workers) w.join();
+  for (std::size_t g = 0; g < groups; ++g) {
+    if (status[g] == 0) continue;
     std::string log;
     try {
-      log = ReadBytes(script.string() + ".log");
+      log = ReadBytes(root / logs[g]);
     } catch (const std::exception&) {
     }
-    throw std::runtime_error("gnuplot failed on " + script.filename().string() + " (status " +
-                             std::to_string(status) + "): " + log.substr(0, 600));
+    throw std::runtime_error("gnuplot failed (status " + std::to_string(status[g]) + "): " + log.substr(0, 600));
   }
 }
 
@@ -153,12 +186,25 @@ const char* kGnuplotPreamble =
     "set lmargin 10\n";
 
 // Roll, pitch, yaw, altitude and motor commands of every controller, overlaid.
-void PlotScenario(const std::string& gnuplot, const fs::path& root, const ScenarioOutcome& outcome,
-                  const fs::path& png) {
-  std::string s;
+// Time plots draw every k-th sample, k = ceil(samples / kMaxPlottedSamples):
+// a 1100-pixel-wide plot cannot show more, and gnuplot's time grows with the
+// points (seed003-steps, 15000 samples per line: 3.5x faster at k = 5). The
+// CSV traces and every metric keep all samples; the report's caption says k.
+constexpr std::size_t kMaxPlottedSamples = 3000;
+
+std::size_t PlotStride(const ScenarioOutcome& outcome) {
+  std::size_t samples = 0;
+  for (const ControllerRun& r : outcome.runs) samples = std::max(samples, r.run.trace.t.size());
+  return std::max<std::size_t>(1, (samples + kMaxPlottedSamples - 1) / kMaxPlottedSamples);
+}
+
+// Paths in the script are relative to the report root.
+PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, const fs::path& png) {
+  std::string s = "reset\n";
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 1400, png.string().c_str());
   s += head;
+  const std::string every = "every " + std::to_string(PlotStride(outcome)) + " ";
   s += "set multiplot layout 5,1 title '" + outcome.scenario.name + "' font 'DejaVu Sans,13'\n";
   struct Panel {
     const char* label;
@@ -174,18 +220,18 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
     std::string plot = "plot ";
     for (std::size_t i = 0; i < outcome.runs.size(); ++i) {
       const ControllerRun& r = outcome.runs[i];
-      const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, r.controller);
+      const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
       char item[700];
-      std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines lw 2 lc rgb '%s' title '%s%s', ",
-                    file.string().c_str(), p.column, p.scale, ColourOf(r.controller, i).c_str(),
+      std::snprintf(item, sizeof item, "'%s' %susing 1:($%d*%.17g) with lines lw 2 lc rgb '%s' title '%s%s', ",
+                    file.string().c_str(), every.c_str(), p.column, p.scale, ColourOf(r.controller, i).c_str(),
                     r.controller.c_str(), r.run.diverged ? " (crashed)" : "");
       plot += item;
     }
     if (!outcome.runs.empty()) {
-      const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, outcome.runs.front().controller);
+      const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, outcome.runs.front().controller);
       char item[600];
-      std::snprintf(item, sizeof item, "'%s' using 1:($%d*%.17g) with lines dt 2 lw 1.5 lc rgb '#333333' title 'setpoint'",
-                    file.string().c_str(), p.sp_column, p.scale);
+      std::snprintf(item, sizeof item, "'%s' %susing 1:($%d*%.17g) with lines dt 2 lw 1.5 lc rgb '#333333' title 'setpoint'",
+                    file.string().c_str(), every.c_str(), p.sp_column, p.scale);
       plot += item;
     }
     s += plot + "\n";
@@ -194,10 +240,11 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
   std::string plot = "plot ";
   for (std::size_t i = 0; i < outcome.runs.size(); ++i) {
     const ControllerRun& r = outcome.runs[i];
-    const fs::path file = root / "traces" / TraceFileName(outcome.scenario.name, r.controller);
+    const fs::path file = fs::path("traces") / TraceFileName(outcome.scenario.name, r.controller);
     for (int m = 0; m < r.run.trace.rotor_count; ++m) {
       char item[700];
-      std::snprintf(item, sizeof item, "'%s' using 1:%d with lines lw 1 lc rgb '%s' %s, ", file.string().c_str(),
+      std::snprintf(item, sizeof item, "'%s' %susing 1:%d with lines lw 1 lc rgb '%s' %s, ", file.string().c_str(),
+                    every.c_str(),
                     20 + m, ColourOf(r.controller, i).c_str(),
                     m == 0 ? ("title '" + r.controller + " (all motors)'").c_str() : "notitle");
       plot += item;
@@ -205,9 +252,11 @@ void PlotScenario(const std::string& gnuplot, const fs::path& root, const Scenar
   }
   if (plot.size() > 5) plot.resize(plot.size() - 2);
   s += plot + "\nunset multiplot\n";
-  const fs::path script = root / "plots" / (outcome.scenario.name + "_time.gp");
-  WriteText(script, s);
-  RunGnuplot(gnuplot, script);
+  const fs::path script = fs::path("plots") / (outcome.scenario.name + "_time.gp");
+  WriteText(root / script, s);
+  double points = 0;
+  for (const ControllerRun& r : outcome.runs) points += static_cast<double>(r.run.trace.t.size()) * (5 + r.run.trace.rotor_count);
+  return {script, points};
 }
 
 // One value per run for a Monte Carlo panel.
@@ -242,11 +291,12 @@ std::vector<McPanel> McPanels(const MonteCarloResult& mc, const Scenario& scenar
   return out;
 }
 
-void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const MonteCarloResult& mc,
-                    const Scenario& scenario, const fs::path& png) {
+// Empty path when there is nothing to plot. Paths relative to the root.
+PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, const Scenario& scenario,
+                          const fs::path& png) {
   const std::vector<McPanel> panels = McPanels(mc, scenario);
-  if (panels.empty()) return;
-  std::string s;
+  if (panels.empty()) return {};
+  std::string s = "reset\n";
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 700, png.string().c_str());
   s += head;
@@ -263,14 +313,11 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
   s += layout;
   for (std::size_t p = 0; p < panels.size(); ++p) {
     const McPanel& panel = panels[p];
-    const fs::path data = root / "plots" / ("mc_" + mc.scenario + "_" + std::to_string(p) + ".csv");
+    const fs::path data = fs::path("plots") / ("mc_" + mc.scenario + "_" + std::to_string(p) + ".csv");
     std::string text;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) text += (c ? "," : "") + mc.controllers[c];
     text += "\n";
-    // gnuplot's boxplot refuses a column without one finite value (a metric
-    // no run of that controller defines, e.g. a rise time never reached):
-    // such columns are left out of the panel, and an empty panel is skipped.
-    std::vector<bool> has_value(mc.controllers.size(), false);
+    std::vector<int> defined(mc.controllers.size(), 0);
     for (const MonteCarloRun& run : mc.runs) {
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
         std::optional<double> v;
@@ -278,30 +325,35 @@ void PlotMonteCarlo(const std::string& gnuplot, const fs::path& root, const Mont
           const auto it = run.metrics[c].find(panel.output);
           if (it != run.metrics[c].end()) v = MetricValue(it->second, panel.metric);
         }
-        const bool finite = v && std::isfinite(*v);
-        if (finite) has_value[c] = true;
-        text += (c ? "," : "") + (finite ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
+        if (v) ++defined[c];
+        text += (c ? "," : "") + (v ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
       }
       text += "\n";
     }
-    WriteText(data, text);
-    if (std::find(has_value.begin(), has_value.end(), true) == has_value.end()) continue;
-    s += "set title '" + panel.title + "'\nplot ";
-    bool first = true;
+    WriteText(root / data, text);
+    // gnuplot refuses a box plot of a column with no value: such a
+    // controller gets no box, and the title says so.
+    std::string title = panel.title, missing;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-      if (!has_value[c]) continue;
-      char item[600];
-      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", first ? "" : ", ",
-                    data.string().c_str(), c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
-      s += item;
-      first = false;
+      if (defined[c] == 0) missing += (missing.empty() ? "" : ", ") + mc.controllers[c];
     }
-    s += "\n";
+    if (!missing.empty()) title += " (none for " + missing + ")";
+    s += "set title '" + title + "'\n";
+    std::string plot;
+    for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      if (defined[c] == 0) continue;
+      char item[600];
+      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", plot.empty() ? "plot " : ", ",
+                    data.string().c_str(), c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
+      plot += item;
+    }
+    // An empty panel keeps its place in the layout.
+    s += (plot.empty() ? std::string("set multiplot next") : plot) + "\n";
   }
   s += "unset multiplot\n";
-  const fs::path script = root / "plots" / ("mc_" + mc.scenario + ".gp");
-  WriteText(script, s);
-  RunGnuplot(gnuplot, script);
+  const fs::path script = fs::path("plots") / ("mc_" + mc.scenario + ".gp");
+  WriteText(root / script, s);
+  return {script, static_cast<double>(mc.runs.size() * mc.controllers.size() * panels.size())};
 }
 
 json Nullable(const std::optional<double>& v) { return v && std::isfinite(*v) ? json(*v) : json(nullptr); }
@@ -463,10 +515,12 @@ std::optional<double> WorstAttitude(const ControllerRun& r, const std::string& m
   return worst;
 }
 
-double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes = nullptr) {
+// Fraction of runs recovered (or, with settled, inside the 2 % band).
+double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes = nullptr, bool settled = false) {
   int ok = 0;
   for (const MonteCarloRun& run : mc.runs) {
-    if (c < run.success.size() && run.success[c]) ++ok;
+    const std::vector<bool>& verdict = settled ? run.settled : run.success;
+    if (c < verdict.size() && verdict[c]) ++ok;
   }
   if (successes) *successes = ok;
   return mc.runs.empty() ? 0 : static_cast<double>(ok) / static_cast<double>(mc.runs.size());
@@ -572,6 +626,9 @@ json MetricsJson(const Validation& v) {
         int successes = 0;
         jc["success_rate"] = SuccessRate(mc, c, &successes);
         jc["successes"] = successes;
+        int settled = 0;
+        jc["settled_rate"] = SuccessRate(mc, c, &settled, true);
+        jc["settled"] = settled;
         const std::vector<std::string> outputs =
             scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
         for (const std::string& output : outputs) {
@@ -713,8 +770,11 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
       const auto it = std::find(mc.controllers.begin(), mc.controllers.end(), name);
       if (it == mc.controllers.end()) continue;
       const std::size_t ci = static_cast<std::size_t>(it - mc.controllers.begin());
+      int settled = 0;
+      SuccessRate(mc, ci, &settled, true);
       text += " Monte Carlo " + mc.scenario + ": " + Fmt(100 * SuccessRate(mc, ci), 4) + " % of " +
-              std::to_string(mc.runs.size()) + " perturbed vehicles succeeded.";
+              std::to_string(mc.runs.size()) + " perturbed vehicles recovered (" + std::to_string(settled) +
+              " settled inside 2 % of the step).";
     }
     out.emplace_back(name, text);
   }
@@ -732,10 +792,11 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     fs::create_directories(temp / "plots");
     std::vector<Figure> figures;
     std::map<std::string, std::string> scenario_figure, mc_figure;
+    std::vector<PlotScript> scripts;
     for (const ScenarioOutcome& s : v.scenarios) {
       for (const ControllerRun& r : s.runs) WriteTrace(temp / "traces" / TraceFileName(s.scenario.name, r.controller), r.run);
       const std::string rel = "plots/" + s.scenario.name + "_time.png";
-      PlotScenario(inputs.gnuplot, temp, s, temp / rel);
+      scripts.push_back(PlotScenario(temp, s, rel));
       scenario_figure[s.scenario.name] = rel;
     }
     for (const MonteCarloResult& mc : v.monte_carlo) {
@@ -745,8 +806,14 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
       }
       if (scenario == nullptr) continue;
       const std::string rel = "plots/mc_" + mc.scenario + ".png";
-      PlotMonteCarlo(inputs.gnuplot, temp, mc, *scenario, temp / rel);
-      if (fs::exists(temp / rel)) mc_figure[mc.scenario] = rel;
+      const PlotScript script = PlotMonteCarlo(temp, mc, *scenario, rel);
+      if (script.path.empty()) continue;
+      scripts.push_back(script);
+      mc_figure[mc.scenario] = rel;
+    }
+    RunGnuplot(inputs.gnuplot, temp, scripts);
+    for (const auto& [scenario, rel] : mc_figure) {
+      if (!fs::exists(temp / rel)) throw std::runtime_error("gnuplot wrote no " + rel);
     }
     // Plot scripts and their data stay beside the images (reproducible with gnuplot).
     WriteText(temp / "metrics.json", MetricsJson(v).dump(2) + "\n");
@@ -981,12 +1048,26 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
           html << "<p><span class=\"badge fail\">" << Escape(r.controller) << " crashed</span> "
                << Escape(r.run.divergence_reason) << "</p>";
           md << "- **" << r.controller << " crashed**: " << r.run.divergence_reason << "\n";
+        } else if (s.scenario.expect_crash) {
+          // Said plainly: the fault did not bring this one down within the run
+          // (e.g. a swap of adjacent arms on a + frame mixes the axes instead
+          // of reversing one; docs/scenarios.md).
+          const std::string text = r.controller + " did not crash within " + Fmt(s.scenario.duration_s, 3) +
+                                   " s (max tilt " + Fmt(r.run.max_tilt_rad * 180 / std::numbers::pi, 3) + " deg)";
+          html << "<p><span class=\"badge\">" << Escape(r.controller) << " survived</span> " << Escape(text) << "</p>";
+          md << "- **" << r.controller << " survived**: " << text << "\n";
         }
       }
       const std::string& fig = scenario_figure[s.scenario.name];
       html << "<img class=\"plot\" alt=\"time histories of " << Escape(s.scenario.name)
            << "\" src=\"data:image/png;base64," << Base64(ReadBytes(temp / fig)) << "\">";
       md << "\n![time histories of " << s.scenario.name << "](" << fig << ")\n\n";
+      if (const std::size_t k = PlotStride(s); k > 1) {
+        const std::string note = "The plot draws every k-th sample (k = " + std::to_string(k) +
+                                 "); the traces and the metrics use all of them.";
+        html << "<p class=\"muted\">" << note << "</p>";
+        md << note << "\n\n";
+      }
       html << "<table><thead><tr><th>output</th><th class=\"l\">metric</th><th class=\"l\">unit</th>";
       md << "| output | metric | unit |";
       for (std::size_t c = 0; c < s.runs.size(); ++c) {
@@ -1021,21 +1102,32 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     }
 
     // Monte Carlo.
+    const auto scenario_of = [&v](const MonteCarloResult& mc) -> const Scenario* {
+      for (const ScenarioOutcome& s : v.scenarios) {
+        if (s.scenario.name == mc.scenario) return &s.scenario;
+      }
+      return nullptr;
+    };
     for (const MonteCarloResult& mc : v.monte_carlo) {
       html << "<section><h2>Monte Carlo — " << Escape(mc.scenario) << "</h2><p>" << mc.runs.size()
            << " vehicles drawn around the design model (seed " << mc.seed << ", " << mc.threads
            << " threads, " << Fmt(mc.wall_time_s, 3) << " s), each flown by every controller.</p>";
       md << "## Monte Carlo — " << mc.scenario << "\n\n" << mc.runs.size() << " runs, seed " << mc.seed << ".\n\n";
-      html << "<table><thead><tr><th>controller</th><th>success rate</th><th>successes</th></tr></thead><tbody>";
-      md << "| controller | success rate | successes |\n|---|---:|---:|\n";
+      const std::string band = Fmt(100 * (scenario_of(mc) ? scenario_of(mc)->monte_carlo.success_band_fraction : 0.1), 3);
+      html << "<table><thead><tr><th>controller</th><th>recovered (success, " << band
+           << " % band)</th><th>runs</th><th>settled (2 % band)</th><th>runs</th></tr></thead><tbody>";
+      md << "| controller | recovered (success, " << band << " % band) | runs | settled (2 % band) | runs |\n"
+         << "|---|---:|---:|---:|---:|\n";
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-        int ok = 0;
+        int ok = 0, settled = 0;
         const double rate = SuccessRate(mc, c, &ok);
+        const double settled_rate = SuccessRate(mc, c, &settled, true);
         html << "<tr><td><span class=\"swatch\" style=\"background:" << ColourOf(mc.controllers[c], c) << "\"></span>"
              << Escape(mc.controllers[c]) << "</td><td>" << Fmt(100 * rate, 4) << " %</td><td>" << ok << " / "
+             << mc.runs.size() << "</td><td>" << Fmt(100 * settled_rate, 4) << " %</td><td>" << settled << " / "
              << mc.runs.size() << "</td></tr>";
         md << "| " << mc.controllers[c] << " | " << Fmt(100 * rate, 4) << " % | " << ok << " / " << mc.runs.size()
-           << " |\n";
+           << " | " << Fmt(100 * settled_rate, 4) << " % | " << settled << " / " << mc.runs.size() << " |\n";
       }
       html << "</tbody></table>";
       if (mc_figure.count(mc.scenario)) {
@@ -1043,8 +1135,11 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
              << "\" src=\"data:image/png;base64," << Base64(ReadBytes(temp / mc_figure[mc.scenario])) << "\">";
         md << "\n![Monte Carlo distributions of " << mc.scenario << "](" << mc_figure[mc.scenario] << ")\n\n";
       }
-      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers. A run succeeds when it "
-              "does not diverge and every stepped output settles. Full distributions in metrics.json.</p></section>\n";
+      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers. A run recovers (succeeds) when it "
+              "does not diverge and every stepped output ends inside the success band of its step and stays there; "
+              "it settles when that holds for the 2 % band, which leaves no room for a steady offset (a controller "
+              "without integral action on an axis keeps one when the rotors differ). Full distributions in "
+              "metrics.json.</p></section>\n";
     }
     html << "<p class=\"muted\">Traces: traces/*.csv (SI units, one row per loop period). Metrics: metrics.json. "
             "Plot scripts: plots/*.gp.</p></main></body></html>\n";
