@@ -93,6 +93,7 @@
 #include <limits>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "model/errors.h"
@@ -284,15 +285,16 @@ double MarginalThreshold(const Problem& p, const RiccatiOptions& options, const 
                                      : -options.marginal_tolerance;
 }
 
+// (E^-1 A, E^-1 B): the explicit system the PBH tests look at.
+std::pair<MatrixXd, MatrixXd> ExplicitPair(const Problem& p) {
+  if (!p.has_e) return {p.A, p.B};
+  return {p.e_lu.solve(p.A), p.e_lu.solve(p.B)};
+}
+
 // PBH stabilisability through the staircase form. Adds diagnostics; throws on failure.
 void CheckStabilizable(const Problem& p, const RiccatiOptions& options,
                        std::vector<std::string>& diagnostics) {
-  MatrixXd A = p.A;
-  MatrixXd B = p.B;
-  if (p.has_e) {
-    A = p.e_lu.solve(p.A);
-    B = p.e_lu.solve(p.B);
-  }
+  const auto [A, B] = ExplicitPair(p);
   const double threshold = MarginalThreshold(p, options, A);
   const MatrixXd uncontrollable = UncontrollablePart(A, B, options.rank_tolerance);
   if (auto mode = WorstMode(uncontrollable, p.kind, threshold)) {
@@ -335,12 +337,7 @@ bool WeightPositiveDefinite(const Problem& p, const RiccatiOptions& options) {
 // form of the dual pair. Adds diagnostics; throws on failure.
 void CheckDetectable(const Problem& p, const RiccatiOptions& options,
                      std::vector<std::string>& diagnostics) {
-  MatrixXd A = p.A;
-  MatrixXd B = p.B;
-  if (p.has_e) {
-    A = p.e_lu.solve(p.A);
-    B = p.e_lu.solve(p.B);
-  }
+  const auto [A, B] = ExplicitPair(p);
   const double threshold = MarginalThreshold(p, options, A);
   MatrixXd F = A;
   if (p.has_s) F -= B * p.r_chol.solve(p.S.transpose());

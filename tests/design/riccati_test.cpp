@@ -87,36 +87,32 @@ RiccatiOptions Method(bool doubling) {
   return options;
 }
 
-// Checks a CARE solution against its closed form: residual <= 1e-12 and
-// error <= 1e3 eps cond, for both methods.
-void ExpectCareMatches(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
-                       const MatrixXd& X) {
+// Checks a CARE (DARE) solution against its closed form: residual <= 1e-12
+// and error <= 1e3 eps cond, for both methods.
+void ExpectMatches(bool discrete, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
+                   const MatrixXd& R, const MatrixXd& X) {
   for (const bool doubling : {true, false}) {
     SCOPED_TRACE(doubling ? "doubling" : "Schur");
     const RiccatiResult r =
-        ContinuousRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling));
+        discrete ? DiscreteRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling))
+                 : ContinuousRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling));
     const MatrixXd G = B * R.llt().solve(B.transpose());
-    const double cond = CareCondition(A, G, Q, X);
+    const double cond = discrete ? DareCondition(A, G, Q, X) : CareCondition(A, G, Q, X);
     EXPECT_LE(r.residual, 1e-12);
     EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
-    EXPECT_TRUE(ClosedLoopStable(r, false));
+    EXPECT_TRUE(ClosedLoopStable(r, discrete));
     EXPECT_GT(r.rcond, 0.0);
   }
 }
 
+void ExpectCareMatches(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
+                       const MatrixXd& X) {
+  ExpectMatches(false, A, B, Q, R, X);
+}
+
 void ExpectDareMatches(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
                        const MatrixXd& X) {
-  for (const bool doubling : {true, false}) {
-    SCOPED_TRACE(doubling ? "doubling" : "Schur");
-    const RiccatiResult r =
-        DiscreteRiccati(A, B, Q, R, std::nullopt, std::nullopt, Method(doubling));
-    const MatrixXd G = B * R.llt().solve(B.transpose());
-    const double cond = DareCondition(A, G, Q, X);
-    EXPECT_LE(r.residual, 1e-12);
-    EXPECT_LE(RelativeError(r.X, X), 1e3 * kEps * std::max(1.0, cond)) << "cond " << cond;
-    EXPECT_TRUE(ClosedLoopStable(r, true));
-    EXPECT_GT(r.rcond, 0.0);
-  }
+  ExpectMatches(true, A, B, Q, R, X);
 }
 
 MatrixXd Mat(int rows, int cols, std::initializer_list<double> v) {
