@@ -569,20 +569,29 @@ struct SchurSolution {
                        detail + "; no stabilising solution can be computed reliably");
 }
 
+// The equation without its cross term: F = A - B R^-1 S', G = B R^-1 B',
+// Qf = Q - S R^-1 S', with R^-1 applied through its Cholesky factor L
+// (G = W'W, W = L^-1 B'; V = L^-1 S').
+struct FreeForm {
+  MatrixXd F, G, Qf;
+};
+
+FreeForm CrossTermFree(const Problem& p) {
+  const MatrixXd W = p.r_chol.matrixL().solve(p.B.transpose());
+  FreeForm f{p.A, W.transpose() * W, p.Q};
+  if (p.has_s) {
+    const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());
+    f.F -= W.transpose() * V;
+    f.Qf -= V.transpose() * V;
+  }
+  return f;
+}
+
 SchurSolution SolveHamiltonian(const Problem& p, const RiccatiOptions& options,
                                std::vector<std::string>& diagnostics) {
   const int n = p.n;
   const int n2 = 2 * n;
-  // G = W'W with W = L^-1 B'; F = A - W'V, Qf = Q - V'V with V = L^-1 S'.
-  const MatrixXd W = p.r_chol.matrixL().solve(p.B.transpose());
-  MatrixXd F = p.A;
-  MatrixXd Qf = p.Q;
-  if (p.has_s) {
-    const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());
-    F -= W.transpose() * V;
-    Qf -= V.transpose() * V;
-  }
-  const MatrixXd G = W.transpose() * W;
+  const auto [F, G, Qf] = CrossTermFree(p);
   const double s = ScaleFactor(Qf.norm(), G.norm());
   MatrixXd H(n2, n2);
   H.topLeftCorner(n, n) = F;
@@ -769,15 +778,7 @@ struct DoublingSolution {
 std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOptions& options,
                                               double& h_norm) {
   const Eigen::Index n = p.n;
-  const MatrixXd W = p.r_chol.matrixL().solve(p.B.transpose());  // L^-1 B'
-  MatrixXd F = p.A;
-  MatrixXd Qf = p.Q;
-  if (p.has_s) {
-    const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());
-    F -= W.transpose() * V;
-    Qf -= V.transpose() * V;
-  }
-  MatrixXd G = W.transpose() * W;
+  auto [F, G, Qf] = CrossTermFree(p);
   DoublingSolution sol;
   const auto rcond_of = [&sol](const Eigen::PartialPivLU<MatrixXd>& lu) {
     const double rc = lu.rcond();
