@@ -1065,8 +1065,9 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
     if (std::optional<RiccatiResult> split = SolveDecoupled(p, options)) return *std::move(split);
   }
   RiccatiResult result;
-  const bool standard = !p.has_e && (kind == Kind::kDiscrete ||
-                                     p.r_rcond >= options.hamiltonian_min_rcond_r);
+  // Doubling forms B R^-1 B'; with an ill-conditioned R (or a descriptor E)
+  // the R-free extended pencil is the accurate method.
+  const bool standard = !p.has_e && p.r_rcond >= options.hamiltonian_min_rcond_r;
   bool detectability_checked = false;
   std::optional<DoublingAttempt> fast;
   if (options.use_doubling && standard) {
