@@ -39,8 +39,9 @@ struct RiccatiOptions {
   // -marginal_tolerance * max(1, ||A||) (modulus above 1 - marginal_tolerance
   // for the DARE) counts as not stabilisable (not detectable).
   double marginal_tolerance = 1e-8;
-  // The CARE (E = I) uses the 2n x 2n Hamiltonian when rcond(R) is at least
-  // this; otherwise the R-free extended pencil of Arnold and Laub.
+  // With E = I and rcond(R) at least this, doubling (and, for the CARE, the
+  // 2n x 2n Hamiltonian) is used; otherwise the R-free extended pencil of
+  // Arnold and Laub.
   double hamiltonian_min_rcond_r = 1e-8;
   // Structure-preserving doubling (E = I, R well conditioned): at most this
   // many doubling steps, stopping when the relative change of X is below
