@@ -27,21 +27,36 @@ const model::Airframe& F450() {
   return airframe;
 }
 
+// 10 s of seed001-recovery at 1 kHz with controller range(0) of pd, pid, lqr.
+struct TenSecondFlight {
+  explicit TenSecondFlight(int index)
+      : name(kNames[index]),
+        gains(testing::ParseTestGains(F450(), 1000.0)),
+        scenario(TenSeconds()),
+        plant(MakePlant(F450(), gains, scenario)),
+        controller(gains, codegen::FindController(gains, name), Numeric::kFloat) {}
+  static Scenario TenSeconds() {
+    Scenario s = FindScenario("seed001-recovery");
+    s.duration_s = 10.0;
+    return s;
+  }
+  static constexpr const char* kNames[] = {"pd", "pid", "lqr"};
+  std::string name;
+  codegen::GainsFile gains;
+  Scenario scenario;
+  PlantSetup plant;
+  SilController controller;
+};
+
 void BM_TenSecondsAt1kHz(benchmark::State& state) {
-  static const char* kNames[] = {"pd", "pid", "lqr"};
-  const char* name = kNames[state.range(0)];
-  const codegen::GainsFile gains = testing::ParseTestGains(F450(), 1000.0);
-  Scenario scenario = FindScenario("seed001-recovery");
-  scenario.duration_s = 10.0;
-  const PlantSetup plant = MakePlant(F450(), gains, scenario);
-  SilController controller(gains, codegen::FindController(gains, name), Numeric::kFloat);
+  TenSecondFlight f(static_cast<int>(state.range(0)));
   int substeps = 0;
   for (auto _ : state) {
-    RunResult r = Simulate(scenario, plant, controller);
+    RunResult r = Simulate(f.scenario, f.plant, f.controller);
     substeps = r.substeps;
     benchmark::DoNotOptimize(r.trace.state.back());
   }
-  state.SetLabel(std::string(name) + ", 16 states, RK4 " + std::to_string(substeps) + " step(s) per 1 ms tick");
+  state.SetLabel(f.name + ", 16 states, RK4 " + std::to_string(substeps) + " step(s) per 1 ms tick");
   state.counters["realtime_factor"] = benchmark::Counter(10.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_TenSecondsAt1kHz)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
@@ -50,19 +65,13 @@ BENCHMARK(BM_TenSecondsAt1kHz)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 // Carlo worker does: the 1.8 MB trace is written into buffers that already
 // exist, so the figure leaves out first-touch page faults of a fresh trace.
 void BM_TenSecondsAt1kHzReusedTrace(benchmark::State& state) {
-  static const char* kNames[] = {"pd", "pid", "lqr"};
-  const char* name = kNames[state.range(0)];
-  const codegen::GainsFile gains = testing::ParseTestGains(F450(), 1000.0);
-  Scenario scenario = FindScenario("seed001-recovery");
-  scenario.duration_s = 10.0;
-  const PlantSetup plant = MakePlant(F450(), gains, scenario);
-  SilController controller(gains, codegen::FindController(gains, name), Numeric::kFloat);
+  TenSecondFlight f(static_cast<int>(state.range(0)));
   RunResult r;
   for (auto _ : state) {
-    Simulate(scenario, plant, controller, {}, r);
+    Simulate(f.scenario, f.plant, f.controller, {}, r);
     benchmark::DoNotOptimize(r.trace.state.back());
   }
-  state.SetLabel(std::string(name) + ", trace buffers reused");
+  state.SetLabel(f.name + ", trace buffers reused");
   state.counters["realtime_factor"] = benchmark::Counter(10.0, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_TenSecondsAt1kHzReusedTrace)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
