@@ -288,6 +288,15 @@ std::string FixedSpecialisation(const GainsFile& g, const std::vector<FixedBuild
   const int k_frac = common([](const hl_qconfig& c) { return int{c.lqr.K_frac}; }, true);
   const int ki_frac = common([](const hl_qconfig& c) { return int{c.lqr.Ki_frac}; }, true);
   const int gain_frac = common([](const hl_qconfig& c) { return int{c.lqr.integral_gain_frac}; }, true);
+  // The rotors' cell shift when every rotor has the same one (only read with the cell table).
+  const int cell_shift = common(
+      [](const hl_qconfig& c) {
+        int shift = c.mixer.rotor_count > 0 ? int{c.mixer.rotor[0].curve_cell_shift} : -1;
+        for (int i = 1; i < c.mixer.rotor_count; ++i)
+          if (c.mixer.rotor[i].curve_cell_shift != shift) shift = -1;
+        return shift;
+      },
+      false);
   h << "/* Fixed-point specialisation (firmware/core_dimensions.h): HL_QG_* bounds every controller below\n"
        " * satisfies (hl_qconfig_guarantees), so the image leaves out the saturations they make inactive;\n"
        " * fracs common to every (state-feedback) controller, -1 where they differ (the integral states: HLG_INTEGRAL_*). */\n";
@@ -296,6 +305,7 @@ std::string FixedSpecialisation(const GainsFile& g, const std::vector<FixedBuild
   h << "#define HLG_Q_GUARANTEES " << hex << "\n";
   h << "#define HLG_Q_CURVE_CELLS_USABLE " << (builds.empty() ? 0 : int{builds.front().config.mixer.curve_cells_usable})
     << "\n";
+  h << "#define HLG_Q_CURVE_CELL_SHIFT " << cell_shift << "\n";
   h << "#define HLG_Q_W_FRAC " << w_frac << "\n";
   h << "#define HLG_Q_TO_THRUST_FRAC " << to_thrust_frac << "\n";
   h << "#define HLG_Q_CURVE_SLOPE_FRAC " << slope_frac << "\n";

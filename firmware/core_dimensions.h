@@ -163,6 +163,7 @@ constexpr int8_t kCoreErrorShift[HL_NUM_STATES] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
 //    the header (hl_qconfig_guarantees()); a bit's saturation is left out of the Q15 step (the Q31
 //    step relies on none, fixed_core.cpp).
 //  HLG_Q_CURVE_CELLS_USABLE: the mixer's curve_cells_usable (1: cell table, 0: search).
+//  HLG_Q_CURVE_CELL_SHIFT: every rotor's curve_cell_shift when they agree (-1: per rotor, read).
 //  HLG_Q_W_FRAC, HLG_Q_TO_THRUST_FRAC, HLG_Q_CURVE_SLOPE_FRAC: the mixer's fracs (the vehicle's:
 //    the same in every controller), so its shifts are immediates.
 //  HLG_Q_K_FRAC, HLG_Q_KI_FRAC, HLG_Q_INTEGRAL_GAIN_FRAC: the state-feedback fracs when every
@@ -170,6 +171,7 @@ constexpr int8_t kCoreErrorShift[HL_NUM_STATES] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
 #if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_Q_GUARANTEES)
 constexpr uint32_t kCoreQGuarantees = HLG_Q_GUARANTEES;
 constexpr int kCoreQCurveCells = HLG_Q_CURVE_CELLS_USABLE;
+constexpr int kCoreQCurveCellShift = HLG_Q_CURVE_CELL_SHIFT;
 constexpr int kCoreQWFrac = HLG_Q_W_FRAC;
 constexpr int kCoreQToThrustFrac = HLG_Q_TO_THRUST_FRAC;
 constexpr int kCoreQCurveSlopeFrac = HLG_Q_CURVE_SLOPE_FRAC;
@@ -179,6 +181,7 @@ constexpr int kCoreQIntegralGainFrac = HLG_Q_INTEGRAL_GAIN_FRAC;
 #else
 constexpr uint32_t kCoreQGuarantees = 0;
 constexpr int kCoreQCurveCells = -1;
+constexpr int kCoreQCurveCellShift = -1;
 constexpr int kCoreQWFrac = -1;
 constexpr int kCoreQToThrustFrac = -1;
 constexpr int kCoreQCurveSlopeFrac = -1;

@@ -66,7 +66,7 @@ TEST_P(FixedRuntime, TracksTheFloatControllerAroundHover) {
   Fixed q{bits(), BuildFixedConfig(gains_, controller(), bits()).config};
   q.Init();
   std::mt19937 rng(7);
-  double worst = 0;
+  double worst = 0, mean = 0;  // mean: of fixed - float, over every command
   for (int k = 0; k < 400; ++k) {
     const hl_input in = Hover(k, &rng);
     hl_output fo;
@@ -74,13 +74,19 @@ TEST_P(FixedRuntime, TracksTheFloatControllerAroundHover) {
     hl_step(&fs, &fc, &in, &fo);
     q.Step(in, &qo);
     ASSERT_EQ(fo.flags, qo.flags) << k;
-    for (int i = 0; i < 4; ++i) worst = std::max(worst, std::fabs(double(fo.motor[i]) - q.Command(qo.motor[i])));
+    for (int i = 0; i < 4; ++i) {
+      worst = std::max(worst, std::fabs(double(fo.motor[i]) - q.Command(qo.motor[i])));
+      mean += (q.Command(qo.motor[i]) - double(fo.motor[i])) / (400 * 4);
+    }
   }
   // Q15: a few LSB of the signals through ~10 gains. Q31: float-level agreement,
   // except that tilt compensation (PD/PID) uses the Q15 cosine in both formats
   // (error < 6e-5), which dominates there.
   const bool tilt = controller().type == "pid_axes" && controller().tilt_compensation;
   EXPECT_LT(worst, bits() == 15 ? 2e-3 : (tilt ? 5e-4 : 1e-5)) << "largest command difference";
+  // No systematic offset beyond 1.5 Q15 LSB (the mixer floors its products: -0.5 LSB on average;
+  // measured on this fixture, Q15 LQR: +0.42 LSB, PID -0.17, PD +0.44).
+  EXPECT_LT(std::fabs(mean), 1.5 / 32768) << "mean command difference";
 }
 
 TEST_P(FixedRuntime, NanAndStaleInputFailSafeWithoutTouchingState) {
@@ -162,9 +168,9 @@ hl_input HoverAt(float roll, float yaw) {
   return in;
 }
 
-// Round half up of x / 2^f, the mixer's share rounding.
+// floor(coefficient * v / 2^frac), a share as the mixer computes it.
 int64_t Share(int64_t coefficient, int64_t v, int frac) {
-  return (coefficient * v + (int64_t{1} << (frac - 1))) >> frac;
+  return (coefficient * v) >> frac;
 }
 
 TEST(FixedMixer, WholeDemandThatFitsKeepsRollPitchEvenWhenRollPitchAloneDoesNot) {
@@ -362,6 +368,8 @@ TEST(FixedGuarantees, HeaderCarriesTheImageConstantsOfEveryController) {
   EXPECT_NE(h.find("#define HLG_Q_K_FRAC " + std::to_string(lqr.lqr.K_frac) + "\n"), std::string::npos);
   EXPECT_NE(h.find("#define HLG_INTEGRAL_COUNT " + std::to_string(lqr.lqr.integral_count) + "\n"), std::string::npos);
   EXPECT_NE(h.find("#define HLG_Q_CURVE_CELLS_USABLE 1\n"), std::string::npos);
+  EXPECT_NE(h.find("#define HLG_Q_CURVE_CELL_SHIFT " + std::to_string(lqr.mixer.rotor[0].curve_cell_shift) + "\n"),
+            std::string::npos);
   EXPECT_NE(h.find("#define HLG_Q_W_FRAC " + std::to_string(lqr.mixer.W_frac) + "\n"), std::string::npos);
 }
 
