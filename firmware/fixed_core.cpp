@@ -47,6 +47,20 @@ constexpr bool Relies(uint32_t bit) { return (Relied<B>() & bit) != 0; }
 // RoundShiftRight32's value; with a constant s it needs no register for the half.
 inline int32_t RoundShiftTwice(int32_t x, int s) { return s == 0 ? x : ((x >> (s - 1)) + 1) >> 1; }
 
+// The same rounding shift by a frac known only at run time (the PID fracs differ between
+// controllers), its half made once per step: x + half, then >> s, with half = 2^(s-1) (0 for s = 0).
+// Branch-free and RoundShiftTwice's value (no wrap: the bounds include the half).
+struct Rounding {
+  int shift;
+  int32_t half;
+};
+template <int B>
+inline Rounding RoundingBy(int s) { return {s, B == 15 ? static_cast<int32_t>((1u << s) >> 1) : 0}; }
+inline int32_t RoundShiftBy(int32_t x, Rounding r) {
+  return static_cast<int32_t>(static_cast<uint32_t>(x) + static_cast<uint32_t>(r.half)) >> r.shift;
+}
+inline int64_t RoundShiftBy(int64_t x, Rounding r) { return RoundShiftRight64(x, r.shift); }
+
 template <>
 struct Q<15> {
   using Acc = int32_t;
@@ -68,7 +82,8 @@ struct Q<31> {
   static int64_t ShiftRound(Acc x, int s) { return RoundShiftRight64(x, s); }  // every frac is >= 0
   static int64_t ShiftFloor(Acc x, int s) { return x >> s; }
   static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
-  static uint32_t Fraction(int64_t num, int64_t den) {
+  // Out of line: the 31-pass 64-bit loop keeps its registers wherever it is called from.
+  static __attribute__((noinline)) uint32_t Fraction(int64_t num, int64_t den) {
     return FractionBits(static_cast<uint64_t>(num), static_cast<uint64_t>(den), 31);
   }
 };
@@ -123,6 +138,13 @@ inline __attribute__((always_inline)) int32_t Error(const hl_qconfig* c, int i, 
 }
 
 // Increment of a Q31 integrator: gain (frac bits) times a Q_B error.
+template <int B>
+int64_t IntegralIncrement(int32_t gain, int frac, int32_t error);
+// The same, one copy (the Q15 PID step computes the common case inline).
+template <int B>
+__attribute__((noinline)) int64_t IntegralIncrementOutline(int32_t gain, int frac, int32_t error) {
+  return IntegralIncrement<B>(gain, frac, error);
+}
 template <int B>
 int64_t IntegralIncrement(int32_t gain, int frac, int32_t error) {
   const int shift = B + frac - 31;
@@ -226,17 +248,28 @@ inline __attribute__((always_inline)) const T* OpaqueBase(const T* p) {
   return p;
 }
 
-// Loops over rotors or rows: unrolled for Q15 (a few 32-bit instructions a pass), rolled for Q31
-// (64-bit arithmetic is long on a Cortex-M0; unrolled it would cost flash, not time).
-template <int B, typename F>
-inline __attribute__((always_inline)) void ForEach(int n, F&& f) {
-  if constexpr (B == 15) {
+template <bool Unrolled, typename F>
+inline __attribute__((always_inline)) void Loop(int n, F&& f) {
+  if constexpr (Unrolled) {
 #pragma GCC unroll 8
     for (int i = 0; i < n; ++i) f(i);
   } else {
 #pragma GCC unroll 1
     for (int i = 0; i < n; ++i) f(i);
   }
+}
+// Loops over rotors or rows: unrolled for Q15 (a few 32-bit instructions a pass), rolled for Q31
+// (64-bit arithmetic is long on a Cortex-M0; unrolled it would cost flash, not time).
+template <int B, typename F>
+inline __attribute__((always_inline)) void ForEach(int n, F&& f) {
+  Loop<B == 15>(n, f);
+}
+// Loops over PID axes: unrolled only for Q15 on a Cortex-M0, where the constant indices and shifts
+// (HLG_PID_AXES, HLG_ERROR_SHIFTS) save most (5-bit load offsets, 8 low registers); elsewhere the
+// unrolled copies would cost more flash than the time they save is worth.
+template <int B, typename F>
+inline __attribute__((always_inline)) void ForEachAxis(int n, F&& f) {
+  Loop<B == 15 && kThumb1>(n, f);
 }
 
 // Mixer in collective units: u_i = v_0 + w_i, w_i = rotor i's roll/pitch share + yaw share,
@@ -479,7 +512,19 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
   const uint64_t max = static_cast<uint64_t>(T::kMax);
   const uint64_t two = 2 * max + 1;
   const hl_qmixer_config& m = c->mixer;
-  uint32_t g = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE;
+  uint32_t g = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
+               HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
+  if (c->kind == HL_CONTROLLER_PID_AXES) {
+    const hl_qpid_config& p = c->pid;
+    // |e|, |d| <= max. Q15: |gain| * max < 2^30, in 32 bits (this runs in the image's init).
+    auto bound = [&](int32_t gain, int frac) {
+      if constexpr (B == 15) return ((static_cast<uint32_t>(AbsOf(gain)) * 32767u) >> frac) + 1u > 65535u;
+      else return RoundedBound(AbsOf(gain) * max, frac) > two;
+    };
+    for (int a = 0; a < p.axis_count; ++a)
+      if (bound(p.axes[a].kp, p.kp_frac) || bound(p.axes[a].kd, p.kd_frac)) g &= ~HL_QG_PID_TERMS_UNSATURATED;
+    if (B + p.ki_dt_frac - 31 < 0) g &= ~HL_QG_PID_INCREMENTS_SMALL;
+  }
   if (c->kind == HL_CONTROLLER_STATE_FEEDBACK) {
     const hl_qlqr_config& l = c->lqr;
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
@@ -564,6 +609,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   } else {
     ok = false;
   }
+  ok = ok && (c->kind != HL_CONTROLLER_PID_AXES || PidAxesMatch(c->pid.axis_count, c->pid.axes));
   ok = ok && QMatches(kCoreQWFrac, m.W_frac) && QMatches(kCoreQToThrustFrac, m.to_thrust_frac) &&
        QMatches(kCoreQCurveSlopeFrac, m.curve_slope_frac);
   for (int i = 0; ok && i < m.rotor_count; ++i) ok = !m.curve_cells_usable || QMatches(kCoreQCurveCellShift, m.rotor[i].curve_cell_shift);
@@ -647,6 +693,140 @@ inline typename Q<B>::Acc SparseDot(const int32_t* k, const int32_t* e, int j) {
   return acc;
 }
 
+// The step's last stores: the saturation signs, the flags.
+inline __attribute__((always_inline)) void Finish(hl_qstate* state, hl_qoutput* out, uint32_t flags, uint32_t saturation_word) {
+  // Byte by byte from the word (GCC merges the four into one store: the field is word aligned).
+  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "saturation_word holds saturation[0] in its low byte");
+  state->saturation_sign[0] = static_cast<int8_t>(saturation_word);
+  state->saturation_sign[1] = static_cast<int8_t>(saturation_word >> 8);
+  state->saturation_sign[2] = static_cast<int8_t>(saturation_word >> 16);
+  state->saturation_sign[3] = static_cast<int8_t>(saturation_word >> 24);
+  state->failsafe = 0;
+  state->last_flags = static_cast<uint16_t>(flags);
+  out->flags = flags;
+}
+
+// A PID controller's part of the step: Demand before the mixer, Commit after it. Q15 on a Cortex-M0
+// runs them in a step of their own (Own), so that the state-feedback step's registers are not the
+// PID's; elsewhere Step calls them in its branches (one copy of the mixer: smaller).
+template <int B, int R, int P>
+struct Pid {
+  using T = Q<B>;
+  using Acc = typename T::Acc;
+  static constexpr bool kOwnStep = B == 15 && kThumb1;
+  // The step after the input checks (Step): demand, mixer, integrators and filters, last stores.
+  static __attribute__((noinline)) void Own(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in,
+                                            hl_qoutput* out, uint32_t flags) {
+    // Entries [0, axis_count) are written (Demand) before they are read (Commit); an initialiser
+    // would cost a memset a step.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+    int64_t increments[HL_MAX_PID_AXES];
+    int32_t next_filter[HL_MAX_PID_AXES];
+    alignas(4) int8_t saturation[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // read as one word below
+    flags |= Demand(c, state, in, out->virtual_input, saturation, increments, next_filter);
+    flags |= Mixer<B, R, P>::Run(c, out, saturation);
+    Commit(c, state, saturation, increments, next_filter);
+#pragma GCC diagnostic pop
+    uint32_t saturation_word;
+    __builtin_memcpy(&saturation_word, saturation, sizeof saturation_word);
+    Finish(state, out, flags, saturation_word);
+  }
+  // The demand v, the output-limit saturation signs, the integrator increments and the next filter
+  // states; returns the flags.
+  static inline __attribute__((always_inline)) uint32_t Demand(const hl_qconfig* c, const hl_qstate* state,
+                                                               const hl_qinput* in, int32_t* v, int8_t* saturation,
+                                                               int64_t* increments, int32_t* next_filter) {
+    const int32_t max = T::kMax;
+    const Acc two = static_cast<Acc>(2) * max + 1;
+    uint32_t flags = 0;
+    const hl_qpid_config& p = c->pid;
+    Acc axis_out[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+    const Rounding kp_round = RoundingBy<B>(p.kp_frac), kd_round = RoundingBy<B>(p.kd_frac);
+    // Q15: an increment of a Q31 integrator by a right shift (ki_dt_frac >= 16) fits 32 bits.
+    const int ki_shift = B + p.ki_dt_frac - 31;
+    const bool ki_right = B == 15 && (Relies<B>(HL_QG_PID_INCREMENTS_SMALL) || ki_shift >= 0);
+    const Rounding ki_round = RoundingBy<B>(ki_right ? ki_shift : 0);
+    const bool filter_valid = state->rate_filter_valid != 0;
+    // Saturations to +-(2^B - 1); Q15: SaturateQ15, its two constants in registers.
+    SaturationBounds bounds = kSaturationQ15;
+#if defined(__thumb__) && !defined(__thumb2__)
+    __asm__("" : "+l"(bounds.bias), "+l"(bounds.span));
+#endif
+    auto saturate = [&](Acc x) __attribute__((always_inline)) {
+      if constexpr (B == 15) return SaturateQ15(x, bounds);
+      else return static_cast<int32_t>(T::Clamp(x, max));
+    };
+    // Q15 in an image: unrolled over the header's axes (HLG_PID_AXES), so indices and error shifts are constants.
+    ForEachAxis<B>(PidAxisCount(p.axis_count), [&](int a) __attribute__((always_inline)) {
+      const hl_qaxis_config& ax = p.axes[a];
+      const PidAxisIndices ix = PidIndices(ax, a);
+      const int32_t e = Error<B>(c, ix.measured, in->setpoint[ix.setpoint], in->state[ix.measured], bounds);
+      const int32_t rate = Error<B>(c, ix.rate, in->state[ix.rate], 0, bounds);
+      int32_t d = rate;
+      if (filter_valid) {
+        const int32_t prev = state->rate_filter[a];
+        // A jump of more than full scale in one period is clipped to full scale.
+        const int32_t jump = saturate(static_cast<Acc>(rate) - prev);
+        d = saturate(prev + T::ShiftRound(T::Mul(ax.derivative_alpha, jump), B));
+      }
+      next_filter[a] = d;
+      const Acc p_raw = RoundShiftBy(T::Mul(ax.kp, e), kp_round);
+      const Acc d_raw = RoundShiftBy(T::Mul(ax.kd, d), kd_round);
+      const bool terms_bounded = Relies<B>(HL_QG_PID_TERMS_UNSATURATED);
+      const Acc pterm = terms_bounded ? p_raw : T::Clamp(p_raw, two);
+      const Acc dterm = terms_bounded ? d_raw : T::Clamp(d_raw, two);
+      const Acc iterm = static_cast<Acc>(state->integrator[a] >> (31 - B));
+      Acc u = pterm + iterm - dterm;
+      if (u > ax.output_limit) {
+        u = ax.output_limit;
+        saturation[ix.output] = 1;
+        flags |= HL_FLAG_OUTPUT_LIMIT;
+      } else if (u < -ax.output_limit) {
+        u = -ax.output_limit;
+        saturation[ix.output] = -1;
+        flags |= HL_FLAG_OUTPUT_LIMIT;
+      }
+      axis_out[ix.output] += u;
+      if (ki_right) increments[a] = RoundShiftBy(ax.ki_dt * e, ki_round);
+      else if (B == 15) increments[a] = IntegralIncrementOutline<B>(ax.ki_dt, p.ki_dt_frac, e);  // unrolled: one copy
+      else increments[a] = IntegralIncrement<B>(ax.ki_dt, p.ki_dt_frac, e);
+    });
+    Acc thrust = static_cast<Acc>(c->hover_thrust) + axis_out[HL_V_THRUST];
+    if (thrust < 0) thrust = 0;
+    if (thrust > max) thrust = max;
+    if (p.tilt_compensation) {
+      // cos(roll) cos(pitch) in Q15 from the binary angles (Q31 of pi -> Q15 of pi)
+      const int32_t cr = CosQ15(in->state[HL_ROLL] >> 16);
+      const int32_t cp = CosQ15(in->state[HL_PITCH] >> 16);
+      int32_t cc = (cr * cp) >> 15;  // Q15
+      Acc cosine = B == 15 ? static_cast<Acc>(cc) : static_cast<Acc>(cc) << 16;
+      if (cosine < p.tilt_cos_min) cosine = p.tilt_cos_min;
+      thrust = thrust >= cosine ? static_cast<Acc>(max) : static_cast<Acc>(T::Fraction(thrust, cosine));
+    }
+    v[HL_V_THRUST] = static_cast<int32_t>(thrust);
+    for (int j = 1; j < HL_NUM_VIRTUAL; ++j) v[j] = static_cast<int32_t>(T::Clamp(axis_out[j], max));
+    return flags;
+  }
+  // The filter states and the integrators after the mixer (anti-windup: the saturation signs).
+  static inline __attribute__((always_inline)) void Commit(const hl_qconfig* c, hl_qstate* state,
+                                                           const int8_t* saturation, const int64_t* increments,
+                                                           const int32_t* next_filter) {
+    // Q15 with ki_dt_frac >= 16: |increment| <= 2^29 (PidDemand), the sum in 32 bits (AddClamp32).
+    const bool small_increments =
+        B == 15 && (Relies<B>(HL_QG_PID_INCREMENTS_SMALL) || B + c->pid.ki_dt_frac - 31 >= 0);
+    ForEachAxis<B>(PidAxisCount(c->pid.axis_count), [&](int a) __attribute__((always_inline)) {
+      const hl_qaxis_config& ax = c->pid.axes[a];
+      state->rate_filter[a] = next_filter[a];
+      if (Winds(saturation, PidIndices(ax, a).output, increments[a])) return;
+      state->integrator[a] = small_increments
+                                 ? AddClamp32(state->integrator[a], static_cast<int32_t>(increments[a]), ax.integrator_limit)
+                                 : Saturate32(static_cast<int64_t>(state->integrator[a]) + increments[a], ax.integrator_limit);
+    });
+    state->rate_filter_valid = 1;
+  }
+};
+
 template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
@@ -676,6 +856,12 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
   const int32_t max = T::kMax;
   const Acc two = static_cast<Acc>(2) * max + 1;
   int32_t* v = out->virtual_input;  // the demand, in place of the realised inputs (Mixer::Run)
+  if constexpr (Pid<B, R, P>::kOwnStep) {
+    if (c->kind == HL_CONTROLLER_PID_AXES) {
+      Pid<B, R, P>::Own(state, c, in, out, flags);
+      return;
+    }
+  }
   int64_t increments[kIntegralSlots];
   int32_t next_filter[HL_MAX_PID_AXES];
   alignas(4) int8_t saturation[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // read as one word below
@@ -685,52 +871,9 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
   int32_t errors[HL_NUM_STATES];
-  const bool is_pid = c->kind == HL_CONTROLLER_PID_AXES;
+  const bool is_pid = !Pid<B, R, P>::kOwnStep && c->kind == HL_CONTROLLER_PID_AXES;
   if (is_pid) {
-    const hl_qpid_config& p = c->pid;
-    Acc axis_out[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
-    for (int a = 0; a < p.axis_count; ++a) {
-      const hl_qaxis_config& ax = p.axes[a];
-      const int32_t e = Error<B>(c, ax.measured_index, in->setpoint[ax.setpoint_index], in->state[ax.measured_index]);
-      const int32_t rate = Error<B>(c, ax.rate_index, in->state[ax.rate_index], 0);
-      int32_t d = rate;
-      if (state->rate_filter_valid) {
-        const int32_t prev = state->rate_filter[a];
-        // A jump of more than full scale in one period is clipped to full scale.
-        const int32_t jump = static_cast<int32_t>(T::Clamp(static_cast<Acc>(rate) - prev, max));
-        d = static_cast<int32_t>(T::Clamp(prev + T::ShiftRound(T::Mul(ax.derivative_alpha, jump), B), max));
-      }
-      next_filter[a] = d;
-      const Acc pterm = T::Clamp(T::ShiftRound(T::Mul(ax.kp, e), p.kp_frac), two);
-      const Acc dterm = T::Clamp(T::ShiftRound(T::Mul(ax.kd, d), p.kd_frac), two);
-      const Acc iterm = static_cast<Acc>(state->integrator[a] >> (31 - B));
-      Acc u = pterm + iterm - dterm;
-      if (u > ax.output_limit) {
-        u = ax.output_limit;
-        saturation[ax.output_index] = 1;
-        flags |= HL_FLAG_OUTPUT_LIMIT;
-      } else if (u < -ax.output_limit) {
-        u = -ax.output_limit;
-        saturation[ax.output_index] = -1;
-        flags |= HL_FLAG_OUTPUT_LIMIT;
-      }
-      axis_out[ax.output_index] += u;
-      increments[a] = IntegralIncrement<B>(ax.ki_dt, p.ki_dt_frac, e);
-    }
-    Acc thrust = static_cast<Acc>(c->hover_thrust) + axis_out[HL_V_THRUST];
-    if (thrust < 0) thrust = 0;
-    if (thrust > max) thrust = max;
-    if (p.tilt_compensation) {
-      // cos(roll) cos(pitch) in Q15 from the binary angles (Q31 of pi -> Q15 of pi)
-      const int32_t cr = CosQ15(in->state[HL_ROLL] >> 16);
-      const int32_t cp = CosQ15(in->state[HL_PITCH] >> 16);
-      int32_t cc = (cr * cp) >> 15;  // Q15
-      Acc cosine = B == 15 ? static_cast<Acc>(cc) : static_cast<Acc>(cc) << 16;
-      if (cosine < p.tilt_cos_min) cosine = p.tilt_cos_min;
-      thrust = thrust >= cosine ? static_cast<Acc>(max) : static_cast<Acc>(T::Fraction(thrust, cosine));
-    }
-    v[HL_V_THRUST] = static_cast<int32_t>(thrust);
-    for (int j = 1; j < HL_NUM_VIRTUAL; ++j) v[j] = static_cast<int32_t>(T::Clamp(axis_out[j], max));
+    flags |= Pid<B, R, P>::Demand(c, state, in, v, saturation, increments, next_filter);
   } else {
     const hl_qlqr_config& l = c->lqr;
     // Only the errors K and the integrators use (kCoreErrorColumns); the rest are 0, never read.
@@ -789,13 +932,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
   const bool any_saturation = saturation_word != 0;
 
   if (is_pid) {
-    for (int a = 0; a < c->pid.axis_count; ++a) {
-      const hl_qaxis_config& ax = c->pid.axes[a];
-      state->rate_filter[a] = next_filter[a];
-      if (Winds(saturation, ax.output_index, increments[a])) continue;
-      state->integrator[a] = Saturate32(static_cast<int64_t>(state->integrator[a]) + increments[a], ax.integrator_limit);
-    }
-    state->rate_filter_valid = 1;
+    Pid<B, R, P>::Commit(c, state, saturation, increments, next_filter);
   } else {
     const hl_qlqr_config& l = c->lqr;
     const int integral_count = IntegralCount(l.integral_count);
@@ -839,15 +976,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       for (int m = 0; m < integral_count; ++m) commit(m, any_saturation);
     }
   }
-  // Byte by byte from the word (GCC merges the four into one store: the field is word aligned).
-  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "saturation_word holds saturation[0] in its low byte");
-  state->saturation_sign[0] = static_cast<int8_t>(saturation_word);
-  state->saturation_sign[1] = static_cast<int8_t>(saturation_word >> 8);
-  state->saturation_sign[2] = static_cast<int8_t>(saturation_word >> 16);
-  state->saturation_sign[3] = static_cast<int8_t>(saturation_word >> 24);
-  state->failsafe = 0;
-  state->last_flags = static_cast<uint16_t>(flags);
-  out->flags = flags;
+  Finish(state, out, flags, saturation_word);
 #pragma GCC diagnostic pop
 }
 

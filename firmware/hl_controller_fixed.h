@@ -163,7 +163,11 @@ void hl_q31_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* in
  *     rounding shifts) <= 2^B - 1, so neither the terms' nor v_j's clamp acts (true for pid_axes);
  *   HL_QG_MIXER_W_UNSATURATED: every rotor's roll/pitch and yaw shares stay within 2^(B+1) - 1;
  *   HL_QG_THRUST_IN_CURVE: the thrust of collective_lo_i / _hi_i lies within rotor i's curve range;
- *   HL_QG_CURVE_IN_RANGE: every curve segment ends within [0, 2^B - 1] (it starts there: init).
+ *   HL_QG_CURVE_IN_RANGE: every curve segment ends within [0, 2^B - 1] (it starts there: init);
+ *   HL_QG_PID_TERMS_UNSATURATED: every PID axis's proportional and derivative terms stay within
+ *     2^(B+1) - 1, so their clamps do not act (true for state_feedback);
+ *   HL_QG_PID_INCREMENTS_SMALL: ki_dt_frac >= 31 - B, so every PID integrator increment is a right
+ *     shift of a 2B-bit product, |increment| <= 2^(2B-1) (true for state_feedback).
  * codegen writes the bits every controller of a header has as HLG_Q_GUARANTEES; a Q15 image built
  * with them refuses (hl_q15_init) a config without them and leaves those saturations out (the Q31
  * step keeps every saturation). Only for a config hl_q*_init accepts on the host (else 0). */
@@ -171,6 +175,8 @@ void hl_q31_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* in
 #define HL_QG_MIXER_W_UNSATURATED 0x2u
 #define HL_QG_THRUST_IN_CURVE 0x4u
 #define HL_QG_CURVE_IN_RANGE 0x8u
+#define HL_QG_PID_TERMS_UNSATURATED 0x10u
+#define HL_QG_PID_INCREMENTS_SMALL 0x20u
 uint32_t hl_qconfig_guarantees(const hl_qconfig* config);
 
 /* Fills the mixer's derived segment lookup (curve_cell_shift, curve_cell, curve_cells_usable)

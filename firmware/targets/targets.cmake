@@ -72,6 +72,12 @@ set(HOVERLAB_FIRMWARE_IMAGES_BUILT ON CACHE INTERNAL "")
 
 set(HOVERLAB_CPU_m4f -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 CACHE INTERNAL "")
 set(HOVERLAB_CPU_m0 -mcpu=cortex-m0 -mthumb -mfloat-abi=soft CACHE INTERNAL "")
+# Compile-only flags per CPU. Cortex-M0 (Thumb-1: 8 low registers): GCC 12's register allocator
+# with the priority colouring over one region spills less in the unrolled Q15 step than its default
+# (Chaitin-Briggs, mixed regions): LQR step 467 -> 449 instructions, PD 1028 -> 968 (bench/firmware.cmake,
+# docs/firmware.md). Every M0 object gets them, the soft-float build of the float core too.
+set(HOVERLAB_TUNE_m4f "" CACHE INTERNAL "")
+set(HOVERLAB_TUNE_m0 -fira-algorithm=priority -fira-region=one CACHE INTERNAL "")
 set(HOVERLAB_LD_m4f ${CMAKE_CURRENT_SOURCE_DIR}/targets/mps2_an386.ld CACHE INTERNAL "")
 set(HOVERLAB_LD_m0 ${CMAKE_CURRENT_SOURCE_DIR}/targets/microbit.ld CACHE INTERNAL "")
 set(HOVERLAB_MACHINE_m4f mps2-an386 CACHE INTERNAL "")
@@ -107,7 +113,7 @@ function(hoverlab_cross_image name)
     endif()
     add_custom_command(OUTPUT ${obj}
       COMMAND ${CMAKE_COMMAND} -E make_directory ${dir}
-      COMMAND ${compiler} ${cpu} ${HOVERLAB_CROSS_COMMON} ${lang_flags} ${include_flags} ${ARG_EXTRA_FLAGS}
+      COMMAND ${compiler} ${cpu} ${HOVERLAB_TUNE_${ARG_CPU}} ${HOVERLAB_CROSS_COMMON} ${lang_flags} ${include_flags} ${ARG_EXTRA_FLAGS}
               -fstack-usage -c ${src} -o ${obj}
       DEPENDS ${src} hoverlab_firmware_gains ${CMAKE_SOURCE_DIR}/firmware/hl_controller.h ${CMAKE_SOURCE_DIR}/firmware/core_dimensions.h
               ${CMAKE_SOURCE_DIR}/firmware/hl_controller_fixed.h ${CMAKE_SOURCE_DIR}/firmware/core_math.h

@@ -324,8 +324,26 @@ TEST(FixedMixer, InitRefusesACorruptedCellTableAndDeriveFallsBackToTheSearch) {
 
 TEST(FixedGuarantees, HoldForTheFixtureAndFailWhereASaturationCanAct) {
   const GainsFile gains = LoadGains(kFixture);
-  const uint32_t all = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE;
+  const uint32_t all = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
+                       HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
   for (int bits : {15, 31}) {
+    // PID: the fixture's terms can leave 2^(B+1) - 1 for a full-scale error; gains a sixteenth as
+    // large (fracs + 4) cannot. A gain of full scale with frac 0 can, and (Q15) an integral gain
+    // whose frac asks for a left shift makes increments beyond 32 bits possible.
+    hl_qconfig pid = BuildFixedConfig(gains, FindController(gains, "pid"), bits).config;
+    EXPECT_EQ(hl_qconfig_guarantees(&pid), all & ~HL_QG_PID_TERMS_UNSATURATED) << bits;
+    pid.pid.kp_frac = static_cast<int8_t>(pid.pid.kp_frac + 4);
+    pid.pid.kd_frac = static_cast<int8_t>(pid.pid.kd_frac + 4);
+    EXPECT_EQ(hl_qconfig_guarantees(&pid), all) << bits;
+    hl_qconfig y = pid;
+    y.pid.axes[1].kd = static_cast<int32_t>((1u << bits) - 1u);
+    y.pid.kd_frac = 0;
+    EXPECT_EQ(hl_qconfig_guarantees(&y), all & ~HL_QG_PID_TERMS_UNSATURATED) << bits;
+    if (bits == 15) {
+      y = pid;
+      y.pid.ki_dt_frac = 15;
+      EXPECT_EQ(hl_qconfig_guarantees(&y), all & ~HL_QG_PID_INCREMENTS_SMALL);
+    }
     hl_qconfig c = BuildFixedConfig(gains, FindController(gains, "lqr"), bits).config;
     // The fixture's LQR can saturate v (its bound exceeds full scale); the mixer and curve bounds hold.
     EXPECT_EQ(hl_qconfig_guarantees(&c), all & ~HL_QG_LQR_UNSATURATED) << bits;
@@ -351,6 +369,38 @@ TEST(FixedGuarantees, HoldForTheFixtureAndFailWhereASaturationCanAct) {
     x.mixer.W_frac = 0;
     EXPECT_EQ(hl_qconfig_guarantees(&x) & HL_QG_MIXER_W_UNSATURATED, 0u) << bits;
   }
+}
+
+TEST(FixedPid, IntegratorIncrementsAgreeAcrossTheLeftAndRightShiftPaths) {
+  // The same integral gain as (ki_dt, frac 16) and as (ki_dt / 16, frac 12): Q15 increments
+  // ki_dt * e exactly either way, by the 32-bit path (shift 0) and by the 64-bit one (left shift 4).
+  const GainsFile gains = LoadGains(kFixture);
+  Fixed right{15, BuildFixedConfig(gains, FindController(gains, "pid"), 15).config};
+  Fixed left = right;
+  bool any = false;
+  for (int a = 0; a < right.config.pid.axis_count; ++a) {
+    hl_qaxis_config& r = right.config.pid.axes[a];
+    r.ki_dt = 16 * (a + 1) * 37;  // a multiple of 16, nonzero on every axis
+    r.integrator_limit = 1 << 30;
+    left.config.pid.axes[a].ki_dt = r.ki_dt / 16;
+    left.config.pid.axes[a].integrator_limit = r.integrator_limit;
+  }
+  right.config.pid.ki_dt_frac = 16;
+  left.config.pid.ki_dt_frac = 12;
+  right.Init();
+  left.Init();
+  std::mt19937 rng(11);
+  hl_qoutput a_out, b_out;
+  for (int k = 0; k < 50; ++k) {
+    const hl_input in = Hover(k, &rng);
+    right.Step(in, &a_out);
+    left.Step(in, &b_out);
+    for (int a = 0; a < right.config.pid.axis_count; ++a) {
+      ASSERT_EQ(right.state.integrator[a], left.state.integrator[a]) << k << " axis " << a;
+      any = any || right.state.integrator[a] != 0;
+    }
+  }
+  EXPECT_TRUE(any) << "the integrators must move for the comparison to mean anything";
 }
 
 TEST(FixedGuarantees, HeaderCarriesTheImageConstantsOfEveryController) {
