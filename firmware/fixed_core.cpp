@@ -15,9 +15,9 @@
 // Cortex-M0 and unrolling them costs flash, not time.
 //
 // In an image the step is also specialised on the header's HLG_Q_* constants (core_dimensions.h):
-// fracs, integral states, the segment lookup, and (Q15) the bounds hl_qconfig_guarantees() proves,
-// whose saturations it leaves out. hl_q*_init refuses a config that differs, so the image computes
-// the host library's bits (tests/firmware compares them in QEMU).
+// fracs, integral states, PID axes, the segment lookup, and (Q15) the bounds hl_qconfig_guarantees()
+// proves, whose saturations and 64-bit paths it leaves out. hl_q*_init refuses a config that
+// differs, so the image computes the host library's bits (tests/firmware compares them in QEMU).
 //
 // Mixer order (Mixer below): every rotor inside its limits -> nothing scaled; else the whole demand
 // kept when some collective fits it; else roll/pitch, then yaw, then the collective.
@@ -743,7 +743,8 @@ struct Pid {
     const hl_qpid_config& p = c->pid;
     Acc axis_out[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
     const Rounding kp_round = RoundingBy<B>(p.kp_frac), kd_round = RoundingBy<B>(p.kd_frac);
-    // Q15: an increment of a Q31 integrator by a right shift (ki_dt_frac >= 16) fits 32 bits.
+    // Q15: an increment of a Q31 integrator by a right shift (ki_dt_frac >= 16) is ki_dt e rounded,
+    // |.| < 2^30, in 32 bits; a left shift needs 64 (IntegralIncrement).
     const int ki_shift = B + p.ki_dt_frac - 31;
     const bool ki_right = B == 15 && (Relies<B>(HL_QG_PID_INCREMENTS_SMALL) || ki_shift >= 0);
     const Rounding ki_round = RoundingBy<B>(ki_right ? ki_shift : 0);
@@ -757,7 +758,8 @@ struct Pid {
       if constexpr (B == 15) return SaturateQ15(x, bounds);
       else return static_cast<int32_t>(T::Clamp(x, max));
     };
-    // Q15 in an image: unrolled over the header's axes (HLG_PID_AXES), so indices and error shifts are constants.
+    // Q15 in a Cortex-M0 image: unrolled over the header's axes (HLG_PID_AXES, ForEachAxis), so
+    // indices and error shifts are constants.
     ForEachAxis<B>(PidAxisCount(p.axis_count), [&](int a) __attribute__((always_inline)) {
       const hl_qaxis_config& ax = p.axes[a];
       const PidAxisIndices ix = PidIndices(ax, a);
@@ -812,7 +814,7 @@ struct Pid {
   static inline __attribute__((always_inline)) void Commit(const hl_qconfig* c, hl_qstate* state,
                                                            const int8_t* saturation, const int64_t* increments,
                                                            const int32_t* next_filter) {
-    // Q15 with ki_dt_frac >= 16: |increment| <= 2^29 (PidDemand), the sum in 32 bits (AddClamp32).
+    // Q15 with ki_dt_frac >= 16: |increment| < 2^30 (Demand), the sum in 32 bits (AddClamp32).
     const bool small_increments =
         B == 15 && (Relies<B>(HL_QG_PID_INCREMENTS_SMALL) || B + c->pid.ki_dt_frac - 31 >= 0);
     ForEachAxis<B>(PidAxisCount(c->pid.axis_count), [&](int a) __attribute__((always_inline)) {

@@ -167,7 +167,7 @@ void hl_q31_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* in
  *   HL_QG_PID_TERMS_UNSATURATED: every PID axis's proportional and derivative terms stay within
  *     2^(B+1) - 1, so their clamps do not act (true for state_feedback);
  *   HL_QG_PID_INCREMENTS_SMALL: ki_dt_frac >= 31 - B, so every PID integrator increment is a right
- *     shift of a 2B-bit product, |increment| <= 2^(2B-1) (true for state_feedback).
+ *     shift of the gain-error product, |increment| < 2^(2B) (true for state_feedback).
  * codegen writes the bits every controller of a header has as HLG_Q_GUARANTEES; a Q15 image built
  * with them refuses (hl_q15_init) a config without them and leaves those saturations out (the Q31
  * step keeps every saturation). Only for a config hl_q*_init accepts on the host (else 0). */
