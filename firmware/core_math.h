@@ -89,21 +89,9 @@ inline int32_t Saturate(int32_t x, int32_t limit) {
 }
 
 // floor(num / den * 2^bits) for 0 <= num < den, by restoring division: no
-// divide instruction (Cortex-M0 has none) and exact on every target.
+// divide instruction (Cortex-M0 has none) and exact on every target. (Q31; the
+// Q15 core divides num 2^15 by den, through libgcc's __aeabi_uidiv on the M0.)
 inline uint32_t FractionBits(uint64_t num, uint64_t den, int bits) {
-  uint32_t q = 0;
-  for (int i = 0; i < bits; ++i) {
-    num <<= 1;
-    q <<= 1;
-    if (num >= den) {
-      num -= den;
-      q |= 1u;
-    }
-  }
-  return q;
-}
-// 32-bit version for Q15 (num, den < 2^30).
-inline uint32_t FractionBits32(uint32_t num, uint32_t den, int bits) {
   uint32_t q = 0;
   for (int i = 0; i < bits; ++i) {
     num <<= 1;

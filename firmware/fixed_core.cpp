@@ -69,8 +69,8 @@ struct Q<15> {
   static int32_t ShiftRound(Acc x, int s) { return RoundShiftTwice(x, s); }  // every frac is >= 0
   static int32_t ShiftFloor(Acc x, int s) { return x >> s; }  // the mixer's products (Mixer)
   static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
-  // floor(num 2^15 / den) for 0 <= num < den < 2^15: FractionBits32's value, by one unsigned
-  // division (num 2^15 < 2^30); on a Cortex-M0 libgcc's __aeabi_uidiv, about half the loop's time.
+  // floor(num 2^15 / den) for 0 <= num < den < 2^15 by one unsigned division (num 2^15 < 2^30);
+  // on a Cortex-M0 libgcc's __aeabi_uidiv, about half the instructions of a 15-pass restoring loop.
   static uint32_t Fraction(int32_t num, int32_t den) {
     return (static_cast<uint32_t>(num) << 15) / static_cast<uint32_t>(den);
   }
