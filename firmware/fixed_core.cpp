@@ -285,8 +285,8 @@ inline __attribute__((always_inline)) void ForEachAxis(int n, F&& f) {
 // The mixer's four products (roll/pitch share, yaw share, thrust, curve interpolation) are floored
 // (T::ShiftFloor, an arithmetic shift), not rounded like the controllers' sums: on a Cortex-M0 that
 // is one instruction a product instead of three, 32 of a 4-rotor step. Each floor is at most 1 LSB
-// below the rounded value (-0.5 LSB on average); tests/codegen measures the whole step against the
-// float controller, where the mean moved from +0.91 to +0.42 Q15 LSB and the worst case did not grow.
+// below the rounded value (-0.5 LSB on average); tests/codegen bounds the mean and the largest
+// difference of the whole step from the float controller (docs/firmware.md, "Fixed point").
 template <int B, int R, int P>
 struct Mixer {
   using T = Q<B>;

@@ -74,8 +74,8 @@ set(HOVERLAB_CPU_m4f -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 
 set(HOVERLAB_CPU_m0 -mcpu=cortex-m0 -mthumb -mfloat-abi=soft CACHE INTERNAL "")
 # Compile-only flags per CPU. Cortex-M0 (Thumb-1: 8 low registers): GCC 12's register allocator
 # with the priority colouring over one region spills less in the unrolled Q15 step than its default
-# (Chaitin-Briggs, mixed regions): LQR step 467 -> 449 instructions, PD 1028 -> 968 (bench/firmware.cmake,
-# docs/firmware.md). Every M0 object gets them, the soft-float build of the float core too.
+# (Chaitin-Briggs, mixed regions); measured by bench/firmware.cmake, figures in docs/firmware.md.
+# Every M0 object gets them, the soft-float build of the float core too.
 set(HOVERLAB_TUNE_m4f "" CACHE INTERNAL "")
 set(HOVERLAB_TUNE_m0 -fira-algorithm=priority -fira-region=one CACHE INTERNAL "")
 set(HOVERLAB_LD_m4f ${CMAKE_CURRENT_SOURCE_DIR}/targets/mps2_an386.ld CACHE INTERNAL "")
