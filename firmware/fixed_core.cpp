@@ -90,8 +90,6 @@ struct Q<31> {
   }
 };
 
-constexpr int kIntegralSlots = HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES;
-
 int32_t Reference(const hl_qinput* in, int i) {
   switch (i) {
     case HL_X: return in->setpoint[HL_SP_X];
@@ -866,7 +864,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       return;
     }
   }
-  int64_t increments[kIntegralSlots];
+  int64_t increments[HL_MAX_PID_AXES];
   int32_t next_filter[HL_MAX_PID_AXES];
   alignas(4) int8_t saturation[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // read as one word below
   // LQR: working errors, kept for the integrator increments. Entries are written (the LQR branch)
