@@ -5,6 +5,8 @@
 
 #include <stdint.h>
 
+#include "firmware/hl_controller.h"
+
 namespace hl::core {
 
 constexpr float kPi = 3.14159265358979f;
@@ -118,6 +120,24 @@ inline int32_t CosQ15(int32_t t_q15) {
   const int32_t c2 = (c * c) >> 12;          // 2 c^2 in Q15 (Q28 >> 13, times 2)
   int32_t r = c2 - 32768;
   return r > 32767 ? 32767 : r;
+}
+
+// The mixer's last step (float and fixed point alike): the collective v0 clipped to the interval
+// [lower, upper] of collectives every rotor accepts, the upper bound first; when rounding leaves
+// lower > upper, the lower one wins. Raises HL_FLAG_LIMIT_THRUST_HIGH / _LOW and the sign.
+template <typename T>
+inline T ClipCollective(T v0, T lower, T upper, uint32_t* flags, int8_t* saturation_sign) {
+  if (v0 > upper) {
+    v0 = upper;
+    *flags |= HL_FLAG_LIMIT_THRUST_HIGH;
+    *saturation_sign = 1;
+  }
+  if (v0 < lower) {
+    v0 = lower;
+    *flags |= HL_FLAG_LIMIT_THRUST_LOW;
+    *saturation_sign = -1;
+  }
+  return v0;
 }
 
 }  // namespace hl::core

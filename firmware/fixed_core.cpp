@@ -424,17 +424,7 @@ struct Mixer {
         range = Feasible(m, n, w, 2 * kTwo);
       }
     }
-    Acc collective = v[0];
-    if (collective > range.upper) {
-      collective = range.upper;
-      flags |= HL_FLAG_LIMIT_THRUST_HIGH;
-      saturation[0] = 1;
-    }
-    if (collective < range.lower) {  // after the upper clip: when rounding leaves lower > upper, keep the minimum
-      collective = range.lower;
-      flags |= HL_FLAG_LIMIT_THRUST_LOW;
-      saturation[0] = -1;
-    }
+    const Acc collective = ClipCollective<Acc>(v[0], range.lower, range.upper, &flags, &saturation[0]);
     for (int i = 0; i < n; ++i) {
       Acc u = collective + w[i];
       if (u < m.rotor[i].collective_lo) u = m.rotor[i].collective_lo;

@@ -187,17 +187,7 @@ struct FloatMixer {
       for (int i = 0; i < n; ++i) w[i] = w_rp[i] + s_yaw * w_yaw[i];
       range = Feasible(m, n, w);
     }
-    float collective = v[0];
-    if (collective > range.upper) {
-      collective = range.upper;
-      flags |= HL_FLAG_LIMIT_THRUST_HIGH;
-      saturation[0] = 1;
-    }
-    if (collective < range.lower) {  // after the upper clip: when rounding makes lower > upper, keep the minimum
-      collective = range.lower;
-      flags |= HL_FLAG_LIMIT_THRUST_LOW;
-      saturation[0] = -1;
-    }
+    const float collective = ClipCollective(v[0], range.lower, range.upper, &flags, &saturation[0]);
     for (int i = 0; i < n; ++i) {
       // thrust limits and curve range in one clamp (curve_lo/hi, hl_mixer_config)
       const hl_rotor_plan& r = m.rotor[i];
