@@ -1,11 +1,16 @@
-// hoverlab codegen gains.json --numeric float|q15|q31 -o DIR
+// hoverlab codegen gains.json --numeric float|q15|q31 [--airframe FILE [--allow-airframe-mismatch]] -o DIR
 // Writes DIR/hoverlab_gains.h, DIR/sparsity.json (and DIR/quantization.json for fixed point);
 // see codegen/header_writer.h. Exit 2 with the entry's name when a value
-// cannot be represented; nothing is written then.
+// cannot be represented; nothing is written then. DIR is replaced whole, and
+// only when it is absent, empty or an earlier codegen output. With
+// --airframe the gains are checked against that airframe file first
+// (codegen/airframe_match.h).
 #include <iostream>
 
 #include "cli/commands.h"
+#include "codegen/airframe_match.h"
 #include "codegen/header_writer.h"
+#include "model/airframe_loader.h"
 #include "model/errors.h"
 
 namespace hoverlab::cli {
@@ -16,12 +21,20 @@ void RegisterCodegenCommand(CLI::App& app, int& status) {
     std::string gains;
     std::string numeric = "float";
     std::string out;
+    std::string airframe;
+    bool allow_airframe_mismatch = false;
     codegen::CodegenOptions options;
   };
   auto args = std::make_shared<Args>();
   command->add_option("gains", args->gains, "gains.json written by hoverlab design")->required();
   command->add_option("--numeric", args->numeric, "float, q15 or q31")->capture_default_str();
-  command->add_option("-o,--output", args->out, "output directory")->required();
+  command->add_option("-o,--output", args->out,
+                      "output directory: created, or replaced whole if an earlier codegen made it")
+      ->required();
+  command->add_option("--airframe", args->airframe,
+                      "check the gains against this airframe file (sha256, rotor count, geometry) first");
+  command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
+                    "with --airframe: accept gains designed for another airframe file of the same rotor count");
   auto& o = args->options;
   command->add_option("--stale-timeout", o.stale_timeout_s, "s without a fresh estimate before failsafe")
       ->capture_default_str();
@@ -36,6 +49,13 @@ void RegisterCodegenCommand(CLI::App& app, int& status) {
     const codegen::Numeric numeric = codegen::ParseNumeric(args->numeric);
     if (args->options.failsafe_command < 0 || args->options.failsafe_command > 1)
       throw InputError("", 0, "--failsafe-command", "must be in [0, 1]");
+    if (!args->airframe.empty()) {
+      const model::Airframe airframe = model::LoadAirframe(args->airframe);
+      const std::string note = codegen::CheckGainsMatchAirframe(codegen::LoadGains(args->gains), airframe,
+                                                                args->allow_airframe_mismatch,
+                                                                "--allow-airframe-mismatch");
+      if (!note.empty()) std::cerr << "hoverlab: warning: " << note << "\n";
+    }
     codegen::WriteCodegen(args->gains, numeric, args->out, args->options);
     status = 0;
   });

@@ -15,6 +15,7 @@
 #include "design/hover_design.h"
 #include "design/tune.h"
 #include "model/airframe_loader.h"
+#include "model/output_paths.h"
 
 namespace hoverlab::cli {
 namespace {
@@ -102,17 +103,12 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
   design->add_option("--spec", spec_path, "design spec TOML file (docs/design-spec.md)");
   design->add_option("-o,--output", output_path, "gains.json to write")->required();
   design->callback([&status] {
+    CheckReplaceableFile(output_path, "--output");  // before the work: never overwrite a user's file
     const model::Airframe airframe = model::LoadAirframe(airframe_path);
     const design::DesignSpec spec = spec_path.empty() ? design::DesignSpec{} : design::LoadDesignSpec(spec_path);
     const design::HoverDesign result = design::DesignHoverControllers(airframe, spec);
-    PrintSummary(std::cerr, result);
-    try {
-      design::WriteGainsFile(output_path, result, airframe);
-    } catch (const std::exception& e) {
-      std::cerr << "hoverlab: error: cannot write " << output_path << ": " << e.what() << "\n";
-      status = 2;
-      return;
-    }
+    PrintSummary(std::cout, result);  // results on stdout, warnings and progress on stderr
+    design::WriteGainsFile(output_path, result, airframe);  // InputError (exit 2) when it cannot be written
     status = 0;
   });
 
@@ -122,7 +118,8 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
   tune->add_option("--spec", tune_spec_path, "tune spec TOML file (docs/tune-spec.md)");
   tune->add_option("-o,--output", tune_output_path, "gains.json to write")->required();
   tune->callback([&status] {
-    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, std::cerr);
+    CheckReplaceableFile(tune_output_path, "--output");
+    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, std::cout);
     status = 0;
   });
 }

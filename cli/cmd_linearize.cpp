@@ -29,6 +29,7 @@
 #include "model/airframe_loader.h"
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/output_paths.h"
 
 #include "cli/json_matrix.h"
 
@@ -165,6 +166,7 @@ void RegisterLinearizeCommand(CLI::App& app, int& status) {
       ->check(CLI::PositiveNumber);
   command->add_option("-o,--output", request->output, "write the JSON here (whole or not at all)");
   command->callback([request, &status] {
+    CheckReplaceableFile(request->output, "--output");  // before the work: never overwrite a user's file
     const std::string json = LinearizeJson(*request);
     if (request->output.empty()) {
       std::cout << json;

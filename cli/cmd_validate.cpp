@@ -1,5 +1,6 @@
 // hoverlab validate AIRFRAME --gains gains.json [--scenario NAME]...
-//                   [--monte-carlo N --seed S] [--numeric float|q15|q31] --report DIR
+//                   [--monte-carlo N --seed S] [--numeric float|q15|q31]
+//                   [--allow-airframe-mismatch] --report DIR
 // hoverlab run AIRFRAME --report DIR
 //
 // validate flies every selected scenario (validate/scenarios/) with every
@@ -7,8 +8,11 @@
 // DIR/report.html, DIR/report.md (+ plots/), DIR/metrics.json and
 // DIR/traces/*.csv, whole or not at all. run is the pipeline with defaults:
 // linearize -> design (PD, PID, LQR) -> gains.json -> codegen -> validate on
-// every scenario plus a small Monte Carlo of seed001-recovery. Progress goes
-// to stderr, the summary to stdout.
+// every scenario plus a small Monte Carlo of seed001-recovery, and writes
+// the report, DIR/gains.json and DIR/codegen-{float,q15,q31}/ as one set.
+// DIR is replaced whole only when hoverlab made it (model/output_paths.h),
+// checked before any work starts. The gains must belong to the airframe
+// (codegen/airframe_match.h). Progress goes to stderr, the summary to stdout.
 #include <chrono>
 #include <filesystem>
 #include <iostream>
@@ -17,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "codegen/airframe_match.h"
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
 #include "design/design_spec.h"
@@ -25,6 +30,7 @@
 #include "model/airframe_loader.h"
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/output_paths.h"
 #include "validate/report.h"
 #include "validate/validation.h"
 
@@ -43,17 +49,20 @@ struct Clock {
   }
 };
 
-void PrintSummary(const validate::Validation& v, const std::string& dir) {
-  std::cout << "report: " << (fs::path(dir) / "report.html").string() << "\n";
+void PrintSummary(const validate::Validation& v, const fs::path& dir) {
+  std::cout << "report: " << (dir / "report.html").string() << "\n";
   for (const auto& [name, text] : validate::Verdicts(v)) std::cout << "  " << name << ": " << text << "\n";
   const std::string claim = validate::Seed001Claim(v);
   if (!claim.empty()) std::cout << "  " << claim << "\n";
   for (const std::string& w : validate::WinnersByMetric(v)) std::cout << "  best " << w << "\n";
 }
 
-void ValidateAndReport(const model::Airframe& airframe, const std::string& gains_path, const std::string& gains_text,
-                       validate::ValidationOptions options, const std::string& report_dir, const Clock& clock) {
-  const codegen::GainsFile gains = codegen::ParseGains(gains_path, gains_text);
+// Flies the validation and writes the report into `out`'s staging
+// directory; the caller commits. `gains` must already be checked against
+// the airframe.
+validate::Validation ValidateInto(const model::Airframe& airframe, const codegen::GainsFile& gains,
+                                  const std::string& gains_text, validate::ValidationOptions options,
+                                  const OutputDirectory& out, const Clock& clock) {
   options.progress = [&clock](const std::string& line) { std::cerr << clock.Elapsed() << line << "\n"; };
   const validate::Validation v = validate::RunValidation(airframe, gains, options);
   validate::ReportInputs inputs;
@@ -61,9 +70,8 @@ void ValidateAndReport(const model::Airframe& airframe, const std::string& gains
   inputs.gains = nlohmann::json::parse(gains_text);
   inputs.open_loop_poles = validate::OpenLoopPoles(airframe, inputs.open_loop_note);
   std::cerr << clock.Elapsed() << "writing the report (gnuplot)\n";
-  validate::WriteReport(inputs, v, report_dir);
-  std::cerr << clock.Elapsed() << "done\n";
-  PrintSummary(v, report_dir);
+  validate::WriteReportInto(inputs, v, out.staging().string());
+  return v;
 }
 
 }  // namespace
@@ -78,6 +86,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       int monte_carlo = 0;
       uint64_t seed = 1;
       int threads = 2;
+      bool allow_airframe_mismatch = false;
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
@@ -90,7 +99,12 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--threads", args->threads, "Monte Carlo worker threads")
         ->capture_default_str()->check(CLI::Range(1, 64));
     command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
-    command->add_option("--report", args->report, "report directory (replaced whole)")->required();
+    command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
+                      "fly gains designed for another airframe file (same rotor count) deliberately; "
+                      "the report says so");
+    command->add_option("--report", args->report,
+                        "report directory: created, or replaced whole if an earlier hoverlab run made it")
+        ->required();
     command->callback([args, &status] {
       const Clock clock;
       validate::ValidationOptions options;
@@ -99,10 +113,18 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       options.monte_carlo_runs = args->monte_carlo;
       options.seed = args->seed;
       options.threads = args->threads;
-      for (const std::string& s : options.scenarios) validate::FindScenario(s);  // bad names: exit 2 early
+      // Everything the user can get wrong is checked before the first simulation.
+      for (const std::string& s : options.scenarios) validate::FindScenario(s);
+      OutputDirectory out(args->report, "--report", "report");
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
+      const std::string gains_text = ReadFile(args->gains);
+      const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
+      codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
       std::cerr << clock.Elapsed() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
-      ValidateAndReport(airframe, args->gains, ReadFile(args->gains), options, args->report, clock);
+      const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+      out.Commit();
+      std::cerr << clock.Elapsed() << "done\n";
+      PrintSummary(v, out.target());
       status = 0;
     });
   }
@@ -116,12 +138,16 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
-    command->add_option("--report", args->report, "report directory (replaced whole)")->required();
+    command->add_option("--report", args->report,
+                        "output directory (report, gains.json, codegen-*/): created, or replaced whole if an "
+                        "earlier hoverlab run made it")
+        ->required();
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
         ->capture_default_str()->check(CLI::Range(0, 1000000));
     command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
     command->callback([args, &status] {
       const Clock clock;
+      OutputDirectory out(args->report, "--report", "run");  // refuses a user's path before any work
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
       std::cerr << clock.Elapsed() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
                 << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
@@ -133,28 +159,26 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       const std::string gains_text = design::GainsJson(hover, airframe).dump(2) + "\n";
       std::cerr << clock.Elapsed() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
       for (const std::string& w : hover.warnings) std::cerr << "           design: " << w << "\n";
-      // gains.json and the generated headers go beside the report, so the
-      // report's provenance can be checked against them.
-      const fs::path root = fs::absolute(args->report).parent_path();
-      const fs::path artefacts = root / (fs::path(args->report).filename().string() + "-build");
-      fs::create_directories(artefacts);
-      const std::string gains_path = (artefacts / "gains.json").string();
-      WriteFileAtomic(gains_path, gains_text);
-      const codegen::GainsFile gains = codegen::ParseGains(gains_path, gains_text);
+      // gains.json and the headers live in the report's directory, so the set
+      // is replaced together and the report's provenance points at its gains.
+      WriteFileAtomic((out.staging() / "gains.json").string(), gains_text);
+      const codegen::GainsFile gains = codegen::ParseGains((out.target() / "gains.json").string(), gains_text);
       for (const char* numeric : {"float", "q15", "q31"}) {
-        const auto files = codegen::RenderCodegen(gains, codegen::ParseNumeric(numeric));
-        fs::create_directories(artefacts / (std::string("codegen-") + numeric));
-        for (const auto& [name, text] : files) {
-          WriteFileAtomic((artefacts / (std::string("codegen-") + numeric) / name).string(), text);
-        }
+        const fs::path dir = out.staging() / (std::string("codegen-") + numeric);
+        fs::create_directory(dir);
+        codegen::WriteCodegenInto(codegen::RenderCodegen(gains, codegen::ParseNumeric(numeric)), dir.string());
       }
-      std::cerr << clock.Elapsed() << "4/5 generated firmware headers (float, q15, q31) in " << artefacts.string() << "\n";
+      std::cerr << clock.Elapsed() << "4/5 generated firmware headers (float, q15, q31) for "
+                << (out.target() / "codegen-*").string() << "\n";
       validate::ValidationOptions options;
       options.monte_carlo_runs = args->monte_carlo;
       options.seed = args->seed;
       options.monte_carlo_scenarios = {"seed001-recovery"};
       std::cerr << clock.Elapsed() << "5/5 validating on every scenario\n";
-      ValidateAndReport(airframe, gains_path, gains_text, options, args->report, clock);
+      const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+      out.Commit();
+      std::cerr << clock.Elapsed() << "done\n";
+      PrintSummary(v, out.target());
       status = 0;
     });
   }

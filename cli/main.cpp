@@ -5,8 +5,10 @@
 #include "cli/commands.h"
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/output_paths.h"
 
 int main(int argc, char** argv) {
+  hoverlab::InstallInterruptCleanup();  // Ctrl-C leaves the previous outputs and no staging files
   CLI::App app{"hoverlab: control design for multirotors, from airframe file to flight code"};
   app.set_version_flag("--version", hoverlab::Version());
   app.require_subcommand(1);

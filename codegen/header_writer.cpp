@@ -12,6 +12,7 @@
 
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/output_paths.h"
 
 namespace hoverlab::codegen {
 
@@ -598,26 +599,17 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric num
   return files;
 }
 
+void WriteCodegenInto(const std::map<std::string, std::string>& files, const std::string& dir) {
+  for (const auto& [name, text] : files) WriteFileAtomic((std::filesystem::path(dir) / name).string(), text);
+}
+
 void WriteCodegen(const std::string& gains_path, Numeric numeric, const std::string& out_dir,
                   const CodegenOptions& options) {
-  namespace fs = std::filesystem;
   const GainsFile gains = LoadGains(gains_path);
   const auto files = RenderCodegen(gains, numeric, options);  // throws before anything is written
-  const fs::path out(out_dir);
-  const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
-  const fs::path temp = parent / (out.filename().string() + ".tmp." + std::to_string(::getpid()));
-  std::error_code ec;
-  fs::remove_all(temp, ec);
-  try {
-    fs::create_directories(temp);
-    for (const auto& [name, text] : files) WriteFileAtomic((temp / name).string(), text);
-    fs::create_directories(out);
-    for (const auto& [name, text] : files) fs::rename(temp / name, out / name);
-    fs::remove_all(temp);
-  } catch (...) {
-    fs::remove_all(temp, ec);
-    throw;
-  }
+  OutputDirectory out(out_dir, "--output", "codegen");
+  WriteCodegenInto(files, out.staging().string());
+  out.Commit();
 }
 
 }  // namespace hoverlab::codegen

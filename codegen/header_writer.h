@@ -42,9 +42,12 @@ const char* NumericName(Numeric numeric);
 std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric numeric,
                                                  const CodegenOptions& options = {});
 
-// Renders, then writes every file into a fresh temporary directory beside
-// `out_dir` and renames each into `out_dir` (created if absent): on any
-// failure nothing is left in `out_dir`.
+// Writes every file into `dir`, an existing directory.
+void WriteCodegenInto(const std::map<std::string, std::string>& files, const std::string& dir);
+
+// Renders, then replaces `out_dir` whole with the files (model/output_paths.h:
+// only a directory that is absent, empty or made by hoverlab; InputError,
+// nothing touched, otherwise). On any failure `out_dir` is left as it was.
 void WriteCodegen(const std::string& gains_path, Numeric numeric, const std::string& out_dir,
                   const CodegenOptions& options = {});
 

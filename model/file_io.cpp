@@ -6,18 +6,24 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include "hoverlab_version.h"
 #include "model/errors.h"
+#include "model/output_paths.h"
 
 namespace hoverlab {
 
 const char* Version() { return HOVERLAB_VERSION; }
 
 std::string ReadFile(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw InputError(path, 0, "", "is a directory, not a file: give the path of the file itself");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", std::string("cannot open file: ") + std::strerror(errno));
   std::ostringstream buffer;
@@ -43,10 +49,15 @@ std::string Sha256Hex(const std::string& bytes) {
 }
 
 void WriteFileAtomic(const std::string& path, const std::string& contents) {
+  // An output the user named that cannot be written (missing directory, no
+  // permission, full disk) is theirs to fix: InputError, exit 2.
   const std::string temporary = path + ".tmp." + std::to_string(::getpid());
+  const int slot = RegisterInterruptCleanup(temporary);
   std::FILE* file = std::fopen(temporary.c_str(), "wb");
   if (file == nullptr) {
-    throw std::runtime_error("cannot create " + temporary + ": " + std::strerror(errno));
+    const std::string reason = std::strerror(errno);
+    UnregisterInterruptCleanup(slot);
+    throw InputError(path, 0, "", "cannot write the output file: " + reason);
   }
   const bool written = std::fwrite(contents.data(), 1, contents.size(), file) == contents.size();
   const bool flushed = std::fflush(file) == 0 && ::fsync(::fileno(file)) == 0;
@@ -54,8 +65,10 @@ void WriteFileAtomic(const std::string& path, const std::string& contents) {
   if (!written || !flushed || !closed || std::rename(temporary.c_str(), path.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::remove(temporary.c_str());
-    throw std::runtime_error("cannot write " + path + ": " + reason);
+    UnregisterInterruptCleanup(slot);
+    throw InputError(path, 0, "", "cannot write the output file: " + reason);
   }
+  UnregisterInterruptCleanup(slot);
 }
 
 }  // namespace hoverlab

@@ -1,5 +1,7 @@
 #include "validate/report.h"
 
+#include "model/output_paths.h"
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -17,6 +19,7 @@
 #include "linearize/linear_model.h"
 #include "linearize/trim.h"
 #include "model/file_io.h"
+#include "model/output_paths.h"
 
 namespace hoverlab::validate {
 namespace fs = std::filesystem;
@@ -781,13 +784,9 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
   return out;
 }
 
-void WriteReport(const ReportInputs& inputs, const Validation& v, const std::string& dir) {
-  const fs::path target = fs::absolute(fs::path(dir)).lexically_normal();
-  const fs::path parent = target.parent_path();
-  fs::create_directories(parent);
-  const fs::path temp = parent / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
-  fs::remove_all(temp);
-  try {
+void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std::string& dir) {
+  const fs::path temp(dir);
+  {
     fs::create_directories(temp / "traces");
     fs::create_directories(temp / "plots");
     std::vector<Figure> figures;
@@ -1145,28 +1144,13 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
             "Plot scripts: plots/*.gp.</p></main></body></html>\n";
     WriteText(temp / "report.html", html.str());
     WriteText(temp / "report.md", md.str());
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove_all(temp, ignored);
-    throw;
   }
-  // Swap into place: the old report (if any) goes only once the new one is complete.
-  std::error_code ec;
-  const fs::path old = parent / ("." + target.filename().string() + ".old." + std::to_string(::getpid()));
-  if (fs::exists(target)) {
-    fs::rename(target, old, ec);
-    if (ec) {
-      fs::remove_all(temp, ec);
-      throw std::runtime_error("cannot replace " + target.string() + ": " + ec.message());
-    }
-  }
-  fs::rename(temp, target, ec);
-  if (ec) {
-    if (fs::exists(old)) fs::rename(old, target, ec);
-    fs::remove_all(temp, ec);
-    throw std::runtime_error("cannot create " + target.string());
-  }
-  fs::remove_all(old, ec);
+}
+
+void WriteReport(const ReportInputs& inputs, const Validation& v, const std::string& dir) {
+  OutputDirectory out(dir, "--report", "report");
+  WriteReportInto(inputs, v, out.staging().string());
+  out.Commit();
 }
 
 }  // namespace hoverlab::validate

@@ -52,8 +52,14 @@ std::vector<std::string> WinnersByMetric(const Validation& validation);
 // controller is missing.
 std::string Seed001Claim(const Validation& validation);
 
-// Writes the report into `dir` (created; replaced whole if it exists).
-// Throws std::runtime_error on an I/O or plotting failure.
+// Writes the report files (report.html, report.md, metrics.json, plots/,
+// traces/) into the existing directory `dir`. Throws std::runtime_error on
+// an I/O or plotting failure.
+void WriteReportInto(const ReportInputs& inputs, const Validation& validation, const std::string& dir);
+
+// The report as a directory of its own: `dir` is replaced whole, only if
+// hoverlab made it (model/output_paths.h); InputError when it belongs to
+// someone else. A failure leaves the previous report as it was.
 void WriteReport(const ReportInputs& inputs, const Validation& validation, const std::string& dir);
 
 }  // namespace hoverlab::validate

@@ -1,5 +1,7 @@
 #include "validate/validation.h"
 
+#include "codegen/airframe_match.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -34,11 +36,11 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   v.gains_sha256 = gains.sha256;
   v.numeric = options.numeric;
   v.loop_rate_hz = gains.loop_rate_hz;
-  if (!gains.airframe_sha256.empty() && gains.airframe_sha256 != airframe.sha256) {
-    v.notes.push_back("gains.json was designed for a different airframe file (sha256 " +
-                      gains.airframe_sha256.substr(0, 12) + "..., this one " + airframe.sha256.substr(0, 12) +
-                      "...): the difference acts as parameter error.");
-  }
+  // A rotor-count mismatch throws (nothing can fly it); another airframe file
+  // of the same rotor count is flown (the CLI asked the user first) and noted.
+  const std::string airframe_note =
+      codegen::CheckGainsMatchAirframe(gains, airframe, true, "--allow-airframe-mismatch");
+  if (!airframe_note.empty()) v.notes.push_back(airframe_note + " The difference acts as parameter error.");
   for (const std::string& skipped : gains.skipped_controllers) {
     v.notes.push_back("controller \"" + skipped + "\" has a type the firmware does not run; not simulated.");
   }

@@ -15,19 +15,23 @@ namespace {
 
 struct CliRun {
   int status = -1;
-  std::string err;
+  std::string err;  // stderr
+  std::string out;  // stdout (the summary)
 };
 
 CliRun Hoverlab(const std::string& args, const std::string& dir) {
   const std::string err_path = dir + "/stderr.txt";
-  const std::string command = std::string(HOVERLAB_CLI) + " " + args + " 2>" + err_path + " >/dev/null";
+  const std::string out_path = dir + "/stdout.txt";
+  const std::string command = std::string(HOVERLAB_CLI) + " " + args + " 2>" + err_path + " >" + out_path;
   const int raw = std::system(command.c_str());
   CliRun r;
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  std::ifstream in(err_path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.err = ss.str();
+  for (auto [path, text] : {std::pair{err_path, &r.err}, std::pair{out_path, &r.out}}) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *text = ss.str();
+  }
   return r;
 }
 
@@ -45,7 +49,8 @@ TEST(DesignCli, EveryShippedAirframeGivesStableGains) {
     const std::string out = dir + "/gains.json";
     const CliRun r = Hoverlab(std::string("design airframes/") + name + ".toml -o " + out, dir);
     ASSERT_EQ(r.status, 0) << r.err;
-    EXPECT_NE(r.err.find("spectral radius"), std::string::npos);
+    EXPECT_NE(r.out.find("spectral radius"), std::string::npos) << "the summary is a result: stdout";
+    EXPECT_EQ(r.err.find("spectral radius"), std::string::npos);
     std::ifstream in(out);
     const nlohmann::json g = nlohmann::json::parse(in);
     EXPECT_EQ(g.at("format"), "hoverlab-gains-1");

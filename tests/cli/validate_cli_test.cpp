@@ -145,7 +145,7 @@ TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes
     const std::string report = (s.dir / "report").string();
     const CliRun r = RunCli(std::string("run airframes/") + airframe + ".toml --monte-carlo 4 --report " + report);
     ASSERT_EQ(r.exit_status, 0) << r.err;
-    EXPECT_TRUE(fs::is_regular_file(s.dir / "report-build" / "gains.json"));
+    EXPECT_TRUE(fs::is_regular_file(fs::path(report) / "gains.json"));
     const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
     const std::string md = Slurp(report + "/report.md");
     for (const char* scenario : scenarios) {
