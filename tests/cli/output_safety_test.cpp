@@ -22,6 +22,7 @@
 #include <thread>
 
 #include "model/airframe_loader.h"
+#include "model/file_io.h"
 #include "tests/cli/cli_runner.h"
 #include "tests/validate/test_gains.h"
 
@@ -129,9 +130,9 @@ TEST(OutputSafety, RunWritesReportGainsAndHeadersAsOneSet) {
                            "codegen-q15/hoverlab_gains.h", "codegen-q31/quantization.json", ".hoverlab-output"}) {
     EXPECT_TRUE(fs::is_regular_file(s.dir / "out" / file)) << file;
   }
-  // The report's provenance names the gains file of its own set.
+  // The report's provenance is the gains file of its own set.
   const nlohmann::json m = nlohmann::json::parse(Slurp(s.Path("out/metrics.json")));
-  EXPECT_NE(m.dump().find(s.Path("out/gains.json")), std::string::npos);
+  EXPECT_EQ(m.at("gains_sha256"), hoverlab::Sha256Hex(Slurp(s.Path("out/gains.json"))));
   const std::string gains_before = Slurp(s.Path("out/gains.json"));
   // A failing run (a broken airframe) changes nothing of the set.
   const std::string broken = s.Write("broken.toml", "name = \"broken\"\n[body]\nmass = -1\n");
