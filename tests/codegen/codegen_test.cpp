@@ -258,7 +258,8 @@ TEST(Codegen, SameInputGivesByteIdenticalOutput) {
     const std::string header = hoverlab::ReadFile((a / "hoverlab_gains.h").string());
     EXPECT_NE(header.find(hoverlab::Sha256Hex(hoverlab::ReadFile(kFixture))), std::string::npos) << "provenance";
     EXPECT_NE(header.find("airframe_sha256: 0000000000000000"), std::string::npos);
-    EXPECT_EQ(std::distance(fs::directory_iterator(a), fs::directory_iterator{}), n == Numeric::kFloat ? 2 : 3);  // + sparsity.json (+ quantization.json)
+    // hoverlab_gains.h, sparsity.json, the .hoverlab-output marker (+ quantization.json)
+    EXPECT_EQ(std::distance(fs::directory_iterator(a), fs::directory_iterator{}), n == Numeric::kFloat ? 3 : 4);
     fs::remove_all(a);
     fs::remove_all(b);
   }
