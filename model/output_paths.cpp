@@ -125,23 +125,30 @@ void CheckReplaceableDirectory(const fs::path& target, const std::string& option
            "exists and is a file, not a directory hoverlab made; refusing to replace it (it is left as it was): "
            "give the path of a new directory");
   }
+  // Top level first: a user's directory (perhaps their home) is never walked.
+  std::vector<std::string> top;
+  for (auto it = fs::directory_iterator(target, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    top.push_back(it->path().filename().string());
+  }
+  if (ec) Refuse(target, option, "cannot read the existing directory: " + ec.message());
+  if (top.empty()) return;
+  bool valid = false;
+  const std::set<std::string> ours = MarkerEntries(target / kOutputMarker, valid);
+  if (!valid) {
+    std::sort(top.begin(), top.end());
+    std::string sample;
+    for (std::size_t i = 0; i < top.size() && i < 3; ++i) sample += (i ? ", '" : "'") + top[i] + "'";
+    Refuse(target, option,
+           "exists, holds " + std::to_string(top.size()) + " entr" + (top.size() == 1 ? "y" : "ies") + " (" +
+               sample + (top.size() > 3 ? ", ..." : "") + ") and no " + kOutputMarker +
+               " marker: hoverlab did not make this directory and will not replace it (it is left as it was); "
+               "give the path of a new or empty directory, or one an earlier hoverlab run wrote");
+  }
   std::vector<std::string> entries;
   try {
     entries = Entries(target);
   } catch (const std::system_error& e) {
     Refuse(target, option, std::string("cannot read the existing directory: ") + e.code().message());
-  }
-  if (entries.empty()) return;
-  bool valid = false;
-  const std::set<std::string> ours = MarkerEntries(target / kOutputMarker, valid);
-  if (!valid) {
-    std::string sample;
-    for (std::size_t i = 0; i < entries.size() && i < 3; ++i) sample += (i ? ", '" : "'") + entries[i] + "'";
-    Refuse(target, option,
-           "exists, holds " + std::to_string(entries.size()) + " entr" + (entries.size() == 1 ? "y" : "ies") +
-               " (" + sample + (entries.size() > 3 ? ", ..." : "") + ") and no " + kOutputMarker +
-               " marker: hoverlab did not make this directory and will not replace it (it is left as it was); "
-               "give the path of a new or empty directory, or one an earlier hoverlab run wrote");
   }
   for (const std::string& e : entries) {
     if (e == kOutputMarker || ours.count(e)) continue;
@@ -209,6 +216,7 @@ fs::path NormalOutputPath(const std::string& path) {
 
 OutputDirectory::OutputDirectory(const std::string& path, const std::string& option, const std::string& kind)
     : option_(option), kind_(kind) {
+  if (path.empty()) throw InputError("", 0, option, "the output path is empty");
   target_ = NormalOutputPath(path);
   if (target_ == target_.root_path()) Refuse(target_, option, "the file-system root cannot be an output directory");
   CheckReplaceableDirectory(target_, option);
