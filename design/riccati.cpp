@@ -1055,12 +1055,71 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
   return r;
 }
 
+// The answer is checked by what it claims, independently of how it was
+// computed (doubling, Schur, decoupled blocks, refinement): K is formed from
+// the returned X exactly as the user gets it, the eigenvalues of the closed
+// loop (A - B K, E) are computed afresh and must be stable, and the residual
+// normalised by the sizes of the equation's terms must be below the bound.
+// An answer that fails is refused, never returned.
+void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& options) {
+  if (!r.X.allFinite()) throw NumericalError("inaccurate_solution", "X", "the computed X is not finite");
+  const Evaluation e = Evaluate(p, r.X);
+  double terms = p.Q.norm();
+  if (p.kind == Kind::kContinuous) {
+    const MatrixXd XE = p.has_e ? MatrixXd(r.X * p.E) : r.X;
+    terms += 2.0 * (p.A.transpose() * XE).norm() + ((p.B.transpose() * XE + p.S.transpose()).transpose() * e.K).norm();
+  } else {
+    const MatrixXd EXE = p.has_e ? MatrixXd(p.E.transpose() * r.X * p.E) : r.X;
+    terms += (p.A.transpose() * r.X * p.A).norm() + EXE.norm() +
+             ((p.B.transpose() * r.X * p.A + p.S.transpose()).transpose() * e.K).norm();
+  }
+  const double normalized = e.residual_matrix.norm() / std::max(terms, std::numeric_limits<double>::min());
+  const double bound = options.max_normalized_residual;
+  if (!(normalized <= bound)) {
+    throw NumericalError("inaccurate_solution", "X",
+                         "the residual of the returned X, normalised by the sizes of the equation's terms, is " +
+                             Num(normalized) + ", above the bound " + Num(bound) + " (rcond of the solve " +
+                             Num(r.rcond) + "): no answer accurate in double precision was found");
+  }
+  MatrixXd Ac = p.A - p.B * e.K;
+  if (p.has_e) Ac = p.e_lu.solve(Ac);
+  const Eigen::EigenSolver<MatrixXd> eig(Ac, false);
+  if (eig.info() != Eigen::Success) {
+    throw NumericalError("no_convergence", "A - B K", "the closed loop's eigenvalues could not be computed");
+  }
+  // Eigenvalues within rounding of the boundary are not proof of stability.
+  const double noise = 100.0 * p.n * kEps * std::max(1.0, Ac.norm());
+  for (Eigen::Index i = 0; i < eig.eigenvalues().size(); ++i) {
+    const std::complex<double> z = eig.eigenvalues()(i);
+    const bool stable = p.kind == Kind::kContinuous ? z.real() < -noise : std::abs(z) < 1.0 - noise;
+    if (!stable) {
+      throw NumericalError("closed_loop_not_stable", "A - B K",
+                           "the gain formed from the computed X leaves the closed-loop eigenvalue " +
+                               ComplexText(z) + (p.kind == Kind::kContinuous ? " (not in Re < 0)" : " (not in |z| < 1)") +
+                               ": the problem is at the limit of stabilisability in double precision");
+    }
+  }
+  r.K = e.K;
+  r.residual = e.residual;
+  r.normalized_residual = normalized;
+  r.closed_loop_eigenvalues = eig.eigenvalues();
+}
+
+RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options);
+
 RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
                     const MatrixXd& R, const std::optional<MatrixXd>& S,
                     const std::optional<MatrixXd>& E, const RiccatiOptions& options,
                     bool check_cost) {
   const Problem p = Validate(kind, A, B, Q, R, S, E, options);
   if (check_cost) CheckCostPositiveSemidefinite(p);
+  RiccatiResult r = SolveValidated(p, options);
+  CheckAnswer(p, r, options);
+  return r;
+}
+
+RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
+  const Kind kind = p.kind;
   if (options.decouple) {
     if (std::optional<RiccatiResult> split = SolveDecoupled(p, options)) return *std::move(split);
   }

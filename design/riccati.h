@@ -13,7 +13,13 @@
 //   "r_not_positive_definite", "e_singular", "not_stabilizable",
 //   "not_detectable", "eigenvalues_on_imaginary_axis" (CARE),
 //   "eigenvalues_on_unit_circle" (DARE), "no_convergence",
-//   and, from the LQR wrappers only, "cost_not_positive_semidefinite".
+//   "inaccurate_solution" (the returned X fails its own residual check),
+//   "closed_loop_not_stable" (the returned K does not stabilise, checked on
+//   eig(A - B K) computed afresh), and, from the LQR wrappers only,
+//   "cost_not_positive_semidefinite".
+// A returned result has passed those checks: X is stabilising, and
+// closed_loop_eigenvalues are the eigenvalues of (A - B K, E) for the K
+// returned.
 #pragma once
 
 #include <Eigen/Dense>
@@ -52,6 +58,13 @@ struct RiccatiOptions {
   // Split the problem into independent ones when exact zeros of A, B, Q, R
   // and S make it block diagonal under a permutation (riccati.cpp).
   bool decouple = true;
+  // Every answer is checked before it is returned (riccati.cpp, CheckAnswer):
+  // the residual of the returned X divided by the sum of the Frobenius norms
+  // of the equation's terms (A'XE, E'XA, the quadratic term and Q for the
+  // CARE) must be at most this, and the closed loop formed with the
+  // returned K must be stable. A backward-stable solve gives about n * eps;
+  // the default allows four orders of magnitude of conditioning above it.
+  double max_normalized_residual = 1e-10;
 };
 
 struct RiccatiResult {
@@ -59,6 +72,9 @@ struct RiccatiResult {
   Eigen::MatrixXd K;                    // m x n gain, u = -K x
   Eigen::VectorXcd closed_loop_eigenvalues;  // of (A - B K, E)
   double residual = 0;                  // ||res||_F / max(1, ||X||_F)
+  // ||res||_F / (sum of the Frobenius norms of the equation's terms): the
+  // backward error the answer was accepted on (RiccatiOptions).
+  double normalized_residual = 0;
   // Reciprocal condition estimate of the solve for X: Schur method, of U1
   // in X = U2 U1^-1; doubling, the smallest over its linear systems.
   double rcond = 0;
