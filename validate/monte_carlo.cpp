@@ -60,7 +60,7 @@ bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetr
 
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads) {
+                               int threads, const MonteCarloProgress& progress) {
   if (runs < 1) throw std::invalid_argument("Monte Carlo needs at least one run");
   if (threads < 1) throw std::invalid_argument("Monte Carlo needs at least one thread");
   const auto start = std::chrono::steady_clock::now();
@@ -71,7 +71,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   for (const SilController& c : controllers) result.controllers.push_back(c.name());
   result.runs.resize(static_cast<std::size_t>(runs));
 
-  std::atomic<int> next{0};
+  std::atomic<int> next{0}, finished{0};
   const auto worker = [&]() {
     std::vector<SilController> own = controllers;  // each worker its own controller state
     RunResult flown;                                // trace buffers reused run after run
@@ -87,7 +87,11 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
         run.metrics.push_back(EvaluateRun(scenario, flown));
         run.success.push_back(RunSucceeded(scenario, run.metrics.back()));
         run.settled.push_back(RunSettled(scenario, run.metrics.back()));
+        run.diverged.push_back(flown.diverged);
+        run.instantaneous_rotors = std::max(run.instantaneous_rotors, flown.instantaneous_rotors);
       }
+      const int done = ++finished;
+      if (progress) progress(done, runs);
     }
   };
   std::vector<std::thread> pool;
@@ -96,6 +100,14 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   for (std::thread& t : pool) t.join();
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+int CrashCount(const MonteCarloResult& mc, std::size_t c) {
+  int crashes = 0;
+  for (const MonteCarloRun& run : mc.runs) {
+    if (c < run.diverged.size() && run.diverged[c]) ++crashes;
+  }
+  return crashes;
 }
 
 Distribution Summarise(std::vector<double> values) {

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -51,6 +52,8 @@ struct MonteCarloRun {
   std::vector<std::map<std::string, OutputMetrics>> metrics;  // per controller
   std::vector<bool> success;                                  // per controller: recovered
   std::vector<bool> settled;                                  // per controller: inside 2 %
+  std::vector<bool> diverged;                                 // per controller: crashed (RunResult::diverged)
+  int instantaneous_rotors = 0;  // motors of this draw flown without lag (simulation.h, stiff motors)
 };
 
 struct MonteCarloResult {
@@ -67,10 +70,17 @@ bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMe
 // Settled: not diverged, every stepped output inside the 2 % band at the end.
 bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics);
 
+// Called after each finished run with (runs finished, runs), from any
+// worker thread: it must be thread-safe.
+using MonteCarloProgress = std::function<void(int done, int total)>;
+
 // Throws std::invalid_argument for runs < 1 or threads < 1.
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads = 2);
+                               int threads = 2, const MonteCarloProgress& progress = {});
+
+// Runs of controller c that crashed (diverged).
+int CrashCount(const MonteCarloResult& mc, std::size_t c);
 
 // Distribution of one metric over the runs where it is defined.
 struct Distribution {

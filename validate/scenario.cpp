@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <set>
 #include <toml++/toml.h>
 
@@ -247,30 +248,51 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
     TableReader r(*t, file, "effects.motor_wiring");
     MotorWiring& w = out.motor_wiring;
     w.enabled = r.Bool("enabled", true);
-    const toml::node* order_node = t->get("motor_order");
-    if (auto order = r.Numbers("motor_order")) {
-      std::vector<int> seen;
-      for (double v : *order) {
-        const int i = static_cast<int>(v);
-        if (i != v || i < 1 || i > static_cast<int>(order->size())) {
-          r.Fail(*order_node, "motor_order", "must be a permutation of 1..N (1-based motor numbers)");
+    // 1-based motor numbers, returned 0-based.
+    const auto motors = [&r, t](const std::string& key, int& line) {
+      std::vector<int> out;
+      const toml::node* node = t->get(key);
+      if (auto values = r.Numbers(key)) {
+        line = LineOf(*node);
+        for (double v : *values) {
+          const int i = static_cast<int>(v);
+          if (i != v || i < 1 || i > 64) r.Fail(*node, key, "must list motor numbers 1..N (1-based integers)");
+          out.push_back(i - 1);
         }
-        w.motor_order.push_back(i - 1);
       }
-      seen = w.motor_order;
+      return out;
+    };
+    w.motor_order = motors("motor_order", w.motor_order_line);
+    if (!w.motor_order.empty()) {
+      const toml::node* node = t->get("motor_order");
+      std::vector<int> seen = w.motor_order;
       std::sort(seen.begin(), seen.end());
-      if (std::adjacent_find(seen.begin(), seen.end()) != seen.end()) {
-        r.Fail(*order_node, "motor_order", "must be a permutation of 1..N: a motor appears twice");
+      for (std::size_t i = 0; i < seen.size(); ++i) {
+        if (seen[i] != static_cast<int>(i)) {
+          r.Fail(*node, "motor_order",
+                 std::adjacent_find(seen.begin(), seen.end()) != seen.end()
+                     ? "must be a permutation of 1..N: a motor appears twice"
+                     : "must be a permutation of 1..N (1-based motor numbers)");
+        }
       }
     }
-    const toml::node* spin_node = t->get("reversed_spin");
-    if (auto spins = r.Numbers("reversed_spin")) {
-      for (double v : *spins) {
-        const int i = static_cast<int>(v);
-        if (i != v || i < 1 || i > 64) r.Fail(*spin_node, "reversed_spin", "must list 1-based motor numbers");
-        w.reversed_spin.push_back(i - 1);
+    w.swap = motors("swap", w.swap_line);
+    if (w.swap_line > 0) {
+      const toml::node* node = t->get("swap");
+      if (w.swap.size() != 2 || w.swap[0] == w.swap[1]) {
+        r.Fail(*node, "swap", "must name two different motors, e.g. swap = [1, 2]");
       }
+      if (!w.motor_order.empty()) r.Fail(*node, "swap", "give either swap or motor_order, not both");
     }
+    if (const toml::node* node = t->get("failed_motor")) {
+      const auto v = r.Number("failed_motor");
+      if (!node->is_integer() || *v < 1 || *v > 64) {
+        r.Fail(*node, "failed_motor", "must be a motor number 1..N (a 1-based integer)");
+      }
+      w.failed_motor = static_cast<int>(*v) - 1;
+      w.failed_motor_line = LineOf(*node);
+    }
+    w.reversed_spin = motors("reversed_spin", w.reversed_spin_line);
     w.reversed_thrust_fraction = r.Number("reversed_thrust_fraction", 0.5, 0, 1);
     r.Finish();
   }
@@ -346,6 +368,66 @@ Scenario ParseScenario(const std::string& text, const std::string& file) {
   }
   in.Finish();
   return out;
+}
+
+void CheckScenarioForRotorCount(const Scenario& scenario, int rotor_count) {
+  const MotorWiring& w = scenario.effects.motor_wiring;
+  if (!w.enabled) return;
+  const std::string n = std::to_string(rotor_count);
+  const auto fail = [&](int line, const std::string& key, const std::string& what) {
+    throw InputError(scenario.file, line, "effects.motor_wiring." + key,
+                     what + " (scenario \"" + scenario.name + "\", airframe with " + n + " rotors)");
+  };
+  if (!w.motor_order.empty() && static_cast<int>(w.motor_order.size()) != rotor_count) {
+    fail(w.motor_order_line, "motor_order",
+         "has " + std::to_string(w.motor_order.size()) + " entries; it must be a permutation of all " + n +
+             " motors 1.." + n + " (or use swap = [a, b] for two motors on any rotor count)");
+  }
+  for (int m : w.swap) {
+    if (m >= rotor_count) fail(w.swap_line, "swap", "names motor " + std::to_string(m + 1) + "; motors are 1.." + n);
+  }
+  if (w.failed_motor && *w.failed_motor >= rotor_count) {
+    fail(w.failed_motor_line, "failed_motor", "is motor " + std::to_string(*w.failed_motor + 1) + "; motors are 1.." + n);
+  }
+  for (int m : w.reversed_spin) {
+    if (m >= rotor_count) {
+      fail(w.reversed_spin_line, "reversed_spin", "names motor " + std::to_string(m + 1) + "; motors are 1.." + n);
+    }
+  }
+}
+
+std::vector<int> CommandToRotor(const MotorWiring& w, int rotor_count) {
+  std::vector<int> order(static_cast<std::size_t>(rotor_count));
+  for (int i = 0; i < rotor_count; ++i) order[static_cast<std::size_t>(i)] = i;
+  if (!w.enabled) return order;
+  if (static_cast<int>(w.motor_order.size()) == rotor_count) return w.motor_order;
+  if (w.swap.size() == 2) std::swap(order[static_cast<std::size_t>(w.swap[0])], order[static_cast<std::size_t>(w.swap[1])]);
+  return order;
+}
+
+std::string DescribeWiring(const MotorWiring& w) {
+  if (!w.enabled) return "";
+  std::vector<std::string> parts;
+  const auto list = [](const std::vector<int>& motors) {
+    std::string out;
+    for (std::size_t i = 0; i < motors.size(); ++i) out += (i ? ", " : "") + std::to_string(motors[i] + 1);
+    return out;
+  };
+  if (w.swap.size() == 2) {
+    parts.push_back("the commands for motors " + std::to_string(w.swap[0] + 1) + " and " +
+                    std::to_string(w.swap[1] + 1) + " are swapped");
+  }
+  if (!w.motor_order.empty()) parts.push_back("motor commands 1.." + std::to_string(w.motor_order.size()) +
+                                              " drive motors " + list(w.motor_order));
+  if (w.failed_motor) parts.push_back("motor " + std::to_string(*w.failed_motor + 1) + " has failed (no thrust)");
+  if (!w.reversed_spin.empty()) {
+    char fraction[32];
+    std::snprintf(fraction, sizeof fraction, "%.0f %%", 100 * w.reversed_thrust_fraction);
+    parts.push_back("motor(s) " + list(w.reversed_spin) + " spin backwards (" + fraction + " thrust, downwards)");
+  }
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "; " : "") + parts[i];
+  return out.empty() ? out : "Wiring fault: " + out + ".";
 }
 
 Scenario LoadScenario(const std::string& path) { return ParseScenario(ReadFile(path), path); }

@@ -81,16 +81,28 @@ struct ParameterError {
          drag_coefficient_scale = 1, motor_time_constant_scale = 1;
 };
 
-// Wiring faults (seed 000's flip on take-off): command i drives rotor
-// motor_order[i] (1-based in the file, 0-based here); rotors listed in
-// reversed_spin turn the wrong way (two ESC phases swapped): the reaction
-// torque changes sign and the propeller, now running backwards, pushes down
-// with reversed_thrust_fraction of its normal thrust.
+// Wiring faults (seed 000's flip on take-off), for any rotor count:
+//  swap = [a, b]        the commands for motors a and b trade places (two
+//                       signal leads swapped); needs N >= max(a, b);
+//  motor_order = [...]  a full permutation: command i drives motor
+//                       motor_order[i]; exactly N entries, or the run is
+//                       refused (CheckScenarioForRotorCount);
+//  failed_motor = k     motor k gives no thrust (commanded speed 0);
+//  reversed_spin = [...] those motors turn the wrong way (two ESC phases
+//                       swapped): the reaction torque changes sign and the
+//                       propeller, now running backwards, pushes down with
+//                       reversed_thrust_fraction of its normal thrust.
+// Motor numbers are 1-based in the file, 0-based here. A motor number above
+// the airframe's rotor count is refused, never ignored.
 struct MotorWiring {
   bool enabled = false;
   std::vector<int> motor_order;     // empty = identity
-  std::vector<int> reversed_spin;   // 0-based rotor indices
+  std::vector<int> swap;            // empty, or two distinct motors
+  std::optional<int> failed_motor;
+  std::vector<int> reversed_spin;
   double reversed_thrust_fraction = 0.5;
+  // Where each key was read (line 0: not in a file), for the rotor-count check.
+  int motor_order_line = 0, swap_line = 0, failed_motor_line = 0, reversed_spin_line = 0;
 };
 
 struct Effects {
@@ -157,6 +169,20 @@ Scenario LoadScenario(const std::string& path);
 // The scenarios shipped in validate/scenarios/ (compiled into the library),
 // in a fixed order.
 std::vector<std::string> BuiltinScenarioNames();
+
+// Refuses a scenario that cannot mean what it says on a vehicle with
+// `rotor_count` rotors: a motor_order without exactly that many entries, a
+// swap, failed_motor or reversed_spin naming a motor above it. Throws
+// InputError(scenario file, line, key) with the accepted range.
+void CheckScenarioForRotorCount(const Scenario& scenario, int rotor_count);
+
+// The rotor each motor command drives (motor_order, or swap, or identity).
+// Call CheckScenarioForRotorCount first.
+std::vector<int> CommandToRotor(const MotorWiring& wiring, int rotor_count);
+
+// The wiring fault in words ("commands for motors 1 and 2 swapped; ..."),
+// empty when the wiring is correct.
+std::string DescribeWiring(const MotorWiring& wiring);
 
 // A shipped scenario by name, or a path to a .toml file. Throws InputError
 // listing the known names when neither matches.

@@ -76,12 +76,15 @@ PlantSetup MakePlant(const model::Airframe& airframe, const codegen::GainsFile& 
     v.time_constant_s *= e.motor_time_constant_scale;
   }
   const MotorWiring& w = scenario.effects.motor_wiring;
+  CheckScenarioForRotorCount(scenario, n);
+  plant.command_to_rotor = CommandToRotor(w, n);
+  plant.failed.assign(static_cast<std::size_t>(n), false);
   if (w.enabled) {
     for (int r : w.reversed_spin) {
-      if (r >= n) continue;
       v.spin(r) = -v.spin(r);
       v.thrust_coefficient(r) *= -w.reversed_thrust_fraction;
     }
+    if (w.failed_motor) plant.failed[static_cast<std::size_t>(*w.failed_motor)] = true;
   }
   return plant;
 }
@@ -122,11 +125,12 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
   result.substeps = substeps;
   result.delay_ticks = delay_ticks;
 
-  // Wiring: command i drives rotor order[i].
-  std::vector<int> order(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) order[i] = i;
-  if (fx.motor_wiring.enabled && static_cast<int>(fx.motor_wiring.motor_order.size()) == n) {
-    order = fx.motor_wiring.motor_order;
+  // Wiring: command i drives rotor order[i]; failed rotors get speed 0.
+  int order[model::kMaxSimulationRotors];
+  bool failed[model::kMaxSimulationRotors];
+  for (int i = 0; i < n; ++i) {
+    order[i] = static_cast<int>(plant.command_to_rotor.size()) == n ? plant.command_to_rotor[i] : i;
+    failed[i] = static_cast<int>(plant.failed.size()) == n && plant.failed[i];
   }
   std::vector<double> speed_scale(static_cast<std::size_t>(n), 1.0);
   if (fx.throttle_map.enabled) {
@@ -168,7 +172,18 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
   model::RotorVector speed_command(n);
   double inverse_design_thrust_coefficient[model::kMaxSimulationRotors];
   for (int i = 0; i < n; ++i) inverse_design_thrust_coefficient[i] = 1.0 / plant.design_thrust_coefficient[i];
-  const model::SimulationConstants constants = model::SimulationConstantsFrom(vehicle);
+  model::SimulationConstants constants = model::SimulationConstantsFrom(vehicle);
+  // Stiff motors: flown as instantaneous (simulation.h).
+  for (int i = 0; i < n; ++i) {
+    const double tau = vehicle.time_constant_s(i);
+    if (constants.lagged[i] && tau < options.instantaneous_motor_ratio * h) {
+      constants.lagged[i] = false;
+      constants.inverse_time_constant[i] = 0;
+      result.shortest_time_constant_s =
+          result.instantaneous_rotors == 0 ? tau : std::min(result.shortest_time_constant_s, tau);
+      ++result.instantaneous_rotors;
+    }
+  }
   Eigen::Vector3d force = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
 
   trace.rotor_count = n;
@@ -238,7 +253,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
             Interpolate(plant.curve_command[rotor], plant.curve_thrust_n[rotor], applied[i]);
         w = std::sqrt(std::max(thrust, 0.0) * inverse_design_thrust_coefficient[rotor]);
       }
-      speed_command(rotor) = w;
+      speed_command(rotor) = failed[rotor] ? 0.0 : w;
     }
 
     for (int s = 0; s < substeps; ++s) {

@@ -16,10 +16,17 @@
 // seed001-recovery attitude by less than 1e-6 rad.
 //
 // Command -> rotor speed: commands (quantised when the scenario says) go
-// through the wiring (motor order, reversed spin), then either through an
+// through the wiring (swap or motor order, failed motor, reversed spin), then either through an
 // ideal ESC (the exact inverse of the firmware's thrust curve, with the
 // design model's k_T) or the airframe's throttle map with its dead band and
 // a per-motor speed scale; the motor lag then follows the commanded speed.
+//
+// Stiff motors. RK4 on the motor lag w' = (w_cmd - w) / tau is stable only
+// for h / tau < 2.79 and inaccurate well before; a motor whose time constant
+// is below instantaneous_motor_ratio * h (default h / 2) is flown as
+// instantaneous (rotor speed = commanded speed, model/dynamics.h tau = 0):
+// it reaches 86 % of a step within one such step anyway. RunResult counts
+// those rotors, and the validation notes and the report say so.
 //
 // Crash and divergence end a run: tilt (angle between body z and world z)
 // above crash.max_tilt_rad, a touchdown faster than
@@ -48,10 +55,14 @@ struct PlantSetup {
   std::vector<double> design_thrust_coefficient;  // what the firmware's thrust curve assumes
   std::vector<std::vector<double>> curve_thrust_n, curve_command;  // the firmware's thrust curve
   std::vector<double> hover_thrust_share;  // allocation[i][0]: rotor i's share of the collective
+  std::vector<int> command_to_rotor;       // wiring: the rotor command i drives; empty = identity
+  std::vector<bool> failed;                // per rotor: gives no thrust (failed_motor); empty = none
 };
 
 // Builds the plant for `scenario` from the airframe and the gains file,
-// applying effects.parameter_error and effects.motor_wiring.
+// applying effects.parameter_error and effects.motor_wiring. Throws
+// InputError when the wiring does not fit the rotor count
+// (CheckScenarioForRotorCount).
 PlantSetup MakePlant(const model::Airframe& airframe, const codegen::GainsFile& gains,
                      const Scenario& scenario);
 
@@ -59,6 +70,8 @@ struct SimulationOptions {
   int substeps = 0;                 // RK4 steps per loop period; 0 = from scenario.max_step_s
   double extra_delay_s = 0;         // added to the scenario's output delay (Monte Carlo)
   uint64_t noise_stream = 0;        // mixed into the noise seed (Monte Carlo run index)
+  // A motor with tau < this times the RK4 step is flown as instantaneous.
+  double instantaneous_motor_ratio = 0.5;
 };
 
 // Time histories at the loop rate (one sample per tick, t = k T).
@@ -83,6 +96,8 @@ struct RunResult {
   uint32_t flags_seen = 0;          // OR of the firmware's HL_FLAG_* over the run
   long failsafe_ticks = 0;          // ticks the firmware answered with its failsafe value
   long mixer_limit_ticks = 0;       // ticks with a mixer limit flag (desaturation active)
+  int instantaneous_rotors = 0;     // motors flown without lag (tau below the stiff limit)
+  double shortest_time_constant_s = 0;  // of those rotors (0 when none)
 };
 
 // Flies `scenario` with `controller` (Reset first). The controller is

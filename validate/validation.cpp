@@ -22,6 +22,25 @@ std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Num
   return out;
 }
 
+namespace {
+
+// One note for the scenarios whose runs flew stiff motors as instantaneous
+// (simulation.h): the lag is not simulated, and no controller is blamed for
+// an integrator that could not follow it.
+std::string StiffMotorNote(const std::vector<std::string>& scenarios, const RunResult& run) {
+  std::string names;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) names += (i ? ", " : "") + scenarios[i];
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "%d motor(s) have a time constant (shortest %.3g s) below half the integration step (%.3g s): "
+                "they were simulated as instantaneous (rotor speed = commanded speed), so the motor lag is not "
+                "part of the results of ",
+                run.instantaneous_rotors, run.shortest_time_constant_s, run.loop_period_s / run.substeps);
+  return text + names + ".";
+}
+
+}  // namespace
+
 Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFile& gains,
                          const ValidationOptions& options) {
   const auto say = [&options](const std::string& line) {
@@ -46,10 +65,13 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   std::vector<Scenario> scenarios;
   const std::vector<std::string> names = options.scenarios.empty() ? BuiltinScenarioNames() : options.scenarios;
   for (const std::string& name : names) scenarios.push_back(FindScenario(name));
+  for (const Scenario& scenario : scenarios) CheckScenarioForRotorCount(scenario, airframe.rotor_count());
 
   std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
 
+  std::vector<std::string> stiff_scenarios;
+  RunResult stiff_example;
   for (const Scenario& scenario : scenarios) {
     const auto start = std::chrono::steady_clock::now();
     const PlantSetup plant = MakePlant(airframe, gains, scenario);
@@ -68,8 +90,14 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
     char line[64];
     std::snprintf(line, sizeof line, " (%.0f ms)", ms);
     say("simulated " + scenario.name + ":" + summary + line);
+    if (!outcome.runs.empty() && outcome.runs.front().run.instantaneous_rotors > 0) {
+      if (stiff_scenarios.empty()) stiff_example = outcome.runs.front().run;
+      stiff_scenarios.push_back(scenario.name);
+    }
     v.scenarios.push_back(std::move(outcome));
   }
+
+  if (!stiff_scenarios.empty()) v.notes.push_back(StiffMotorNote(stiff_scenarios, stiff_example));
 
   if (options.monte_carlo_runs > 0) {
     for (const Scenario& scenario : scenarios) {
@@ -77,8 +105,22 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
                                     scenario.name) != options.monte_carlo_scenarios.end();
       if (options.monte_carlo_scenarios.empty() ? scenario.expect_crash : !listed) continue;
       const PlantSetup plant = MakePlant(airframe, gains, scenario);
+      MonteCarloProgress progress;
+      if (options.monte_carlo_progress) {
+        progress = [&options, &scenario](int done, int total) {
+          options.monte_carlo_progress(scenario.name, done, total);
+        };
+      }
       MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, options.monte_carlo_runs, options.seed,
-                                          options.threads);
+                                          options.threads, progress);
+      int stiff_runs = 0;
+      for (const MonteCarloRun& run : mc.runs) stiff_runs += run.instantaneous_rotors > 0 ? 1 : 0;
+      if (stiff_runs > 0) {
+        v.notes.push_back("Monte Carlo " + scenario.name + ": in " + std::to_string(stiff_runs) + " of " +
+                          std::to_string(mc.runs.size()) +
+                          " drawn vehicles a motor time constant fell below half the integration step; those "
+                          "motors were simulated as instantaneous (rotor speed = commanded speed).");
+      }
       char line[160];
       std::snprintf(line, sizeof line, "Monte Carlo %s: %d runs x %zu controllers on %d threads in %.2f s",
                     scenario.name.c_str(), options.monte_carlo_runs, controllers.size(), options.threads,

@@ -30,6 +30,8 @@ struct ValidationOptions {
   // is not a fault demonstration.
   std::vector<std::string> monte_carlo_scenarios;
   std::function<void(const std::string&)> progress;  // one line per step, may be empty
+  // Monte Carlo runs finished of a scenario, from any worker thread (thread-safe); may be empty.
+  std::function<void(const std::string& scenario, int done, int total)> monte_carlo_progress;
 };
 
 struct ControllerRun {
@@ -53,7 +55,8 @@ struct Validation {
   std::vector<std::string> notes;    // e.g. gains made for a different airframe file
 };
 
-// Throws InputError for unknown scenarios or unbuildable controllers.
+// Throws InputError for unknown scenarios, scenarios that do not fit the
+// airframe's rotor count (before anything is flown), or unbuildable controllers.
 Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFile& gains,
                          const ValidationOptions& options);
 

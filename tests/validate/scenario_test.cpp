@@ -84,6 +84,69 @@ TEST(Scenario, WrongTypesAndRangesAreRejected) {
   ExpectInputError("name = \"x\"\n[[disturbance]]\nkind = \"tornado\"\n", 2, "disturbance[0].kind");
 }
 
+TEST(Scenario, WiringFaultsAreReadAndCheckedInTheFile) {
+  const Scenario s = ParseScenario("name = \"x\"\n[effects.motor_wiring]\nswap = [2, 5]\nfailed_motor = 3\n", "w.toml");
+  EXPECT_EQ(s.effects.motor_wiring.swap, (std::vector<int>{1, 4}));
+  ASSERT_TRUE(s.effects.motor_wiring.failed_motor.has_value());
+  EXPECT_EQ(*s.effects.motor_wiring.failed_motor, 2);
+  EXPECT_EQ(s.effects.motor_wiring.swap_line, 3);
+  EXPECT_EQ(s.effects.motor_wiring.failed_motor_line, 4);
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nswap = [1]\n", 3, "effects.motor_wiring.swap");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nswap = [2, 2]\n", 3, "effects.motor_wiring.swap");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nswap = [0, 1]\n", 3, "effects.motor_wiring.swap");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [2, 1, 3, 4]\nswap = [1, 2]\n", 4,
+                   "effects.motor_wiring.swap");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nfailed_motor = 0\n", 3, "effects.motor_wiring.failed_motor");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nfailed_motor = 1.5\n", 3,
+                   "effects.motor_wiring.failed_motor");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [1, 2, 4]\n", 3,
+                   "effects.motor_wiring.motor_order");
+}
+
+// The rotor count is known only when the airframe is: a fault that cannot
+// mean what it says on this vehicle is refused with the scenario's file,
+// line and key (it used to be ignored, and the report said the vehicle survived).
+void ExpectRefusedFor(const std::string& text, int rotors, int line, const std::string& key) {
+  const Scenario s = ParseScenario(text, "fault.toml");
+  try {
+    CheckScenarioForRotorCount(s, rotors);
+    FAIL() << "accepted for " << rotors << " rotors: " << text;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "fault.toml");
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_EQ(e.key(), key) << e.what();
+    EXPECT_NE(std::string(e.what()).find(std::to_string(rotors) + " rotors"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Scenario, AWiringFaultThatDoesNotFitTheRotorCountIsRefused) {
+  const std::string head = "name = \"x\"\n[effects.motor_wiring]\n";
+  ExpectRefusedFor(head + "motor_order = [2, 1, 3, 4]\n", 6, 3, "effects.motor_wiring.motor_order");
+  ExpectRefusedFor(head + "motor_order = [2, 1, 3, 4]\n", 8, 3, "effects.motor_wiring.motor_order");
+  ExpectRefusedFor(head + "motor_order = [2, 1, 3, 4, 6, 5]\n", 4, 3, "effects.motor_wiring.motor_order");
+  ExpectRefusedFor(head + "swap = [1, 7]\n", 6, 3, "effects.motor_wiring.swap");
+  ExpectRefusedFor(head + "failed_motor = 9\n", 8, 3, "effects.motor_wiring.failed_motor");
+  ExpectRefusedFor(head + "\nreversed_spin = [5]\n", 4, 4, "effects.motor_wiring.reversed_spin");
+  // What fits is accepted; a disabled table is not checked.
+  for (int rotors : {4, 6, 8}) {
+    EXPECT_NO_THROW(CheckScenarioForRotorCount(ParseScenario(head + "swap = [1, 2]\nfailed_motor = 4\n", "f"), rotors));
+  }
+  EXPECT_NO_THROW(CheckScenarioForRotorCount(ParseScenario(head + "enabled = false\nmotor_order = [2, 1, 3, 4]\n", "f"), 6));
+}
+
+TEST(Scenario, TheShippedMotorOrderFaultSwapsMotorsOneAndTwoOnAnyRotorCount) {
+  const Scenario s = FindScenario("fault-motor-order");
+  EXPECT_EQ(CommandToRotor(s.effects.motor_wiring, 4), (std::vector<int>{1, 0, 2, 3}));  // as [2, 1, 3, 4] was
+  EXPECT_EQ(CommandToRotor(s.effects.motor_wiring, 6), (std::vector<int>{1, 0, 2, 3, 4, 5}));
+  EXPECT_EQ(CommandToRotor(s.effects.motor_wiring, 8), (std::vector<int>{1, 0, 2, 3, 4, 5, 6, 7}));
+  for (int rotors : {4, 6, 8}) EXPECT_NO_THROW(CheckScenarioForRotorCount(s, rotors));
+  EXPECT_NE(DescribeWiring(s.effects.motor_wiring).find("motors 1 and 2 are swapped"), std::string::npos)
+      << DescribeWiring(s.effects.motor_wiring);
+  Scenario correct = s;
+  correct.effects.motor_wiring.enabled = false;
+  EXPECT_EQ(DescribeWiring(correct.effects.motor_wiring), "");
+}
+
 TEST(Scenario, SyntaxErrorsCarryTheLine) {
   ExpectInputError("name = \"x\"\n\nduration_s = = 3\n", 3, "");
 }

@@ -118,6 +118,110 @@ TEST(Simulation, OnAPlusFrameSwappingFrontAndRearFlipsAndSwappingAdjacentArmsLos
   }
 }
 
+// The shipped wiring fault on a hexa and an octo: the swap of motors 1 and 2
+// is applied (it used to be a 4-entry order, ignored for N != 4: the flight
+// was bit for bit the correctly wired one, and the report said the vehicle
+// survived). Both test airframes are X frames numbered clockwise from
+// front-right with alternating spins, so motors 1 and 2 are neighbours:
+// with six or eight rotors the swap moves one rotor pair's thrust 60 or 45
+// degrees around the frame and flips their yaw torques, which these
+// controllers fly out (test gains: max tilt 0.07-0.7 deg in the 3 s run,
+// up to 7 deg over 10 s, none diverges). The
+// report then says each survived, with its tilt; the flight differs from
+// the correct one.
+class OnMoreThanFourRotors : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(OnMoreThanFourRotors, TheMotorSwapFaultIsApplied) {
+  const model::Airframe airframe = model::LoadAirframe(GetParam());
+  const codegen::GainsFile gains = testing::ParseTestGains(airframe);
+  const Scenario s = FindScenario("fault-motor-order");
+  const PlantSetup plant = MakePlant(airframe, gains, s);
+  std::vector<int> expected(static_cast<std::size_t>(airframe.rotor_count()));
+  for (int i = 0; i < airframe.rotor_count(); ++i) expected[static_cast<std::size_t>(i)] = i;
+  std::swap(expected[0], expected[1]);
+  EXPECT_EQ(plant.command_to_rotor, expected);
+  Scenario good = s;
+  good.effects.motor_wiring.enabled = false;
+  for (const char* name : {"pd", "pid", "lqr"}) {
+    SilController c(gains, codegen::FindController(gains, name), Numeric::kFloat);
+    const RunResult ok = Simulate(good, MakePlant(airframe, gains, good), c);
+    ASSERT_FALSE(ok.diverged) << name << ": " << ok.divergence_reason;
+    const RunResult again = Simulate(good, MakePlant(airframe, gains, good), c);
+    const RunResult faulty = Simulate(s, plant, c);
+    ASSERT_EQ(ok.trace.t.size(), faulty.trace.t.size()) << name << ": " << faulty.divergence_reason;
+    double repeat = 0, fault = 0;
+    for (std::size_t k = 0; k < ok.trace.t.size(); ++k) {
+      for (int i = 6; i < 9; ++i) {
+        repeat = std::max(repeat, std::abs(again.trace.state[k][i] - ok.trace.state[k][i]));
+        fault = std::max(fault, std::abs(faulty.trace.state[k][i] - ok.trace.state[k][i]));
+      }
+    }
+    EXPECT_EQ(repeat, 0.0) << name << ": the simulation is deterministic";
+    EXPECT_GT(fault, 2e-4) << name << ": the swap changed nothing, so it was not applied";
+    EXPECT_GT(faulty.max_tilt_rad, ok.max_tilt_rad) << name;
+  }
+}
+
+TEST_P(OnMoreThanFourRotors, AFailedMotorGivesNoThrust) {
+  const model::Airframe airframe = model::LoadAirframe(GetParam());
+  const codegen::GainsFile gains = testing::ParseTestGains(airframe);
+  Scenario s = FindScenario("disturbance");
+  s.disturbances.clear();
+  s.duration_s = 2;
+  Scenario failed = s;
+  failed.effects.motor_wiring.enabled = true;
+  failed.effects.motor_wiring.failed_motor = 2;  // motor 3
+  const PlantSetup plant = MakePlant(airframe, gains, failed);
+  ASSERT_EQ(plant.failed.size(), static_cast<std::size_t>(airframe.rotor_count()));
+  for (int i = 0; i < airframe.rotor_count(); ++i) EXPECT_EQ(plant.failed[static_cast<std::size_t>(i)], i == 2) << i;
+  SilController c(gains, codegen::FindController(gains, "lqr"), Numeric::kFloat);
+  const RunResult healthy = Simulate(s, MakePlant(airframe, gains, s), c);
+  const RunResult broken = Simulate(failed, plant, c);
+  ASSERT_FALSE(healthy.diverged) << healthy.divergence_reason;
+  EXPECT_LT(healthy.max_tilt_rad, 1e-3);
+  // Hover trim: a motor losing 1/N of the thrust (at hover, spinning down
+  // with the motor lag) tilts the vehicle or drops it: the run is not the healthy one.
+  const double healthy_drop = 5.0 - healthy.trace.state.back()[2];
+  const double broken_drop = 5.0 - broken.trace.state.back()[2];
+  EXPECT_TRUE(broken.diverged || broken.max_tilt_rad > 0.05 || broken_drop > healthy_drop + 0.05)
+      << "max tilt " << broken.max_tilt_rad << ", drop " << broken_drop;
+}
+
+INSTANTIATE_TEST_SUITE_P(HexaAndOcto, OnMoreThanFourRotors,
+                         ::testing::Values("tests/validate/airframes/test-hexa-x.toml",
+                                           "tests/validate/airframes/test-octo-x.toml"));
+
+// A motor time constant far below the RK4 step (1e-12 s against 1 ms) is
+// flown as instantaneous; plain RK4 on that lag (h / tau = 1e9) blows up
+// within the first step and every controller "crashed" with a non-finite
+// state. The negative control keeps the old integration (ratio 0) and
+// shows the blow-up the rule prevents.
+TEST(Simulation, AStiffMotorIsFlownAsInstantaneousNotBlamedOnTheController) {
+  model::Airframe airframe = model::LoadAirframe("airframes/dji-f450.toml");
+  for (model::Rotor& r : airframe.rotors) r.time_constant_s = 1e-12;
+  const codegen::GainsFile gains = testing::ParseTestGains(airframe);
+  const Scenario s = FindScenario("seed001-recovery");
+  const PlantSetup plant = MakePlant(airframe, gains, s);
+  for (const char* name : {"pd", "pid", "lqr"}) {
+    SilController c(gains, codegen::FindController(gains, name), Numeric::kFloat);
+    const RunResult r = Simulate(s, plant, c);
+    EXPECT_FALSE(r.diverged) << name << ": " << r.divergence_reason;
+    EXPECT_EQ(r.instantaneous_rotors, 4) << name;
+    EXPECT_DOUBLE_EQ(r.shortest_time_constant_s, 1e-12);
+    EXPECT_LT(std::abs(r.trace.state.back()[6]), 0.02) << name;  // recovered to level
+    SimulationOptions old;
+    old.instantaneous_motor_ratio = 0;
+    const RunResult blown = Simulate(s, plant, c, old);
+    EXPECT_TRUE(blown.diverged) << name;
+    EXPECT_EQ(blown.instantaneous_rotors, 0);
+  }
+  // The shipped F450 (50 ms) keeps its lag.
+  const model::Airframe f450 = model::LoadAirframe("airframes/dji-f450.toml");
+  const codegen::GainsFile f450_gains = testing::ParseTestGains(f450);
+  SilController c(f450_gains, codegen::FindController(f450_gains, "pd"), Numeric::kFloat);
+  EXPECT_EQ(Simulate(s, MakePlant(f450, f450_gains, s), c).instantaneous_rotors, 0);
+}
+
 TEST(Simulation, AReversedPropellerInFlightIsDetectedAsACrash) {
   const Fixture f;
   Scenario s = FindScenario("disturbance");
