@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -108,31 +110,68 @@ struct PlotScript {
 // core), each taking several scripts in one session (every script starts
 // with `reset`), from the report root so the scripts' relative paths hold
 // and they stay reproducible there (`cd DIR && gnuplot plots/NAME.gp`).
-void RunGnuplot(const std::string& program, const fs::path& root, std::vector<PlotScript> scripts) {
+// With `progress`, each session appends a script's cost to
+// plots/gnuplot-G.progress after the script (a gnuplot -e command between
+// the files) and this thread polls those files every 0.1 s.
+void RunGnuplot(const std::string& program, const fs::path& root, std::vector<PlotScript> scripts,
+                const std::function<void(double)>& progress) {
   if (scripts.empty()) return;
   std::sort(scripts.begin(), scripts.end(), [](const PlotScript& a, const PlotScript& b) { return a.cost > b.cost; });
   const std::size_t groups = std::min<std::size_t>(2, scripts.size());
-  std::vector<std::vector<fs::path>> batch(groups);
+  std::vector<std::vector<const PlotScript*>> batch(groups);
   std::vector<double> load(groups, 0.0);
   for (const PlotScript& script : scripts) {  // largest first onto the lighter batch
     const std::size_t g = static_cast<std::size_t>(std::min_element(load.begin(), load.end()) - load.begin());
-    batch[g].push_back(script.path);
+    batch[g].push_back(&script);
     load[g] += script.cost;
   }
   std::vector<int> status(groups, 0);
-  std::vector<std::string> logs(groups);
+  std::vector<std::string> logs(groups), marks(groups);
+  std::vector<std::atomic<bool>> finished(groups);
   const auto run = [&](std::size_t g) {
     logs[g] = "plots/gnuplot-" + std::to_string(g + 1) + ".log";
+    marks[g] = "plots/gnuplot-" + std::to_string(g + 1) + ".progress";
     std::string command = "cd '" + root.string() + "' && " + program;
-    for (const fs::path& script : batch[g]) command += " '" + script.string() + "'";
+    for (const PlotScript* script : batch[g]) {
+      command += " '" + script->path.string() + "'";
+      if (progress) {
+        char mark[200];
+        std::snprintf(mark, sizeof mark, " -e \"set print '%s' append; print %.17g; unset print\"", marks[g].c_str(),
+                      script->cost);
+        command += mark;
+      }
+    }
     command += " 2>'" + logs[g] + "'";
     status[g] = std::system(command.c_str());
+    finished[g] = true;
   };
   std::vector<std::thread> workers;
-  for (std::size_t g = 1; g < groups; ++g) workers.emplace_back(run, g);
-  run(0);
+  for (std::size_t g = progress ? 0 : 1; g < groups; ++g) workers.emplace_back(run, g);
+  if (progress) {
+    double total = 0;
+    for (const PlotScript& script : scripts) total += script.cost;
+    const auto done_cost = [&]() {
+      double done = 0;
+      for (std::size_t g = 0; g < groups; ++g) {
+        std::ifstream in(root / ("plots/gnuplot-" + std::to_string(g + 1) + ".progress"));
+        for (double cost; in >> cost;) done += cost;
+      }
+      return done;
+    };
+    while (!std::all_of(finished.begin(), finished.end(), [](const std::atomic<bool>& f) { return f.load(); })) {
+      progress(total > 0 ? std::min(1.0, done_cost() / total) : 0.0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    progress(1.0);
+  } else {
+    run(0);
+  }
   for (std::thread& w : workers) w.join();
   for (std::size_t g = 0; g < groups; ++g) {
+    if (!marks[g].empty()) {
+      std::error_code ignored;
+      fs::remove(root / marks[g], ignored);
+    }
     if (status[g] == 0) continue;
     std::string log;
     try {
@@ -302,11 +341,7 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
   s += head;
   s += "set key off\nset style data boxplot\nset style boxplot outliers pointtype 7\nset pointsize 0.4\n"
        "set style fill solid 0.35 border -1\nset boxwidth 0.5\n";
-  std::string xtics = "set xtics (";
-  for (std::size_t i = 0; i < mc.controllers.size(); ++i) {
-    xtics += (i ? ", '" : "'") + mc.controllers[i] + "' " + std::to_string(i + 1);
-  }
-  s += xtics + ")\nset xrange [0.4:" + std::to_string(mc.controllers.size()) + ".6]\n";
+  s += "set xrange [0.4:" + std::to_string(mc.controllers.size()) + ".6]\n";
   char layout[160];
   std::snprintf(layout, sizeof layout, "set multiplot layout 2,3 title 'Monte Carlo: %s, %zu runs per controller' font 'DejaVu Sans,13'\n",
                 mc.scenario.c_str(), mc.runs.size());
@@ -339,6 +374,13 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
     }
     if (!missing.empty()) title += " (none for " + missing + ")";
     s += "set title '" + title + "'\n";
+    // Each box states its n: the runs where the metric is defined.
+    std::string xtics = "set xtics (";
+    for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      xtics += (c ? ", \"" : "\"") + mc.controllers[c] + "\\nn = " + std::to_string(defined[c]) + "\" " +
+               std::to_string(c + 1);
+    }
+    s += xtics + ")\n";
     std::string plot;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
       if (defined[c] == 0) continue;
@@ -542,7 +584,7 @@ h3 { margin:18px 0 8px; font-size:16px; color:#244a66; }
 .card h3 { margin:0 0 6px; font-size:18px; }
 .card p { margin:4px 0; font-size:14px; }
 .badge { display:inline-block; padding:1px 9px; border-radius:10px; font-size:12px; font-weight:bold; margin-left:6px; vertical-align:middle; }
-.ok { background:#d9f2e4; color:#11623a; } .fail { background:#fbdcd8; color:#8c1d12; } .best { background:#fff1c9; color:#7a5600; }
+.ok { background:#d9f2e4; color:#11623a; } .fail { background:#fbdcd8; color:#8c1d12; } .expected { background:#eceff3; color:#33475b; } .best { background:#fff1c9; color:#7a5600; }
 .claim { border-left:5px solid #1f5f7a; background:#eef5f9; padding:10px 14px; border-radius:6px; margin:10px 0; }
 table { border-collapse:collapse; width:100%; font-size:13.5px; margin:8px 0 4px; }
 th, td { border-bottom:1px solid var(--line); padding:5px 8px; text-align:right; white-space:nowrap; }
@@ -553,16 +595,47 @@ td.win { background:var(--good); font-weight:bold; }
 td.win::after { content:" ★"; color:#1b8a4c; }
 td.crash { background:var(--bad); }
 .swatch { display:inline-block; width:12px; height:12px; border-radius:3px; margin-right:6px; vertical-align:-1px; }
-img.plot { width:100%; border:1px solid var(--line); border-radius:6px; margin:8px 0; background:#fff; }
+.scroll { max-width:100%; overflow-x:auto; }
+.plotbox { max-width:100%; overflow-x:auto; margin:8px 0; }
+img.plot { display:block; width:100%; min-width:600px; height:auto; border:1px solid var(--line); border-radius:6px; background:#fff; }
 .muted { color:var(--muted); font-size:13px; }
 ul.warn li { color:#8a5300; }
 .grid2 { display:grid; grid-template-columns: 1fr 1fr; gap: 18px; }
 code { background:#eef1f5; padding:1px 5px; border-radius:4px; font-size:12.5px; }
+p, li, .sub { overflow-wrap:anywhere; }
+@media (max-width: 820px) { .grid2 { grid-template-columns: 1fr; } }
+@media (max-width: 600px) {
+  header { padding:16px 14px 12px; } header h1 { font-size:21px; }
+  main { padding:10px 8px 40px; } section { padding:12px 12px; }
+  .card { flex-basis:100%; }
+}
 )css";
 
 struct Figure {
   std::string title, file;  // file relative to the report dir
 };
+
+// Every table and plot in a box that scrolls sideways on its own, so a
+// phone-width window (400 px) scrolls the table, never the page.
+std::string WrapForNarrowScreens(const std::string& html) {
+  std::string out;
+  out.reserve(html.size() + 4096);
+  std::size_t at = 0;
+  while (true) {
+    const std::size_t table = html.find("<table>", at), plot = html.find("<img class=\"plot\"", at);
+    const std::size_t next = std::min(table, plot);
+    if (next == std::string::npos) break;
+    out.append(html, at, next - at);
+    const bool is_table = next == table;
+    const std::size_t end = is_table ? html.find("</table>", next) + 8 : html.find('>', next) + 1;
+    out += is_table ? "<div class=\"scroll\">" : "<div class=\"plotbox\">";
+    out.append(html, next, end - next);
+    out += "</div>";
+    at = end;
+  }
+  out.append(html, at, std::string::npos);
+  return out;
+}
 
 }  // namespace
 
@@ -591,6 +664,16 @@ json MetricsJson(const Validation& v) {
   out["hoverlab_version"] = Version();
   out["airframe_sha256"] = v.airframe_sha256;
   out["gains_sha256"] = v.gains_sha256;
+  json crashes = json::object();
+  for (const ControllerVerdict& c : ControllerVerdicts(v)) {
+    json mc = json::object();
+    for (const ControllerVerdict::MonteCarloCount& m : c.monte_carlo) mc[m.scenario] = {{"runs", m.runs}, {"crashes", m.crashes}};
+    crashes[c.controller] = {{"scenario_runs", c.scenario_runs}, {"scenario_crashes", c.scenario_crashes},
+                             {"fault_demonstration_runs", c.fault_runs},
+                             {"fault_demonstration_crashes", c.fault_crashes}, {"monte_carlo", mc},
+                             {"crashed", c.crashed()}};
+  }
+  out["crashes"] = crashes;
   json scenarios = json::object();
   for (const ScenarioOutcome& s : v.scenarios) {
     json per_controller = json::object();
@@ -629,6 +712,9 @@ json MetricsJson(const Validation& v) {
         int settled = 0;
         jc["settled_rate"] = SuccessRate(mc, c, &settled, true);
         jc["settled"] = settled;
+        const int crashed = CrashCount(mc, c);
+        jc["crashes"] = crashed;
+        jc["crash_rate"] = mc.runs.empty() ? 0.0 : static_cast<double>(crashed) / static_cast<double>(mc.runs.size());
         const std::vector<std::string> outputs =
             scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
         for (const std::string& output : outputs) {
@@ -714,44 +800,105 @@ std::vector<std::string> WinnersByMetric(const Validation& v) {
   return out;
 }
 
+bool ControllerVerdict::crashed() const {
+  if (scenario_crashes > 0) return true;
+  for (const MonteCarloCount& mc : monte_carlo) {
+    if (mc.crashes > 0) return true;
+  }
+  return false;
+}
+
+std::string ControllerVerdict::Badge() const {
+  if (crashed()) {
+    std::string parts;
+    if (scenario_crashes > 0) {
+      parts = std::to_string(scenario_crashes) + " of " + std::to_string(scenario_runs) + " scenarios";
+    }
+    for (const MonteCarloCount& mc : monte_carlo) {
+      if (mc.crashes == 0) continue;
+      parts += (parts.empty() ? "" : ", ") + std::to_string(mc.crashes) + " of " + std::to_string(mc.runs) +
+               " Monte Carlo runs";
+    }
+    return "crashed: " + parts;
+  }
+  if (fault_crashes > 0) return "crashed only in the fault demonstration";
+  return "no crash";
+}
+
+std::vector<ControllerVerdict> ControllerVerdicts(const Validation& v) {
+  std::vector<ControllerVerdict> out;
+  for (const std::string& name : v.controllers) {
+    ControllerVerdict c;
+    c.controller = name;
+    for (const ScenarioOutcome& s : v.scenarios) {
+      const ControllerRun* r = FindRun(s, name);
+      if (r == nullptr) continue;
+      if (s.scenario.expect_crash) {
+        ++c.fault_runs;
+        if (r->run.diverged) ++c.fault_crashes;
+        continue;
+      }
+      ++c.scenario_runs;
+      if (r->run.diverged) {
+        ++c.scenario_crashes;
+        c.crashed_scenarios.push_back(s.scenario.name + " (" + r->run.divergence_reason + ")");
+      }
+    }
+    for (const MonteCarloResult& mc : v.monte_carlo) {
+      const auto it = std::find(mc.controllers.begin(), mc.controllers.end(), name);
+      if (it == mc.controllers.end()) continue;
+      const std::size_t ci = static_cast<std::size_t>(it - mc.controllers.begin());
+      ControllerVerdict::MonteCarloCount count;
+      count.scenario = mc.scenario;
+      count.runs = static_cast<int>(mc.runs.size());
+      count.crashes = CrashCount(mc, ci);
+      SuccessRate(mc, ci, &count.recovered);
+      SuccessRate(mc, ci, &count.settled, true);
+      c.monte_carlo.push_back(count);
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
 std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
   std::vector<std::pair<std::string, std::string>> out;
-  // Rank: no crash first, then Monte Carlo success, then wins.
-  std::map<std::string, int> wins, rows_total;
+  std::map<std::string, int> wins;
   for (const ScenarioOutcome& s : v.scenarios) {
     if (s.scenario.expect_crash) continue;
     for (const Row& row : MetricRows(s)) {
       for (std::size_t i = 0; i < row.best.size(); ++i) {
         if (row.best[i]) wins[s.runs[i].controller]++;
       }
-      for (const ControllerRun& r : s.runs) rows_total[r.controller]++;
     }
   }
-  for (std::size_t c = 0; c < v.controllers.size(); ++c) {
-    const std::string& name = v.controllers[c];
-    std::vector<std::string> crashed;
-    int flown = 0;
-    for (const ScenarioOutcome& s : v.scenarios) {
-      if (s.scenario.expect_crash) continue;
-      const ControllerRun* r = FindRun(s, name);
-      if (r == nullptr) continue;
-      ++flown;
-      if (r->run.diverged) crashed.push_back(s.scenario.name + " (" + r->run.divergence_reason + ")");
-    }
+  for (const ControllerVerdict& c : ControllerVerdicts(v)) {
+    const std::string& name = c.controller;
     std::string text;
-    if (crashed.empty()) {
-      text = "Flew all " + std::to_string(flown) + " scenarios without a crash.";
+    if (c.scenario_crashes == 0) {
+      text = "Flew all " + std::to_string(c.scenario_runs) + " scenarios without a crash.";
     } else {
-      text = "Crashed in " + std::to_string(crashed.size()) + " of " + std::to_string(flown) + " scenarios: ";
-      for (std::size_t i = 0; i < crashed.size(); ++i) text += (i ? "; " : "") + crashed[i];
+      text = "Crashed in " + std::to_string(c.scenario_crashes) + " of " + std::to_string(c.scenario_runs) +
+             " scenarios: ";
+      for (std::size_t i = 0; i < c.crashed_scenarios.size(); ++i) text += (i ? "; " : "") + c.crashed_scenarios[i];
       text += ". Do not fly it as it is.";
+    }
+    if (c.fault_runs > 0) {
+      text += " Fault demonstrations: crashed in " + std::to_string(c.fault_crashes) + " of " +
+              std::to_string(c.fault_runs) + " (expected; not counted above).";
+    }
+    for (const ControllerVerdict::MonteCarloCount& mc : c.monte_carlo) {
+      text += " Monte Carlo " + mc.scenario + ": " + std::to_string(mc.crashes) + " of " + std::to_string(mc.runs) +
+              " perturbed vehicles crashed; " + std::to_string(mc.recovered) + " recovered (" +
+              Fmt(100.0 * mc.recovered / std::max(1, mc.runs), 4) + " %), " + std::to_string(mc.settled) +
+              " settled inside 2 % of the step.";
     }
     text += " Best value on " + std::to_string(wins[name]) + " metric rows.";
     if (const ScenarioOutcome* s = FindOutcome(v, "seed001-recovery")) {
       if (const ControllerRun* r = FindRun(*s, name); r && !r->run.diverged) {
         const auto settle = WorstAttitude(*r, "settling_time_s");
         const auto over = WorstAttitude(*r, "overshoot_pct");
-        text += " From π/4 it ";
+        text += " From π/4 (nominal vehicle) it ";
         text += settle ? "settles in " + Fmt(*settle, 3) + " s" : std::string("does not settle within the run");
         if (over) text += " with " + Fmt(*over, 3) + " % worst overshoot";
         text += ".";
@@ -765,16 +912,6 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
                   ", saturated " + Fmt(100 * it->second.motor.saturation_fraction, 3) + " % of the time.";
         }
       }
-    }
-    for (const MonteCarloResult& mc : v.monte_carlo) {
-      const auto it = std::find(mc.controllers.begin(), mc.controllers.end(), name);
-      if (it == mc.controllers.end()) continue;
-      const std::size_t ci = static_cast<std::size_t>(it - mc.controllers.begin());
-      int settled = 0;
-      SuccessRate(mc, ci, &settled, true);
-      text += " Monte Carlo " + mc.scenario + ": " + Fmt(100 * SuccessRate(mc, ci), 4) + " % of " +
-              std::to_string(mc.runs.size()) + " perturbed vehicles recovered (" + std::to_string(settled) +
-              " settled inside 2 % of the step).";
     }
     out.emplace_back(name, text);
   }
@@ -811,7 +948,7 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
       scripts.push_back(script);
       mc_figure[mc.scenario] = rel;
     }
-    RunGnuplot(inputs.gnuplot, temp, scripts);
+    RunGnuplot(inputs.gnuplot, temp, scripts, inputs.progress);
     for (const auto& [scenario, rel] : mc_figure) {
       if (!fs::exists(temp / rel)) throw std::runtime_error("gnuplot wrote no " + rel);
     }
@@ -842,13 +979,15 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     // Verdicts first: what a user wants to know.
     html << "<section><h2>Verdict</h2><div class=\"cards\">";
     md << "## Verdict\n\n";
+    const std::vector<ControllerVerdict> counts = ControllerVerdicts(v);
     for (std::size_t i = 0; i < verdicts.size(); ++i) {
       const auto& [name, text] = verdicts[i];
-      bool crashed = text.rfind("Crashed", 0) == 0;
+      const ControllerVerdict& c = counts[i];
+      const char* kind = c.crashed() ? "fail" : c.fault_crashes > 0 ? "expected" : "ok";
       html << "<div class=\"card\" style=\"border-left-color:" << ColourOf(name, i) << "\"><h3>" << Escape(name)
-           << (crashed ? "<span class=\"badge fail\">crashed</span>" : "<span class=\"badge ok\">no crash</span>")
-           << "</h3><p>" << Escape(text) << "</p></div>";
-      md << "- **" << name << "**: " << text << "\n";
+           << "<span class=\"badge " << kind << "\">" << Escape(c.Badge()) << "</span></h3><p>" << Escape(text)
+           << "</p></div>";
+      md << "- **" << name << "** (" << c.Badge() << "): " << text << "\n";
     }
     html << "</div>";
     if (!claim.empty()) {
@@ -1034,6 +1173,10 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
       html << "<section><h2>Scenario " << Escape(s.scenario.name) << "</h2><p>" << Escape(s.scenario.description)
            << "</p>";
       md << "## Scenario " << s.scenario.name << "\n\n" << s.scenario.description << "\n\n";
+      if (const std::string wiring = DescribeWiring(s.scenario.effects.motor_wiring); !wiring.empty()) {
+        html << "<p>" << Escape(wiring) << "</p>";
+        md << wiring << "\n\n";
+      }
       if (s.scenario.expect_crash) {
         html << "<p class=\"claim\">A fault demonstration: every controller is expected to crash, and the verdicts do not count it.</p>";
         md << "> A fault demonstration: every controller is expected to crash; verdicts do not count it.\n\n";
@@ -1114,28 +1257,34 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
            << " threads, " << Fmt(mc.wall_time_s, 3) << " s), each flown by every controller.</p>";
       md << "## Monte Carlo — " << mc.scenario << "\n\n" << mc.runs.size() << " runs, seed " << mc.seed << ".\n\n";
       const std::string band = Fmt(100 * (scenario_of(mc) ? scenario_of(mc)->monte_carlo.success_band_fraction : 0.1), 3);
-      html << "<table><thead><tr><th>controller</th><th>recovered (success, " << band
+      html << "<table><thead><tr><th>controller</th><th>crashed</th><th>recovered (success, " << band
            << " % band)</th><th>runs</th><th>settled (2 % band)</th><th>runs</th></tr></thead><tbody>";
-      md << "| controller | recovered (success, " << band << " % band) | runs | settled (2 % band) | runs |\n"
-         << "|---|---:|---:|---:|---:|\n";
+      md << "| controller | crashed | recovered (success, " << band << " % band) | runs | settled (2 % band) | runs |\n"
+         << "|---|---:|---:|---:|---:|---:|\n";
       for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
         int ok = 0, settled = 0;
         const double rate = SuccessRate(mc, c, &ok);
         const double settled_rate = SuccessRate(mc, c, &settled, true);
+        const int crashes = CrashCount(mc, c);
         html << "<tr><td><span class=\"swatch\" style=\"background:" << ColourOf(mc.controllers[c], c) << "\"></span>"
-             << Escape(mc.controllers[c]) << "</td><td>" << Fmt(100 * rate, 4) << " %</td><td>" << ok << " / "
+             << Escape(mc.controllers[c]) << "</td><td" << (crashes > 0 ? " class=\"crash\"" : "") << ">" << crashes
+             << " / " << mc.runs.size() << "</td><td>" << Fmt(100 * rate, 4) << " %</td><td>" << ok << " / "
              << mc.runs.size() << "</td><td>" << Fmt(100 * settled_rate, 4) << " %</td><td>" << settled << " / "
              << mc.runs.size() << "</td></tr>";
-        md << "| " << mc.controllers[c] << " | " << Fmt(100 * rate, 4) << " % | " << ok << " / " << mc.runs.size()
-           << " | " << Fmt(100 * settled_rate, 4) << " % | " << settled << " / " << mc.runs.size() << " |\n";
+        md << "| " << mc.controllers[c] << " | " << crashes << " / " << mc.runs.size() << " | " << Fmt(100 * rate, 4)
+           << " % | " << ok << " / " << mc.runs.size() << " | " << Fmt(100 * settled_rate, 4) << " % | " << settled
+           << " / " << mc.runs.size() << " |\n";
       }
       html << "</tbody></table>";
       if (mc_figure.count(mc.scenario)) {
         html << "<img class=\"plot\" alt=\"Monte Carlo distributions of " << Escape(mc.scenario)
              << "\" src=\"data:image/png;base64," << Base64(ReadBytes(temp / mc_figure[mc.scenario])) << "\">";
-        md << "\n![Monte Carlo distributions of " << mc.scenario << "](" << mc_figure[mc.scenario] << ")\n\n";
+        md << "\n![Monte Carlo distributions of " << mc.scenario << "](" << mc_figure[mc.scenario] << ")\n\n"
+           << "n under each box: the runs where the metric is defined.\n\n";
       }
-      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers. A run recovers (succeeds) when it "
+      html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers; n under each "
+              "box: the runs where the metric is defined (a run that crashed or never reached the band has no "
+              "settling time). A run recovers (succeeds) when it "
               "does not diverge and every stepped output ends inside the success band of its step and stays there; "
               "it settles when that holds for the 2 % band, which leaves no room for a steady offset (a controller "
               "without integral action on an axis keeps one when the rotors differ). Full distributions in "
@@ -1143,7 +1292,7 @@ void WriteReport(const ReportInputs& inputs, const Validation& v, const std::str
     }
     html << "<p class=\"muted\">Traces: traces/*.csv (SI units, one row per loop period). Metrics: metrics.json. "
             "Plot scripts: plots/*.gp.</p></main></body></html>\n";
-    WriteText(temp / "report.html", html.str());
+    WriteText(temp / "report.html", WrapForNarrowScreens(html.str()));
     WriteText(temp / "report.md", md.str());
   } catch (...) {
     std::error_code ignored;

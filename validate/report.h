@@ -12,6 +12,7 @@
 #pragma once
 
 #include <complex>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -27,6 +28,9 @@ struct ReportInputs {
   std::vector<std::complex<double>> open_loop_poles;  // linear model about hover (with motors)
   std::string open_loop_note;                   // how they were obtained, or why not
   std::string gnuplot = "gnuplot";              // the plotting program
+  // Fraction of the plotting done (0..1), called from the writing thread
+  // while gnuplot runs; may be empty (then gnuplot runs as before, unpolled).
+  std::function<void(double fraction)> progress;
 };
 
 // Eigenvalues of the linearised hover model with motor states (linearize/).
@@ -34,13 +38,37 @@ struct ReportInputs {
 std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe, std::string& note);
 
 // metrics.json: {"hoverlab_version", "airframe_sha256", "gains_sha256",
+//  "crashes": {CONTROLLER: {"scenario_runs", "scenario_crashes", "fault_demonstration_runs",
+//   "fault_demonstration_crashes", "monte_carlo": {NAME: {"runs", "crashes"}}, "crashed"}},
 //  "scenarios": {NAME: {CONTROLLER: {OUTPUT: {METRIC: value}}}},
 //  "monte_carlo"?: {NAME: {"runs", "seed", "threads", CONTROLLER: {"success_rate",
-//   "successes", "settled_rate", "settled", OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}}}
+//   "successes", "settled_rate", "settled", "crashes", "crash_rate",
+//   OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}}}
 // Undefined metrics are null.
 nlohmann::json MetricsJson(const Validation& validation);
 
-// Plain-language verdict per controller (also in the report).
+// What a controller did, counted from the divergence flag of its runs: the
+// nominal runs of the scenarios (fault demonstrations, expect_crash, apart)
+// and each Monte Carlo separately.
+struct ControllerVerdict {
+  struct MonteCarloCount {
+    std::string scenario;
+    int runs = 0, crashes = 0, recovered = 0, settled = 0;
+  };
+  std::string controller;
+  int scenario_runs = 0, scenario_crashes = 0;
+  std::vector<std::string> crashed_scenarios;        // "NAME (reason)"
+  int fault_runs = 0, fault_crashes = 0;             // fault demonstrations
+  std::vector<MonteCarloCount> monte_carlo;
+  // Any crash outside the fault demonstrations (nominal or Monte Carlo).
+  bool crashed() const;
+  // The card's badge: "no crash" only when no run of any kind crashed.
+  std::string Badge() const;
+};
+std::vector<ControllerVerdict> ControllerVerdicts(const Validation& validation);
+
+// Plain-language verdict per controller (also in the report): the crash
+// counts of ControllerVerdicts first, then performance.
 std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& validation);
 
 // Which controller is best on each metric, counted over scenarios and

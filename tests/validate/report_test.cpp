@@ -89,6 +89,78 @@ TEST(Report, WritesEveryFileAndTheMetricsLayout) {
   }
 }
 
+// Crashes counted from the divergence flag: three Monte Carlo runs of pd
+// marked diverged (the 1000-vehicle F450 run has 55 such pd vehicles and 2
+// pid ones) make its card, the summary, report.md and metrics.json say so;
+// the old cards said "no crash" whenever the nominal scenarios flew.
+TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
+  const Fixture f;
+  Validation v = f.Run();
+  ASSERT_EQ(v.monte_carlo.size(), 2u);
+  MonteCarloResult& mc = v.monte_carlo.front();
+  ASSERT_EQ(mc.controllers.front(), "pd");
+  for (MonteCarloRun& run : mc.runs) ASSERT_FALSE(run.diverged.front()) << "the fixture flies every draw";
+  for (int k : {2, 7, 11}) mc.runs[static_cast<std::size_t>(k)].diverged[0] = true;
+
+  const std::vector<ControllerVerdict> counts = ControllerVerdicts(v);
+  ASSERT_EQ(counts.size(), 3u);
+  const ControllerVerdict& pd = counts[0];
+  EXPECT_TRUE(pd.crashed());
+  EXPECT_EQ(pd.scenario_crashes, 0);
+  EXPECT_EQ(pd.scenario_runs, 2);  // seed001-recovery, hover-noise
+  EXPECT_EQ(pd.fault_runs, 1);
+  EXPECT_EQ(pd.fault_crashes, 1);  // fault-motor-order, expected
+  ASSERT_EQ(pd.monte_carlo.size(), 2u);
+  EXPECT_EQ(pd.monte_carlo[0].crashes, 3);
+  EXPECT_EQ(pd.monte_carlo[0].runs, 16);
+  EXPECT_EQ(pd.Badge(), "crashed: 3 of 16 Monte Carlo runs");
+  // pid and lqr crashed only in the fault demonstration: still not "no crash".
+  EXPECT_FALSE(counts[2].crashed());
+  EXPECT_EQ(counts[2].Badge(), "crashed only in the fault demonstration");
+  const auto verdicts = Verdicts(v);
+  EXPECT_NE(verdicts[0].second.find("Monte Carlo seed001-recovery: 3 of 16 perturbed vehicles crashed"),
+            std::string::npos) << verdicts[0].second;
+  EXPECT_NE(verdicts[2].second.find("0 of 16 perturbed vehicles crashed"), std::string::npos) << verdicts[2].second;
+
+  WriteReport(f.Inputs(), v, (f.dir / "report").string());
+  const std::string html = Slurp(f.dir / "report" / "report.html");
+  EXPECT_EQ(html.find(">no crash<"), std::string::npos);
+  EXPECT_NE(html.find("<span class=\"badge fail\">crashed: 3 of 16 Monte Carlo runs</span>"), std::string::npos);
+  const std::string md = Slurp(f.dir / "report" / "report.md");
+  EXPECT_NE(md.find("**pd** (crashed: 3 of 16 Monte Carlo runs)"), std::string::npos);
+  EXPECT_NE(md.find("| pd | 3 / 16 |"), std::string::npos);  // the Monte Carlo table's crash column
+  const nlohmann::json m = nlohmann::json::parse(Slurp(f.dir / "report" / "metrics.json"));
+  EXPECT_EQ(m["crashes"]["pd"]["monte_carlo"]["seed001-recovery"]["crashes"], 3);
+  EXPECT_EQ(m["crashes"]["pd"]["crashed"], true);
+  EXPECT_EQ(m["crashes"]["lqr"]["crashed"], false);
+  EXPECT_EQ(m["crashes"]["lqr"]["fault_demonstration_crashes"], 1);
+  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["pd"]["crashes"], 3);
+  EXPECT_DOUBLE_EQ(m["monte_carlo"]["seed001-recovery"]["pd"]["crash_rate"].get<double>(), 3.0 / 16);
+  // Box plots state n per controller, from the runs where the metric is defined.
+  const std::string script = Slurp(f.dir / "report" / "plots" / "mc_seed001-recovery.gp");
+  EXPECT_NE(script.find("\"pd\\nn = 16\" 1"), std::string::npos) << script.substr(0, 2000);
+}
+
+TEST(Report, NoCrashOnlyWhenNothingCrashed) {
+  const Fixture f;
+  ValidationOptions options;
+  options.scenarios = {"seed001-recovery"};
+  options.monte_carlo_runs = 4;
+  const Validation v = RunValidation(f.airframe, f.gains, options);
+  for (const ControllerVerdict& c : ControllerVerdicts(v)) {
+    EXPECT_FALSE(c.crashed()) << c.controller;
+    EXPECT_EQ(c.Badge(), "no crash") << c.controller;
+  }
+}
+
+TEST(Report, TheFaultScenarioSaysWhatTheWiringFaultDoes) {
+  const Fixture f;
+  const Validation v = f.Run();
+  WriteReport(f.Inputs(), v, (f.dir / "report").string());
+  const std::string md = Slurp(f.dir / "report" / "report.md");
+  EXPECT_NE(md.find("Wiring fault: the commands for motors 1 and 2 are swapped."), std::string::npos);
+}
+
 TEST(Report, AFailedPlotLeavesNoPartialReport) {
   const Fixture f;
   const Validation v = f.Run();
@@ -133,6 +205,57 @@ TEST(Report, OpensInHeadlessChromiumWithoutConsoleErrorsAndShowsThePlots) {
     EXPECT_EQ(line.find("ERR_FILE_NOT_FOUND"), std::string::npos) << line;
   }
   if (const char* keep = std::getenv("HOVERLAB_KEEP_SCREENSHOT")) fs::copy_file(shot, keep, fs::copy_options::overwrite_existing);
+}
+
+// Phone width: the report in a 400 px wide frame (headless Chromium keeps
+// its window at least 500 px wide, so a frame sets the viewport). The page
+// must not be wider than the frame: tables scroll inside their own box,
+// plots keep at least 600 px inside theirs. The report itself carries no
+// script; the probe page around it does. The old CSS (nowrap tables, a
+// two-column grid, no scroll boxes) gave a page wider than 400 px.
+TEST(Report, AtPhoneWidthThePageDoesNotScrollSideways) {
+  if (std::system("command -v chromium >/dev/null 2>&1") != 0) GTEST_SKIP() << "chromium not installed";
+  const Fixture f;
+  const Validation v = f.Run();
+  const fs::path r = f.dir / "report";
+  WriteReport(f.Inputs(), v, r.string());
+  const fs::path probe = f.dir / "probe.html";
+  std::ofstream(probe) << R"(<!DOCTYPE html><html><body style="margin:0">
+<iframe id="f" src="report/report.html" style="width:400px;height:900px;border:0"></iframe>
+<script>
+window.addEventListener('load', function () {
+  var d = document.getElementById('f').contentDocument, e = d.documentElement;
+  var worst = 0, boxes = d.querySelectorAll('div.scroll, div.plotbox');
+  for (var i = 0; i < boxes.length; ++i) worst = Math.max(worst, boxes[i].getBoundingClientRect().right);
+  var img = d.querySelector('img.plot'), r = img ? img.getBoundingClientRect() : {width: 0, height: 0};
+  document.body.setAttribute('data-probe', e.scrollWidth + ' ' + e.clientWidth + ' ' + Math.round(worst) + ' ' +
+      boxes.length + ' ' + Math.round(r.width) + ' ' + Math.round(r.height) + ' ' +
+      (img ? img.naturalWidth + ' ' + img.naturalHeight : '0 0'));
+});
+</script></body></html>)";
+  const fs::path log = f.dir / "chromium-narrow.log";
+  const std::string command =
+      "timeout 120 chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+      "--disable-background-networking --disable-component-update --disable-sync --allow-file-access-from-files "
+      "--user-data-dir='" + (f.dir / "chromium-profile-narrow").string() + "' --window-size=1000,1000 --dump-dom 'file://" +
+      probe.string() + "' >'" + (f.dir / "dom.html").string() + "' 2>'" + log.string() + "'";
+  ASSERT_EQ(std::system(command.c_str()), 0) << Slurp(log);
+  const std::string dom = Slurp(f.dir / "dom.html");
+  std::smatch match;
+  const std::regex probe_attribute(R"re(data-probe="(\d+) (\d+) (\d+) (\d+) (\d+) (\d+) (\d+) (\d+)")re");
+  ASSERT_TRUE(std::regex_search(dom, match, probe_attribute)) << dom.substr(0, 2000) << Slurp(log);
+  const int scroll_width = std::stoi(match[1]), client_width = std::stoi(match[2]);
+  const int rightmost_box = std::stoi(match[3]), boxes = std::stoi(match[4]);
+  const double plot_width = std::stod(match[5]), plot_height = std::stod(match[6]);
+  const double natural_width = std::stod(match[7]), natural_height = std::stod(match[8]);
+  EXPECT_GE(client_width, 370);  // 400 px less a vertical scrollbar
+  EXPECT_LE(client_width, 400);
+  EXPECT_LE(scroll_width, client_width) << "the page scrolls sideways at 400 px";
+  EXPECT_LE(rightmost_box, client_width);
+  EXPECT_GT(boxes, 10);  // every table and plot is in a box
+  EXPECT_GE(plot_width, 600) << "the plot is squeezed below a legible size";
+  ASSERT_GT(natural_width, 0);
+  EXPECT_NEAR(plot_height / plot_width, natural_height / natural_width, 0.01) << "the plot is squashed";
 }
 
 }  // namespace
