@@ -6,6 +6,7 @@ add_executable(hoverlab
   cmd_design.cpp
   cmd_codegen.cpp
   cmd_validate.cpp
+  progress.cpp
 )
 target_link_libraries(hoverlab PRIVATE hoverlab_model hoverlab_linearize hoverlab_design
   hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

@@ -2,14 +2,18 @@
 // LQR (LQI) gains with their closed-loop poles and margins (design/hover_design.h,
 // format docs/gains-format.md). `hoverlab tune` is registered here too
 // (design/tune.h, TuneGainsFile; docs/tune-spec.md).
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <complex>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "cli/commands.h"
+#include "cli/progress.h"
 #include "design/design_spec.h"
 #include "design/gains_file.h"
 #include "design/hover_design.h"
@@ -93,6 +97,30 @@ void PrintSummary(std::ostream& out, const design::HoverDesign& d) {
   for (const auto& w : d.warnings) out << "warning: " << w << "\n";
 }
 
+// Runs work() while a line on a terminal says how long it has run (the
+// design has no intermediate steps to count, so no estimate of the time left).
+template <typename Work>
+auto RunWithTicker(const std::string& label, bool quiet, Work work) {
+  ProgressLine line(label, quiet);
+  if (!line.enabled()) return work();
+  std::atomic<bool> done{false};
+  std::thread ticker([&] {
+    while (!done) {
+      line.Note("running");
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  struct Stop {
+    std::atomic<bool>& done;
+    std::thread& ticker;
+    ~Stop() {
+      done = true;
+      ticker.join();
+    }
+  } stop{done, ticker};
+  return work();
+}
+
 }  // namespace
 
 void RegisterDesignCommands(CLI::App& app, int& status) {
@@ -101,10 +129,14 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
   design->add_option("AIRFRAME", airframe_path, "airframe TOML file")->required();
   design->add_option("--spec", spec_path, "design spec TOML file (docs/design-spec.md)");
   design->add_option("-o,--output", output_path, "gains.json to write")->required();
+  static bool design_quiet = false;
+  design->add_flag("--quiet", design_quiet, "no progress line on stderr");
   design->callback([&status] {
     const model::Airframe airframe = model::LoadAirframe(airframe_path);
     const design::DesignSpec spec = spec_path.empty() ? design::DesignSpec{} : design::LoadDesignSpec(spec_path);
-    const design::HoverDesign result = design::DesignHoverControllers(airframe, spec);
+    const design::HoverDesign result = RunWithTicker(
+        "design (" + std::to_string(airframe.rotor_count()) + " rotors)", design_quiet,
+        [&] { return design::DesignHoverControllers(airframe, spec); });
     PrintSummary(std::cerr, result);
     try {
       design::WriteGainsFile(output_path, result, airframe);
@@ -121,8 +153,21 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
   tune->add_option("AIRFRAME", tune_airframe_path, "airframe TOML file")->required();
   tune->add_option("--spec", tune_spec_path, "tune spec TOML file (docs/tune-spec.md)");
   tune->add_option("-o,--output", tune_output_path, "gains.json to write")->required();
+  static bool tune_quiet = false;
+  tune->add_flag("--quiet", tune_quiet, "no progress line on stderr");
   tune->callback([&status] {
-    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, std::cerr);
+    ProgressLine line("tune", tune_quiet);
+    const auto start = std::chrono::steady_clock::now();
+    const auto progress = [&line, start](int iteration, int max_iterations) {
+      // Ipopt stops at convergence, usually far before max_iter: the pace so
+      // far gives an upper bound on the time left, stated as such.
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      char text[160];
+      std::snprintf(text, sizeof text, "Ipopt iteration %d of at most %d, at most %.0f s left", iteration,
+                    max_iterations, iteration > 0 ? elapsed * (max_iterations - iteration) / iteration : 0.0);
+      line.Note(text);
+    };
+    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, std::cerr, progress);
     status = 0;
   });
 }

@@ -14,9 +14,11 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/progress.h"
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
 #include "design/design_spec.h"
@@ -33,13 +35,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The "[  0.50 s] ..." progress lines on stderr; none with --quiet.
 struct Clock {
+  explicit Clock(bool quiet_ = false) : quiet(quiet_) {}
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  bool quiet = false;
   std::string Elapsed() const {
     char buffer[32];
     std::snprintf(buffer, sizeof buffer, "[%6.2f s] ",
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     return buffer;
+  }
+  // stderr with the elapsed time, or a sink with --quiet.
+  std::ostream& Log() const {
+    static std::ostream sink(nullptr);
+    return quiet ? sink : std::cerr << Elapsed();
   }
 };
 
@@ -54,15 +64,34 @@ void PrintSummary(const validate::Validation& v, const std::string& dir) {
 void ValidateAndReport(const model::Airframe& airframe, const std::string& gains_path, const std::string& gains_text,
                        validate::ValidationOptions options, const std::string& report_dir, const Clock& clock) {
   const codegen::GainsFile gains = codegen::ParseGains(gains_path, gains_text);
-  options.progress = [&clock](const std::string& line) { std::cerr << clock.Elapsed() << line << "\n"; };
+  // One updating line on a terminal while the Monte Carlo and the plots run.
+  std::unique_ptr<ProgressLine> live;
+  options.progress = [&clock, &live](const std::string& line) {
+    if (live) live->Clear();
+    clock.Log() << line << "\n";
+  };
+  std::mutex live_mutex;  // the Monte Carlo workers report from their threads
+  std::string live_label;
+  options.monte_carlo_progress = [&](const std::string& scenario, int done, int total) {
+    const std::lock_guard lock(live_mutex);
+    if (!live || live_label != scenario) {
+      live = std::make_unique<ProgressLine>("Monte Carlo " + scenario, clock.quiet);
+      live_label = scenario;
+    }
+    live->Update(done, total, "runs");
+  };
   const validate::Validation v = validate::RunValidation(airframe, gains, options);
+  live.reset();
   validate::ReportInputs inputs;
   inputs.airframe = &airframe;
   inputs.gains = nlohmann::json::parse(gains_text);
   inputs.open_loop_poles = validate::OpenLoopPoles(airframe, inputs.open_loop_note);
-  std::cerr << clock.Elapsed() << "writing the report (gnuplot)\n";
+  clock.Log() << "writing the report (gnuplot)\n";
+  ProgressLine plotting("plotting", clock.quiet);
+  if (plotting.enabled()) inputs.progress = [&plotting](double fraction) { plotting.Update(fraction, 1, "%"); };
   validate::WriteReport(inputs, v, report_dir);
-  std::cerr << clock.Elapsed() << "done\n";
+  plotting.Clear();
+  clock.Log() << "done\n";
   PrintSummary(v, report_dir);
 }
 
@@ -78,6 +107,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       int monte_carlo = 0;
       uint64_t seed = 1;
       int threads = 2;
+      bool quiet = false;
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
@@ -91,8 +121,9 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
         ->capture_default_str()->check(CLI::Range(1, 64));
     command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
     command->add_option("--report", args->report, "report directory (replaced whole)")->required();
+    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->callback([args, &status] {
-      const Clock clock;
+      const Clock clock(args->quiet);
       validate::ValidationOptions options;
       options.numeric = validate::ParseNumeric(args->numeric);
       options.scenarios = args->scenarios;
@@ -101,7 +132,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       options.threads = args->threads;
       for (const std::string& s : options.scenarios) validate::FindScenario(s);  // bad names: exit 2 early
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
-      std::cerr << clock.Elapsed() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
+      clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
       ValidateAndReport(airframe, args->gains, ReadFile(args->gains), options, args->report, clock);
       status = 0;
     });
@@ -113,6 +144,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       std::string airframe, report;
       int monte_carlo = 100;
       uint64_t seed = 1;
+      bool quiet = false;
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
@@ -120,18 +152,19 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
         ->capture_default_str()->check(CLI::Range(0, 1000000));
     command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->callback([args, &status] {
-      const Clock clock;
+      const Clock clock(args->quiet);
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
-      std::cerr << clock.Elapsed() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
+      clock.Log() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
                 << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
       for (const model::Warning& w : airframe.warnings) std::cerr << "           warning " << w.key << ": " << w.message << "\n";
       std::string note;
       const auto poles = validate::OpenLoopPoles(airframe, note);
-      std::cerr << clock.Elapsed() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
+      clock.Log() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
       const design::HoverDesign hover = design::DesignHoverControllers(airframe, design::DesignSpec{});
       const std::string gains_text = design::GainsJson(hover, airframe).dump(2) + "\n";
-      std::cerr << clock.Elapsed() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
+      clock.Log() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
       for (const std::string& w : hover.warnings) std::cerr << "           design: " << w << "\n";
       // gains.json and the generated headers go beside the report, so the
       // report's provenance can be checked against them.
@@ -148,12 +181,12 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
           WriteFileAtomic((artefacts / (std::string("codegen-") + numeric) / name).string(), text);
         }
       }
-      std::cerr << clock.Elapsed() << "4/5 generated firmware headers (float, q15, q31) in " << artefacts.string() << "\n";
+      clock.Log() << "4/5 generated firmware headers (float, q15, q31) in " << artefacts.string() << "\n";
       validate::ValidationOptions options;
       options.monte_carlo_runs = args->monte_carlo;
       options.seed = args->seed;
       options.monte_carlo_scenarios = {"seed001-recovery"};
-      std::cerr << clock.Elapsed() << "5/5 validating on every scenario\n";
+      clock.Log() << "5/5 validating on every scenario\n";
       ValidateAndReport(airframe, gains_path, gains_text, options, args->report, clock);
       status = 0;
     });

@@ -24,6 +24,7 @@
 // stabilises every sample.
 #pragma once
 
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <ostream>
@@ -77,6 +78,9 @@ struct TuneResult {
   std::string aggregate;                     // mean or worst
 };
 
+// Called after each Ipopt iteration with (iteration, max_iter).
+using TuneProgress = std::function<void(int iteration, int max_iterations)>;
+
 struct TuneOptions {
   IpoptSettings ipopt;
   std::string aggregate = "mean";
@@ -84,6 +88,7 @@ struct TuneOptions {
   double fixed_point_full_scale = 0;
   double warm_start_max_bandwidth_rad_s = 40;
   double activity_tolerance = 1e-4;          // relative distance to a bound counted as active
+  TuneProgress progress;                     // after each Ipopt iteration; may be empty
 };
 
 // The optimiser on a prepared problem (the tests build problems by hand).
@@ -93,7 +98,8 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
 // The whole tuning of an airframe: BuildTuneProblemData (tune_model.h), then
 // TuneProblemWithIpopt. warm_start: roll, pitch, yaw, z.
 TuneResult TunePid(const model::Airframe& airframe, const TuneSpec& spec,
-                   const std::optional<std::vector<PidAxisGains>>& warm_start = std::nullopt);
+                   const std::optional<std::vector<PidAxisGains>>& warm_start = std::nullopt,
+                   const TuneProgress& progress = {});
 
 // The LQ cost ratio (mean J / mean J_LQR) of given gains on the airframe's
 // problem, e.g. the pole-placement PID of `hoverlab design`. Infinity when a
@@ -114,7 +120,8 @@ void AddTunedController(nlohmann::json& gains, const TuneResult& result, const T
 // output_path atomically; prints a summary to `summary`. Throws InputError or
 // NumericalError before anything is written.
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
-                         const std::string& output_path, std::ostream& summary);
+                         const std::string& output_path, std::ostream& summary,
+                         const TuneProgress& progress = {});
 
 // Reads roll, pitch, yaw, z gains from controllers.<name> of a gains.json
 // object (the warm start); nullopt when that controller is absent.

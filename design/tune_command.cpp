@@ -53,7 +53,8 @@ void MergeIntoExisting(const std::string& path, nlohmann::json& fresh) {
 }  // namespace
 
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
-                         const std::string& output_path, std::ostream& summary) {
+                         const std::string& output_path, std::ostream& summary,
+                         const TuneProgress& progress) {
   const model::Airframe airframe = model::LoadAirframe(airframe_path);
   const TuneSpec spec = spec_path.empty() ? DefaultTuneSpec() : LoadTuneSpec(spec_path);
   DesignSpec design_spec;
@@ -64,7 +65,7 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
   MergeIntoExisting(output_path, gains);  // the warm start is then the file's own pid
   const std::optional<std::vector<PidAxisGains>> pid = PidGainsFromJson(gains, spec.integral ? "pid" : "pd");
   const double pid_ratio = pid ? CostRatioToLqr(airframe, spec, *pid) : std::nan("");
-  const TuneResult result = TunePid(airframe, spec, pid);  // throws before anything is written
+  const TuneResult result = TunePid(airframe, spec, pid, progress);  // throws before anything is written
   AddTunedController(gains, result, spec);
   gains["controllers"]["pid_tuned"]["design"]["pole_placement_cost_ratio_to_lqr"] =
       std::isfinite(pid_ratio) ? nlohmann::json(pid_ratio) : nlohmann::json(nullptr);

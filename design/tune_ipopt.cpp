@@ -48,8 +48,9 @@ std::string StatusInWords(Ipopt::SolverReturn status) {
 // The NLP in Ipopt's scaled variables x = theta / scale (and t for "worst").
 class TuneTnlp : public Ipopt::TNLP {
  public:
-  TuneTnlp(const TuneProblem& problem, Eigen::VectorXd theta0, bool worst)
-      : problem_(problem), worst_(worst) {
+  TuneTnlp(const TuneProblem& problem, Eigen::VectorXd theta0, bool worst, TuneProgress progress = {},
+           int max_iterations = 0)
+      : problem_(problem), worst_(worst), progress_(std::move(progress)), max_iterations_(max_iterations) {
     const int nv = problem.variable_count();
     scale_ = theta0.cwiseAbs().cwiseMax(1e-6);
     x0_ = theta0.cwiseQuotient(scale_);
@@ -173,6 +174,7 @@ class TuneTnlp : public Ipopt::TNLP {
                              Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
     iterations_ = iter;
+    if (progress_) progress_(iter, max_iterations_);
     return true;
   }
 
@@ -209,6 +211,8 @@ class TuneTnlp : public Ipopt::TNLP {
 
   const TuneProblem& problem_;
   bool worst_;
+  TuneProgress progress_;
+  int max_iterations_ = 0;
   int n_ = 0, m_ = 0;
   Eigen::VectorXd scale_, x0_, lqr_;
   double t0_ = 1;
@@ -291,7 +295,8 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
   result.warm_start_sample_cost = ev0.sample_cost;
   result.warm_start_cost_ratio = ev0.sample_cost.mean() / result.lqr_sample_cost.mean();
 
-  Ipopt::SmartPtr<TuneTnlp> nlp = new TuneTnlp(problem, theta0, options.aggregate == "worst");
+  Ipopt::SmartPtr<TuneTnlp> nlp =
+      new TuneTnlp(problem, theta0, options.aggregate == "worst", options.progress, options.ipopt.max_iter);
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
   app->Options()->SetStringValue("sb", "yes");
   app->Options()->SetNumericValue("tol", options.ipopt.tol);
@@ -407,11 +412,13 @@ TuneOptions OptionsFromSpec(const TuneSpec& spec) {
 }  // namespace
 
 TuneResult TunePid(const model::Airframe& airframe, const TuneSpec& spec,
-                   const std::optional<std::vector<PidAxisGains>>& warm_start) {
+                   const std::optional<std::vector<PidAxisGains>>& warm_start, const TuneProgress& progress) {
   const auto t_start = Clock::now();
   const TuneProblem problem(BuildTuneProblemData(airframe, spec, warm_start));
   const double build_s = Seconds(t_start, Clock::now());
-  TuneResult result = TuneProblemWithIpopt(problem, OptionsFromSpec(spec));
+  TuneOptions options = OptionsFromSpec(spec);
+  options.progress = progress;
+  TuneResult result = TuneProblemWithIpopt(problem, options);
   result.timing.setup_s += build_s;
   result.timing.total_s += build_s;
   return result;
