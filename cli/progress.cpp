@@ -42,7 +42,8 @@ std::string ProgressLine::Format(const std::string& label, double done, double t
                   unit.c_str(), 100 * fraction);
   }
   std::string out = label + ": " + counts + ", " + Duration(elapsed_s);
-  if (fraction > 0 && fraction < 1) out += ", about " + Duration(elapsed_s * (1 - fraction) / fraction) + " left";
+  // The pace of the first half second says little; no estimate before it.
+  if (fraction > 0 && fraction < 1 && elapsed_s >= 0.5) out += ", about " + Duration(elapsed_s * (1 - fraction) / fraction) + " left";
   return out;
 }
 

@@ -876,7 +876,8 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
     const std::string& name = c.controller;
     std::string text;
     if (c.scenario_crashes == 0) {
-      text = "Flew all " + std::to_string(c.scenario_runs) + " scenarios without a crash.";
+      text = c.scenario_runs == 1 ? std::string("Flew its one scenario without a crash.")
+                                  : "Flew all " + std::to_string(c.scenario_runs) + " scenarios without a crash.";
     } else {
       text = "Crashed in " + std::to_string(c.scenario_crashes) + " of " + std::to_string(c.scenario_runs) +
              " scenarios: ";
