@@ -157,17 +157,23 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
   tune->add_flag("--quiet", tune_quiet, "no progress line on stderr");
   tune->callback([&status] {
     ProgressLine line("tune", tune_quiet);
-    const auto start = std::chrono::steady_clock::now();
-    const auto progress = [&line, start](int iteration, int max_iterations) {
-      // Ipopt stops at convergence, usually far before max_iter: the pace so
-      // far gives an upper bound on the time left, stated as such.
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::chrono::steady_clock::time_point first;  // Ipopt's iteration 0
+    const auto progress = [&line, &first](int iteration, int max_iterations) {
+      // Ipopt stops at convergence, usually far before max_iter: the pace of
+      // its iterations so far gives an upper bound on the time left, stated as such.
+      const auto now = std::chrono::steady_clock::now();
+      if (iteration == 0) first = now;
+      const double per_iteration =
+          iteration > 0 ? std::chrono::duration<double>(now - first).count() / iteration : 0.0;
       char text[160];
-      std::snprintf(text, sizeof text, "Ipopt iteration %d of at most %d, at most %.0f s left", iteration,
-                    max_iterations, iteration > 0 ? elapsed * (max_iterations - iteration) / iteration : 0.0);
+      std::snprintf(text, sizeof text, "Ipopt iteration %d of at most %d (at most %.0f s left)", iteration,
+                    max_iterations, per_iteration * (max_iterations - iteration));
       line.Note(text);
     };
-    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, std::cerr, progress);
+    std::ostringstream summary;  // after the progress line is gone
+    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+    line.Clear();
+    std::cerr << summary.str();
     status = 0;
   });
 }
