@@ -18,9 +18,11 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/progress.h"
 #include "codegen/airframe_match.h"
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
@@ -39,13 +41,21 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The "[  0.50 s] ..." progress lines on stderr; none with --quiet.
 struct Clock {
+  explicit Clock(bool quiet_ = false) : quiet(quiet_) {}
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  bool quiet = false;
   std::string Elapsed() const {
     char buffer[32];
     std::snprintf(buffer, sizeof buffer, "[%6.2f s] ",
                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     return buffer;
+  }
+  // stderr with the elapsed time, or a sink with --quiet.
+  std::ostream& Log() const {
+    static std::ostream sink(nullptr);
+    return quiet ? sink : std::cerr << Elapsed();
   }
 };
 
@@ -63,14 +73,33 @@ void PrintSummary(const validate::Validation& v, const fs::path& dir) {
 validate::Validation ValidateInto(const model::Airframe& airframe, const codegen::GainsFile& gains,
                                   const std::string& gains_text, validate::ValidationOptions options,
                                   const OutputDirectory& out, const Clock& clock) {
-  options.progress = [&clock](const std::string& line) { std::cerr << clock.Elapsed() << line << "\n"; };
+  // One updating line on a terminal while the Monte Carlo and the plots run.
+  std::unique_ptr<ProgressLine> live;
+  options.progress = [&clock, &live](const std::string& line) {
+    if (live) live->Clear();
+    clock.Log() << line << "\n";
+  };
+  std::mutex live_mutex;  // the Monte Carlo workers report from their threads
+  std::string live_label;
+  options.monte_carlo_progress = [&](const std::string& scenario, int done, int total) {
+    const std::lock_guard lock(live_mutex);
+    if (!live || live_label != scenario) {
+      live = std::make_unique<ProgressLine>("Monte Carlo " + scenario, clock.quiet);
+      live_label = scenario;
+    }
+    live->Update(done, total, "runs");
+  };
   const validate::Validation v = validate::RunValidation(airframe, gains, options);
+  live.reset();
   validate::ReportInputs inputs;
   inputs.airframe = &airframe;
   inputs.gains = nlohmann::json::parse(gains_text);
   inputs.open_loop_poles = validate::OpenLoopPoles(airframe, inputs.open_loop_note);
-  std::cerr << clock.Elapsed() << "writing the report (gnuplot)\n";
+  clock.Log() << "writing the report (gnuplot)\n";
+  ProgressLine plotting("plotting", clock.quiet);
+  if (plotting.enabled()) inputs.progress = [&plotting](double fraction) { plotting.Update(fraction, 1, "%"); };
   validate::WriteReportInto(inputs, v, out.staging().string());
+  plotting.Clear();
   return v;
 }
 
@@ -87,6 +116,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       uint64_t seed = 1;
       int threads = 2;
       bool allow_airframe_mismatch = false;
+      bool quiet = false;
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
@@ -99,6 +129,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--threads", args->threads, "Monte Carlo worker threads")
         ->capture_default_str()->check(CLI::Range(1, 64));
     command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
+    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
                       "fly gains designed for another airframe file (same rotor count) deliberately; "
                       "the report says so");
@@ -106,7 +137,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
                         "report directory: created, or replaced whole if an earlier hoverlab run made it")
         ->required();
     command->callback([args, &status] {
-      const Clock clock;
+      const Clock clock(args->quiet);
       validate::ValidationOptions options;
       options.numeric = validate::ParseNumeric(args->numeric);
       options.scenarios = args->scenarios;
@@ -120,10 +151,10 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       const std::string gains_text = ReadFile(args->gains);
       const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
       codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
-      std::cerr << clock.Elapsed() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
+      clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
       const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
       out.Commit();
-      std::cerr << clock.Elapsed() << "done\n";
+      clock.Log() << "done\n";
       PrintSummary(v, out.target());
       status = 0;
     });
@@ -135,6 +166,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       std::string airframe, report;
       int monte_carlo = 100;
       uint64_t seed = 1;
+      bool quiet = false;
     };
     auto args = std::make_shared<Args>();
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
@@ -145,19 +177,20 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
         ->capture_default_str()->check(CLI::Range(0, 1000000));
     command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->callback([args, &status] {
-      const Clock clock;
+      const Clock clock(args->quiet);
       OutputDirectory out(args->report, "--report", "run");  // refuses a user's path before any work
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
-      std::cerr << clock.Elapsed() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
+      clock.Log() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
                 << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
       for (const model::Warning& w : airframe.warnings) std::cerr << "           warning " << w.key << ": " << w.message << "\n";
       std::string note;
       const auto poles = validate::OpenLoopPoles(airframe, note);
-      std::cerr << clock.Elapsed() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
+      clock.Log() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
       const design::HoverDesign hover = design::DesignHoverControllers(airframe, design::DesignSpec{});
       const std::string gains_text = design::GainsJson(hover, airframe).dump(2) + "\n";
-      std::cerr << clock.Elapsed() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
+      clock.Log() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
       for (const std::string& w : hover.warnings) std::cerr << "           design: " << w << "\n";
       // gains.json and the headers live in the report's directory, so the set
       // is replaced together and the report's provenance points at its gains.
@@ -168,16 +201,16 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
         fs::create_directory(dir);
         codegen::WriteCodegenInto(codegen::RenderCodegen(gains, codegen::ParseNumeric(numeric)), dir.string());
       }
-      std::cerr << clock.Elapsed() << "4/5 generated firmware headers (float, q15, q31) for "
+      clock.Log() << "4/5 generated firmware headers (float, q15, q31) for "
                 << (out.target() / "codegen-*").string() << "\n";
       validate::ValidationOptions options;
       options.monte_carlo_runs = args->monte_carlo;
       options.seed = args->seed;
       options.monte_carlo_scenarios = {"seed001-recovery"};
-      std::cerr << clock.Elapsed() << "5/5 validating on every scenario\n";
+      clock.Log() << "5/5 validating on every scenario\n";
       const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
       out.Commit();
-      std::cerr << clock.Elapsed() << "done\n";
+      clock.Log() << "done\n";
       PrintSummary(v, out.target());
       status = 0;
     });
