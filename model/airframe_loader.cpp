@@ -25,6 +25,7 @@
 #include "model/file_io.h"
 #include "model/mass_properties.h"
 #include "model/mixer.h"
+#include "model/toml_text.h"
 #include "model/units.h"
 
 namespace hoverlab::model {
@@ -681,51 +682,7 @@ ThrottleMap ReadThrottleMap(const Loader& loader, const toml::node& node, const 
 }  // namespace
 
 Airframe Loader::Parse(const std::string& text) {
-  // toml++ 3.3 (Debian 12) reaches __builtin_unreachable on some non-ASCII
-  // code points where it tests for whitespace (marzer/tomlplusplus#190,
-  // #295; found again by tests/model/fuzz). Undefined behaviour is not an
-  // acceptable answer to a bad file, so non-ASCII bytes are refused here,
-  // and so are control characters (which TOML forbids anyway) since they
-  // reach the same assumption below.
-  int line = 1;
-  for (size_t k = 0; k < text.size(); ++k) {
-    const auto byte = static_cast<unsigned char>(text[k]);
-    if (byte == '\n') ++line;
-    const bool control = (byte < 0x20 && byte != '\t' && byte != '\n' && byte != '\r') || byte == 0x7F;
-    if (byte >= 0x80 || control) {
-      char hex[8];
-      std::snprintf(hex, sizeof(hex), "0x%02X", byte);
-      throw InputError(file_, line, "",
-                       std::string(control ? "control character " : "non-ASCII byte ") + hex +
-                           ": airframe files must be plain ASCII text (TOML allows no control "
-                           "characters but tab)");
-    }
-  }
-  // toml++ 3.3 also assumes (TOML_ASSERT_ASSUME, undefined behaviour in a
-  // release build) that a table header's key starts on the header's line;
-  // "[\nkey]" or "[.x]" break that (found by the fuzzer). A line that
-  // starts with '[' must therefore go on with a bare-key character or a
-  // quote and close its bracket on the same line.
-  line = 1;
-  size_t line_start = 0;
-  for (size_t k = 0; k <= text.size(); ++k) {
-    if (k < text.size() && text[k] != '\n') continue;
-    const std::string_view this_line(text.data() + line_start, k - line_start);
-    const size_t first = this_line.find_first_not_of(" \t\r");
-    if (first != std::string_view::npos && this_line[first] == '[') {
-      const size_t key = this_line.find_first_not_of("[ \t", first);
-      const char c = key == std::string_view::npos ? ']' : this_line[key];
-      const bool key_like = std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '_' ||
-                            c == '-' || c == '"' || c == '\'';
-      if (this_line.find(']', first) == std::string_view::npos || !key_like) {
-        throw InputError(file_, line, "",
-                         "a line that starts with '[' must continue with a key or a number "
-                         "and close it on the same line (table headers and array rows)");
-      }
-    }
-    ++line;
-    line_start = k + 1;
-  }
+  CheckTomlText(text, file_, "airframe");  // toml++ 3.3 has undefined behaviour on some text
   toml::table document;
   try {
     document = toml::parse(text, file_);

@@ -7,6 +7,7 @@
 
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/toml_text.h"
 #include "validate/builtin_scenarios.h"
 
 namespace hoverlab::validate {
@@ -280,6 +281,7 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
 }  // namespace
 
 Scenario ParseScenario(const std::string& text, const std::string& file) {
+  CheckTomlText(text, file, "scenario");  // toml++ 3.3 has undefined behaviour on some text
   toml::table root;
   try {
     root = toml::parse(text, file);

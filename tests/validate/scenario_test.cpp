@@ -88,6 +88,22 @@ TEST(Scenario, SyntaxErrorsCarryTheLine) {
   ExpectInputError("name = \"x\"\n\nduration_s = = 3\n", 3, "");
 }
 
+TEST(Scenario, TextTomlPlusPlusMishandlesIsRefusedBeforeParsing) {
+  // Fuzzer findings (tests/validate/fuzz): toml++ 3.3 reaches undefined behaviour on a
+  // non-ASCII byte where it tests for whitespace (here U+00A7 after a comment), on
+  // control characters, and on a table header whose key is not on the '[' line.
+  ExpectInputError("name = \"x\"\n# torque \xc2\xa7\n", 2, "");
+  ExpectInputError("name = \"x\"\n\x1a = 1\n", 2, "");
+  ExpectInputError("name = \"x\"\n[\ninitial]\n", 2, "");
+  ExpectInputError("name = \"x\"\n[.initial]\n", 2, "");
+  try {
+    ParseScenario("name = \"caf\xc3\xa9\"\n", "bad.toml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("scenario files must be plain ASCII"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Scenario, UnknownNameListsTheKnownOnes) {
   try {
     FindScenario("no-such-scenario");
