@@ -3,6 +3,7 @@ add_executable(hoverlab
   cmd_airframe.cpp
   cmd_linearize.cpp
   cmd_matrix.cpp
+  matrix_problem.cpp
   cmd_design.cpp
   cmd_codegen.cpp
   cmd_validate.cpp

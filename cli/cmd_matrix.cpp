@@ -23,6 +23,7 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "cli/matrix_problem.h"
 #include "design/place.h"
 #include "design/riccati.h"
 #include "model/errors.h"
@@ -33,8 +34,6 @@ namespace {
 
 using Eigen::MatrixXd;
 using nlohmann::json;
-
-enum class MatrixCommand { kCare, kDare, kLqr, kDlqr, kPlace };
 
 struct Source {
   std::string name;  // file name for messages ("<stdin>" for "-")
@@ -48,80 +47,6 @@ Source ReadSource(const std::string& path) {
     return {"<stdin>", buffer.str()};
   }
   return {path, ReadFile(path)};
-}
-
-int LineOfOffset(const std::string& text, std::size_t offset) {
-  int line = 1;
-  for (std::size_t i = 0; i < offset && i < text.size(); ++i) line += text[i] == '\n' ? 1 : 0;
-  return line;
-}
-
-json Parse(const Source& source) {
-  try {
-    return json::parse(source.text);
-  } catch (const json::parse_error& e) {
-    throw InputError(source.name, LineOfOffset(source.text, e.byte), "",
-                     std::string("not valid JSON: ") + e.what());
-  }
-}
-
-MatrixXd ReadMatrix(const json& problem, const std::string& key, const std::string& file,
-                    const std::string& prefix) {
-  const std::string path = prefix + key;
-  const auto it = problem.find(key);
-  if (it == problem.end()) throw InputError(file, 0, path, "missing matrix");
-  const json& rows = *it;
-  if (!rows.is_array() || rows.empty()) {
-    throw InputError(file, 0, path, "must be a non-empty array of rows");
-  }
-  const std::size_t cols = rows[0].is_array() ? rows[0].size() : 0;
-  if (cols == 0) throw InputError(file, 0, path, "rows must be non-empty arrays of numbers");
-  MatrixXd M(static_cast<Eigen::Index>(rows.size()), static_cast<Eigen::Index>(cols));
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const json& row = rows[i];
-    if (!row.is_array() || row.size() != cols) {
-      throw InputError(file, 0, path + "[" + std::to_string(i) + "]",
-                       "expected a row of " + std::to_string(cols) + " numbers");
-    }
-    for (std::size_t j = 0; j < cols; ++j) {
-      if (!row[j].is_number()) {
-        throw InputError(file, 0, path + "[" + std::to_string(i) + "][" + std::to_string(j) + "]",
-                         "expected a number");
-      }
-      M(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = row[j].get<double>();
-    }
-  }
-  return M;
-}
-
-std::optional<MatrixXd> ReadOptionalMatrix(const json& problem, const std::string& key,
-                                           const std::string& file, const std::string& prefix) {
-  if (!problem.contains(key) || problem.at(key).is_null()) return std::nullopt;
-  return ReadMatrix(problem, key, file, prefix);
-}
-
-Eigen::VectorXcd ReadPoles(const json& problem, const std::string& file,
-                           const std::string& prefix) {
-  const std::string path = prefix + "poles";
-  const auto it = problem.find("poles");
-  if (it == problem.end() || !it->is_array()) {
-    throw InputError(file, 0, path, "missing array of poles");
-  }
-  Eigen::VectorXcd poles(static_cast<Eigen::Index>(it->size()));
-  for (std::size_t i = 0; i < it->size(); ++i) {
-    const json& p = (*it)[i];
-    const std::string here = path + "[" + std::to_string(i) + "]";
-    if (p.is_number()) {
-      poles(static_cast<Eigen::Index>(i)) = p.get<double>();
-    } else if (p.is_object() && p.contains("re") && p["re"].is_number() &&
-               (!p.contains("im") || p["im"].is_number())) {
-      poles(static_cast<Eigen::Index>(i)) =
-          std::complex<double>(p["re"].get<double>(), p.value("im", 0.0));
-    } else {
-      throw InputError(file, 0, here, "expected a number or {\"re\": x, \"im\": y}");
-    }
-  }
-  return poles;
 }
 
 json Rows(const MatrixXd& m) {
@@ -148,12 +73,11 @@ json SolveOne(MatrixCommand command, const json& problem, const std::string& fil
     throw InputError(file, 0, prefix.empty() ? "" : prefix.substr(0, prefix.size() - 1),
                      "expected a JSON object with the matrices");
   }
-  const MatrixXd A = ReadMatrix(problem, "A", file, prefix);
-  const MatrixXd B = ReadMatrix(problem, "B", file, prefix);
+  const MatrixProblem p = ReadMatrixProblem(command, problem, file, prefix);
   json out;
   out["hoverlab_version"] = Version();
   if (command == MatrixCommand::kPlace) {
-    const design::PlacementResult r = design::PlacePoles(A, B, ReadPoles(problem, file, prefix));
+    const design::PlacementResult r = design::PlacePoles(p.A, p.B, p.poles);
     out["K"] = Rows(r.K);
     out["achieved_poles"] = ComplexList(r.achieved_poles);
     out["method"] = r.method;
@@ -161,16 +85,14 @@ json SolveOne(MatrixCommand command, const json& problem, const std::string& fil
     out["diagnostics"] = r.diagnostics;
     return out;
   }
-  const MatrixXd Q = ReadMatrix(problem, "Q", file, prefix);
-  const MatrixXd R = ReadMatrix(problem, "R", file, prefix);
-  const std::optional<MatrixXd> S = ReadOptionalMatrix(problem, "S", file, prefix);
-  const std::optional<MatrixXd> E = ReadOptionalMatrix(problem, "E", file, prefix);
   design::RiccatiResult r;
   switch (command) {
-    case MatrixCommand::kCare: r = design::ContinuousRiccati(A, B, Q, R, S, E); break;
-    case MatrixCommand::kDare: r = design::DiscreteRiccati(A, B, Q, R, S, E); break;
-    case MatrixCommand::kLqr: r = design::LinearQuadraticRegulator(A, B, Q, R, S, E); break;
-    case MatrixCommand::kDlqr: r = design::DiscreteLinearQuadraticRegulator(A, B, Q, R, S, E); break;
+    case MatrixCommand::kCare: r = design::ContinuousRiccati(p.A, p.B, p.Q, p.R, p.S, p.E); break;
+    case MatrixCommand::kDare: r = design::DiscreteRiccati(p.A, p.B, p.Q, p.R, p.S, p.E); break;
+    case MatrixCommand::kLqr: r = design::LinearQuadraticRegulator(p.A, p.B, p.Q, p.R, p.S, p.E); break;
+    case MatrixCommand::kDlqr:
+      r = design::DiscreteLinearQuadraticRegulator(p.A, p.B, p.Q, p.R, p.S, p.E);
+      break;
     case MatrixCommand::kPlace: break;
   }
   out["X"] = Rows(r.X);
@@ -185,7 +107,7 @@ json SolveOne(MatrixCommand command, const json& problem, const std::string& fil
 
 int Run(MatrixCommand command, const std::string& path, bool compact) {
   const Source source = ReadSource(path);
-  const json input = Parse(source);
+  const json input = ParseMatrixInput(source.text, source.name);
   const int indent = compact ? -1 : 2;
   if (!input.is_array()) {
     // A single problem: errors propagate to main() (exit 2 with the message).

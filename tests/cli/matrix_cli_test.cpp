@@ -148,6 +148,16 @@ TEST(MatrixCli, SingleBadObjectExitsTwoNamingMatrixAndProperty) {
   EXPECT_NE(not_json.err.find(":2"), std::string::npos) << not_json.err;
 }
 
+TEST(MatrixCli, NumberBeyondDoubleRangeIsBadInputNotAnInternalError) {
+  // Fuzzer finding (tests/cli/fuzz): nlohmann reports 1e999 as out_of_range, not parse_error,
+  // and it escaped the reader as an internal failure (exit 1).
+  for (const char* cmd : {"care", "place"}) {
+    const CliRun r = RunCli(cmd, R"({"A": [[1e999]], "B": [[1]], "Q": [[1]], "R": [[1]], "poles": [-1]})");
+    EXPECT_EQ(r.status, 2) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find("not finite"), std::string::npos) << r.err;
+  }
+}
+
 TEST(MatrixCli, LqrRejectsIndefiniteCostButCareSolvesIt) {
   // CAREX example 11 (Q indefinite): CARE has X = [2 1; 1 1]; LQR refuses the cost.
   const char* problem =
