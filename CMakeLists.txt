@@ -13,6 +13,7 @@ endif()
 option(HOVERLAB_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(HOVERLAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(HOVERLAB_BUILD_FIRMWARE_TARGETS "Cross-build the Cortex-M images (needs arm-none-eabi-gcc)" ON)
+option(HOVERLAB_BUILD_FUZZERS "Build the libFuzzer targets (needs clang++) and run them bounded in the tests" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)

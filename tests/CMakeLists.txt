@@ -1,6 +1,21 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The test executables scripts/test-sanitize runs by default (CTest label
+# `sanitize`, built by the target hoverlab_sanitize_subset): everything that
+# reads user files (airframe, spec, scenario, gains.json, matrix JSON), the
+# generated configs, the firmware host library and the closed loop, and the
+# CLI end to end on those readers. `scripts/test-sanitize --all` runs the
+# whole suite (docs/testing.md).
+set(HOVERLAB_SANITIZE_SUBSET
+  test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
+  test_design_gains_file test_design_design_spec
+  test_codegen_codegen test_codegen_fixed_runtime
+  test_firmware_controller
+  test_validate_scenario test_validate_simulation test_validate_metrics
+  test_cli_airframe_cli test_cli_matrix_cli test_cli_codegen_cli)
+add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
+
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
 # tests are registered with CTest one by one. Tests run from the repository
 # root, so they read airframes/ by relative path; HOVERLAB_CLI is the built
@@ -13,7 +28,86 @@ function(hoverlab_add_test name)
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
   add_dependencies(${name} hoverlab)
-  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
+  set(labels "")
+  if(name IN_LIST HOVERLAB_SANITIZE_SUBSET)
+    set(labels sanitize)
+  endif()
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "${labels}")
+endfunction()
+
+# hoverlab_add_fuzzer(NAME SOURCES... SEEDS... [LIBS...] [MAX_LEN n] [RUNS n]
+#                     [MAX_TOTAL_TIME s] [SEED n]): a libFuzzer target and the
+# CTest test (label `fuzz`) that runs it bounded. The project compiles with
+# g++; libFuzzer needs clang, so each fuzzer is built by custom commands that
+# invoke clang++ directly on the sources it needs, with toml++ in header-only
+# mode so the parser itself is instrumented (ASan, UBSan, no recovery). NDEBUG
+# as in the shipped build. SEEDS are files or directories (their files are the
+# seeds); the test runs on a scratch copy, so nothing is written into the
+# source tree. RUNS (default 100000) executions with a fixed seed are the
+# test; MAX_TOTAL_TIME (default 300 s) is only a safety limit, and the test
+# fails if it stopped the run before RUNS (tests/run_fuzz.cmake).
+if(HOVERLAB_BUILD_FUZZERS)
+  find_program(HOVERLAB_CLANGXX NAMES clang++ clang++-14)
+  if(NOT HOVERLAB_CLANGXX)
+    message(STATUS "clang++ not found: fuzz targets disabled")
+  endif()
+endif()
+function(hoverlab_add_fuzzer name)
+  if(NOT HOVERLAB_BUILD_FUZZERS OR NOT HOVERLAB_CLANGXX)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "MAX_LEN;RUNS;MAX_TOTAL_TIME;SEED" "SOURCES;SEEDS;LIBS" ${ARGN})
+  if(NOT ARG_MAX_LEN)
+    set(ARG_MAX_LEN 8192)
+  endif()
+  if(NOT ARG_RUNS)
+    set(ARG_RUNS 100000)
+  endif()
+  if(NOT ARG_MAX_TOTAL_TIME)
+    set(ARG_MAX_TOTAL_TIME 300)
+  endif()
+  if(NOT ARG_SEED)
+    set(ARG_SEED 2)
+  endif()
+  set(binary ${CMAKE_BINARY_DIR}/tests/fuzz/${name})
+  set(objects_dir ${CMAKE_BINARY_DIR}/tests/fuzz/${name}.objects)
+  set(sanitizers -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  # One object per source, so that ninja builds them in parallel and a change rebuilds
+  # one file; -MD gives ninja the header dependencies.
+  set(objects "")
+  foreach(source ${ARG_SOURCES})
+    get_filename_component(stem ${source} NAME_WE)
+    string(SHA1 tag ${source})
+    string(SUBSTRING ${tag} 0 8 tag)
+    set(object ${objects_dir}/${stem}-${tag}.o)
+    add_custom_command(
+      OUTPUT ${object}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${objects_dir}
+      COMMAND ${CMAKE_CXX_COMPILER_LAUNCHER} ${HOVERLAB_CLANGXX} -std=c++20 -O1 -g -fsanitize=fuzzer-no-link ${sanitizers}
+              -Wno-unknown-warning-option -DNDEBUG -DTOML_HEADER_ONLY=1 -DTOML_EXCEPTIONS=1
+              -I${CMAKE_SOURCE_DIR} -I${CMAKE_BINARY_DIR}/generated -I${EIGEN3_INCLUDE_DIR}
+              -MD -MF ${object}.d -c ${source} -o ${object}
+      DEPENDS ${source} ${CMAKE_BINARY_DIR}/generated/hoverlab_version.h
+      DEPFILE ${object}.d
+      COMMENT "clang++ ${name}: ${stem}"
+      VERBATIM)
+    list(APPEND objects ${object})
+  endforeach()
+  add_custom_command(
+    OUTPUT ${binary}
+    COMMAND ${HOVERLAB_CLANGXX} -fsanitize=fuzzer ${sanitizers} ${objects} ${ARG_LIBS} -o ${binary}
+    DEPENDS ${objects}
+    COMMENT "Linking ${name} (libFuzzer, ASan, UBSan)"
+    VERBATIM)
+  add_custom_target(${name} ALL DEPENDS ${binary})
+  add_test(NAME ${name}
+    COMMAND ${CMAKE_COMMAND}
+            -DFUZZER=${binary} "-DSEEDS=${ARG_SEEDS}" -DCORPUS=${CMAKE_BINARY_DIR}/tests/fuzz/${name}_corpus
+            -DRUNS=${ARG_RUNS} -DMAX_LEN=${ARG_MAX_LEN} -DMAX_TOTAL_TIME=${ARG_MAX_TOTAL_TIME} -DSEED=${ARG_SEED}
+            -P ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/run_fuzz.cmake)
+  math(EXPR timeout "${ARG_MAX_TOTAL_TIME} + 60")
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT ${timeout})
 endfunction()
 
 # tests/<folder>/<name>_test.cpp becomes the executable test_<folder>_<name>,

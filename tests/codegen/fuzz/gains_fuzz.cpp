@@ -1,0 +1,98 @@
+// libFuzzer target for the gains.json reader and everything built from a
+// parsed file. Any input either parses or throws InputError. A parsed file
+// then goes through codegen for one of float, q15 and q31 (the runtime
+// configs, the firmware's hl_init, the header and report text), which may
+// refuse it with InputError too; every config codegen accepts is run for a few periods by
+// the firmware host library, whose outputs must stay finite and in [0, 1].
+// Any other exception, a crash or a sanitizer report is a bug.
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "codegen/gains_file.h"
+#include "codegen/header_writer.h"
+#include "codegen/runtime_config.h"
+#include "firmware/hl_controller.h"
+#include "firmware/hl_controller_fixed.h"
+#include "model/errors.h"
+
+namespace {
+
+using namespace hoverlab::codegen;
+
+// Hover at 10 m with an attitude and position error, then a large one, then
+// a stale estimate: the step's normal, saturating and failsafe paths.
+hl_input Input(int k) {
+  hl_input in{};
+  in.state[HL_Z] = 10.0f;
+  in.setpoint[HL_SP_Z] = 10.5f;
+  in.state[HL_ROLL] = k == 1 ? 1.2f : 0.1f;
+  in.state[HL_PITCH] = -0.05f;
+  in.state[HL_P] = k == 1 ? 9.0f : 0.2f;
+  in.setpoint[HL_SP_YAW] = 0.3f;
+  in.now_us = 1000u * static_cast<uint32_t>(k + 1);
+  in.estimate_time_us = k == 2 ? 0u : in.now_us;
+  return in;
+}
+
+void CheckMotors(const float* motor, int count) {
+  for (int i = 0; i < count; ++i)
+    if (!(motor[i] >= 0.0f && motor[i] <= 1.0f)) __builtin_trap();
+}
+
+void FlyFloat(const GainsFile& g, const ControllerGains& c) {
+  const hl_config cfg = BuildFloatConfig(g, c);
+  hl_state state{};
+  if (hl_init(&state, &cfg) != HL_OK || hl_arm(&state) != HL_OK) __builtin_trap();
+  for (int k = 0; k < 3; ++k) {
+    const hl_input in = Input(k);
+    hl_output out{};
+    hl_step(&state, &cfg, &in, &out);
+    CheckMotors(out.motor, g.rotor_count);
+  }
+}
+
+void FlyFixed(const GainsFile& g, const ControllerGains& c, int bits) {
+  const FixedBuild build = BuildFixedConfig(g, c, bits);
+  hl_qstate state{};
+  const hl_status init = bits == 15 ? hl_q15_init(&state, &build.config) : hl_q31_init(&state, &build.config);
+  if (init != HL_OK || hl_qarm(&state) != HL_OK) __builtin_trap();
+  for (int k = 0; k < 3; ++k) {
+    const hl_input si = Input(k);
+    hl_qinput in{};
+    hl_qinput_from_si(&si, &in);
+    hl_qoutput out{};
+    if (bits == 15) hl_q15_step(&state, &build.config, &in, &out);
+    else hl_q31_step(&state, &build.config, &in, &out);
+    for (int i = 0; i < g.rotor_count; ++i) {
+      const float m = hl_qcommand_to_float(out.motor[i], bits);
+      CheckMotors(&m, 1);
+    }
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  const std::string bytes(reinterpret_cast<const char*>(data), size);
+  GainsFile gains;
+  try {
+    gains = ParseGains("fuzz.json", bytes);
+  } catch (const hoverlab::InputError&) {
+    return 0;  // rejected: the expected outcome for most mutations
+  }
+  // One numeric per input, chosen by its size, keeps an execution short; mutations change
+  // the size often, so every numeric sees every kind of file.
+  const Numeric numeric = size % 3 == 0 ? Numeric::kFloat : (size % 3 == 1 ? Numeric::kQ15 : Numeric::kQ31);
+  try {
+    RenderCodegen(gains, numeric);
+  } catch (const hoverlab::InputError&) {
+    return 0;  // codegen refuses what it cannot represent: nothing to fly
+  }
+  for (const ControllerGains& c : gains.controllers) {
+    if (numeric == Numeric::kFloat) FlyFloat(gains, c);
+    else FlyFixed(gains, c, numeric == Numeric::kQ15 ? 15 : 31);
+  }
+  return 0;
+}

@@ -1,0 +1,12 @@
+# Fuzz target for the scenario reader (hoverlab_add_fuzzer, tests/CMakeLists.txt),
+# seeded with the shipped scenarios.
+hoverlab_add_fuzzer(validate_scenario_fuzz
+  SOURCES
+    ${CMAKE_SOURCE_DIR}/tests/validate/fuzz/scenario_fuzz.cpp
+    ${CMAKE_SOURCE_DIR}/validate/scenario.cpp
+    ${CMAKE_SOURCE_DIR}/model/toml_text.cpp
+    ${CMAKE_BINARY_DIR}/generated/validate_builtin_scenarios.cpp
+    ${CMAKE_SOURCE_DIR}/model/file_io.cpp
+  LIBS -lcrypto
+  SEEDS ${CMAKE_SOURCE_DIR}/validate/scenarios
+  MAX_LEN 4096)
