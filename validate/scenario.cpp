@@ -252,11 +252,11 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
     if (auto order = r.Numbers("motor_order")) {
       std::vector<int> seen;
       for (double v : *order) {
-        const int i = static_cast<int>(v);
-        if (i != v || i < 1 || i > static_cast<int>(order->size())) {
+        // Range first: casting a double beyond int's range is undefined behaviour.
+        if (v != std::floor(v) || v < 1 || v > static_cast<double>(order->size())) {
           r.Fail(*order_node, "motor_order", "must be a permutation of 1..N (1-based motor numbers)");
         }
-        w.motor_order.push_back(i - 1);
+        w.motor_order.push_back(static_cast<int>(v) - 1);
       }
       seen = w.motor_order;
       std::sort(seen.begin(), seen.end());
@@ -267,9 +267,8 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
     const toml::node* spin_node = t->get("reversed_spin");
     if (auto spins = r.Numbers("reversed_spin")) {
       for (double v : *spins) {
-        const int i = static_cast<int>(v);
-        if (i != v || i < 1 || i > 64) r.Fail(*spin_node, "reversed_spin", "must list 1-based motor numbers");
-        w.reversed_spin.push_back(i - 1);
+        if (v != std::floor(v) || v < 1 || v > 64) r.Fail(*spin_node, "reversed_spin", "must list 1-based motor numbers");
+        w.reversed_spin.push_back(static_cast<int>(v) - 1);
       }
     }
     w.reversed_thrust_fraction = r.Number("reversed_thrust_fraction", 0.5, 0, 1);

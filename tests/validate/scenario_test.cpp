@@ -104,6 +104,21 @@ TEST(Scenario, TextTomlPlusPlusMishandlesIsRefusedBeforeParsing) {
   }
 }
 
+TEST(Scenario, MotorNumbersBeyondIntRangeAreRejectedNotCast) {
+  // Found by review of the fuzz target, reproduced with it under UBSan: the number was cast to
+  // int before its range was checked (undefined behaviour for 1e10).
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [1e10, 2]\n", 3,
+                   "effects.motor_wiring.motor_order");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [2, 1.5]\n", 3,
+                   "effects.motor_wiring.motor_order");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nreversed_spin = [-1e300]\n", 3,
+                   "effects.motor_wiring.reversed_spin");
+  const Scenario s = ParseScenario("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [2, 1]\nreversed_spin = [64]\n",
+                                   "ok.toml");
+  EXPECT_EQ(s.effects.motor_wiring.motor_order, (std::vector<int>{1, 0}));
+  EXPECT_EQ(s.effects.motor_wiring.reversed_spin, (std::vector<int>{63}));
+}
+
 TEST(Scenario, UnknownNameListsTheKnownOnes) {
   try {
     FindScenario("no-such-scenario");
