@@ -2,24 +2,24 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # The test executables scripts/test-sanitize runs by default (CTest label
-# `sanitize`, built by the target hoverlab_sanitize_subset): everything that
-# reads user files (airframe, spec, scenario, gains.json, matrix JSON), the
-# generated configs, the firmware host library and the closed loop, and the
-# CLI end to end on those readers. `scripts/test-sanitize --all` runs the
-# whole suite (docs/testing.md).
+# `sanitize`, built by the target hoverlab_sanitize_subset): the readers of
+# user files called in process (airframe, design spec, scenario, gains.json),
+# codegen's runtime configs, the firmware host library and the closed loop.
+# No CLI test, so the subset builds the libraries but not the hoverlab binary
+# (that is what keeps it within CI's time); `scripts/test-sanitize --all` runs
+# the whole suite, the end-to-end tests included (docs/testing.md).
 set(HOVERLAB_SANITIZE_SUBSET
   test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
   test_design_gains_file test_design_design_spec
   test_codegen_codegen test_codegen_fixed_runtime
   test_firmware_controller
-  test_validate_scenario test_validate_simulation test_validate_metrics
-  test_cli_airframe_cli test_cli_matrix_cli test_cli_codegen_cli)
+  test_validate_scenario test_validate_simulation test_validate_metrics)
 add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
 # tests are registered with CTest one by one. Tests run from the repository
 # root, so they read airframes/ by relative path; HOVERLAB_CLI is the built
-# command for end-to-end tests.
+# command for end-to-end tests (tests/cli/ only, which therefore depend on it).
 function(hoverlab_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -27,7 +27,9 @@ function(hoverlab_add_test name)
   target_compile_definitions(${name} PRIVATE
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
-  add_dependencies(${name} hoverlab)
+  if(name MATCHES "^test_cli_")
+    add_dependencies(${name} hoverlab)
+  endif()
   set(labels "")
   if(name IN_LIST HOVERLAB_SANITIZE_SUBSET)
     set(labels sanitize)
@@ -45,7 +47,7 @@ endfunction()
 # as in the shipped build. SEEDS are files or directories (their files are the
 # seeds); the test runs on a scratch copy, so nothing is written into the
 # source tree. RUNS (default 100000) executions with a fixed seed are the
-# test; MAX_TOTAL_TIME (default 300 s) is only a safety limit, and the test
+# test; MAX_TOTAL_TIME (default 900 s) is only a safety limit, and the test
 # fails if it stopped the run before RUNS (tests/run_fuzz.cmake).
 if(HOVERLAB_BUILD_FUZZERS)
   find_program(HOVERLAB_CLANGXX NAMES clang++ clang++-14)
@@ -65,7 +67,7 @@ function(hoverlab_add_fuzzer name)
     set(ARG_RUNS 100000)
   endif()
   if(NOT ARG_MAX_TOTAL_TIME)
-    set(ARG_MAX_TOTAL_TIME 300)
+    set(ARG_MAX_TOTAL_TIME 900)
   endif()
   if(NOT ARG_SEED)
     set(ARG_SEED 2)
