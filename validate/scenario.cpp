@@ -8,6 +8,7 @@
 
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "model/toml_text.h"
 #include "validate/builtin_scenarios.h"
 
 namespace hoverlab::validate {
@@ -255,9 +256,11 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
       if (auto values = r.Numbers(key)) {
         line = LineOf(*node);
         for (double v : *values) {
-          const int i = static_cast<int>(v);
-          if (i != v || i < 1 || i > 64) r.Fail(*node, key, "must list motor numbers 1..N (1-based integers)");
-          out.push_back(i - 1);
+          // Range first: casting a double beyond int's range is undefined behaviour.
+          if (v != std::floor(v) || v < 1 || v > 64) {
+            r.Fail(*node, key, "must list motor numbers 1..N (1-based integers)");
+          }
+          out.push_back(static_cast<int>(v) - 1);
         }
       }
       return out;
@@ -302,6 +305,7 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
 }  // namespace
 
 Scenario ParseScenario(const std::string& text, const std::string& file) {
+  CheckTomlText(text, file, "scenario");  // toml++ 3.3 has undefined behaviour on some text
   toml::table root;
   try {
     root = toml::parse(text, file);

@@ -151,6 +151,37 @@ TEST(Scenario, SyntaxErrorsCarryTheLine) {
   ExpectInputError("name = \"x\"\n\nduration_s = = 3\n", 3, "");
 }
 
+TEST(Scenario, TextTomlPlusPlusMishandlesIsRefusedBeforeParsing) {
+  // Fuzzer findings (tests/validate/fuzz): toml++ 3.3 reaches undefined behaviour on a
+  // non-ASCII byte where it tests for whitespace (here U+00A7 after a comment), on
+  // control characters, and on a table header whose key is not on the '[' line.
+  ExpectInputError("name = \"x\"\n# torque \xc2\xa7\n", 2, "");
+  ExpectInputError("name = \"x\"\n\x1a = 1\n", 2, "");
+  ExpectInputError("name = \"x\"\n[\ninitial]\n", 2, "");
+  ExpectInputError("name = \"x\"\n[.initial]\n", 2, "");
+  try {
+    ParseScenario("name = \"caf\xc3\xa9\"\n", "bad.toml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("scenario files must be plain ASCII"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Scenario, MotorNumbersBeyondIntRangeAreRejectedNotCast) {
+  // Found by review of the fuzz target, reproduced with it under UBSan: the number was cast to
+  // int before its range was checked (undefined behaviour for 1e10).
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [1e10, 2]\n", 3,
+                   "effects.motor_wiring.motor_order");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [2, 1.5]\n", 3,
+                   "effects.motor_wiring.motor_order");
+  ExpectInputError("name = \"x\"\n[effects.motor_wiring]\nreversed_spin = [-1e300]\n", 3,
+                   "effects.motor_wiring.reversed_spin");
+  const Scenario s = ParseScenario("name = \"x\"\n[effects.motor_wiring]\nmotor_order = [2, 1]\nreversed_spin = [64]\n",
+                                   "ok.toml");
+  EXPECT_EQ(s.effects.motor_wiring.motor_order, (std::vector<int>{1, 0}));
+  EXPECT_EQ(s.effects.motor_wiring.reversed_spin, (std::vector<int>{63}));
+}
+
 TEST(Scenario, UnknownNameListsTheKnownOnes) {
   try {
     FindScenario("no-such-scenario");
