@@ -75,6 +75,58 @@ double DiskValue(Complex L) {
   return 2 * std::abs(1.0 + L) / den;
 }
 
+// sigma_max(D M D^-1) for D = diag(exp(log_d)).
+double ScaledNorm(const Eigen::MatrixXcd& M, const Eigen::VectorXd& log_d) {
+  Eigen::MatrixXcd X = M;
+  for (Eigen::Index r = 0; r < M.rows(); ++r)
+    for (Eigen::Index c = 0; c < M.cols(); ++c) X(r, c) *= std::exp(log_d(r) - log_d(c));
+  return Eigen::JacobiSVD<Eigen::MatrixXcd>(X).singularValues()(0);
+}
+
+// The Perron scaling of |M|: with D = diag(sqrt(y_i / x_i)), x and y the right and left
+// Perron vectors, D|M|D^-1 has equal left and right Perron vectors, so
+// sigma_max(D M D^-1) <= sigma_max(D |M| D^-1) = rho(|M|).
+Eigen::VectorXd PerronLogScaling(const Eigen::MatrixXcd& M) {
+  const Eigen::Index m = M.rows();
+  Eigen::MatrixXd A = M.cwiseAbs();
+  A.array() += 1e-12 * std::max(A.maxCoeff(), std::numeric_limits<double>::min());  // irreducible
+  Eigen::VectorXd x = Eigen::VectorXd::Ones(m), y = x;
+  for (int k = 0; k < 100; ++k) {
+    x = (A * x).normalized();
+    y = (A.transpose() * y).normalized();
+  }
+  Eigen::VectorXd log_d(m);
+  for (Eigen::Index i = 0; i < m; ++i) log_d(i) = 0.5 * (std::log(y(i)) - std::log(x(i)));
+  return log_d.array() - log_d(0);
+}
+
+// Upper bound of mu(M) for diagonal complex perturbations: the Perron scaling, then
+// `sweeps` passes of golden-section search on each log d_i (i >= 1; d_0 = 1), which never
+// increase the bound (sigma_max(D M D^-1) is convex in log D).
+double MuUpperBound(const Eigen::MatrixXcd& M, int sweeps, const MarginOptions& options) {
+  if (M.rows() == 1) return std::abs(M(0, 0));
+  Eigen::VectorXd log_d = PerronLogScaling(M);
+  double best = ScaledNorm(M, log_d);
+  for (int sweep = 0; sweep < sweeps; ++sweep) {
+    for (Eigen::Index i = 1; i < M.rows(); ++i) {
+      Eigen::VectorXd trial = log_d;
+      auto f = [&](double t) {
+        trial(i) = std::log(t);
+        return ScaledNorm(M, trial);
+      };
+      const double centre = std::exp(log_d(i));
+      const double t = GoldenMinimum(f, centre / 20, centre * 20, options);
+      trial(i) = std::log(t);
+      const double value = ScaledNorm(M, trial);
+      if (value < best) {
+        best = value;
+        log_d = trial;
+      }
+    }
+  }
+  return best;
+}
+
 }  // namespace
 
 std::vector<EigenvalueInfo> DescribeEigenvalues(const Eigen::VectorXcd& eigenvalues, double dt) {
@@ -220,6 +272,77 @@ LoopMargins ComputeLoopMargins(const std::function<Complex(double)>& loop, doubl
   return m;
 }
 
+MultiloopDiskMargin ComputeMultiloopDiskMargin(const std::function<Eigen::MatrixXcd(double)>& loop,
+                                               double dt, const MarginOptions& options) {
+  assert(options.grid_points >= 2 && options.omega_min_rad_s > 0);
+  MultiloopDiskMargin out;
+  const bool discrete = dt > 0;
+  const double w_max = discrete ? kPi / dt : options.omega_max_rad_s;
+  const double w_min = std::min(options.omega_min_rad_s, w_max / 10);
+  const int n = options.grid_points;
+  constexpr int kSweeps = 3;
+  // M(w) = (I + L)^-1 - I/2; infinite norm when I + L is singular (closed-loop pole on the boundary).
+  auto centred_sensitivity = [&](double w, bool& singular) {
+    ++out.evaluations;
+    const Eigen::MatrixXcd L = loop(w);
+    Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(L.rows(), L.cols());
+    const Eigen::FullPivLU<Eigen::MatrixXcd> lu(I + L);
+    singular = !lu.isInvertible();
+    Eigen::MatrixXcd M = singular ? I : Eigen::MatrixXcd(lu.solve(I));
+    M.diagonal().array() -= 0.5;
+    return M;
+  };
+  std::vector<double> w(n), bound(n), unstructured(n);
+  std::vector<bool> refined(n, false);
+  std::vector<Eigen::MatrixXcd> sensitivity(n);
+  double worst_unstructured = 0;
+  for (int i = 0; i < n; ++i) {
+    w[i] = w_min * std::pow(w_max / w_min, static_cast<double>(i) / (n - 1));
+    if (discrete && i == n - 1) w[i] = w_max;
+    bool singular = false;
+    sensitivity[i] = centred_sensitivity(w[i], singular);
+    if (singular) {
+      out.disk_margin = 0;
+      out.frequency_rad_s = w[i];
+      out.disk_phase_margin_deg = 0;
+      return out;
+    }
+    unstructured[i] = Eigen::JacobiSVD<Eigen::MatrixXcd>(sensitivity[i]).singularValues()(0);
+    worst_unstructured = std::max(worst_unstructured, unstructured[i]);
+    bound[i] = std::min(unstructured[i], MuUpperBound(sensitivity[i], 0, options));
+  }
+  // Refine the largest bound until the largest is a refined one: every value is an upper bound
+  // of mu at its frequency, so the maximum is then an upper bound of the sampled sup.
+  int worst = 0;
+  for (int guard = 0; guard < n; ++guard) {
+    worst = static_cast<int>(std::max_element(bound.begin(), bound.end()) - bound.begin());
+    if (refined[worst]) break;
+    bound[worst] = std::min(bound[worst], MuUpperBound(sensitivity[worst], kSweeps, options));
+    refined[worst] = true;
+  }
+  double worst_value = bound[worst], w_worst = w[worst];
+  if (worst > 0 && worst + 1 < n) {
+    auto negative_bound = [&](double x) {
+      bool singular = false;
+      const Eigen::MatrixXcd M = centred_sensitivity(x, singular);
+      return singular ? -std::numeric_limits<double>::infinity() : -MuUpperBound(M, kSweeps, options);
+    };
+    const double x = GoldenMinimum(negative_bound, w[worst - 1], w[worst + 1], options);
+    const double value = -negative_bound(x);
+    if (value > worst_value) {
+      worst_value = value;
+      w_worst = x;
+    }
+  }
+  out.disk_margin = worst_value > 0 ? 1 / worst_value : std::numeric_limits<double>::infinity();
+  out.unstructured_disk_margin =
+      worst_unstructured > 0 ? 1 / worst_unstructured : std::numeric_limits<double>::infinity();
+  out.frequency_rad_s = w_worst;
+  if (out.disk_margin < 2) out.disk_gain_margin_db = 20 * std::log10((2 + out.disk_margin) / (2 - out.disk_margin));
+  out.disk_phase_margin_deg = 2 * std::atan(out.disk_margin / 2) * 180 / kPi;
+  return out;
+}
+
 Eigen::MatrixXcd PlantInputLoop(const StateSpace& plant, const StateSpace& controller,
                                 double omega_rad_s) {
   const Eigen::MatrixXcd P = FrequencyResponse(plant, omega_rad_s);
@@ -262,6 +385,8 @@ ClosedLoopAnalysis AnalyzeClosedLoop(const StateSpace& plant, const StateSpace& 
     auto loop = [&, j](double w) { return LoopAtATime(PlantInputLoop(plant, controller, w), j); };
     result.margins.push_back(ComputeLoopMargins(loop, plant.dt, options));
   }
+  result.simultaneous = ComputeMultiloopDiskMargin(
+      [&](double w) { return PlantInputLoop(plant, controller, w); }, plant.dt, options);
   return result;
 }
 

@@ -22,6 +22,14 @@
 //                    = min_w 2 |1 + L| / |1 - L|; the loop tolerates any
 //                    simultaneous gain in [(2-alpha)/(2+alpha), (2+alpha)/(2-alpha)]
 //                    and phase within +-2 atan(alpha/2).
+// Simultaneous (multi-loop) disk margin at the plant input (same paper,
+// sec. "Multiple-input, multiple-output systems"): every input j gets its own
+// perturbation f_j in the symmetric disk of size alpha, all at once. The
+// loop stays stable for every such set iff alpha < 1 / sup_w mu(S(w) - I/2),
+// S = (I + L)^-1, mu for diagonal complex perturbations. mu is bounded above
+// by min_D sigma_max(D M D^-1) (D diagonal positive), here from the Perron
+// scaling of |M| refined by coordinate search in log D; alpha = 1 / that
+// bound is therefore a guaranteed (possibly slightly conservative) value.
 // Method: L is sampled on a log-spaced grid from omega_min to omega_max (the
 // Nyquist frequency pi/dt for a discrete loop, which is also checked as a
 // phase crossover); every sign change of log|L| or Im L is refined by
@@ -97,6 +105,19 @@ Eigen::MatrixXcd PlantInputLoop(const StateSpace& plant, const StateSpace& contr
 //   L_j = L_jj - L_jo (I + L_oo)^-1 L_oj.
 std::complex<double> LoopAtATime(const Eigen::MatrixXcd& L, int channel);
 
+struct MultiloopDiskMargin {
+  double disk_margin = 0;                      // alpha, guaranteed (lower bound)
+  double frequency_rad_s = 0;                  // where sup_w of the mu bound is
+  std::optional<double> disk_gain_margin_db;   // 20 log10((2+a)/(2-a)); empty when alpha >= 2
+  double disk_phase_margin_deg = 0;            // 2 atan(alpha/2) in degrees
+  double unstructured_disk_margin = 0;         // 1 / sup_w sigma_max(S - I/2): D = I, more conservative
+  int evaluations = 0;                         // loop matrix evaluations
+};
+
+// Simultaneous disk margin of the m x m plant-input loop L(w) (discrete when dt > 0).
+MultiloopDiskMargin ComputeMultiloopDiskMargin(const std::function<Eigen::MatrixXcd(double)>& loop,
+                                               double dt, const MarginOptions& options = {});
+
 struct ClosedLoopAnalysis {
   std::vector<EigenvalueInfo> eigenvalues;
   Eigen::VectorXcd raw_eigenvalues;
@@ -104,10 +125,11 @@ struct ClosedLoopAnalysis {
   double stability_measure = 0;               // see StabilityMeasure
   std::vector<std::string> channel_names;     // plant inputs
   std::vector<LoopMargins> margins;           // one per channel, loop-at-a-time
+  MultiloopDiskMargin simultaneous;           // all plant inputs perturbed at once
 };
 
-// Eigenvalues of the closed loop and loop-at-a-time margins at every plant
-// input. Both systems must share dt (see ClosedLoopMatrix).
+// Eigenvalues of the closed loop, loop-at-a-time margins at every plant
+// input and the simultaneous disk margin there. Both systems must share dt (see ClosedLoopMatrix).
 ClosedLoopAnalysis AnalyzeClosedLoop(const StateSpace& plant, const StateSpace& controller,
                                      const std::vector<std::string>& channel_names,
                                      const MarginOptions& options = {});

@@ -140,6 +140,55 @@ TEST(LoopAtATime, ReturnDifferenceIsRatioOfDeterminants) {
   }
 }
 
+// One loop: the simultaneous disk margin is the scalar one.
+TEST(MultiloopDiskMargin, OneLoopEqualsTheScalarDiskMargin) {
+  auto scalar = [](double w) { const Complex s(0, w); return 2.0 / (s * (s + 1.0)); };
+  const LoopMargins m = ComputeLoopMargins(scalar, 0);
+  const MultiloopDiskMargin mm = ComputeMultiloopDiskMargin(
+      [&](double w) { Eigen::MatrixXcd L(1, 1); L(0, 0) = scalar(w); return L; }, 0);
+  EXPECT_NEAR(mm.disk_margin, m.disk_margin, 1e-6 * m.disk_margin);
+}
+
+// Decoupled loops: mu of a diagonal matrix is its largest entry, so the simultaneous margin
+// is the smaller of the two scalar ones (and the D-scaling must not make it smaller).
+TEST(MultiloopDiskMargin, DecoupledLoopsGiveTheSmallerScalarMargin) {
+  auto l1 = [](double w) { const Complex s(0, w); return 2.0 / (s * (s + 1.0)); };
+  auto l2 = [](double w) { const Complex s(0, w); return 0.5 / (s * (0.1 * s + 1.0)); };
+  const double expected = std::min(ComputeLoopMargins(l1, 0).disk_margin, ComputeLoopMargins(l2, 0).disk_margin);
+  const MultiloopDiskMargin mm = ComputeMultiloopDiskMargin(
+      [&](double w) {
+        Eigen::MatrixXcd L = Eigen::MatrixXcd::Zero(2, 2);
+        L(0, 0) = l1(w);
+        L(1, 1) = l2(w);
+        return L;
+      },
+      0);
+  EXPECT_NEAR(mm.disk_margin, expected, 1e-6 * expected);
+}
+
+// Doyle's spinning body, L = 1/(s^2 + a^2) [[s - a^2, a (s + 1)], [-a (s + 1), s - a^2]], a = 10:
+// each loop at a time (the other closed) is 1/s, disk margin 2, but the gains 1.1 and 0.9 at
+// once destabilise it, so the simultaneous margin is at most the disk that holds both
+// (0.9 = (2 - alpha)/(2 + alpha): alpha = 0.2 / 1.9).
+TEST(MultiloopDiskMargin, SpinningBodyHasGoodLoopAtATimeButPoorSimultaneousMargins) {
+  const double a = 10;
+  auto loop = [a](double w) {
+    const Complex s(0, w);
+    Eigen::MatrixXcd L(2, 2);
+    L << s - a * a, a * (s + 1.0), -a * (s + 1.0), s - a * a;
+    return Eigen::MatrixXcd(L / (s * s + a * a));
+  };
+  for (int j = 0; j < 2; ++j) {
+    const LoopMargins m = ComputeLoopMargins([&](double w) { return LoopAtATime(loop(w), j); }, 0);
+    EXPECT_GT(m.disk_margin, 1.9);
+  }
+  const MultiloopDiskMargin mm = ComputeMultiloopDiskMargin(loop, 0);
+  EXPECT_GT(mm.disk_margin, 0);
+  EXPECT_LE(mm.disk_margin, 0.2 / 1.9);
+  // The unstructured bound is sampled on the grid only; the structured one is also refined between.
+  EXPECT_GE(mm.disk_margin, mm.unstructured_disk_margin * (1 - 1e-4));
+}
+
 TEST(AnalyzeClosedLoop, LqrDoubleIntegratorHasClassicalMargins) {
   // u = -K x with K = [1, sqrt 3] (LQR for Q = I, R = 1): PM >= 60 deg, GM infinite.
   StateSpace plant{Eigen::MatrixXd(2, 2), Eigen::MatrixXd(2, 1), Eigen::MatrixXd::Identity(2, 2),
