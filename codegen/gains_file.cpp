@@ -145,6 +145,25 @@ ControllerGains ParseStateFeedback(const Reader& r, const json& c, const std::st
   return out;
 }
 
+// "state_feedback_predictor": a state_feedback controller plus its "predictor" block.
+ControllerGains ParseStateFeedbackPredictor(const Reader& r, const json& c, const std::string& where, size_t rotors) {
+  ControllerGains out = ParseStateFeedback(r, c, where);
+  out.predictor = true;
+  const std::string w = where + ".predictor";
+  const json& p = r.Member(c, "predictor", where);
+  out.rotor_lag_decay = r.Vector(r.Member(p, "rotor_lag_decay", w), w + ".rotor_lag_decay", rotors);
+  for (size_t i = 0; i < rotors; ++i)
+    if (!(out.rotor_lag_decay[i] >= 0 && out.rotor_lag_decay[i] < 1))
+      r.Fail(w + ".rotor_lag_decay[" + std::to_string(i) + "]", "must be in [0, 1) (exp(-dt / tau))");
+  out.K_rotor_thrust = r.Matrix(r.Member(p, "K_rotor_thrust", w), w + ".K_rotor_thrust", HL_NUM_VIRTUAL, rotors);
+  const json& prev = r.Member(p, "previous_command", w);
+  if (!prev.is_boolean()) r.Fail(w + ".previous_command", "expected true or false");
+  out.previous_command = prev.get<bool>();
+  out.K_previous_command = r.Matrix(r.Member(p, "K_previous_command", w), w + ".K_previous_command", HL_NUM_VIRTUAL,
+                                    out.previous_command ? HL_NUM_VIRTUAL : 0);
+  return out;
+}
+
 // Locates the entry a JSON parse error happened in: a SAX pass that tracks
 // the dotted key path, so an overflowing literal (1e999 -> Inf) is refused
 // with the entry's name, like every other bad number.
@@ -308,6 +327,8 @@ GainsFile ParseGains(const std::string& path, const std::string& bytes) {
       c = ParsePid(r, *it, where);
     } else if (type == "state_feedback") {
       c = ParseStateFeedback(r, *it, where);
+    } else if (type == "state_feedback_predictor") {
+      c = ParseStateFeedbackPredictor(r, *it, where, N);
     } else {
       g.skipped_controllers.push_back(it.key() + " (" + type + ")");
       continue;

@@ -1,6 +1,6 @@
 // gains.json (docs/gains-format.md) as read by codegen and the runtime-config
 // builders: the vehicle data the firmware needs and every controller of a type
-// the firmware runs ("pid_axes", "state_feedback").
+// the firmware runs ("pid_axes", "state_feedback", "state_feedback_predictor").
 //
 // ParseGains checks everything before anything is built: dimensions, names,
 // and that every number used is finite. It throws InputError naming the file
@@ -35,6 +35,13 @@ struct ControllerGains {
   std::vector<std::string> integral_outputs; // state names
   std::vector<std::vector<double>> Ki;       // 4 x integral count
   std::vector<double> integrator_limit;      // integral count
+  // "state_feedback_predictor" (read as type "state_feedback" with predictor = true): the
+  // rotor-thrust predictor and previous-command feedback of docs/gains-format.md.
+  bool predictor = false;
+  bool previous_command = false;                   // one-sample delay: K_previous_command used
+  std::vector<double> rotor_lag_decay;             // N, in [0, 1)
+  std::vector<std::vector<double>> K_rotor_thrust; // 4 x N
+  std::vector<std::vector<double>> K_previous_command;  // 4 x 4 (empty rows without delay)
 };
 
 struct GainsFile {

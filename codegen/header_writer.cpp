@@ -118,6 +118,11 @@ std::string RenderFloat(const hl_config& c) {
   in.Ints("integral_state_index", c.lqr.integral_state_index);
   in.FloatRows("Ki", c.lqr.Ki);
   in.Floats("integrator_limit", c.lqr.integrator_limit);
+  in.Int("predictor", c.lqr.predictor);
+  in.Int("previous_command", c.lqr.previous_command);
+  in.Floats("lag_decay", c.lqr.lag_decay);
+  in.FloatRows("K_thrust", c.lqr.K_thrust);
+  in.FloatRows("K_previous", c.lqr.K_previous);
   in.Close();
   in.Open("mixer");
   const hl_mixer_config& m = c.mixer;
@@ -327,7 +332,20 @@ Numeric ParseNumeric(const std::string& name) {
 
 const char* NumericName(Numeric n) { return n == Numeric::kFloat ? "float" : (n == Numeric::kQ15 ? "q15" : "q31"); }
 
-std::map<std::string, std::string> RenderCodegen(const GainsFile& g, Numeric numeric, const CodegenOptions& options) {
+// Fixed point: the cores have no rotor-thrust predictor yet, so its controllers are left out
+// of q15/q31 headers and named in the header's "Not generated" line.
+GainsFile WithoutPredictorControllers(const GainsFile& g) {
+  GainsFile out = g;
+  out.controllers.clear();
+  for (const ControllerGains& c : g.controllers) {
+    if (c.predictor) out.skipped_controllers.push_back(c.name + " (state_feedback_predictor: float core only)");
+    else out.controllers.push_back(c);
+  }
+  return out;
+}
+
+std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric numeric, const CodegenOptions& options) {
+  const GainsFile g = numeric == Numeric::kFloat ? gains : WithoutPredictorControllers(gains);
   std::ostringstream h;
   nlohmann::ordered_json report;
   const bool fixed = numeric != Numeric::kFloat;

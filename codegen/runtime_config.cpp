@@ -211,6 +211,23 @@ const ControllerGains& FindController(const GainsFile& gains, const std::string&
   throw InputError(gains.path, 0, "controllers." + name, "no such controller of a type the firmware runs");
 }
 
+namespace {
+
+// The rotor-thrust predictor of a "state_feedback_predictor" controller (hl_lqr_config).
+void SetFloatPredictor(const ControllerGains& c, hl_lqr_config& l) {
+  l.predictor = c.predictor ? 1 : 0;
+  l.previous_command = c.predictor && c.previous_command ? 1 : 0;
+  if (!c.predictor) return;
+  for (size_t i = 0; i < c.rotor_lag_decay.size(); ++i) {
+    l.lag_decay[i] = static_cast<float>(c.rotor_lag_decay[i]);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.K_thrust[j][i] = static_cast<float>(c.K_rotor_thrust[j][i]);
+  }
+  for (int j = 0; j < HL_NUM_VIRTUAL && c.previous_command; ++j)
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m) l.K_previous[j][m] = static_cast<float>(c.K_previous_command[j][m]);
+}
+
+}  // namespace
+
 hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const CodegenOptions& o) {
   hl_config cfg{};
   const double dt = 1.0 / g.loop_rate_hz;
@@ -272,6 +289,7 @@ hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const C
       l.integral_state_index[k] = static_cast<uint8_t>(StateIndex(c.integral_outputs[k]));
       l.integrator_limit[k] = static_cast<float>(c.integrator_limit[k]);
     }
+    SetFloatPredictor(c, l);
   }
   hl_state probe;
   RequireConfigOk(hl_init(&probe, &cfg), g, "controllers." + c.name);
@@ -280,6 +298,11 @@ hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const C
 
 FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bits, const CodegenOptions& o) {
   if (bits != 15 && bits != 31) throw std::invalid_argument("word_bits must be 15 or 31");
+  if (c.predictor) {
+    throw InputError(g.path, 0, "controllers." + c.name + ".predictor",
+                     "the fixed-point cores (q15, q31) do not run the rotor-thrust predictor yet; "
+                     "use --numeric float for this controller");
+  }
   FixedBuild out;
   out.word_bits = bits;
   hl_qconfig& q = out.config;

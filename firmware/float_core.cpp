@@ -16,7 +16,8 @@
 //      per-rotor piecewise-linear thrust curve.
 //   4. anti-windup: an integrator whose increment would push a saturated
 //      virtual input further in the saturated direction keeps its value; the
-//      others commit their candidate if it is finite.
+//      others commit their candidate if it is finite. The LQR's rotor-thrust
+//      predictor (hl_lqr_config.predictor) advances from the realised command.
 //
 // The step is Step<R, P>, specialised on the rotor count and the curve length
 // (firmware/core_dimensions.h): run-time values on the host, the generated
@@ -226,6 +227,59 @@ bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   return !__builtin_isnan(probe);
 }
 
+// The predictor's feedback (hl_lqr_config): acc -= K_thrust dT + K_previous dv. The state's
+// dT and dv are finite (committed only when finite), so acc stays finite when it was.
+template <int R>
+void PredictorFeedback(const hl_state* state, const hl_config* config, float* acc) {
+  const hl_lqr_config& lqr = config->lqr;
+  const int n = R > 0 ? R : config->mixer.rotor_count;
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    float a = acc[j];
+#pragma GCC unroll 8
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+      if (i >= n) break;
+      a -= lqr.K_thrust[j][i] * state->predicted_thrust[i];
+    }
+    if (lqr.previous_command) {
+#pragma GCC unroll 4
+      for (int m = 0; m < HL_NUM_VIRTUAL; ++m) a -= lqr.K_previous[j][m] * state->previous_command[m];
+    }
+    acc[j] = a;
+  }
+}
+
+// The predictor's update after the mixer from the realised command v[k] (output->virtual_input):
+// dT_i <- a_i dT_i + (1 - a_i) allocation_i c, c = the command in flight this period (dv with
+// the one-sample delay, else v[k] - u_trim); then dv <- v[k] - u_trim. Committed only if finite.
+template <int R>
+void PredictorCommit(hl_state* state, const hl_config* config, const float* realised) {
+  const hl_lqr_config& lqr = config->lqr;
+  const int n = R > 0 ? R : config->mixer.rotor_count;
+  float dv[HL_NUM_VIRTUAL];
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) dv[j] = realised[j] - lqr.u_trim[j];
+  const float* c = lqr.previous_command ? state->previous_command : dv;
+  float next[HL_MAX_ROTORS];
+  float probe = (dv[0] - dv[0]) + (dv[1] - dv[1]) + (dv[2] - dv[2]) + (dv[3] - dv[3]);
+#pragma GCC unroll 8
+  for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+    if (i >= n) break;
+    const float* a = config->mixer.allocation[i];
+    const float t = a[0] * c[0] + a[1] * c[1] + a[2] * c[2] + a[3] * c[3];
+    next[i] = lqr.lag_decay[i] * state->predicted_thrust[i] + (1.0f - lqr.lag_decay[i]) * t;
+    probe += next[i] - next[i];
+  }
+  if (__builtin_isnan(probe)) return;
+#pragma GCC unroll 8
+  for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+    if (i >= n) break;
+    state->predicted_thrust[i] = next[i];
+  }
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
+}
+
 template <int R, int P>
 // The four structs are distinct objects (hl_step's contract): __restrict lets the compiler keep
 // values in registers across the stores into `output`.
@@ -268,6 +322,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
     PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
   } else {
     finite = LqrVirtualInputs(state, config, input, v, increments);
+    if (config->lqr.predictor) PredictorFeedback<R>(state, config, v);
   }
   // Sum of squares <= kVirtualBound^2: finite, and the mixer's bound is the identity. Otherwise
   // test finiteness; a finite v beyond the bound is clamped by the mixer.
@@ -312,6 +367,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
       if (winds) continue;
       state->integrator[m] = Integrate(state->integrator[m], increments[m], l.integrator_limit[m]);
     }
+    if (l.predictor) PredictorCommit<R>(state, config, output->virtual_input);
   }
 #pragma GCC diagnostic pop
   __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);
@@ -405,6 +461,13 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
            IsFinite(l.integrator_limit[k]);
     ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index) &&
          IntegralsMatch(l.integral_count, l.integral_state_index);
+    ok = ok && l.predictor <= 1 && l.previous_command <= 1;
+    for (int i = 0; ok && l.predictor && i < m.rotor_count; ++i) {
+      ok = l.lag_decay[i] >= 0.0f && l.lag_decay[i] < 1.0f;
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) ok = ok && IsFinite(l.K_thrust[j][i]);
+    }
+    for (int j = 0; ok && l.predictor && l.previous_command && j < HL_NUM_VIRTUAL; ++j)
+      for (int k = 0; k < HL_NUM_VIRTUAL; ++k) ok = ok && IsFinite(l.K_previous[j][k]);
   } else {
     ok = false;
   }

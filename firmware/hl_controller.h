@@ -117,6 +117,20 @@ typedef struct {
   uint8_t integral_state_index[HL_MAX_INTEGRAL];  /* e.g. HL_Z, HL_YAW */
   float Ki[HL_NUM_VIRTUAL][HL_MAX_INTEGRAL];
   float integrator_limit[HL_MAX_INTEGRAL];
+  /* Rotor-thrust predictor and previous command (gains.json "state_feedback_predictor";
+   * predictor = 0 and all zero for "state_feedback", which is then the law above). In
+   * deviations from hover, dT_i = T^_i - T_hover,i (T_hover = allocation u_trim) and
+   * dv = v[k-1] - u_trim (v as realised by the mixer), both zero after hl_arm:
+   *   v -= K_thrust dT + K_previous dv
+   * and after the mixer, with c = dv (previous_command = 1: one-sample delay) or the
+   * realised v[k] - u_trim (previous_command = 0):
+   *   dT_i = lag_decay_i dT_i + (1 - lag_decay_i) sum_j allocation_ij c_j,   dv = v[k] - u_trim.
+   * lag_decay_i = exp(-dt / tau_i): the zero-order hold of the first-order thrust lag. */
+  uint8_t predictor;                               /* 1: run the predictor */
+  uint8_t previous_command;                        /* 1: dv is a state (K_previous used) */
+  float lag_decay[HL_MAX_ROTORS];                  /* in [0, 1) */
+  float K_thrust[HL_NUM_VIRTUAL][HL_MAX_ROTORS];
+  float K_previous[HL_NUM_VIRTUAL][HL_NUM_VIRTUAL];
 } hl_lqr_config;
 
 /* One knot of rotor i's thrust curve as the step reads it (hl_rotor_plan.knot). */
@@ -200,6 +214,8 @@ typedef struct {
   float integrator[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
   float rate_filter[HL_MAX_PID_AXES];
   uint8_t rate_filter_valid;
+  float predicted_thrust[HL_MAX_ROTORS];       /* LQR predictor: dT_i (hl_lqr_config) */
+  float previous_command[HL_NUM_VIRTUAL];      /* LQR predictor: dv */
 } hl_state;
 
 typedef struct {

@@ -203,6 +203,55 @@ TEST(Codegen, FloatDropsOnlyEntriesBelowTheRelativeThresholdAndBoundsTheOutputCh
   EXPECT_EQ(BuildFloatConfig(gains, FindController(gains, "lqr"), keep).lqr.K[1][0], 3e-13f);
 }
 
+// "state_feedback_predictor": the float config carries the predictor exactly as gains.json
+// states it; the fixed-point headers leave the controller out and say so; the fixed build
+// refuses it naming the key; a decay outside [0, 1) is refused on parsing.
+TEST(Codegen, PredictorControllerRunsInFloatAndIsNamedAsNotGeneratedInFixedPoint) {
+  json g = json::parse(hoverlab::ReadFile(kFixture));
+  json& l = g["controllers"]["lqr"];
+  const size_t n = g["vehicle"]["rotor_count"].get<size_t>();
+  l["type"] = "state_feedback_predictor";
+  json decay = json::array(), kt = json::array(), kv = json::array();
+  for (size_t i = 0; i < n; ++i) decay.push_back(0.96 - 0.01 * static_cast<double>(i));
+  for (int j = 0; j < 4; ++j) {
+    json row = json::array(), prev = json::array();
+    for (size_t i = 0; i < n; ++i) row.push_back(0.01 * (j + 1) + 0.001 * static_cast<double>(i));
+    for (int m = 0; m < 4; ++m) prev.push_back(j == m ? 0.25 : -0.01);
+    kt.push_back(row);
+    kv.push_back(prev);
+  }
+  l["predictor"] = {{"rotor_lag_decay", decay}, {"K_rotor_thrust", kt}, {"previous_command", true},
+                    {"K_previous_command", kv}};
+  const GainsFile gains = ParseGains("mem.json", g.dump());
+  const ControllerGains& c = FindController(gains, "lqr");
+  EXPECT_TRUE(c.predictor);
+  EXPECT_EQ(c.type, "state_feedback");
+  const hl_config cfg = BuildFloatConfig(gains, c);
+  EXPECT_EQ(cfg.lqr.predictor, 1);
+  EXPECT_EQ(cfg.lqr.previous_command, 1);
+  EXPECT_EQ(cfg.lqr.lag_decay[1], static_cast<float>(0.95));
+  EXPECT_EQ(cfg.lqr.K_thrust[2][1], static_cast<float>(0.031));
+  EXPECT_EQ(cfg.lqr.K_previous[3][3], 0.25f);
+  const std::string header = RenderCodegen(gains, Numeric::kFloat).at("hoverlab_gains.h");
+  EXPECT_NE(header.find("K_thrust"), std::string::npos);
+  const std::string q15 = RenderCodegen(gains, Numeric::kQ15).at("hoverlab_gains.h");
+  EXPECT_NE(q15.find("lqr (state_feedback_predictor: float core only)"), std::string::npos);
+  EXPECT_EQ(q15.find("hlg_lqr_config"), std::string::npos);
+  try {
+    BuildFixedConfig(gains, c, 15);
+    FAIL() << "expected InputError";
+  } catch (const hoverlab::InputError& e) {
+    EXPECT_EQ(e.key(), "controllers.lqr.predictor");
+  }
+  l["predictor"]["rotor_lag_decay"][0] = 1.0;
+  try {
+    ParseGains("mem.json", g.dump());
+    FAIL() << "expected InputError";
+  } catch (const hoverlab::InputError& e) {
+    EXPECT_EQ(e.key(), "controllers.lqr.predictor.rotor_lag_decay[0]");
+  }
+}
+
 TEST(Codegen, FixedPointStructureIsTheQuantisedNonzeroPattern) {
   json g = json::parse(hoverlab::ReadFile(kFixture));
   g["controllers"]["lqr"]["K"][3][0] = 1e-9;  // quantises to 0 in Q15 (below min_significant)

@@ -138,6 +138,67 @@ TEST_F(ControllerTest, LqrComputesUtrimMinusKeMinusKixiWithWrappedYaw) {
   EXPECT_NEAR(out_.virtual_input[HL_V_THRUST], 9.67 - 12.27 * 0.05 - 6.29 * 0.002 * 0.05, 1e-4);
 }
 
+// The rotor-thrust predictor (hl_lqr_config.predictor) against a double reference of the law
+// in docs/gains-format.md, over steps whose commands change: dT_i[k+1] = a_i dT_i +
+// (1 - a_i) (allocation dv[k])_i, dv[k+1] = v[k] - u_trim, v -= K_thrust dT + K_previous dv.
+// The rotors' lags differ, so a predictor that mixed them up would fail.
+TEST_F(ControllerTest, LqrPredictorFollowsTheFirstOrderLagOfItsOwnDelayedCommands) {
+  hl_config c = hl_test::LqrConfig(vehicle_.E);
+  hl_lqr_config& l = c.lqr;
+  l.predictor = 1;
+  l.previous_command = 1;
+  const float decay[4] = {0.96f, 0.95f, 0.94f, 0.93f};
+  for (int i = 0; i < 4; ++i) {
+    l.lag_decay[i] = decay[i];
+    for (int j = 0; j < 4; ++j) l.K_thrust[j][i] = 0.05f * static_cast<float>((j + 1) * (i % 2 ? -1 : 1)) + 0.01f * i;
+  }
+  for (int j = 0; j < 4; ++j)
+    for (int m = 0; m < 4; ++m) l.K_previous[j][m] = j == m ? 0.3f : 0.02f * static_cast<float>(m - j);
+  Start(c);
+  double dT[4] = {0, 0, 0, 0}, dv[4] = {0, 0, 0, 0};
+  for (int k = 0; k < 40; ++k) {
+    hl_input in = Hover(static_cast<uint32_t>(k) * 2000u);
+    in.state[HL_ROLL] = 0.05f * std::sin(0.3f * static_cast<float>(k));
+    in.state[HL_Z] = 1.0f + 0.02f * std::cos(0.2f * static_cast<float>(k));
+    in.state[HL_R] = 0.1f;
+    // The law without the predictor, then the predictor's terms in double.
+    hl_config plain = c;
+    plain.lqr.predictor = 0;
+    hl_state plain_state = state_;
+    hl_output plain_out{};
+    hl_step(&plain_state, &plain, &in, &plain_out);
+    hl_step(&state_, &c, &in, &out_);
+    ASSERT_EQ(out_.flags & HL_FLAG_MIXER_LIMITS, 0u) << k;
+    for (int j = 0; j < 4; ++j) {
+      double extra = 0;
+      for (int i = 0; i < 4; ++i) extra += l.K_thrust[j][i] * dT[i];
+      for (int m = 0; m < 4; ++m) extra += l.K_previous[j][m] * dv[m];
+      EXPECT_NEAR(out_.virtual_input[j], plain_out.virtual_input[j] - extra, 2e-5) << k << " " << j;
+    }
+    double next[4];
+    for (int i = 0; i < 4; ++i) {
+      double t = 0;
+      for (int j = 0; j < 4; ++j) t += c.mixer.allocation[i][j] * dv[j];
+      next[i] = decay[i] * dT[i] + (1 - decay[i]) * t;
+    }
+    for (int i = 0; i < 4; ++i) {
+      dT[i] = next[i];
+      EXPECT_NEAR(state_.predicted_thrust[i], dT[i], 1e-5) << k << " " << i;
+    }
+    for (int j = 0; j < 4; ++j) {
+      dv[j] = out_.virtual_input[j] - l.u_trim[j];
+      EXPECT_EQ(state_.previous_command[j], static_cast<float>(out_.virtual_input[j]) - l.u_trim[j]);
+    }
+  }
+  // The predictor moved: a test that ignored it would have passed trivially otherwise.
+  EXPECT_GT(std::abs(state_.predicted_thrust[0]) + std::abs(state_.predicted_thrust[1]), 1e-4);
+  // A lag decay of 1 (no lag model) is refused.
+  hl_config bad = c;
+  bad.lqr.lag_decay[2] = 1.0f;
+  hl_state s{};
+  EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
+}
+
 TEST_F(ControllerTest, MixerKeepsRollPitchAndScalesYawFirst) {
   hl_config c = hl_test::BaseConfig(vehicle_.E);
   const float v[4] = {12.0f, 0.5f, -0.4f, 0.6f};  // yaw demand beyond what the rotors can add
