@@ -64,6 +64,14 @@ json Margins(const ClosedLoopAnalysis& a, const std::string& where) {
         {"disk_phase_margin_deg", Number(m.disk_phase_margin_deg)},
         {"disk_margin_frequency_rad_s", Number(m.disk_margin_frequency_rad_s)}};
   }
+  const MultiloopDiskMargin& s = a.simultaneous;
+  out["simultaneous"] = {{"where", "plant input (virtual inputs), all loops perturbed at once, each by its own "
+                                   "gain and phase in the disk"},
+                         {"disk_margin", Number(s.disk_margin)},
+                         {"disk_gain_margin_db", Optional(s.disk_gain_margin_db)},
+                         {"disk_phase_margin_deg", Number(s.disk_phase_margin_deg)},
+                         {"disk_margin_frequency_rad_s", Number(s.frequency_rad_s)},
+                         {"unstructured_disk_margin", Number(s.unstructured_disk_margin)}};
   return out;
 }
 
@@ -157,9 +165,26 @@ json PidController(const PidAxesController& c, const HoverDesign& d, bool pid) {
   return out;
 }
 
+json Predictor(const StateFeedbackController& c, const HoverDesign& d) {
+  json names = json::array();
+  for (size_t i = 0; i < static_cast<size_t>(c.K_rotor_thrust.cols()); ++i) names.push_back(c.predictor_state_names[i]);
+  return {{"law", "T^_i[k+1] = a_i T^_i[k] + (1 - a_i) T_cmd,i[k-1] (T_cmd = the mixer's rotor thrusts); "
+                  "v[k] = u_trim - K e - K_rotor_thrust (T^ - rotor_thrust_hover_n) - "
+                  "K_previous_command (v[k-1] - u_trim) - Ki xi"},
+          {"rotor_state_names", names},
+          {"rotor_thrust_hover_n", Vector(c.rotor_thrust_trim)},
+          {"rotor_lag_decay", Vector(c.rotor_lag_decay)},
+          {"motor_time_constant_s", Vector(d.motor_time_constant_s)},
+          {"K_rotor_thrust", Matrix(c.K_rotor_thrust)},
+          {"previous_command", d.computation_delay_samples == 1},
+          {"K_previous_command", Matrix(c.K_previous_command)},
+          {"units", {{"K_rotor_thrust", "virtual input (N, N*m) per N of rotor thrust"},
+                     {"K_previous_command", "virtual input per unit virtual input"}}}};
+}
+
 json StateFeedback(const StateFeedbackController& c, const HoverDesign& d) {
   json out;
-  out["type"] = "state_feedback";
+  out["type"] = "state_feedback_predictor";
   out["state_names"] = c.state_names;
   out["input_names"] = c.input_names;
   out["u_trim"] = Vector(c.u_trim);
@@ -174,13 +199,21 @@ json StateFeedback(const StateFeedbackController& c, const HoverDesign& d) {
                   {"rcond", c.riccati.rcond},
                   {"iterations", c.riccati.iterations},
                   {"diagnostics", c.riccati.diagnostics}};
+  out["predictor"] = Predictor(c, d);
   out["design"] = {{"method", "dlqr"},
+                   {"design_model", "flight loop: hover linearisation, first-order thrust lag per rotor, zero-order "
+                                    "hold, " + std::to_string(d.computation_delay_samples) +
+                                    " sample(s) of computation delay (previous command as a state), integrators"},
                    {"integral_action", "lqi: xi[k+1] = xi[k] + dt (y - y_ref)"},
                    {"loops", d.lqr_loops},
                    {"design_state_names", c.design_state_names},
                    {"Q", Matrix(c.Q)},
                    {"R", Matrix(c.R)},
-                   {"weights", "Bryson's rule: Q = diag(1/max_deviation^2, 1/max_integral^2), R = r_scale diag(1/max_input^2)"},
+                   {"weights", "Bryson's rule: Q = diag(1/max_deviation^2, 0 on the predictor states, "
+                               "1/max_integral^2), R = r_scale diag(1/max_input^2)"},
+                   {"margin_floors", {{"phase_margin_deg", d.lqr_margin_floors.phase_margin_deg},
+                                      {"gain_margin_db", d.lqr_margin_floors.gain_margin_db},
+                                      {"disk_margin", d.lqr_margin_floors.disk_margin}}},
                    {"max_deviation", c.max_deviation},
                    {"max_integral", c.max_integral},
                    {"max_input", c.max_input},

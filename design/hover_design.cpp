@@ -34,16 +34,28 @@ const AxisWiring kAxes[] = {{"roll", "roll", "p", "tau_x"},
                             {"yaw", "yaw", "r", "tau_z"},
                             {"z", "z", "vz", "thrust"}};
 
-// The default LQR is made less aggressive (R doubled) until every plant-input
-// disk margin on the flight loop reaches this (+-4.4 dB, +-28 deg at once).
-constexpr double kDefaultLqrDiskMargin = 0.5;
+// Integral outputs by default. With the horizontal states in the loop, the integral of roll
+// (pitch) is a combination of vy (vx) and a constant, an uncontrollable mode at z = 1: a
+// full-hover design integrates the position instead.
+const std::vector<std::string> kDefaultIntegralOutputs = {"roll", "pitch", "yaw", "z"};
+const std::vector<std::string> kDefaultFullHoverIntegralOutputs = {"x", "y", "z", "yaw"};
 
+const std::vector<std::string>& DefaultIntegralOutputs(const HoverDesign& d) {
+  return d.lqr_loops == "full_hover" ? kDefaultFullHoverIntegralOutputs : kDefaultIntegralOutputs;
+}
+constexpr double kDefaultInputFraction = 0.5;
+
+// Default LQR weights: maximum deviations by state group (Bryson's rule, docs/design-spec.md).
 const std::map<std::string, double> kDefaultMaxDeviation = {
     {"x", 1.0},     {"y", 1.0},     {"z", 0.2},   {"vx", 1.0}, {"vy", 1.0}, {"vz", 0.5},
-    {"roll", 0.2},  {"pitch", 0.2}, {"yaw", 0.3}, {"p", 2.0},  {"q", 2.0},  {"r", 2.0}};
+    {"roll", 0.2},  {"pitch", 0.2}, {"yaw", 0.3}, {"p", 0.7},  {"q", 0.7},  {"r", 0.7}};
 const std::map<std::string, double> kDefaultMaxIntegral = {
-    {"x", 0.5}, {"y", 0.5}, {"z", 0.2}, {"yaw", 0.3}, {"vx", 0.5}, {"vy", 0.5}, {"vz", 0.5},
-    {"roll", 0.2}, {"pitch", 0.2}, {"p", 1.0}, {"q", 1.0}, {"r", 1.0}};
+    {"x", 0.5}, {"y", 0.5}, {"z", 0.2}, {"yaw", 0.06}, {"vx", 0.5}, {"vy", 0.5}, {"vz", 0.5},
+    {"roll", 0.04}, {"pitch", 0.04}, {"p", 1.0}, {"q", 1.0}, {"r", 1.0}};
+
+// The default LQR's R is multiplied by sqrt(2) (at most kMaxRScaleSteps times) until every
+// virtual input meets the margin floors on the flight loop.
+constexpr int kMaxRScaleSteps = 24;
 
 // Rotor speed range usable through the throttle map.
 void UsableSpeedRange(const model::Airframe& airframe, const model::Rotor& rotor, double& lo,
@@ -84,6 +96,7 @@ Eigen::Vector4d VirtualHeadroom(const Eigen::MatrixXd& allocation, const Eigen::
 // Zero-order hold of the kept states plus rotor lags, then the input delay.
 struct FlightLoop {
   StateSpace discrete, continuous;
+  int lag_states = 0;
 };
 FlightLoop BuildFlightLoop(const HoverDesign& d, const model::Airframe& airframe,
                            const std::vector<int>& kept) {
@@ -110,6 +123,7 @@ FlightLoop BuildFlightLoop(const HoverDesign& d, const model::Airframe& airframe
     Bc.topRows(nk) = Bk;
   }
   const int nc = nk + nl;
+  loop.lag_states = nl;
   loop.continuous = {Ac, Bc, Eigen::MatrixXd::Identity(nk, nc), Eigen::MatrixXd::Zero(nk, 4), 0};
   const linearize::DiscreteModel zoh = linearize::DiscretizeZoh(Ac, Bc, d.dt);
   const int delay = d.computation_delay_samples;
@@ -218,48 +232,29 @@ StateSpace AxesControllerSystem(const PidAxesController& c, const std::vector<st
   return s;
 }
 
-StateFeedbackController DesignLqi(const HoverDesign& d, const DesignSpec& spec,
-                                  const std::vector<int>& kept, bool continuous, double r_scale) {
-  StateFeedbackController c;
-  c.method = continuous ? "lqr+lqi (continuous)" : "dlqr+lqi";
-  c.state_names = kStateNames;
-  c.input_names = kInputNames;
-  c.u_trim = d.linear.u_trim;
-  c.r_scale = r_scale;
-  const int nk = static_cast<int>(kept.size());
-  c.integral_outputs = spec.lqr.integral_outputs.value_or(std::vector<std::string>{"z", "yaw"});
-  const int ni = static_cast<int>(c.integral_outputs.size());
-  Eigen::MatrixXd Sel = Eigen::MatrixXd::Zero(ni, nk);
-  for (int j = 0; j < ni; ++j) {
-    const int k = IndexOf(d.kept_states, c.integral_outputs[j]);
-    if (k < 0) {
-      throw InputError(spec.source, 0, "lqr.integral_outputs",
-                       "\"" + c.integral_outputs[j] + "\" is not among the states of the " + d.lqr_loops +
-                           " design; use loops = \"full_hover\" to integrate it");
-    }
-    Sel(j, k) = 1;
-  }
-  // Bryson weights.
-  std::vector<double> maxima;
-  std::vector<std::string> names;
+// Bryson weights of the kept states, the integrals and the inputs (the spec's maxima or the
+// defaults), recorded in `c`. Returns Q on [kept, integrals] and R (times r_scale).
+void LqiWeights(const HoverDesign& d, const DesignSpec& spec, double r_scale, StateFeedbackController& c,
+                Eigen::MatrixXd& Q_kept, Eigen::MatrixXd& Q_integral, Eigen::MatrixXd& R) {
+  std::vector<double> maxima, integral_maxima;
+  std::vector<std::string> names, integral_names;
   for (const auto& s : d.kept_states) {
     const auto it = spec.lqr.max_deviation.find(s);
     const double v = it != spec.lqr.max_deviation.end() ? it->second : kDefaultMaxDeviation.at(s);
     c.max_deviation[s] = v;
     maxima.push_back(v);
     names.push_back("lqr.max_deviation." + s);
-    c.design_state_names.push_back(s);
   }
   for (const auto& s : c.integral_outputs) {
     const auto it = spec.lqr.max_integral.find(s);
     const double v = it != spec.lqr.max_integral.end() ? it->second : kDefaultMaxIntegral.at(s);
     c.max_integral[s] = v;
-    maxima.push_back(v);
-    names.push_back("lqr.max_integral." + s);
-    c.design_state_names.push_back("xi_" + s);
+    integral_maxima.push_back(v);
+    integral_names.push_back("lqr.max_integral." + s);
   }
-  c.Q = BrysonRule(maxima, names, spec.source).weight;
-  const double fraction = spec.lqr.input_fraction.value_or(0.5);
+  Q_kept = BrysonRule(maxima, names, spec.source).weight;
+  Q_integral = BrysonRule(integral_maxima, integral_names, spec.source).weight;
+  const double fraction = spec.lqr.input_fraction.value_or(kDefaultInputFraction);
   std::vector<double> input_max;
   std::vector<std::string> input_keys;
   for (int j = 0; j < 4; ++j) {
@@ -269,47 +264,162 @@ StateFeedbackController DesignLqi(const HoverDesign& d, const DesignSpec& spec,
     input_max.push_back(v);
     input_keys.push_back("lqr.max_input." + kInputNames[j]);
   }
-  c.R = BrysonRule(input_max, input_keys, spec.source).weight * r_scale;
+  R = BrysonRule(input_max, input_keys, spec.source).weight * r_scale;
+}
 
+// The integral outputs as a selection of the kept states (InputError for one outside them).
+Eigen::MatrixXd IntegralSelection(const HoverDesign& d, const DesignSpec& spec,
+                                  const std::vector<std::string>& outputs) {
+  const int ni = static_cast<int>(outputs.size());
+  Eigen::MatrixXd Sel = Eigen::MatrixXd::Zero(ni, static_cast<int>(d.kept_states.size()));
+  for (int j = 0; j < ni; ++j) {
+    const int k = IndexOf(d.kept_states, outputs[j]);
+    if (k < 0) {
+      throw InputError(spec.source, 0, "lqr.integral_outputs",
+                       "\"" + outputs[j] + "\" is not among the states of the " + d.lqr_loops +
+                           " design; use loops = \"full_hover\" to integrate it");
+    }
+    Sel(j, k) = 1;
+  }
+  return Sel;
+}
+
+void SetIntegratorLimits(const HoverDesign& d, StateFeedbackController& c) {
+  c.integrator_limit.clear();
+  for (Eigen::Index j = 0; j < c.Ki.cols(); ++j) {
+    double limit = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 4; ++i)
+      if (std::abs(c.Ki(i, j)) > 0) limit = std::min(limit, d.virtual_headroom(i) / std::abs(c.Ki(i, j)));
+    c.integrator_limit.push_back(std::isfinite(limit) && limit > 0 ? 0.5 * limit : 1.0);
+  }
+}
+
+void ScatterKeptGains(const std::vector<int>& kept, const Eigen::MatrixXd& Kk, StateFeedbackController& c) {
+  c.K = Eigen::MatrixXd::Zero(4, 12);
+  for (size_t a = 0; a < kept.size(); ++a) c.K.col(kept[a]) = Kk.col(static_cast<Eigen::Index>(a));
+}
+
+}  // namespace
+
+StateSpace FlightLoopLqiController(const HoverDesign& d, const StateFeedbackController& c) {
+  const StateSpace& F = d.flight_loop;
+  const int nk = static_cast<int>(d.kept_states.size());
+  const int np = F.states() - nk;
+  const int ni = static_cast<int>(c.Ki.cols());
+  Eigen::MatrixXd Kk(4, nk);
+  for (int a = 0; a < nk; ++a) Kk.col(a) = c.K.col(IndexOf(kStateNames, d.kept_states[a]));
+  Eigen::MatrixXd Kp(4, np);
+  Kp << c.K_rotor_thrust, c.K_previous_command;
+  const Eigen::MatrixXd Ap = F.A.bottomRightCorner(np, np), Bp = F.B.bottomRows(np);
+  Eigen::MatrixXd Sel = Eigen::MatrixXd::Zero(ni, nk);
+  for (int j = 0; j < ni; ++j) Sel(j, IndexOf(d.kept_states, c.integral_outputs[j])) = 1;
+  StateSpace s;
+  s.dt = d.dt;
+  s.A = Eigen::MatrixXd::Zero(np + ni, np + ni);
+  s.A.topLeftCorner(np, np) = Ap - Bp * Kp;
+  s.A.topRightCorner(np, ni) = -Bp * c.Ki;
+  s.A.bottomRightCorner(ni, ni) = Eigen::MatrixXd::Identity(ni, ni);
+  s.B = Eigen::MatrixXd::Zero(np + ni, nk);
+  s.B.topRows(np) = -Bp * Kk;
+  s.B.bottomRows(ni) = d.dt * Sel;
+  s.C.resize(4, np + ni);
+  s.C << -Kp, -c.Ki;
+  s.D = -Kk;
+  return s;
+}
+
+namespace {
+
+// The discrete LQI on the flight loop, see StateFeedbackController in hover_design.h.
+StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSpec& spec,
+                                            const model::Airframe& airframe, const std::vector<int>& kept,
+                                            double r_scale) {
+  StateFeedbackController c;
+  c.method = "dlqr+lqi";
+  c.state_names = kStateNames;
+  c.input_names = kInputNames;
+  c.u_trim = d.linear.u_trim;
+  c.r_scale = r_scale;
+  c.integral_outputs = spec.lqr.integral_outputs.value_or(DefaultIntegralOutputs(d));
+  const Eigen::MatrixXd Sel = IntegralSelection(d, spec, c.integral_outputs);
+  const StateSpace& F = d.flight_loop;
+  const int nk = static_cast<int>(kept.size());
+  const int n = F.states(), np = n - nk;
+  const int ni = static_cast<int>(c.integral_outputs.size());
+  const int nl = d.flight_loop_lag_states;
+  const int nu = np - nl;  // previous-command states (4 with a one-sample delay)
+  // The predictor states must evolve on their own (driven by the command only): the firmware
+  // runs them open loop.
+  if (!F.A.block(nk, 0, np, nk).isZero(0)) {
+    throw NumericalError("unexpected_model_layout", "lqr", "the rotor-lag states of the flight loop depend on the airframe's states");
+  }
+  Eigen::MatrixXd Q_kept, Q_integral;
+  LqiWeights(d, spec, r_scale, c, Q_kept, Q_integral, c.R);
+  for (const auto& s : d.kept_states) c.design_state_names.push_back(s);
+  for (int i = 0; i < nl; ++i) c.predictor_state_names.push_back("T_" + airframe.rotors[i].name);
+  for (int j = 0; j < nu; ++j) c.predictor_state_names.push_back("v_prev_" + kInputNames[j]);
+  for (const auto& s : c.predictor_state_names) c.design_state_names.push_back(s);
+  for (const auto& s : c.integral_outputs) c.design_state_names.push_back("xi_" + s);
+  c.Q = Eigen::MatrixXd::Zero(n + ni, n + ni);
+  c.Q.topLeftCorner(nk, nk) = Q_kept;
+  c.Q.bottomRightCorner(ni, ni) = Q_integral;
+
+  Eigen::MatrixXd Aa = Eigen::MatrixXd::Zero(n + ni, n + ni), Ba = Eigen::MatrixXd::Zero(n + ni, 4);
+  Aa.topLeftCorner(n, n) = F.A;
+  Aa.block(n, 0, ni, nk) = d.dt * Sel;
+  Aa.bottomRightCorner(ni, ni) = Eigen::MatrixXd::Identity(ni, ni);
+  Ba.topRows(n) = F.B;
+  c.riccati = DiscreteLinearQuadraticRegulator(Aa, Ba, c.Q, c.R);
+  c.design_eigenvalues = c.riccati.closed_loop_eigenvalues;
+  ScatterKeptGains(kept, c.riccati.K.leftCols(nk), c);
+  c.K_rotor_thrust = c.riccati.K.block(0, nk, 4, nl);
+  c.K_previous_command = c.riccati.K.block(0, nk + nl, 4, nu);
+  c.Ki = c.riccati.K.rightCols(ni);
+  c.rotor_thrust_trim = d.linear.trim.rotor_thrust_n;
+  c.rotor_lag_decay.resize(nl);
+  for (int i = 0; i < nl; ++i) c.rotor_lag_decay(i) = F.A(nk + i, nk + i);
+  SetIntegratorLimits(d, c);
+  c.analysis = AnalyzeClosedLoop(F, FlightLoopLqiController(d, c), kInputNames);
+  return c;
+}
+
+// The continuous comparison: the same weights on the continuous kept states (no lag, no
+// delay) with xi' = y - y_ref, analysed in continuous time with the lag.
+StateFeedbackController DesignContinuousLqi(const HoverDesign& d, const DesignSpec& spec,
+                                            const std::vector<int>& kept, double r_scale) {
+  StateFeedbackController c;
+  c.method = "lqr+lqi (continuous)";
+  c.state_names = kStateNames;
+  c.input_names = kInputNames;
+  c.u_trim = d.linear.u_trim;
+  c.r_scale = r_scale;
+  c.integral_outputs = spec.lqr.integral_outputs.value_or(DefaultIntegralOutputs(d));
+  const Eigen::MatrixXd Sel = IntegralSelection(d, spec, c.integral_outputs);
+  const int nk = static_cast<int>(kept.size());
+  const int ni = static_cast<int>(c.integral_outputs.size());
+  Eigen::MatrixXd Q_kept, Q_integral;
+  LqiWeights(d, spec, r_scale, c, Q_kept, Q_integral, c.R);
+  for (const auto& s : d.kept_states) c.design_state_names.push_back(s);
+  for (const auto& s : c.integral_outputs) c.design_state_names.push_back("xi_" + s);
+  c.Q = Eigen::MatrixXd::Zero(nk + ni, nk + ni);
+  c.Q.topLeftCorner(nk, nk) = Q_kept;
+  c.Q.bottomRightCorner(ni, ni) = Q_integral;
   Eigen::MatrixXd Akk(nk, nk), Bk(nk, 4);
   for (int a = 0; a < nk; ++a) {
     Bk.row(a) = d.linear.B.row(kept[a]);
     for (int b = 0; b < nk; ++b) Akk(a, b) = d.linear.A(kept[a], kept[b]);
   }
   Eigen::MatrixXd Aa = Eigen::MatrixXd::Zero(nk + ni, nk + ni), Ba = Eigen::MatrixXd::Zero(nk + ni, 4);
-  if (continuous) {
-    Aa.topLeftCorner(nk, nk) = Akk;
-    Aa.bottomLeftCorner(ni, nk) = Sel;
-    Ba.topRows(nk) = Bk;
-    c.riccati = LinearQuadraticRegulator(Aa, Ba, c.Q, c.R);
-  } else {
-    const linearize::DiscreteModel zoh = linearize::DiscretizeZoh(Akk, Bk, d.dt);
-    Aa.topLeftCorner(nk, nk) = zoh.A;
-    Aa.bottomLeftCorner(ni, nk) = d.dt * Sel;
-    Aa.bottomRightCorner(ni, ni) = Eigen::MatrixXd::Identity(ni, ni);
-    Ba.topRows(nk) = zoh.B;
-    c.riccati = DiscreteLinearQuadraticRegulator(Aa, Ba, c.Q, c.R);
-  }
+  Aa.topLeftCorner(nk, nk) = Akk;
+  Aa.bottomLeftCorner(ni, nk) = Sel;
+  Ba.topRows(nk) = Bk;
+  c.riccati = LinearQuadraticRegulator(Aa, Ba, c.Q, c.R);
   c.design_eigenvalues = c.riccati.closed_loop_eigenvalues;
-  const Eigen::MatrixXd Kk = c.riccati.K.leftCols(nk);
+  ScatterKeptGains(kept, c.riccati.K.leftCols(nk), c);
   c.Ki = c.riccati.K.rightCols(ni);
-  c.K = Eigen::MatrixXd::Zero(4, 12);
-  for (int a = 0; a < nk; ++a) c.K.col(kept[a]) = Kk.col(a);
-  for (int j = 0; j < ni; ++j) {
-    double limit = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 4; ++i)
-      if (std::abs(c.Ki(i, j)) > 0) limit = std::min(limit, d.virtual_headroom(i) / std::abs(c.Ki(i, j)));
-    c.integrator_limit.push_back(std::isfinite(limit) && limit > 0 ? 0.5 * limit : 1.0);
-  }
-  // Analysis on the flight loop.
-  StateSpace ctrl;
-  ctrl.dt = continuous ? 0 : d.dt;
-  ctrl.A = Eigen::MatrixXd::Identity(ni, ni);
-  if (continuous) ctrl.A.setZero();
-  ctrl.B = continuous ? Sel : Eigen::MatrixXd(d.dt * Sel);
-  ctrl.C = -c.Ki;
-  ctrl.D = -Kk;
-  c.analysis = AnalyzeClosedLoop(continuous ? d.flight_loop_continuous : d.flight_loop, ctrl, kInputNames);
+  SetIntegratorLimits(d, c);
+  StateSpace ctrl{Eigen::MatrixXd::Zero(ni, ni), Sel, -c.Ki, -c.riccati.K.leftCols(nk), 0.0};
+  c.analysis = AnalyzeClosedLoop(d.flight_loop_continuous, ctrl, kInputNames);
   return c;
 }
 
@@ -398,6 +508,30 @@ AttitudePlacement DesignAttitudePlacement(const HoverDesign& d) {
 
 }  // namespace
 
+std::string MarginShortfall(const ClosedLoopAnalysis& a, const MarginFloors& floors) {
+  std::ostringstream os;
+  if (!a.stable) {
+    os << "unstable on the flight loop (spectral radius " << a.stability_measure << ")";
+    return os.str();
+  }
+  for (size_t j = 0; j < a.margins.size(); ++j) {
+    const LoopMargins& m = a.margins[j];
+    const std::string& in = a.channel_names[j];
+    // No gain crossover (|L| never 1) or no phase crossover is no shortfall: that margin is infinite.
+    if (m.disk_margin < floors.disk_margin) {
+      os << in << ": disk margin " << m.disk_margin << " below " << floors.disk_margin;
+    } else if (m.phase_margin_deg && *m.phase_margin_deg < floors.phase_margin_deg) {
+      os << in << ": phase margin " << *m.phase_margin_deg << " deg below " << floors.phase_margin_deg;
+    } else if (m.gain_margin_db && *m.gain_margin_db < floors.gain_margin_db) {
+      os << in << ": gain margin " << *m.gain_margin_db << " dB below " << floors.gain_margin_db;
+    } else if (m.gain_margin_lower_db && *m.gain_margin_lower_db > -floors.gain_margin_db) {
+      os << in << ": lower gain margin " << *m.gain_margin_lower_db << " dB above " << -floors.gain_margin_db;
+    }
+    if (!os.str().empty()) return os.str();
+  }
+  return "";
+}
+
 HoverDesign DesignHoverControllers(const model::Airframe& airframe, const DesignSpec& spec) {
   HoverDesign d;
   d.airframe_name = airframe.name;
@@ -467,6 +601,7 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
   d.axes_flight_loop = axes_loop.discrete;
   const FlightLoop lqr_loop = BuildFlightLoop(d, airframe, kept);
   d.flight_loop = lqr_loop.discrete;
+  d.flight_loop_lag_states = lqr_loop.lag_states;
   d.flight_loop_continuous = lqr_loop.continuous;
 
   // Per-axis PD and PID.
@@ -492,30 +627,31 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
                          "computation delay are included");
   }
 
-  // LQI, with the default backoff on R.
+  // LQI on the flight loop, with the default rule on R.
   const bool lqr_defaults = spec.lqr.max_deviation.empty() && spec.lqr.max_input.empty() &&
                             spec.lqr.max_integral.empty() && !spec.lqr.input_fraction;
-  auto min_disk_margin = [](const ClosedLoopAnalysis& a) {
-    double m = std::numeric_limits<double>::infinity();
-    for (const auto& l : a.margins) m = std::min(m, l.disk_margin);
-    return m;
-  };
   double r_scale = 1;
+  std::string shortfall;
   for (int step = 0;; ++step) {
-    d.lqr = DesignLqi(d, spec, kept, false, r_scale);
-    const bool robust = d.lqr.analysis.stable && min_disk_margin(d.lqr.analysis) >= kDefaultLqrDiskMargin;
-    if (robust || !lqr_defaults || step >= 12) break;
-    r_scale *= 2;
+    d.lqr = DesignFlightLoopLqi(d, spec, airframe, kept, r_scale);
+    shortfall = MarginShortfall(d.lqr.analysis, d.lqr_margin_floors);
+    if (shortfall.empty() || !lqr_defaults || step >= kMaxRScaleSteps) break;
+    r_scale *= std::sqrt(2.0);
   }
-  d.lqr_default_r_scale_reason =
-      r_scale == 1 ? "" : "default weights: R scaled until every input's disk margin on the flight loop is at least 0.5";
+  if (r_scale != 1) {
+    std::ostringstream os;
+    os << "default weights: R scaled by " << r_scale << " (sqrt(2) steps) until every virtual input meets "
+       << "the margin floors on the flight loop";
+    d.lqr_default_r_scale_reason = os.str();
+  }
   if (!d.lqr.analysis.stable) {
     std::ostringstream os;
     os << "the DLQR/LQI gains are unstable on the flight loop with motor lag and delay (spectral radius "
        << d.lqr.analysis.stability_measure << "); allow larger deviations or smaller inputs";
     throw NumericalError("unstable_design", "lqr", os.str());
   }
-  d.lqr_continuous = DesignLqi(d, spec, kept, true, r_scale);
+  if (!shortfall.empty()) d.warnings.push_back("lqr: margins below the floors: " + shortfall);
+  d.lqr_continuous = DesignContinuousLqi(d, spec, kept, r_scale);
   if (!d.lqr_continuous.analysis.stable) {
     d.warnings.push_back("lqr (continuous comparison): unstable with the motor lag included");
   }

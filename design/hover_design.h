@@ -18,15 +18,26 @@
 //   pd, pid  per axis, SynthesizeAxis (design/pid_synthesis.h) on the
 //            decoupled axis plant J = 1 / (B_axis) from the linearisation,
 //            tau = the slowest rotor's time constant.
-//   lqr      DLQR on the ZOH model of the kept states augmented with the
-//            integrators xi[k+1] = xi[k] + dt (y - y_ref):
-//              A_aug = [[Ad, 0], [dt C_y, I]], B_aug = [Bd; 0],
-//            Q, R by Bryson's rule (design/bryson.h); K_aug = [K, Ki],
-//            v = u_trim - K e - Ki xi. The design model leaves out the lag
-//            and the delay (the firmware state has no motor speeds); the
-//            analysis puts them back.
-//   lqr (continuous) the same weights on the continuous model with
-//            xi' = y - y_ref, analysed in continuous time with the lag.
+//   lqr      DLQR with integral action (LQI) on the flight loop itself:
+//            the design state is [x_k; T; v_prev; xi] (kept states, rotor
+//            thrust deviations, the previous command when the delay is one
+//            sample, integrators xi[k+1] = xi[k] + dt (y[k] - y_ref)):
+//              A_aug = [[F.A, 0], [dt Sel, I]], B_aug = [F.B; 0]
+//            (F the discrete flight loop above), Q = Bryson on x_k and xi,
+//            0 on T and v_prev (they are stable and reach the cost through
+//            x_k), R by Bryson on the inputs. K_aug = [K, K_T, K_v, Ki]:
+//              v[k] = u_trim - K e - K_T (T^[k] - T_hover)
+//                     - K_v (v[k-1] - u_trim) - Ki xi[k].
+//            The firmware does not measure T: it predicts it from its own
+//            commands with the same ZOH of the lag,
+//              T^_i[k+1] = a_i T^_i[k] + (1 - a_i) T_cmd,i[k-1],
+//            a_i = exp(-dt / tau_i), T_cmd = allocation v. The analysis
+//            breaks the loop at the plant input with that predictor inside
+//            the controller (FlightLoopLqiController), which is what the
+//            margins of a motor gain or phase error mean.
+//   lqr (continuous) the same weights on the continuous kept states with
+//            xi' = y - y_ref (no lag, no delay), analysed in continuous time
+//            with the lag. Comparison only.
 //
 // Default rules (each recorded in the result and in gains.json):
 //   loop rate 500 Hz; delay 1 sample; attitude omega_n = min(0.3 / tau,
@@ -36,13 +47,11 @@
 //   PID extra pole 0.4 omega_n, derivative filter min(10 omega_n, pi f / 4).
 //   A default target whose design is unstable or not dominant is lowered by
 //   factors of 0.85 (at most 12 times); a stated target is never changed.
-//   LQR maximum deviations: roll, pitch 0.2 rad; yaw 0.3 rad; p, q, r 2 rad/s;
-//   z 0.2 m; vz 0.5 m/s; x, y 1 m; vx, vy 1 m/s; integral maxima 0.2 m*s (z),
-//   0.3 rad*s (yaw), 0.5 m*s (x, y); inputs: input_fraction (0.5) of the
-//   hover headroom of each virtual input. Because the DLQR's model leaves out
-//   the lag and the delay, a default LQR is made gentler (R doubled, at most
-//   12 times) until it is stable on the flight loop with a symmetric disk
-//   margin of at least 0.5 (+-4.4 dB, +-28 deg) at every virtual input.
+//   LQR: integral outputs roll, pitch, yaw, z; the maxima of
+//   docs/design-spec.md; inputs: input_fraction (0.5) of the hover headroom
+//   of each virtual input. A default LQR whose margins on the flight loop
+//   miss the floors (MarginFloors) gets R multiplied by sqrt(2) (at most 24
+//   times) until they hold.
 #pragma once
 
 #include <Eigen/Dense>
@@ -81,6 +90,13 @@ struct PidAxesController {
   ClosedLoopAnalysis analysis;        // on the flight loop
 };
 
+// Margin floors of the default LQR, loop at a time at every virtual input on the flight loop.
+struct MarginFloors {
+  double phase_margin_deg = 45;
+  double gain_margin_db = 6;          // both sides where there is a lower one
+  double disk_margin = 0.6;
+};
+
 struct StateFeedbackController {
   std::string method;                 // "dlqr+lqi" or "lqr+lqi (continuous)"
   std::vector<std::string> state_names;    // the 12 states
@@ -90,12 +106,18 @@ struct StateFeedbackController {
   std::vector<std::string> integral_outputs;
   Eigen::MatrixXd Ki;                 // 4 x integral_outputs.size()
   std::vector<double> integrator_limit;   // |xi_j| bound
-  std::vector<std::string> design_state_names;  // kept states, then "xi_<output>"
+  std::vector<std::string> design_state_names;  // kept states, predictor states, then "xi_<output>"
+  // Predictor (discrete design only; empty for the continuous comparison):
+  std::vector<std::string> predictor_state_names;  // "T_<rotor>"..., then "v_prev_<input>"...
+  Eigen::MatrixXd K_rotor_thrust;     // 4 x N, on T^ - T_hover (virtual input per N)
+  Eigen::MatrixXd K_previous_command; // 4 x 4 (4 x 0 without delay), on v[k-1] - u_trim
+  Eigen::VectorXd rotor_thrust_trim;  // T_hover, N
+  Eigen::VectorXd rotor_lag_decay;    // a_i = exp(-dt / tau_i)
   Eigen::MatrixXd Q, R;               // on the design states / inputs
   std::map<std::string, double> max_deviation, max_input, max_integral;
-  double r_scale = 1;                 // default-rule backoff factor applied to R
+  double r_scale = 1;                 // default-rule factor applied to R
   RiccatiResult riccati;
-  Eigen::VectorXcd design_eigenvalues;     // of the design model (no lag, no delay)
+  Eigen::VectorXcd design_eigenvalues;     // of A_aug - B_aug K_aug (the discrete design: flight loop)
   ClosedLoopAnalysis analysis;        // on the flight loop
 };
 
@@ -128,14 +150,17 @@ struct HoverDesign {
   model::Mixer mixer;
   Eigen::VectorXd rotor_thrust_min_n, rotor_thrust_max_n, motor_time_constant_s;
   Eigen::Vector4d virtual_headroom;   // symmetric |v_j - v_trim,j| the rotors allow at hover
-  StateSpace flight_loop;             // discrete plant: v command -> kept_states (LQR)
+  StateSpace flight_loop;             // discrete plant: v command -> kept_states (LQR); states
+                                      // [kept, T (flight_loop_lag_states), v_prev (4 x delay)]
+  int flight_loop_lag_states = 0;
   StateSpace flight_loop_continuous;  // the same with lag, no delay, continuous
   StateSpace axes_flight_loop;        // discrete plant: v command -> axes_kept_states (PD/PID)
   PidAxesController pd, pid;
   AttitudePlacement pd_attitude_placement;  // seed 001's PD, for comparison
   StateFeedbackController lqr;        // discrete, for the firmware
   StateFeedbackController lqr_continuous;  // comparison only
-  std::string lqr_default_r_scale_reason;  // empty unless the default backoff acted
+  MarginFloors lqr_margin_floors;     // what the default rule enforces
+  std::string lqr_default_r_scale_reason;  // empty unless the default rule scaled R
   std::vector<std::string> warnings;
 };
 
@@ -145,5 +170,15 @@ struct HoverDesign {
 // ("unstable_design", naming the controller and its spectral radius) or a
 // solver fails.
 HoverDesign DesignHoverControllers(const model::Airframe& airframe, const DesignSpec& spec);
+
+// The firmware's LQR as a discrete system from the kept states to the virtual inputs:
+// predictor states [T^, v_prev] driven by its own output, then the integrators,
+//   p[k+1] = Ap p + Bp v,  xi[k+1] = xi + dt Sel x_k,  v = -K x_k - [K_T K_v] p - Ki xi
+// (Ap, Bp: the flight loop's predictor blocks), in deviations from the trim.
+StateSpace FlightLoopLqiController(const HoverDesign& design, const StateFeedbackController& lqr);
+
+// Empty when `analysis` is stable and every channel meets the floors; otherwise a sentence
+// naming the first channel and margin that does not.
+std::string MarginShortfall(const ClosedLoopAnalysis& analysis, const MarginFloors& floors);
 
 }  // namespace hoverlab::design

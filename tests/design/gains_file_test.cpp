@@ -63,12 +63,27 @@ TEST_F(GainsFileTest, HasEveryKeyOfTheFormat) {
   }
   EXPECT_EQ(g.at("controllers").at("pd").at("axes").at("roll").at("ki"), 0);
   const json& l = g.at("controllers").at("lqr");
-  EXPECT_EQ(l.at("type"), "state_feedback");
+  EXPECT_EQ(l.at("type"), "state_feedback_predictor");
   EXPECT_EQ(l.at("state_names").size(), 12u);
   EXPECT_EQ(l.at("K").size(), 4u);
   EXPECT_EQ(l.at("K")[0].size(), 12u);
-  EXPECT_EQ(l.at("integral_outputs"), json({"z", "yaw"}));
-  EXPECT_EQ(l.at("Ki")[0].size(), 2u);
+  EXPECT_EQ(l.at("integral_outputs"), json({"roll", "pitch", "yaw", "z"}));
+  EXPECT_EQ(l.at("Ki")[0].size(), 4u);
+  const json& p = l.at("predictor");
+  const size_t nr = static_cast<size_t>(airframe_->rotor_count());
+  EXPECT_EQ(p.at("K_rotor_thrust").size(), 4u);
+  EXPECT_EQ(p.at("K_rotor_thrust")[0].size(), nr);
+  EXPECT_EQ(p.at("K_previous_command")[0].size(), 4u);
+  EXPECT_EQ(p.at("rotor_lag_decay").size(), nr);
+  EXPECT_EQ(p.at("rotor_thrust_hover_n").size(), nr);
+  EXPECT_TRUE(p.at("previous_command").get<bool>());
+  EXPECT_EQ(p.at("K_rotor_thrust")[1][0].get<double>(), design_->lqr.K_rotor_thrust(1, 0));
+  for (const char* c : {"pd", "pid", "lqr"}) {
+    const json& s = g.at("controllers").at(c).at("margins").at("simultaneous");
+    EXPECT_GT(s.at("disk_margin").get<double>(), 0) << c;
+    EXPECT_LE(s.at("disk_margin").get<double>(),
+              g.at("controllers").at(c).at("margins").at("tau_x").at("disk_margin").get<double>() * (1 + 1e-6)) << c;
+  }
   for (const auto& lim : l.at("integrator_limit")) EXPECT_GT(lim.get<double>(), 0);
   for (const auto& e : l.at("closed_loop_eigenvalues")) EXPECT_LT(e.at("magnitude").get<double>(), 1);
 }
