@@ -115,6 +115,8 @@ void dgetrs_(const char* trans, const int* n, const int* nrhs, const double* a, 
 void dgecon_(const char* norm, const int* n, const double* a, const int* lda,
              const double* anorm, double* rcond, double* work, int* iwork, int* info,
              std::size_t);
+void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi,
+             double* scale, int* info, std::size_t);
 void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
              const double* a, const int* lda, const double* b, const int* ldb, double* c,
              const int* ldc, double* scale, int* info, std::size_t, std::size_t);
@@ -1074,7 +1076,9 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
              ((p.B.transpose() * r.X * p.A + p.S.transpose()).transpose() * e.K).norm();
   }
   const double normalized = e.residual_matrix.norm() / std::max(terms, std::numeric_limits<double>::min());
-  const double bound = options.max_normalized_residual;
+  // A descriptor E enters through its inverse: rounding grows with cond(E).
+  const double e_condition = p.has_e ? 1.0 / std::max(p.e_lu.rcond(), kEps) : 1.0;
+  const double bound = std::max(options.max_normalized_residual, 10.0 * p.n * kEps * e_condition);
   if (!(normalized <= bound)) {
     throw NumericalError("inaccurate_solution", "X",
                          "the residual of the returned X, normalised by the sizes of the equation's terms, is " +
@@ -1107,15 +1111,70 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
 
 RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options);
 
+// Diagonal state scaling x = D z chosen by LAPACK dgebal (powers of two, so
+// exact) to balance the rows and columns of A: the problem in z is
+//   A_z = D^-1 A D, B_z = D^-1 B, Q_z = D Q D, S_z = D S, X = D^-1 X_z D^-1,
+//   K = K_z D^-1,
+// the same equation in other units. Used (Solve) when the problem as given
+// fails, E = I and the scaling spans more than options.balance_min_spread;
+// returns an empty vector otherwise.
+VectorXd BalancingScale(const Problem& p, const RiccatiOptions& options) {
+  if (!options.balance || p.has_e) return {};
+  MatrixXd M = p.A.cwiseAbs();
+  // Couplings through the inputs and the weights count as edges too, so a
+  // state A alone does not connect still gets a sensible scale.
+  const MatrixXd G = p.B.cwiseAbs() * p.B.cwiseAbs().transpose();
+  M += (M.norm() / std::max(G.norm(), std::numeric_limits<double>::min())) * 1e-3 * G;
+  const int n = p.n;
+  int ilo = 0, ihi = 0, info = 0;
+  VectorXd scale(n);
+  const char job = 'S';
+  dgebal_(&job, &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
+  if (info != 0 || !scale.allFinite() || scale.minCoeff() <= 0) return {};
+  if (scale.maxCoeff() / scale.minCoeff() < options.balance_min_spread) return {};
+  return scale;
+}
+
 RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
                     const MatrixXd& R, const std::optional<MatrixXd>& S,
                     const std::optional<MatrixXd>& E, const RiccatiOptions& options,
                     bool check_cost) {
   const Problem p = Validate(kind, A, B, Q, R, S, E, options);
   if (check_cost) CheckCostPositiveSemidefinite(p);
-  RiccatiResult r = SolveValidated(p, options);
-  CheckAnswer(p, r, options);
-  return r;
+  // The problem as given first; only when that fails, the same problem in
+  // balanced units (a state vector in mixed units, m and mm, misleads the
+  // rank tests and the Schur method's accuracy). A well-scaled problem is
+  // solved exactly as without balancing.
+  std::optional<NumericalError> first_failure;
+  try {
+    RiccatiResult r = SolveValidated(p, options);
+    CheckAnswer(p, r, options);
+    return r;
+  } catch (const NumericalError& e) {
+    first_failure = e;
+  }
+  const VectorXd d = BalancingScale(p, options);
+  if (d.size() == 0) throw *first_failure;
+  const VectorXd di = d.cwiseInverse();
+  const MatrixXd Az = di.asDiagonal() * p.A * d.asDiagonal();
+  const MatrixXd Bz = di.asDiagonal() * p.B;
+  const MatrixXd Qz = d.asDiagonal() * p.Q * d.asDiagonal();
+  const std::optional<MatrixXd> Sz =
+      p.has_s ? std::optional<MatrixXd>(d.asDiagonal() * p.S) : std::nullopt;
+  try {
+    const Problem pz = Validate(kind, Az, Bz, Qz, p.R, Sz, std::nullopt, options);
+    RiccatiResult r = SolveValidated(pz, options);
+    r.X = di.asDiagonal() * r.X * di.asDiagonal();
+    r.K = r.K * di.asDiagonal();
+    r.diagnostics.push_back("balanced after the unscaled solve failed (" + first_failure->failure() +
+                            "): diagonal state scaling (LAPACK dgebal, powers of two) from " + Num(d.minCoeff()) +
+                            " to " + Num(d.maxCoeff()));
+    r.balancing_scale = d;
+    CheckAnswer(p, r, options);  // on the problem as given
+    return r;
+  } catch (const NumericalError&) {
+    throw *first_failure;  // the reason found on the problem as given
+  }
 }
 
 RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {

@@ -64,7 +64,16 @@ struct RiccatiOptions {
   // CARE) must be at most this, and the closed loop formed with the
   // returned K must be stable. A backward-stable solve gives about n * eps;
   // the default allows four orders of magnitude of conditioning above it.
+  // With a descriptor E the bound is at least 10 n eps cond(E) (E enters
+  // through its inverse).
   double max_normalized_residual = 1e-10;
+  // When the problem as given fails, solve it again in balanced units
+  // (riccati.cpp, BalancingScale: the diagonal scaling LAPACK's dgebal
+  // proposes for A, used when it spans more than balance_min_spread; E = I
+  // only). The answer is checked on the problem as given; if both fail, the
+  // first failure is reported.
+  bool balance = true;
+  double balance_min_spread = 1e3;
 };
 
 struct RiccatiResult {
@@ -79,6 +88,8 @@ struct RiccatiResult {
   // in X = U2 U1^-1; doubling, the smallest over its linear systems.
   double rcond = 0;
   int iterations = 0;                   // refinement iterations taken
+  // The diagonal state scaling x = D z used (empty: none); see RiccatiOptions.
+  Eigen::VectorXd balancing_scale;
   std::vector<std::string> diagnostics; // human-readable notes on the solve
 };
 

@@ -169,3 +169,24 @@ TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes
 }
 
 }  // namespace
+
+namespace {
+
+// The fixed-point cores do not run the flight-loop LQR's rotor-thrust
+// predictor yet: a q15 validation of design's gains flies PD and PID and
+// says the LQR was left out, instead of refusing the gains file.
+TEST(ValidateCli, AFixedPointValidationLeavesThePredictorLqrOutAndSaysSo) {
+  const Scratch s("q15_predictor");
+  const std::string gains = (s.dir / "design.json").string();
+  ASSERT_EQ(RunCli("design airframes/dji-f450.toml -o " + gains).exit_status, 0);
+  const std::string report = (s.dir / "report").string();
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + gains +
+                          " --numeric q15 --scenario seed001-recovery --report " + report);
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+  EXPECT_TRUE(m["scenarios"]["seed001-recovery"].contains("pid"));
+  EXPECT_FALSE(m["scenarios"]["seed001-recovery"].contains("lqr"));
+  EXPECT_NE(Slurp(report + "/report.md").find("not flown with the fixed-point core"), std::string::npos);
+}
+
+}  // namespace
