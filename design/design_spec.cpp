@@ -75,6 +75,18 @@ class SpecParser {
     return *v;
   }
 
+  // Positive() plus lo <= value <= hi, the range in words.
+  double InRange(const toml::node& node, const std::string& key, double lo, double hi,
+                 const char* unit) const {
+    const double v = Positive(node, key);
+    if (!(v >= lo && v <= hi)) {
+      std::ostringstream os;
+      os << "must be from " << lo << " to " << hi << " " << unit << ", got " << v;
+      Fail(key, node, 0, os.str());
+    }
+    return v;
+  }
+
   AxisTargetSpec Axis(const toml::table& table, const std::string& prefix, bool pid) const {
     std::vector<std::string> allowed = {"damping_ratio", "natural_frequency_rad_s",
                                         "derivative_filter_rad_s"};
@@ -84,7 +96,8 @@ class SpecParser {
     for (const auto& [key, node] : table) {
       const std::string name(key.str());
       const std::string full = prefix + "." + name;
-      const double v = Positive(node, full);
+      // Frequencies beyond 1e6 rad/s are far above any loop's Nyquist frequency.
+      const double v = name == "damping_ratio" ? Positive(node, full) : InRange(node, full, 1e-6, 1e6, "rad/s");
       if (name == "damping_ratio") {
         if (!(v < 1)) Fail(full, node, 0, "damping ratio must be in (0, 1) for a complex pair");
         out.damping_ratio = v;
@@ -118,7 +131,8 @@ class SpecParser {
     std::map<std::string, double> out;
     for (const auto& [key, child] : table) {
       const std::string name(key.str());
-      out[name] = Positive(child, prefix + "." + name);
+      // Bryson weights are 1 / max^2: beyond 1e-6 .. 1e6 (SI) they lose every digit of the others.
+      out[name] = InRange(child, prefix + "." + name, 1e-6, 1e6, "(SI units of the entry)");
     }
     return out;
   }
@@ -179,7 +193,13 @@ class SpecParser {
     for (const auto& [key, node] : root) {
       const std::string name(key.str());
       if (name == "loop_rate_hz") {
-        spec.loop_rate_hz = Positive(node, name);
+        const double v = Positive(node, name);
+        if (!(v >= kMinLoopRateHz && v <= kMaxLoopRateHz)) {
+          std::ostringstream os;
+          os << "must be from " << kMinLoopRateHz << " to " << kMaxLoopRateHz << " Hz, got " << v;
+          Fail(name, node, 0, os.str());
+        }
+        spec.loop_rate_hz = v;
       } else if (name == "computation_delay_samples") {
         const auto v = node.value_exact<int64_t>();
         if (!v || (*v != 0 && *v != 1)) Fail(name, node, 0, "must be the integer 0 or 1");

@@ -33,6 +33,12 @@ struct LqrSpec {
   std::optional<double> input_fraction;           // of the available headroom, (0, 1]
 };
 
+// Control loop rates (Hz) accepted wherever one enters: the design and tune
+// specs, gains.json, `linearize --rate`. 1 Hz to 100 kHz spans every flight
+// controller; outside it the discretisation is meaningless or ill-conditioned.
+inline constexpr double kMinLoopRateHz = 1;
+inline constexpr double kMaxLoopRateHz = 1e5;
+
 struct DesignSpec {
   std::string source;                              // file name for messages, "" = defaults
   std::optional<double> loop_rate_hz;

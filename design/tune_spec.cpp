@@ -6,6 +6,7 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "design/design_spec.h"
 #include "model/errors.h"
 #include "model/file_io.h"
 
@@ -178,7 +179,7 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
               "motor_lag", "computation_delay", "aggregate", "warm_start_max_bandwidth_rad_s",
               "input_fraction",
               "axes", "samples", "decay", "peak_command", "fixed_point", "ipopt"});
-  r.Number(root, "", "loop_rate_hz", spec.loop_rate_hz, 1, 1e5);
+  r.Number(root, "", "loop_rate_hz", spec.loop_rate_hz, kMinLoopRateHz, kMaxLoopRateHz);
   r.Bool(root, "", "integral", spec.integral);
   r.Bool(root, "", "tune_derivative_filter", spec.tune_derivative_filter);
   r.Number(root, "", "derivative_filter_rad_s", spec.derivative_filter_rad_s, 0, 1e6, true);
