@@ -31,6 +31,12 @@
 //
 // conditioning = sigma_max / sigma_min of the eigenvector matrix with unit
 // columns (capped at 1/eps for a defective closed loop).
+//
+// Size limit (PlacementOptions::max_states, 50): measured with `hoverlab
+// place` on random dense problems, all 50 sweeps taken, on a 2-core machine
+// shared by other jobs (load about 14): n = 50 took 13 to 14 s and 12 MB
+// (m = 2 and m = 25); n = 100 took 178 to 207 s. The subspaces alone take
+// 16 n^2 rank(B) bytes (8 GB at n = 1000, rank(B) = 500).
 #include "design/place.h"
 #include "design/staircase.h"
 
@@ -273,10 +279,23 @@ KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const V
     if (small_gain) break;
   }
 
-  if (!(EigenvectorConditioning(X) < 1.0 / (1e3 * kEps))) {
-    throw NumericalError("poles_not_assignable", "poles",
-                         "no independent closed-loop eigenvectors exist for these multiplicities "
-                         "(the controllability indices of (A, B) limit them)");
+  const double conditioning = EigenvectorConditioning(X);
+  if (!(conditioning < 1.0 / (1e3 * kEps))) {
+    bool repeated = false;
+    for (Eigen::Index i = 0; i < n && !repeated; ++i)
+      for (Eigen::Index j = i + 1; j < n && !repeated; ++j) repeated = poles(i) == poles(j);
+    if (repeated) {
+      throw NumericalError("poles_not_assignable", "poles",
+                           "no independent closed-loop eigenvectors exist for these multiplicities "
+                           "(the controllability indices of (A, B) limit them)");
+    }
+    // Distinct poles always have independent eigenvectors in exact arithmetic: what failed is
+    // the conditioning, which grows with n / rank(B) and with the distance the poles move.
+    throw NumericalError("poles_ill_conditioned", "poles",
+                         "the best closed-loop eigenvectors found have condition number " + Num(conditioning) +
+                             " after " + std::to_string(out.sweeps) +
+                             " sweeps: placing these (distinct) poles with this (A, B) is too sensitive for "
+                             "double precision; ask for poles nearer the open-loop ones or use more inputs");
   }
   // A - B K = X Lambda X^-1:  M X = X Lambda  <=>  X' M' = (X Lambda)'.
   const MatrixXcd XL = X * poles.asDiagonal();
@@ -301,6 +320,11 @@ PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd
                              std::to_string(A.cols()));
   }
   const Eigen::Index n = A.rows();
+  if (n > options.max_states) {
+    throw NumericalError("too_large", "A",
+                         "is " + std::to_string(n) + "x" + std::to_string(n) + "; pole placement takes at most " +
+                             std::to_string(options.max_states) + " states (memory n^2 rank(B), time n^4 a sweep)");
+  }
   if (B.rows() != n || B.cols() == 0) {
     throw NumericalError("wrong_shape", "B",
                          "must have " + std::to_string(n) + " rows and at least one column, got " +
@@ -409,9 +433,20 @@ PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd
   result.achieved_poles = MatchOrder(eig.eigenvalues(), poles);
   result.conditioning = EigenvectorConditioning(eig.eigenvectors());
   double worst = 0;
+  Eigen::Index worst_at = 0;
   for (Eigen::Index i = 0; i < n; ++i) {
-    worst = std::max(worst, std::abs(result.achieved_poles(i) - poles(i)) /
-                                std::max(1.0, std::abs(poles(i))));
+    const double error = std::abs(result.achieved_poles(i) - poles(i)) / std::max(1.0, std::abs(poles(i)));
+    if (!std::isnan(worst) && (std::isnan(error) || error > worst)) {  // a NaN error is the worst
+      worst = error;
+      worst_at = i;
+    }
+  }
+  if (!(worst <= options.max_relative_pole_error)) {
+    throw NumericalError("poles_not_achieved", "poles",
+                         "pole " + ComplexText(poles(worst_at)) + " came out at " +
+                             ComplexText(result.achieved_poles(worst_at)) + " (relative error " + Num(worst) +
+                             ", accepted " + Num(options.max_relative_pole_error) +
+                             "): the gain overflows or is too sensitive for double precision");
   }
   result.diagnostics.push_back("largest relative pole error " + Num(worst));
   if (result.conditioning > 1e8) {

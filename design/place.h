@@ -1,9 +1,14 @@
 // Pole placement by state feedback, u = -K x, eig(A - B K) = poles.
 // Ackermann for m = 1, robust MIMO (Kautsky-Nichols-Van Dooren) for m > 1.
-// Failures throw NumericalError: "wrong_shape", "not_finite",
+// Failures throw NumericalError: "too_large" (n above
+// PlacementOptions::max_states), "wrong_shape", "not_finite",
 // "not_controllable", "multiplicity_exceeds_rank_b", "missing_conjugate",
-// and "poles_not_assignable" (m > 1: repeated poles whose multiplicities the
-// controllability indices of (A, B) do not allow with independent eigenvectors).
+// "poles_not_assignable" (m > 1: repeated poles whose multiplicities the
+// controllability indices of (A, B) do not allow with independent eigenvectors)
+// "poles_ill_conditioned" (m > 1, distinct poles: the eigenvector matrix
+// KNV reaches is singular to working precision) and "poles_not_achieved"
+// (the closed loop misses a requested pole by more than
+// PlacementOptions::max_relative_pole_error).
 //
 // Dimensions: A n x n, B n x m, poles n (complex ones in conjugate pairs).
 // m = 1: Ackermann's formula evaluated in the controller-Hessenberg basis of
@@ -24,11 +29,24 @@
 
 namespace hoverlab::design {
 
+inline constexpr int kPlacementMaxStates = 50;
+
 struct PlacementOptions {
   int max_sweeps = 50;                    // KNV sweeps over all eigenvectors
   double sweep_tolerance = 1e-6;          // stop when |det X| grows by less than this, relatively
   double rank_tolerance = 1e-11;          // relative, for rank(B) and controllability
   double pole_equality_tolerance = 1e-10; // relative distance at which two poles count as equal
+  // A result whose achieved poles miss the requested ones by more than this
+  // (relative, |achieved - requested| / max(1, |requested|)) throws
+  // "poles_not_achieved" instead of being returned: overflow (poles near
+  // 1e300) or extreme sensitivity. Loose enough for repeated poles, whose
+  // Jordan blocks move by about eps^(1/multiplicity).
+  double max_relative_pole_error = 1e-3;
+  // Largest n placed. KNV keeps an n x rank(B) subspace per pole (memory
+  // n^2 rank(B)) and costs O(n^4) a sweep; bigger problems throw "too_large"
+  // before any arithmetic. The time and memory measured at the limit are in
+  // place.cpp.
+  int max_states = kPlacementMaxStates;
 };
 
 struct PlacementResult {

@@ -65,6 +65,11 @@
 // Cost: doubling about 15 n^3 flops a step; the real Schur form of the
 // 2n x 2n Hamiltonian about 25 (2n)^3 flops (QZ on the 2n pencil: about
 // 66 (2n)^3), plus O(n^3) for the checks, the solve and each refinement step.
+// Size limit (RiccatiOptions::max_states, 300): measured with `hoverlab care`
+// on a random dense n = 300, m = 30 problem on a 2-core machine shared by
+// other jobs (load about 14): 9.2 s and 35 MB by doubling, 43 s and 56 MB on
+// the pencil path (E given); n = 500 took 57 s (CARE) and 62 s (DARE) by
+// doubling, so about 200 s on the pencil path, which the limit rules out.
 //
 // References
 //  E. K.-W. Chu, H.-Y. Fan, W.-W. Lin, C.-S. Wang, "Structure-preserving
@@ -211,6 +216,16 @@ Problem Validate(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd
                              ShapeOf(B));
   }
   p.m = static_cast<int>(B.cols());
+  if (p.n > options.max_states) {
+    throw NumericalError("too_large", "A",
+                         "is " + ShapeOf(A) + "; the Riccati solvers take at most " +
+                             std::to_string(options.max_states) + " states (time grows as n^3)");
+  }
+  if (p.m > options.max_inputs) {
+    throw NumericalError("too_large", "B",
+                         "is " + ShapeOf(B) + "; the Riccati solvers take at most " +
+                             std::to_string(options.max_inputs) + " inputs");
+  }
   CheckShape(Q, p.n, p.n, "Q");
   CheckShape(R, p.m, p.m, "R");
   if (S) CheckShape(*S, p.n, p.m, "S");

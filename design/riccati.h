@@ -9,6 +9,7 @@
 // doc block of riccati.cpp.
 //
 // Failures throw NumericalError with failure() one of:
+//   "too_large" (n or m above RiccatiOptions::max_states / max_inputs),
 //   "wrong_shape", "not_finite", "not_symmetric" (Q or R),
 //   "r_not_positive_definite", "e_singular", "not_stabilizable",
 //   "not_detectable", "eigenvalues_on_imaginary_axis" (CARE),
@@ -22,6 +23,8 @@
 #include <vector>
 
 namespace hoverlab::design {
+
+inline constexpr int kRiccatiMaxStates = 300;
 
 struct RiccatiOptions {
   // Hamiltonian/symplectic eigenvalues closer than this (relative to the
@@ -52,6 +55,12 @@ struct RiccatiOptions {
   // Split the problem into independent ones when exact zeros of A, B, Q, R
   // and S make it block diagonal under a permutation (riccati.cpp).
   bool decouple = true;
+  // Largest n (states) and m (inputs) solved: the Schur method works on a
+  // 2n x 2n matrix (the pencil on 2n + m), so time grows as n^3 and memory
+  // as n^2. Bigger problems throw "too_large" before any arithmetic. The
+  // time measured at the limit is in riccati.cpp ("Cost").
+  int max_states = kRiccatiMaxStates;
+  int max_inputs = kRiccatiMaxStates;
 };
 
 struct RiccatiResult {
