@@ -14,6 +14,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <numbers>
 #include <optional>
 #include <set>
@@ -31,6 +32,10 @@ namespace hoverlab::model {
 namespace {
 
 constexpr double kRpmPerRadS = 60.0 / (2.0 * std::numbers::pi);
+// HL_MAX_ROTORS of firmware/hl_controller.h, which model/ does not include
+// (tests/codegen/input_checks_test.cpp checks that the two agree): more
+// rotors load, linearise and design, but codegen, validate and run refuse them.
+constexpr int kFlightCoreMaxRotors = 8;
 
 std::string Num(double value) {
   char buffer[64];
@@ -186,12 +191,56 @@ class Loader {
   // A 3 x 3 tensor (array of 3 rows) or its diagonal (3 numbers).
   Eigen::Matrix3d ReadTensor(const toml::node& node, const Source& where) const;
 
-  double ReadPositive(TableReader& table, std::string_view key, Quantity quantity) const {
-    const toml::node& node = table.Require(key);
-    const Source where = table.SourceOf(key, node);
-    const double value = ReadNumber(node, where, quantity);
-    if (!(value > 0)) Fail(where, "must be positive, is " + Num(value));
+  // How a value must sit in its Range (AcceptedRanges): kPositive in
+  // [smallest, largest]; kZeroOrPositive 0 or that; kNonNegative in
+  // [0, largest]; kSigned in [-largest, largest].
+  enum class Sign { kPositive, kZeroOrPositive, kNonNegative, kSigned };
+
+  double InRange(double value, const Source& where, const Range& range, Sign sign,
+                 Quantity quantity) const {
+    const std::string unit = " " + SiUnitName(quantity);
+    const double magnitude = std::abs(value);
+    bool inside = magnitude <= range.largest;
+    std::string accepted;
+    switch (sign) {
+      case Sign::kPositive:
+        inside = inside && value >= range.smallest;
+        accepted = "from " + Num(range.smallest) + " to " + Num(range.largest) + unit;
+        break;
+      case Sign::kZeroOrPositive:
+        inside = inside && (value == 0 || value >= range.smallest);
+        accepted = "0 or from " + Num(range.smallest) + " to " + Num(range.largest) + unit;
+        break;
+      case Sign::kNonNegative:
+        inside = inside && value >= 0;
+        accepted = "from 0 to " + Num(range.largest) + unit;
+        break;
+      case Sign::kSigned:
+        accepted = "from " + Num(-range.largest) + " to " + Num(range.largest) + unit;
+        break;
+    }
+    if (!inside) Fail(where, "must be " + accepted + ", is " + Num(value) + unit);
     return value;
+  }
+
+  double ReadInRange(const toml::node& node, const Source& where, Quantity quantity,
+                     const Range& range, Sign sign) const {
+    return InRange(ReadNumber(node, where, quantity), where, range, sign, quantity);
+  }
+
+  Eigen::Vector3d ReadVector3InRange(const toml::node& node, const Source& where, Quantity quantity,
+                                     const Range& range, Sign sign) const {
+    const Eigen::Vector3d v = ReadVector3(node, where, quantity);
+    for (int k = 0; k < 3; ++k) {
+      InRange(v(k), {where.key + "[" + std::to_string(k) + "]", where.line}, range, sign, quantity);
+    }
+    return v;
+  }
+
+  double ReadPositive(TableReader& table, std::string_view key, Quantity quantity,
+                      const Range& range) const {
+    const toml::node& node = table.Require(key);
+    return ReadInRange(node, table.SourceOf(key, node), quantity, range, Sign::kPositive);
   }
 
   Eigen::Vector3d ReadAxis(const toml::node& node, const Source& where) const {
@@ -210,6 +259,7 @@ class Loader {
 
   const std::string& file() const { return file_; }
   const PlausibilityLimits& limits() const { return options_.limits; }
+  const AcceptedRanges& ranges() const { return options_.ranges; }
 
  private:
   std::string file_;
@@ -290,10 +340,15 @@ void CheckInertia(const Loader& loader, const Eigen::Matrix3d& inertia, const So
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(inertia);
   const Eigen::Vector3d principal = eigen.eigenvalues();
+  const std::string moments =
+      Num(principal(0)) + ", " + Num(principal(1)) + ", " + Num(principal(2)) + " kg*m^2";
   if (!(principal.minCoeff() > kRelativeTolerance * scale)) {
-    loader.Fail(where, "inertia tensor is not positive definite (principal moments " +
-                           Num(principal(0)) + ", " + Num(principal(1)) + ", " +
-                           Num(principal(2)) + " kg*m^2)");
+    loader.Fail(where, "inertia tensor is not positive definite (principal moments " + moments + ")");
+  }
+  const Range& range = loader.ranges().inertia_kg_m2;
+  if (!(principal.minCoeff() >= range.smallest && principal.maxCoeff() <= range.largest)) {
+    loader.Fail(where, "principal moments of inertia must be from " + Num(range.smallest) + " to " +
+                           Num(range.largest) + " kg*m^2, are " + moments);
   }
   const Eigen::Vector3d d = inertia.diagonal();
   const char* names[3] = {"Ixx", "Iyy", "Izz"};
@@ -321,19 +376,24 @@ struct RotorFields {
 
 RotorFields ReadRotorFields(const Loader& loader, TableReader& table) {
   RotorFields fields;
-  auto read = [&](std::string_view key, Quantity quantity) -> std::optional<Sourced<double>> {
+  using Sign = Loader::Sign;
+  const AcceptedRanges& r = loader.ranges();
+  auto read = [&](std::string_view key, Quantity quantity, const Range& range,
+                  Sign sign) -> std::optional<Sourced<double>> {
     const toml::node* node = table.Get(key);
     if (node == nullptr) return std::nullopt;
     const Source where = table.SourceOf(key, *node);
-    return Sourced<double>{loader.ReadNumber(*node, where, quantity), where};
+    return Sourced<double>{loader.ReadInRange(*node, where, quantity, range, sign), where};
   };
-  fields.thrust_coefficient = read("thrust_coefficient", Quantity::kThrustCoefficient);
-  fields.drag_coefficient = read("drag_coefficient", Quantity::kDragCoefficient);
-  fields.drag_to_thrust = read("drag_to_thrust", Quantity::kLength);
-  fields.inertia = read("inertia", Quantity::kInertia);
-  fields.time_constant = read("time_constant", Quantity::kTime);
-  fields.speed_min = read("speed_min", Quantity::kAngularSpeed);
-  fields.speed_max = read("speed_max", Quantity::kAngularSpeed);
+  fields.thrust_coefficient =
+      read("thrust_coefficient", Quantity::kThrustCoefficient, r.thrust_coefficient, Sign::kPositive);
+  fields.drag_coefficient =
+      read("drag_coefficient", Quantity::kDragCoefficient, r.drag_coefficient, Sign::kPositive);
+  fields.drag_to_thrust = read("drag_to_thrust", Quantity::kLength, r.drag_to_thrust_m, Sign::kPositive);
+  fields.inertia = read("inertia", Quantity::kInertia, r.rotor_inertia_kg_m2, Sign::kZeroOrPositive);
+  fields.time_constant = read("time_constant", Quantity::kTime, r.time_constant_s, Sign::kZeroOrPositive);
+  fields.speed_min = read("speed_min", Quantity::kAngularSpeed, r.speed_rad_s, Sign::kNonNegative);
+  fields.speed_max = read("speed_max", Quantity::kAngularSpeed, r.speed_rad_s, Sign::kPositive);
   if (fields.drag_coefficient && fields.drag_to_thrust) {
     loader.Fail(fields.drag_to_thrust->source,
                 "give drag_coefficient or drag_to_thrust, not both in one table");
@@ -392,30 +452,33 @@ std::vector<MassElement> ReadComponents(const Loader& loader, const toml::node& 
     if (const toml::node* name = part.Get("name")) loader.ReadString(*name, part.SourceOf("name", *name));
     const toml::node& shape_node = part.Require("shape", "point, cylinder, box or rod");
     const std::string shape = loader.ReadString(shape_node, part.SourceOf("shape", shape_node));
-    const double mass = loader.ReadPositive(part, "mass", Quantity::kMass);
+    const AcceptedRanges& ranges = loader.ranges();
+    const double mass = loader.ReadPositive(part, "mass", Quantity::kMass, ranges.part_mass_kg);
     const toml::node& position_node = part.Require("position");
-    const Eigen::Vector3d position = loader.ReadVector3(
-        position_node, part.SourceOf("position", position_node), Quantity::kLength);
+    const Eigen::Vector3d position =
+        loader.ReadVector3InRange(position_node, part.SourceOf("position", position_node),
+                                  Quantity::kLength, ranges.position_m, Loader::Sign::kSigned);
     if (shape == "point") {
       parts.push_back(PointMass(mass, position));
     } else if (shape == "cylinder") {
-      const double radius = loader.ReadPositive(part, "radius", Quantity::kLength);
-      const double length = loader.ReadPositive(part, "length", Quantity::kLength);
+      const double radius = loader.ReadPositive(part, "radius", Quantity::kLength, ranges.size_m);
+      const double length = loader.ReadPositive(part, "length", Quantity::kLength, ranges.size_m);
       const toml::node& axis_node = part.Require("axis", "\"x\", \"y\", \"z\" or a 3-vector");
       const Eigen::Vector3d axis = loader.ReadAxis(axis_node, part.SourceOf("axis", axis_node));
       parts.push_back(SolidCylinder(mass, radius, length, axis, position));
     } else if (shape == "box") {
       const toml::node& size_node = part.Require("size", "[lx, ly, lz]");
       const Source size_where = part.SourceOf("size", size_node);
-      const Eigen::Vector3d size = loader.ReadVector3(size_node, size_where, Quantity::kLength);
-      if (!(size.minCoeff() >= 0)) loader.Fail(size_where, "box edges must not be negative");
+      const Eigen::Vector3d size = loader.ReadVector3InRange(size_node, size_where, Quantity::kLength,
+                                                             ranges.size_m, Loader::Sign::kNonNegative);
       double yaw = 0;
       if (const toml::node* yaw_node = part.Get("yaw")) {
-        yaw = loader.ReadNumber(*yaw_node, part.SourceOf("yaw", *yaw_node), Quantity::kAngle);
+        yaw = loader.ReadInRange(*yaw_node, part.SourceOf("yaw", *yaw_node), Quantity::kAngle,
+                                 ranges.angle_rad, Loader::Sign::kSigned);
       }
       parts.push_back(Box(mass, size, yaw, position));
     } else if (shape == "rod") {
-      const double length = loader.ReadPositive(part, "length", Quantity::kLength);
+      const double length = loader.ReadPositive(part, "length", Quantity::kLength, ranges.size_m);
       const toml::node& axis_node = part.Require("axis", "\"x\", \"y\", \"z\" or a 3-vector");
       const Eigen::Vector3d axis = loader.ReadAxis(axis_node, part.SourceOf("axis", axis_node));
       parts.push_back(ThinRod(mass, length, axis, position));
@@ -446,10 +509,13 @@ Measurement ReadMeasurement(const Loader& loader, const toml::node& node, const 
                 "unknown method \"" + method + "\"; use \"bifilar\" or \"compound_pendulum\"");
   }
   const bool bifilar = method == "bifilar";
+  const AcceptedRanges& ranges = loader.ranges();
   double mass = body_mass;
-  if (table.Get("mass") != nullptr) mass = loader.ReadPositive(table, "mass", Quantity::kMass);
+  if (table.Get("mass") != nullptr) mass = loader.ReadPositive(table, "mass", Quantity::kMass, ranges.vehicle_mass_kg);
   double g = gravity;
-  if (table.Get("gravity") != nullptr) g = loader.ReadPositive(table, "gravity", Quantity::kAcceleration);
+  if (table.Get("gravity") != nullptr) {
+    g = loader.ReadPositive(table, "gravity", Quantity::kAcceleration, ranges.gravity_m_s2);
+  }
 
   const std::vector<std::string> shared_keys =
       bifilar ? std::vector<std::string>{"wire_radius", "wire_length"}
@@ -457,7 +523,7 @@ Measurement ReadMeasurement(const Loader& loader, const toml::node& node, const 
   std::vector<std::optional<double>> shared(shared_keys.size());
   for (size_t k = 0; k < shared_keys.size(); ++k) {
     if (table.Get(shared_keys[k]) != nullptr) {
-      shared[k] = loader.ReadPositive(table, shared_keys[k], Quantity::kLength);
+      shared[k] = loader.ReadPositive(table, shared_keys[k], Quantity::kLength, ranges.size_m);
     }
   }
   Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
@@ -467,11 +533,11 @@ Measurement ReadMeasurement(const Loader& loader, const toml::node& node, const 
     const Source axis_where = table.SourceOf(axes[a], axis_node);
     TableReader axis(loader, loader.ReadTable(axis_node, axis_where), axis_where.key,
                      axis_where.line);
-    const double period = loader.ReadPositive(axis, "period", Quantity::kTime);
+    const double period = loader.ReadPositive(axis, "period", Quantity::kTime, ranges.period_s);
     std::vector<double> lengths;
     for (size_t k = 0; k < shared_keys.size(); ++k) {
       if (axis.Get(shared_keys[k]) != nullptr) {
-        lengths.push_back(loader.ReadPositive(axis, shared_keys[k], Quantity::kLength));
+        lengths.push_back(loader.ReadPositive(axis, shared_keys[k], Quantity::kLength, ranges.size_m));
       } else if (shared[k]) {
         lengths.push_back(*shared[k]);
       } else {
@@ -509,10 +575,8 @@ BodyResult ReadBody(const Loader& loader, TableReader& root, double gravity) {
   const toml::node* mass_node = body.Get("mass");
   if (mass_node != nullptr) {
     const Source where = body.SourceOf("mass", *mass_node);
-    result.mass.mass_kg = loader.ReadNumber(*mass_node, where, Quantity::kMass);
-    if (!(result.mass.mass_kg > 0)) {
-      loader.Fail(where, "mass must be positive, is " + Num(result.mass.mass_kg) + " kg");
-    }
+    result.mass.mass_kg = loader.ReadInRange(*mass_node, where, Quantity::kMass,
+                                             loader.ranges().vehicle_mass_kg, Loader::Sign::kPositive);
     if (from_components &&
         std::abs(from_components->mass_kg - result.mass.mass_kg) >
             limits.mass_disagreement * result.mass.mass_kg) {
@@ -522,7 +586,9 @@ BodyResult ReadBody(const Loader& loader, TableReader& root, double gravity) {
                      Num(100 * limits.mass_disagreement) + " %; using the stated mass");
     }
   } else if (from_components) {
-    result.mass.mass_kg = from_components->mass_kg;
+    result.mass.mass_kg = loader.InRange(from_components->mass_kg, components_where,
+                                         loader.ranges().vehicle_mass_kg, Loader::Sign::kPositive,
+                                         Quantity::kMass);
   } else {
     loader.Fail({"body.mass", body.line()}, "missing key 'mass' in [body] (give body.mass or "
                                             "body.components)");
@@ -531,7 +597,8 @@ BodyResult ReadBody(const Loader& loader, TableReader& root, double gravity) {
   // Centre of mass: stated, else from the components, else the reference point.
   if (const toml::node* node = body.Get("center_of_mass")) {
     result.mass.center_of_mass_m =
-        loader.ReadVector3(*node, body.SourceOf("center_of_mass", *node), Quantity::kLength);
+        loader.ReadVector3InRange(*node, body.SourceOf("center_of_mass", *node), Quantity::kLength,
+                                  loader.ranges().position_m, Loader::Sign::kSigned);
   } else if (from_components) {
     result.mass.center_of_mass_m = from_components->center_of_mass_m;
   }
@@ -550,8 +617,8 @@ BodyResult ReadBody(const Loader& loader, TableReader& root, double gravity) {
   }
   if (const toml::node* node = body.Get("linear_drag")) {
     const Source where = body.SourceOf("linear_drag", *node);
-    result.linear_drag = loader.ReadVector3(*node, where, Quantity::kLinearDrag);
-    if (!(result.linear_drag.minCoeff() >= 0)) loader.Fail(where, "linear drag must not be negative");
+    result.linear_drag = loader.ReadVector3InRange(*node, where, Quantity::kLinearDrag,
+                                                   loader.ranges().linear_drag_n_s_m, Loader::Sign::kNonNegative);
   }
   body.Finish();
 
@@ -628,13 +695,14 @@ ThrottleMap ReadThrottleMap(const Loader& loader, const toml::node& node, const 
     // eq. 15 with the slope C_r per percent); clipped where it is negative.
     const toml::node& slope_node = table.Require("slope", "C_r, e.g. { value = 46.48, unit = \"rpm/%\" }");
     const Source slope_where = table.SourceOf("slope", slope_node);
-    const double slope = loader.ReadNumber(slope_node, slope_where, Quantity::kSpeedPerCommand);
-    if (!(slope > 0)) loader.Fail(slope_where, "slope must be positive, is " + Num(slope));
+    const double slope = loader.ReadInRange(slope_node, slope_where, Quantity::kSpeedPerCommand,
+                                            loader.ranges().map_slope_rad_s, Loader::Sign::kPositive);
     double intercept = 0;
     Source intercept_where = slope_where;
     if (const toml::node* intercept_node = table.Get("intercept")) {
       intercept_where = table.SourceOf("intercept", *intercept_node);
-      intercept = loader.ReadNumber(*intercept_node, intercept_where, Quantity::kAngularSpeed);
+      intercept = loader.ReadInRange(*intercept_node, intercept_where, Quantity::kAngularSpeed,
+                                     loader.ranges().speed_rad_s, Loader::Sign::kSigned);
     }
     const double top = slope + intercept;
     if (!(top > 0) || !std::isfinite(top)) {
@@ -660,7 +728,8 @@ ThrottleMap ReadThrottleMap(const Loader& loader, const toml::node& node, const 
       if (map.command[k] < 0 || map.command[k] > 1) {
         loader.Fail(command_where, "commands must lie in [0, 1] (or [0, 100] %)");
       }
-      if (map.speed_rad_s[k] < 0) loader.Fail(speed_where, "speeds must not be negative");
+      loader.InRange(map.speed_rad_s[k], {speed_where.key + "[" + std::to_string(k) + "]", speed_where.line},
+                     loader.ranges().speed_rad_s, Loader::Sign::kNonNegative, Quantity::kAngularSpeed);
       if (k > 0 && !(map.command[k] > map.command[k - 1])) {
         loader.Fail(command_where, "commands must be strictly increasing");
       }
@@ -743,7 +812,7 @@ Airframe Loader::Parse(const std::string& text) {
     ReadString(*description, root.SourceOf("description", *description));
   }
   if (root.Get("gravity") != nullptr) {
-    airframe.gravity_m_s2 = ReadPositive(root, "gravity", Quantity::kAcceleration);
+    airframe.gravity_m_s2 = ReadPositive(root, "gravity", Quantity::kAcceleration, options_.ranges.gravity_m_s2);
   }
 
   BodyResult body = ReadBody(*this, root, airframe.gravity_m_s2);
@@ -765,6 +834,10 @@ Airframe Loader::Parse(const std::string& text) {
   if (rotor_array == nullptr || rotor_array->empty()) {
     Fail(rotors_where, "rotors must be a non-empty array of tables ([[rotors]])");
   }
+  if (rotor_array->size() > static_cast<size_t>(options_.ranges.max_rotors)) {
+    Fail(rotors_where, "at most " + std::to_string(options_.ranges.max_rotors) + " rotors, found " +
+                           std::to_string(rotor_array->size()));
+  }
   std::vector<RotorSources> sources;
   for (size_t i = 0; i < rotor_array->size(); ++i) {
     const toml::node& element = *rotor_array->get(i);
@@ -779,7 +852,8 @@ Airframe Loader::Parse(const std::string& text) {
       }
     }
     const toml::node& position = table.Require("position", "[x, y, z] in the FLU body frame");
-    rotor.position_m = ReadVector3(position, table.SourceOf("position", position), Quantity::kLength);
+    rotor.position_m = ReadVector3InRange(position, table.SourceOf("position", position), Quantity::kLength,
+                                          options_.ranges.position_m, Sign::kSigned);
     const toml::node& spin = table.Require("spin", "\"ccw\" or \"cw\" seen from above");
     rotor.spin = ReadSpin(*this, spin, table.SourceOf("spin", spin));
     const RotorFields own = ReadRotorFields(*this, table);
@@ -931,6 +1005,12 @@ Airframe Loader::Parse(const std::string& text) {
                    " % is outside the plausible " + Num(100 * limits.hover_throttle_min) + "-" +
                    Num(100 * limits.hover_throttle_max) + " %");
   }
+  if (airframe.rotor_count() > kFlightCoreMaxRotors) {
+    AddWarning(airframe.warnings, "rotors",
+               std::to_string(airframe.rotor_count()) + " rotors: the flight-control core runs at most " +
+                   std::to_string(kFlightCoreMaxRotors) +
+                   " (HL_MAX_ROTORS), so codegen, validate and run will refuse the gains");
+  }
   const double thrust_to_weight = full_thrust / weight;
   if (thrust_to_weight < limits.thrust_to_weight_min) {
     AddWarning(airframe.warnings, "rotors",
@@ -956,6 +1036,12 @@ Airframe ParseAirframe(const std::string& text, const std::string& name_for_mess
 }
 
 Airframe LoadAirframe(const std::string& path, const LoaderOptions& options) {
+  // A directory opens and reads as empty on Linux, which would then be
+  // reported as a file without 'name'.
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, "", "is a directory, not an airframe file");
+  }
   const std::string text = ReadFile(path);
   Airframe airframe = ParseAirframe(text, path, options);
   airframe.source_path = path;

@@ -35,8 +35,39 @@ struct PlausibilityLimits {
   double map_top_vs_speed_max = 0.75;      // map's full-command speed below this * speed_max: warn
 };
 
+// Accepted ranges (SI) of the numbers in an airframe file: a value outside
+// is an error naming the file, line, key and the range (never a warning).
+// They span everything from a 1 g micro drone to a 10 t heavy lifter and
+// are there to refuse absurd numbers (a unit slip of 10^3 and beyond, a
+// missing exponent), not to judge a design: the warnings above do that.
+// docs/airframe-format.md, "Accepted ranges", lists the same values.
+struct Range {
+  double smallest = 0;  // smallest accepted positive value
+  double largest = 0;   // largest accepted magnitude
+};
+struct AcceptedRanges {
+  Range vehicle_mass_kg{1e-3, 1e4};          // body.mass, inertia_measurement.mass
+  Range part_mass_kg{1e-6, 1e4};             // body.components[].mass
+  Range gravity_m_s2{0.1, 100};              // gravity, inertia_measurement.gravity
+  Range position_m{0, 10};                   // every coordinate: |x| <= 10 m
+  Range size_m{1e-4, 10};                    // radius, length, box edges, wires, pivot
+  Range angle_rad{0, 6.283185307179586};     // box yaw: |yaw| <= 2 pi
+  Range inertia_kg_m2{1e-12, 1e5};           // principal moments of every inertia
+  Range linear_drag_n_s_m{0, 1e4};           // per axis, >= 0
+  Range period_s{1e-3, 1e3};                 // pendulum periods
+  Range thrust_coefficient{1e-12, 1};        // N/(rad/s)^2
+  Range drag_coefficient{1e-15, 1};          // N*m/(rad/s)^2
+  Range drag_to_thrust_m{1e-4, 1};           // k_Q / k_T
+  Range rotor_inertia_kg_m2{1e-12, 1};       // 0 (not modelled) or in range
+  Range time_constant_s{1e-3, 10};           // 0 (instantaneous) or in range
+  Range speed_rad_s{1, 5e4};                 // speed_max, map speeds; speed_min 0 or in range
+  Range map_slope_rad_s{1, 5e4};             // linear throttle map, per unit command
+  int max_rotors = 64;                       // rotor tables in one file
+};
+
 struct LoaderOptions {
   PlausibilityLimits limits;
+  AcceptedRanges ranges;
 };
 
 // Loads and validates `path`. Throws InputError on bad content.
