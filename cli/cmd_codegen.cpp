@@ -1,7 +1,8 @@
 // hoverlab codegen gains.json --numeric float|q15|q31 -o DIR
 // Writes DIR/hoverlab_gains.h, DIR/sparsity.json (and DIR/quantization.json for fixed point);
 // see codegen/header_writer.h. Exit 2 with the entry's name when a value
-// cannot be represented; nothing is written then.
+// cannot be represented, or with the option's name and accepted range when an
+// option is out of range (codegen::CheckCodegenOptions); nothing is written then.
 #include <iostream>
 
 #include "cli/commands.h"
@@ -34,8 +35,6 @@ void RegisterCodegenCommand(CLI::App& app, int& status) {
   command->add_option("--rate-range", o.rate_range_rad_s, "rad/s, fixed point")->capture_default_str();
   command->callback([args, &status] {
     const codegen::Numeric numeric = codegen::ParseNumeric(args->numeric);
-    if (args->options.failsafe_command < 0 || args->options.failsafe_command > 1)
-      throw InputError("", 0, "--failsafe-command", "must be in [0, 1]");
     codegen::WriteCodegen(args->gains, numeric, args->out, args->options);
     status = 0;
   });

@@ -1,8 +1,11 @@
 #include "codegen/gains_file.h"
 
 #include <cmath>
+#include <cstdio>
+#include <utility>
 #include <nlohmann/json.hpp>
 
+#include "design/design_spec.h"
 #include "firmware/hl_controller.h"
 #include "model/errors.h"
 #include "model/file_io.h"
@@ -16,6 +19,13 @@ using nlohmann::json;
 const char* const kStateNames[HL_NUM_STATES] = {"x",    "y",     "z",   "vx", "vy", "vz",
                                                 "roll", "pitch", "yaw", "p",  "q",  "r"};
 const char* const kVirtualNames[HL_NUM_VIRTUAL] = {"thrust", "tau_x", "tau_y", "tau_z"};
+constexpr size_t kMaxControllerNameLength = 40;
+
+std::string Text(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", x);
+  return buffer;
+}
 
 class Reader {
  public:
@@ -100,6 +110,12 @@ ControllerGains ParsePid(const Reader& r, const json& c, const std::string& wher
     a.derivative_filter_rad_s = r.Number(*it, "derivative_filter_rad_s", w);
     a.integrator_limit = r.Number(*it, "integrator_limit", w);
     a.output_limit = r.Number(*it, "output_limit", w);
+    // u = kp e + I - kd d with e = setpoint - measured (docs/gains-format.md): a negative
+    // gain feeds the error back with the wrong sign and drives the axis away.
+    for (const auto& [key, gain] : {std::pair{"kp", a.kp}, std::pair{"ki", a.ki}, std::pair{"kd", a.kd}})
+      if (gain < 0)
+        r.Fail(w + "." + key, "must be >= 0 (e = setpoint - measured; a negative gain is positive feedback), is " +
+                                  Text(gain));
     if (!(a.derivative_filter_rad_s > 0)) r.Fail(w + ".derivative_filter_rad_s", "must be > 0");
     if (a.integrator_limit < 0) r.Fail(w + ".integrator_limit", "must be >= 0");
     if (!(a.output_limit > 0)) r.Fail(w + ".output_limit", "must be > 0");
@@ -250,7 +266,9 @@ GainsFile ParseGains(const std::string& path, const std::string& bytes) {
     if (a.contains("file") && a["file"].is_string()) g.airframe_file = a["file"].get<std::string>();
   }
   g.loop_rate_hz = r.Number(root, "loop_rate_hz", "");
-  if (!(g.loop_rate_hz > 0)) r.Fail("loop_rate_hz", "must be > 0");
+  if (!(g.loop_rate_hz >= design::kMinLoopRateHz && g.loop_rate_hz <= design::kMaxLoopRateHz))
+    r.Fail("loop_rate_hz", "must be from " + Text(design::kMinLoopRateHz) + " to " + Text(design::kMaxLoopRateHz) + " Hz, is " +
+                               Text(g.loop_rate_hz));
 
   const json& v = r.Member(root, "vehicle", "");
   g.mass_kg = r.Number(v, "mass_kg", "vehicle");
@@ -291,6 +309,12 @@ GainsFile ParseGains(const std::string& path, const std::string& bytes) {
                "thrust must increase strictly along the curve (not above the previous point)");
       if (g.curve_command[i][k] < 0 || g.curve_command[i][k] > 1)
         r.Fail("vehicle.thrust_curve.command" + key, "command must be in [0, 1]");
+      // A motor gives more thrust for a larger command: a curve whose command falls (or stays)
+      // while the thrust rises is reversed or broken, and the mixer would invert it wrongly.
+      if (k + 1 < M && !(g.curve_command[i][k + 1] > g.curve_command[i][k]))
+        r.Fail("vehicle.thrust_curve.command[" + std::to_string(i) + "][" + std::to_string(k + 1) + "]",
+               "command must increase strictly along the curve with the thrust (is " +
+                   Text(g.curve_command[i][k + 1]) + " after " + Text(g.curve_command[i][k]) + ")");
     }
   }
 
@@ -303,6 +327,9 @@ GainsFile ParseGains(const std::string& path, const std::string& bytes) {
     for (char ch : it.key())
       if (!((ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9') || ch == '_'))
         r.Fail(where, "controller names must be [a-z0-9_] to become C symbols");
+    if (it.key().empty() || it.key().size() > kMaxControllerNameLength)
+      r.Fail(where, "controller names must have 1 to " + std::to_string(kMaxControllerNameLength) +
+                        " characters (C compilers need only 63 significant ones in hlg_<name>_config)");
     ControllerGains c;
     if (type == "pid_axes") {
       c = ParsePid(r, *it, where);

@@ -172,6 +172,31 @@ void AddBounds(GainStructure* s) {
 
 }  // namespace
 
+void CheckCodegenOptions(const CodegenOptions& o) {
+  const auto fail = [](const char* option, const std::string& range, double value) {
+    throw InputError("", 0, option, "must be " + range + ", is " + Quantiser::Print(value));
+  };
+  constexpr double kMinStaleTimeoutS = 1e-6, kMaxStaleTimeoutS = 10;
+  if (!(o.stale_timeout_s >= kMinStaleTimeoutS && o.stale_timeout_s <= kMaxStaleTimeoutS))
+    fail("--stale-timeout", "from 1e-06 to 10 s (the firmware counts whole microseconds)", o.stale_timeout_s);
+  if (!(o.failsafe_command >= 0 && o.failsafe_command <= 1)) fail("--failsafe-command", "from 0 to 1", o.failsafe_command);
+  if (!(o.disarmed_command >= 0 && o.disarmed_command <= 1)) fail("disarmed_command", "from 0 to 1", o.disarmed_command);
+  const struct {
+    const char* option;
+    double value, full_scale;
+    const char* unit;
+  } ranges[] = {{"--position-error-range", o.position_error_range_m, HL_QIN_POSITION_SCALE, " m"},
+                {"--velocity-error-range", o.velocity_error_range_m_s, HL_QIN_VELOCITY_SCALE, " m/s"},
+                {"--angle-error-range", o.angle_error_range_rad, HL_QIN_ANGLE_SCALE, " rad"},
+                {"--rate-range", o.rate_range_rad_s, HL_QIN_RATE_SCALE, " rad/s"}};
+  for (const auto& r : ranges)
+    if (!(r.value > 0 && r.value <= r.full_scale))
+      fail(r.option,
+           std::string("above 0 and at most the fixed-point input's full scale ") + Quantiser::Print(r.full_scale) +
+               r.unit,
+           r.value);
+}
+
 double ErrorRange(const CodegenOptions& o, int i) {
   if (i <= HL_Z) return o.position_error_range_m;
   if (i <= HL_VZ) return o.velocity_error_range_m_s;
@@ -212,6 +237,7 @@ const ControllerGains& FindController(const GainsFile& gains, const std::string&
 }
 
 hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const CodegenOptions& o) {
+  CheckCodegenOptions(o);
   hl_config cfg{};
   const double dt = 1.0 / g.loop_rate_hz;
   cfg.loop_rate_hz = static_cast<float>(g.loop_rate_hz);
@@ -280,6 +306,7 @@ hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const C
 
 FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bits, const CodegenOptions& o) {
   if (bits != 15 && bits != 31) throw std::invalid_argument("word_bits must be 15 or 31");
+  CheckCodegenOptions(o);
   FixedBuild out;
   out.word_bits = bits;
   hl_qconfig& q = out.config;
@@ -312,12 +339,20 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
     q.error_scale[i] = static_cast<float>(InputScale(i) / std::ldexp(1.0, shift));
   }
   // Virtual input and thrust scales.
+  // An allocation entry within kNumericalZero of its column's largest is a zero the
+  // pseudo-inverse left as rounding (1e-16 for a rotor on the x axis of a 5- or 7-rotor
+  // ring): counting it would make the scale tmax / 1e-16 and nothing else representable.
+  constexpr double kNumericalZero = 1e-9;
+  double column_max[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  for (size_t i = 0; i < N; ++i)
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) column_max[j] = std::max(column_max[j], std::fabs(g.allocation[i][j]));
   double sv[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
   double tmax = 0;
   for (size_t i = 0; i < N; ++i) {
     sv[0] = std::max(sv[0], g.rotor_thrust_max_n[i] / g.allocation[i][0]);
     for (int j = 1; j < HL_NUM_VIRTUAL; ++j)
-      if (g.allocation[i][j] != 0) sv[j] = std::max(sv[j], g.rotor_thrust_max_n[i] / std::fabs(g.allocation[i][j]));
+      if (std::fabs(g.allocation[i][j]) > kNumericalZero * column_max[j])
+        sv[j] = std::max(sv[j], g.rotor_thrust_max_n[i] / std::fabs(g.allocation[i][j]));
     tmax = std::max(tmax, g.rotor_thrust_max_n[i]);
   }
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {

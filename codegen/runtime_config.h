@@ -98,6 +98,15 @@ struct GainStructure {
   double output_change_bound[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
 };
 
+// Refuses options no firmware can run (InputError keyed by the option of
+// `hoverlab codegen` that sets the field; nothing is built): stale_timeout_s
+// from 1e-6 s (the firmware counts whole microseconds, in a uint32) to 10 s;
+// failsafe_command and disarmed_command from 0 to 1; each declared error
+// range above 0 and at most the full scale of its fixed-point input
+// (HL_QIN_*: 32768 m, 128 m/s, pi rad, 64 rad/s), beyond which no error can
+// reach. NaN fails every test. BuildFloatConfig and BuildFixedConfig call it.
+void CheckCodegenOptions(const CodegenOptions& options);
+
 // Declared range of the working error of state i (CodegenOptions; yaw: pi).
 double ErrorRange(const CodegenOptions& options, int state_index);
 
