@@ -25,6 +25,8 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "cli/option_range.h"
+#include "design/design_spec.h"
 #include "linearize/linear_model.h"
 #include "model/airframe_loader.h"
 #include "model/errors.h"
@@ -76,6 +78,11 @@ void Write(const nlohmann::json& value, int indent, std::string& out) {
   }
 }
 
+// The delayed model has n + D m states (m inputs) and its JSON grows with
+// the square of that: 100 samples (0.1 s at 1 kHz) keeps an octocopter's
+// rotor-input model at 820 states and every output under 20 MB.
+constexpr int kMaxDelaySamples = 100;
+
 struct LinearizeRequest {
   std::string file;
   bool motors = false;
@@ -91,13 +98,6 @@ std::string LinearizeJson(const LinearizeRequest& request) {
   options.input = linearize::ParseInputKind(request.input);
   if (request.delay_samples != 0 && request.rate_hz == 0) {
     throw InputError("", 0, "--delay-samples", "an input delay needs a sample rate; add --rate HZ");
-  }
-  if (request.rate_hz != 0 && !(request.rate_hz > 0 && std::isfinite(request.rate_hz))) {
-    throw InputError("", 0, "--rate", "the sample rate must be positive, is " +
-                                          std::to_string(request.rate_hz));
-  }
-  if (request.delay_samples < 0) {
-    throw InputError("", 0, "--delay-samples", "must be at least 1");
   }
 
   const model::Airframe airframe = model::LoadAirframe(request.file);
@@ -159,10 +159,10 @@ void RegisterLinearizeCommand(CLI::App& app, int& status) {
                                                  "(T1..TN) or command (needs --motors)")
       ->check(CLI::IsMember({"virtual", "rotor", "command"}));
   command->add_option("--rate", request->rate_hz, "also discretise by zero-order hold at HZ")
-      ->check(CLI::PositiveNumber);
+      ->check(NumberIn(design::kMinLoopRateHz, design::kMaxLoopRateHz, "Hz"));
   command->add_option("--delay-samples", request->delay_samples,
                       "also give the discrete model with D samples of input delay")
-      ->check(CLI::PositiveNumber);
+      ->check(IntegerIn(1, kMaxDelaySamples));
   command->add_option("-o,--output", request->output, "write the JSON here (whole or not at all)");
   command->callback([request, &status] {
     const std::string json = LinearizeJson(*request);

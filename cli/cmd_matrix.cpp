@@ -13,7 +13,13 @@
 // {"error", "failure", "diagnostics"} and the others still run; the exit
 // status is then 2. lqr/dlqr are care/dare plus a check that the cost
 // [Q S; S' R] is positive semidefinite.
+// Sizes: care/dare/lqr/dlqr take at most 300 states and 300 inputs
+// (design::kRiccatiMaxStates), place at most 50 states
+// (design::kPlacementMaxStates); a bigger problem fails with "too_large" and
+// the limit, before any arithmetic. A number that does not fit a double
+// (1e999) is bad input with its line.
 #include <complex>
+#include <filesystem>
 #include <iostream>
 #include <iterator>
 #include <memory>
@@ -47,6 +53,10 @@ Source ReadSource(const std::string& path) {
     buffer << std::cin.rdbuf();
     return {"<stdin>", buffer.str()};
   }
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, "", "is a directory, not a JSON problem file");
+  }
   return {path, ReadFile(path)};
 }
 
@@ -56,12 +66,39 @@ int LineOfOffset(const std::string& text, std::size_t offset) {
   return line;
 }
 
+// Finds where a JSON text fails: json::parse reports a number too large for
+// a double (1e999) as out_of_range without its position, the SAX pass
+// reports every failure with one.
+class FailurePosition : public nlohmann::json_sax<json> {
+ public:
+  std::size_t byte = 0;
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return true; }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return true; }
+  bool start_array(std::size_t) override { return true; }
+  bool end_array() override { return true; }
+  bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception&) override {
+    byte = position;
+    return false;
+  }
+};
+
 json Parse(const Source& source) {
   try {
     return json::parse(source.text);
-  } catch (const json::parse_error& e) {
-    throw InputError(source.name, LineOfOffset(source.text, e.byte), "",
-                     std::string("not valid JSON: ") + e.what());
+  } catch (const json::exception& e) {
+    FailurePosition where;
+    json::sax_parse(source.text, &where);
+    const std::string what = e.id == 406 ? "a number does not fit a double (magnitude above 1.8e308): "
+                                         : "not valid JSON: ";
+    throw InputError(source.name, LineOfOffset(source.text, where.byte), "", what + e.what());
   }
 }
 

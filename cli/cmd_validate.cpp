@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/option_range.h"
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
 #include "design/design_spec.h"
@@ -32,6 +33,9 @@ namespace hoverlab::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+constexpr long long kMaxMonteCarloRuns = 1000000;
+constexpr long long kMaxSeed = 9223372036854775807;  // 2^63 - 1: a plain decimal, never a wrapped "-1"
 
 struct Clock {
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
@@ -85,10 +89,10 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--scenario", args->scenarios,
                         "scenario name (validate/scenarios/) or .toml path; repeatable; default all");
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs per scenario (0: none)")
-        ->check(CLI::Range(0, 1000000));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+        ->check(IntegerIn(0, kMaxMonteCarloRuns));
+    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
     command->add_option("--threads", args->threads, "Monte Carlo worker threads")
-        ->capture_default_str()->check(CLI::Range(1, 64));
+        ->capture_default_str()->check(IntegerIn(1, 64));
     command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
     command->add_option("--report", args->report, "report directory (replaced whole)")->required();
     command->callback([args, &status] {
@@ -118,8 +122,8 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("airframe", args->airframe, "airframe TOML file")->required();
     command->add_option("--report", args->report, "report directory (replaced whole)")->required();
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
-        ->capture_default_str()->check(CLI::Range(0, 1000000));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+        ->capture_default_str()->check(IntegerIn(0, kMaxMonteCarloRuns));
+    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
     command->callback([args, &status] {
       const Clock clock;
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
