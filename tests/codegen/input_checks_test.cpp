@@ -168,7 +168,7 @@ TEST(GainsChecks, RefusesAReversedThrustCurve) {
 
 TEST(GainsChecks, RefusesANonMonotoneOrFlatThrustCurve) {
   ExpectRefused([](json& g) { g["vehicle"]["thrust_curve"]["command"][2][4] = 0.3; },
-                "vehicle.thrust_curve.command[2][5]", "must increase strictly");
+                "vehicle.thrust_curve.command[2][4]", "must increase strictly");
   ExpectRefused([](json& g) { g["vehicle"]["thrust_curve"]["command"][1][3] = 0.25; },
                 "vehicle.thrust_curve.command[1][3]", "must increase strictly");
 }
