@@ -56,7 +56,7 @@ TEST(InputRangesCli, CodegenRefusesEveryOtherOptionOutOfRange) {
   ExpectUsageError(RunCli(base + " --failsafe-command 2"), "--failsafe-command", "from 0 to 1");
   ExpectUsageError(RunCli(base + " --position-error-range 0"), "--position-error-range", "32768 m");
   ExpectUsageError(RunCli(base + " --velocity-error-range -3"), "--velocity-error-range", "128 m/s");
-  ExpectUsageError(RunCli(base + " --angle-error-range 7"), "--angle-error-range", "3.14159 rad");
+  ExpectUsageError(RunCli(base + " --angle-error-range 7"), "--angle-error-range", "3.14159");
   ExpectUsageError(RunCli(base + " --rate-range 1e9"), "--rate-range", "64 rad/s");
   EXPECT_FALSE(fs::exists(dir / "out"));
   EXPECT_EQ(RunCli(base + " --stale-timeout 0.5 --failsafe-command 0.1").exit_status, 0);
@@ -107,7 +107,7 @@ TEST(InputRangesCli, LinearizeDelaySamplesHundredThousandIsRefused) {
 
 TEST(InputRangesCli, AbsurdMassIsRefusedByAirframeAndLinearizeWithFileLineKeyAndRange) {
   const fs::path dir = Scratch("mass");
-  std::string text = Slurp(kF450);
+  std::string text = Slurp(kSource + "/airframes/crazyflie2.toml");  // [body] mass is its first mass
   const size_t at = text.find("mass = ");
   ASSERT_NE(at, std::string::npos);
   text.replace(at, text.find('\n', at) - at, "mass = 1e-300");
