@@ -1,9 +1,10 @@
 // hoverlab codegen gains.json --numeric float|q15|q31 [--airframe FILE [--allow-airframe-mismatch]] -o DIR
 // Writes DIR/hoverlab_gains.h, DIR/sparsity.json (and DIR/quantization.json for fixed point);
 // see codegen/header_writer.h. Exit 2 with the entry's name when a value
-// cannot be represented; nothing is written then. DIR is replaced whole, and
-// only when it is absent, empty or an earlier codegen output. With
-// --airframe the gains are checked against that airframe file first
+// cannot be represented, or with the option's name and accepted range when an
+// option is out of range (codegen::CheckCodegenOptions); nothing is written then.
+// DIR is replaced whole, and only when it is absent, empty or an earlier codegen
+// output. With --airframe the gains are checked against that airframe file first
 // (codegen/airframe_match.h).
 #include <iostream>
 
@@ -47,8 +48,6 @@ void RegisterCodegenCommand(CLI::App& app, int& status) {
   command->add_option("--rate-range", o.rate_range_rad_s, "rad/s, fixed point")->capture_default_str();
   command->callback([args, &status] {
     const codegen::Numeric numeric = codegen::ParseNumeric(args->numeric);
-    if (args->options.failsafe_command < 0 || args->options.failsafe_command > 1)
-      throw InputError("", 0, "--failsafe-command", "must be in [0, 1]");
     if (!args->airframe.empty()) {
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
       const std::string note = codegen::CheckGainsMatchAirframe(codegen::LoadGains(args->gains), airframe,

@@ -13,7 +13,13 @@
 // {"error", "failure", "diagnostics"} and the others still run; the exit
 // status is then 2. lqr/dlqr are care/dare plus a check that the cost
 // [Q S; S' R] is positive semidefinite.
+// Sizes: care/dare/lqr/dlqr take at most 300 states and 300 inputs
+// (design::kRiccatiMaxStates), place at most 50 states
+// (design::kPlacementMaxStates); a bigger problem fails with "too_large" and
+// the limit, before any arithmetic. A number that does not fit a double
+// (1e999) is bad input with its line.
 #include <complex>
+#include <filesystem>
 #include <iostream>
 #include <iterator>
 #include <memory>
@@ -45,6 +51,10 @@ Source ReadSource(const std::string& path) {
     std::ostringstream buffer;
     buffer << std::cin.rdbuf();
     return {"<stdin>", buffer.str()};
+  }
+  std::error_code error;
+  if (std::filesystem::is_directory(path, error)) {
+    throw InputError(path, 0, "", "is a directory, not a JSON problem file");
   }
   return {path, ReadFile(path)};
 }

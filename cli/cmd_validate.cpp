@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/option_range.h"
 #include "cli/progress.h"
 #include "codegen/airframe_match.h"
 #include "codegen/gains_file.h"
@@ -40,6 +41,9 @@ namespace hoverlab::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+constexpr long long kMaxMonteCarloRuns = 1000000;
+constexpr long long kMaxSeed = 9223372036854775807;  // 2^63 - 1: a plain decimal, never a wrapped "-1"
 
 // The "[  0.50 s] ..." progress lines on stderr; none with --quiet.
 struct Clock {
@@ -124,10 +128,10 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_option("--scenario", args->scenarios,
                         "scenario name (validate/scenarios/) or .toml path; repeatable; default all");
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs per scenario (0: none)")
-        ->check(CLI::Range(0, 1000000));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+        ->check(IntegerIn(0, kMaxMonteCarloRuns));
+    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
     command->add_option("--threads", args->threads, "Monte Carlo worker threads")
-        ->capture_default_str()->check(CLI::Range(1, 64));
+        ->capture_default_str()->check(IntegerIn(1, 64));
     command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
     command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
@@ -175,8 +179,8 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
                         "earlier hoverlab run made it")
         ->required();
     command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
-        ->capture_default_str()->check(CLI::Range(0, 1000000));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str();
+        ->capture_default_str()->check(IntegerIn(0, kMaxMonteCarloRuns));
+    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
     command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->callback([args, &status] {
       const Clock clock(args->quiet);

@@ -77,6 +77,29 @@ Eigen::VectorXcd ReadPoles(const json& problem, const std::string& file,
   return poles;
 }
 
+// Where a JSON text fails: json::parse reports a number too large for a
+// double (1e999) as out_of_range without its position; the SAX pass gives it.
+class FailurePosition : public nlohmann::json_sax<json> {
+ public:
+  std::size_t byte = 0;
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return true; }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return true; }
+  bool start_array(std::size_t) override { return true; }
+  bool end_array() override { return true; }
+  bool parse_error(std::size_t position, const std::string&, const nlohmann::detail::exception&) override {
+    byte = position;
+    return false;
+  }
+};
+
 }  // namespace
 
 json ParseMatrixInput(const std::string& text, const std::string& file) {
@@ -86,7 +109,11 @@ json ParseMatrixInput(const std::string& text, const std::string& file) {
     throw InputError(file, LineOfOffset(text, e.byte), "", std::string("not valid JSON: ") + e.what());
   } catch (const json::out_of_range& e) {
     // A literal beyond double range (1e999): nlohmann reports it as out_of_range 406.
-    throw InputError(file, 0, "", std::string("number is not finite in double precision: ") + e.what());
+    FailurePosition where;
+    json::sax_parse(text, &where);
+    throw InputError(file, LineOfOffset(text, where.byte), "",
+                     std::string("a number does not fit a double (magnitude above 1.8e308: not finite in double "
+                                 "precision): ") + e.what());
   }
 }
 

@@ -42,15 +42,27 @@ struct Scratch {
 
 TEST(HonestReportCli, AMotorFarFasterThanTheStepIsFlownAsInstantaneousAndSaidSo) {
   const Scratch s("stiff");
+  // An airframe file stating 1e-12 s is refused where it enters (the loader's range) ...
   std::string text = Slurp("airframes/dji-f450.toml");
   const std::string lag = "time_constant = { value = 50, unit = \"ms\" }";
   const std::size_t at = text.find(lag);
   ASSERT_NE(at, std::string::npos);
   text.replace(at, lag.size(), "time_constant = { value = 1e-12, unit = \"s\" }");
-  const std::string airframe = s.Write("stiff-f450.toml", text);
+  const std::string stiff_airframe = s.Write("stiff-f450.toml", text);
+  const CliRun refused = RunCli("validate " + stiff_airframe + " --gains " + s.GainsFor("airframes/dji-f450.toml") +
+                                " --scenario seed001-recovery --report " + (s.dir / "refused").string());
+  EXPECT_EQ(refused.exit_status, 2) << refused.err;
+  EXPECT_NE(refused.err.find("time_constant"), std::string::npos) << refused.err;
+  // ... and a scenario that scales the lag far below the integration step
+  // (50 ms x 2e-11 = 1e-12 s) flies those motors as instantaneous and says so.
+  const std::string scale = "\n[effects.parameter_error]\nmotor_time_constant_scale = 2e-11\n";
+  const std::string recovery =
+      s.Write("seed001-recovery.toml", Slurp("validate/scenarios/seed001-recovery.toml") + scale);
+  const std::string disturbance = s.Write("disturbance.toml", Slurp("validate/scenarios/disturbance.toml") + scale);
+  const std::string airframe = "airframes/dji-f450.toml";
   const std::string report = (s.dir / "report").string();
-  const CliRun r = RunCli("validate " + airframe + " --gains " + s.GainsFor(airframe) +
-                          " --scenario seed001-recovery --scenario disturbance --report " + report);
+  const CliRun r = RunCli("validate " + airframe + " --gains " + s.GainsFor(airframe) + " --scenario " + recovery +
+                          " --scenario " + disturbance + " --report " + report);
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_EQ(r.out.find("Crashed"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("crashed;"), std::string::npos) << r.out;
