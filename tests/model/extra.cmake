@@ -13,6 +13,7 @@ hoverlab_add_fuzzer(model_airframe_fuzz
     ${CMAKE_SOURCE_DIR}/model/throttle_map.cpp
     ${CMAKE_SOURCE_DIR}/model/units.cpp
     ${CMAKE_SOURCE_DIR}/model/file_io.cpp
+    ${CMAKE_SOURCE_DIR}/model/output_paths.cpp
   LIBS -lcrypto
   SEEDS ${CMAKE_SOURCE_DIR}/airframes
   MAX_LEN 8192)

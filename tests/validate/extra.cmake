@@ -7,6 +7,7 @@ hoverlab_add_fuzzer(validate_scenario_fuzz
     ${CMAKE_SOURCE_DIR}/model/toml_text.cpp
     ${CMAKE_BINARY_DIR}/generated/validate_builtin_scenarios.cpp
     ${CMAKE_SOURCE_DIR}/model/file_io.cpp
+    ${CMAKE_SOURCE_DIR}/model/output_paths.cpp
   LIBS -lcrypto
   SEEDS ${CMAKE_SOURCE_DIR}/validate/scenarios
   MAX_LEN 4096)
