@@ -30,6 +30,7 @@
 #include "design/design_spec.h"
 #include "design/gains_file.h"
 #include "design/hover_design.h"
+#include "firmware/hl_controller.h"
 #include "model/airframe_loader.h"
 #include "model/errors.h"
 #include "model/file_io.h"
@@ -186,6 +187,12 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       const Clock clock(args->quiet);
       OutputDirectory out(args->report, "--report", "run");  // refuses a user's path before any work
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
+      if (airframe.rotor_count() > HL_MAX_ROTORS) {  // before the design, not after it
+        throw InputError(airframe.source_path, 0, "rotors",
+                         std::to_string(airframe.rotor_count()) + " rotors: the firmware core drives at most " +
+                             std::to_string(HL_MAX_ROTORS) +
+                             ", and run flies the firmware; `hoverlab design` still analyses this airframe");
+      }
       clock.Log() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
                 << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
       for (const model::Warning& w : airframe.warnings) std::cerr << "           warning " << w.key << ": " << w.message << "\n";

@@ -1168,6 +1168,27 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
   } catch (const NumericalError& e) {
     first_failure = e;
   }
+  if (p.has_e) {
+    // E x' = A x + B u is x' = E^-1 A x + E^-1 B u: with Y = E'X E the
+    // equation in (E^-1 A, E^-1 B) is the standard one (E = I), whose
+    // doubling and balancing are more robust than the pencil when E is ill
+    // conditioned; X = E^-T Y E^-1, K unchanged. Rounding grows with cond(E),
+    // which the check on the problem as given allows for.
+    try {
+      const MatrixXd Ae = p.e_lu.solve(p.A), Be = p.e_lu.solve(p.B);
+      const std::optional<MatrixXd> Se = p.has_s ? std::optional<MatrixXd>(p.S) : std::nullopt;
+      RiccatiResult r = Solve(kind, Ae, Be, p.Q, p.R, Se, std::nullopt, options, false);
+      const MatrixXd W = p.et_lu.solve(r.X);                 // E^-T Y
+      r.X = p.et_lu.solve(MatrixXd(W.transpose())).transpose();  // E^-T Y E^-1
+      Symmetrize(r.X);
+      r.diagnostics.push_back("descriptor E eliminated (E^-1 A, E^-1 B; X = E^-T Y E^-1) after the pencil failed (" +
+                              first_failure->failure() + ")");
+      CheckAnswer(p, r, options);  // on the problem as given
+      return r;
+    } catch (const NumericalError&) {
+      throw *first_failure;
+    }
+  }
   const VectorXd d = BalancingScale(p, options);
   if (d.size() == 0) throw *first_failure;
   const VectorXd di = d.cwiseInverse();
@@ -1231,9 +1252,9 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
     SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
                                     : SolvePencil(p, options, result.diagnostics);
     if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
-      throw NumericalError("no_convergence", "X",
-                           "the stable Schur vectors do not give a solution (rcond of U1 = " +
-                               Num(sol.rcond) + ")");
+      throw NumericalError("solution_ill_conditioned", "X",
+                           "X = U2 U1^-1 cannot be formed in double precision: the stable Schur vectors give "
+                           "rcond(U1) = " + Num(sol.rcond) + " (X would be of order 1 / rcond)");
     }
     result.rcond = sol.rcond;
     X = std::move(sol.X);

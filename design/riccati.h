@@ -14,6 +14,8 @@
 //   "r_not_positive_definite", "e_singular", "not_stabilizable",
 //   "not_detectable", "eigenvalues_on_imaginary_axis" (CARE),
 //   "eigenvalues_on_unit_circle" (DARE), "no_convergence",
+//   "solution_ill_conditioned" (the stable Schur vectors U1 are singular to
+//   working precision: X would be of order 1 / rcond(U1)),
 //   "inaccurate_solution" (the returned X fails its own residual check),
 //   "closed_loop_not_stable" (the returned K does not stabilise, checked on
 //   eig(A - B K) computed afresh), and, from the LQR wrappers only,
