@@ -2,18 +2,19 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # The test executables scripts/test-sanitize runs by default (CTest label
-# `sanitize`, built by the target hoverlab_sanitize_subset): the readers of
-# user files called in process (airframe, design spec, scenario, gains.json),
-# codegen's runtime configs, the firmware host library and the closed loop.
-# No CLI test, so the subset builds the libraries but not the hoverlab binary
-# (that is what keeps it within CI's time); `scripts/test-sanitize --all` runs
-# the whole suite, the end-to-end tests included (docs/testing.md).
+# `sanitize`, built by the target hoverlab_sanitize_subset): the airframe
+# loader and the model library, the output-path ownership code, and the
+# firmware host library. They need neither design/ nor the hoverlab binary,
+# whose Eigen-heavy objects take about 40 s each under ASan on this machine:
+# that keeps the job within CI's time. The readers that design/, codegen and
+# validate/ feed (gains.json, scenarios, the matrix problems) are exercised
+# under ASan + UBSan by the fuzz targets (label `fuzz`), codegen and the
+# firmware flying what the gains reader accepts included;
+# `scripts/test-sanitize --all` runs the whole suite (docs/testing.md).
 set(HOVERLAB_SANITIZE_SUBSET
   test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
-  test_design_gains_file test_design_design_spec
-  test_codegen_codegen test_codegen_fixed_runtime
-  test_firmware_controller
-  test_validate_scenario test_validate_simulation test_validate_metrics)
+  test_model_mass_properties test_model_file_io test_model_output_paths
+  test_firmware_controller)
 add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
