@@ -30,7 +30,7 @@ target_compile_options(hoverlab_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
 configure_file(${CMAKE_SOURCE_DIR}/cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/hoverlab_version.h @ONLY)
 
-# Dependencies point one way, down this list (ARCHITECTURE.md).
+# Dependencies point one way, down this list (docs/architecture.md).
 add_subdirectory(model)
 add_subdirectory(linearize)
 add_subdirectory(design)

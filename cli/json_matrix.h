@@ -1,4 +1,4 @@
-// Eigen matrices and vectors as JSON (ARCHITECTURE.md: matrices are arrays
+// Eigen matrices and vectors as JSON (docs/architecture.md: matrices are arrays
 // of rows), shared by the subcommands.
 #pragma once
 

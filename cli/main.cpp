@@ -1,4 +1,4 @@
-// hoverlab: one subcommand per pipeline stage (ARCHITECTURE.md, "The command line").
+// hoverlab: one subcommand per pipeline stage (docs/architecture.md, "The command line").
 #include <exception>
 #include <iostream>
 

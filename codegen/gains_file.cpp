@@ -134,7 +134,7 @@ ControllerGains ParseStateFeedback(const Reader& r, const json& c, const std::st
   const json& inputs = r.Member(c, "input_names", where);
   for (size_t i = 0; i < HL_NUM_STATES; ++i)
     if (!states.is_array() || states.size() != HL_NUM_STATES || states[i] != kStateNames[i])
-      r.Fail(where + ".state_names", "must be the 12 states in ARCHITECTURE.md order");
+      r.Fail(where + ".state_names", "must be the 12 states in docs/architecture.md order");
   for (size_t i = 0; i < HL_NUM_VIRTUAL; ++i)
     if (!inputs.is_array() || inputs.size() != HL_NUM_VIRTUAL || inputs[i] != kVirtualNames[i])
       r.Fail(where + ".input_names", "must be [thrust, tau_x, tau_y, tau_z]");

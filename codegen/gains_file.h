@@ -69,7 +69,7 @@ GainsFile ParseGains(const std::string& path, const std::string& bytes);
 // Reads and parses a file.
 GainsFile LoadGains(const std::string& path);
 
-// Index of a state name in ARCHITECTURE.md order, -1 if unknown.
+// Index of a state name in docs/architecture.md order, -1 if unknown.
 int StateIndex(const std::string& name);
 // Index of a virtual input name (thrust, tau_x, tau_y, tau_z), -1 if unknown.
 int VirtualIndex(const std::string& name);

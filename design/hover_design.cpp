@@ -543,7 +543,7 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
   d.linear = linearize::Linearize(airframe);
   if (d.linear.state_names != kStateNames || d.linear.input_names != kInputNames) {
     throw NumericalError("unexpected_model_layout", "linearize",
-                         "the hover model does not have the 12 states and 4 virtual inputs of ARCHITECTURE.md");
+                         "the hover model does not have the 12 states and 4 virtual inputs of docs/architecture.md");
   }
   d.mixer = model::MixerFromGeometry(airframe);
   const int nr = airframe.rotor_count();

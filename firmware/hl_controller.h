@@ -20,7 +20,7 @@
  *   (roll/pitch first, then yaw, then collective) -> rotor thrusts T_i (N)
  *   -> per-rotor piecewise-linear thrust curve -> motor commands [0, 1].
  *
- * Conventions (ARCHITECTURE.md): state x = [x y z vx vy vz roll pitch yaw p q r]
+ * Conventions (docs/architecture.md): state x = [x y z vx vy vz roll pitch yaw p q r]
  * (ENU world, FLU body, ZYX Euler), setpoint = [x y z roll pitch yaw].
  */
 #ifndef HOVERLAB_FIRMWARE_HL_CONTROLLER_H_
@@ -43,7 +43,7 @@ extern "C" {
 #define HL_MAX_INTEGRAL 4    /* LQI integral states */
 #define HL_CURVE_CELLS 64    /* uniform cells of the thrust curve's segment lookup */
 
-/* State indices (ARCHITECTURE.md order). */
+/* State indices (docs/architecture.md order). */
 enum {
   HL_X = 0, HL_Y, HL_Z, HL_VX, HL_VY, HL_VZ,
   HL_ROLL, HL_PITCH, HL_YAW, HL_P, HL_Q, HL_R

@@ -1,7 +1,7 @@
 // Linear models about hover: continuous (A, B) from the nonlinear dynamics
 // by automatic differentiation, and their zero-order-hold discretisation.
 //
-// State order (ARCHITECTURE.md): x y z vx vy vz roll pitch yaw p q r, then
+// State order (docs/architecture.md): x y z vx vy vz roll pitch yaw p q r, then
 // w1..wN with motor dynamics. Inputs: virtual (thrust tau_x tau_y tau_z),
 // rotor (T1..TN) or command (normalised motor commands; needs motors).
 //

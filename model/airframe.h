@@ -1,6 +1,6 @@
 // The vehicle description every stage works from, in SI units.
 //
-// Frames (ARCHITECTURE.md): body FLU (x forward, y left, z up), world ENU.
+// Frames (docs/architecture.md): body FLU (x forward, y left, z up), world ENU.
 // Positions are body-frame coordinates relative to the airframe's reference
 // point (usually the geometric centre); the centre of mass may be off it.
 // Spin is seen from above: +1 counter-clockwise, -1 clockwise. A CCW rotor

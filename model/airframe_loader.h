@@ -22,7 +22,7 @@
 namespace hoverlab::model {
 
 // Limits of the plausibility warnings (never errors). Defaults follow
-// issue 2 and seeds/README.md.
+// docs/references.md.
 struct PlausibilityLimits {
   double hover_throttle_min = 0.15;        // hover command below this: warn
   double hover_throttle_max = 0.80;        // above this: warn (little headroom)

@@ -2,7 +2,7 @@
 // templated on the scalar type (double for simulation, model::AutoDiff for
 // exact Jacobians in linearize/).
 //
-// Conventions (ARCHITECTURE.md): world ENU (z up), body FLU (x forward, y
+// Conventions (docs/architecture.md): world ENU (z up), body FLU (x forward, y
 // left, z up), SI units. Attitude: quaternion q = [w x y z] rotating body
 // vectors into the world (v_world = R(q) v_body), or ZYX Euler angles
 // (R = Rz(yaw) Ry(pitch) Rx(roll)). With FLU, positive pitch is nose down and

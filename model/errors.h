@@ -1,6 +1,6 @@
 // Error types shared by every host-side stage.
 //
-// Two tiers (STYLE.md): programmer errors (dimension mismatch inside the
+// Two tiers (docs/architecture.md): programmer errors (dimension mismatch inside the
 // library) are assertions; user data that cannot be used throws one of the
 // types below, and the CLI maps them to exit status 2. Anything else that
 // escapes is an internal failure (exit status 1).

@@ -5,7 +5,7 @@
 // Every key is checked: an unknown key, a wrong type or an out-of-range value
 // throws InputError(file, line, dotted key) with the line taken from the TOML
 // source region. Units are SI and stated in the key names (_s, _m, _rad).
-// Frames as ARCHITECTURE.md: world ENU (z up), body FLU, Euler ZYX.
+// Frames as docs/architecture.md: world ENU (z up), body FLU, Euler ZYX.
 #pragma once
 
 #include <Eigen/Dense>

@@ -77,7 +77,7 @@ struct SimulationOptions {
 // Time histories at the loop rate (one sample per tick, t = k T).
 struct Trace {
   std::vector<double> t;
-  std::vector<std::array<double, 12>> state;      // true state, ARCHITECTURE.md order
+  std::vector<std::array<double, 12>> state;      // true state, docs/architecture.md order
   std::vector<std::array<double, 6>> setpoint;    // x y z roll pitch yaw
   std::vector<double> motor;        // commands reaching the ESCs, rotor_count per tick
   int rotor_count = 0;

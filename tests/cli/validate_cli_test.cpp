@@ -1,4 +1,4 @@
-// End to end: the built `hoverlab validate` (ARCHITECTURE.md's contract):
+// End to end: the built `hoverlab validate` (the command-line contract of docs/architecture.md):
 // exit 0 with every output present; bad input (scenario key, gains file,
 // scenario name, airframe) exits 2 naming the file, line and key and leaves
 // no report at all, and a previous report untouched; a failure of the

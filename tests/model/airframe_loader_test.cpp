@@ -159,7 +159,7 @@ TEST(AirframeLoaderTest, DjiF450IsTheSumOfItsComponentsAndIsFlaggedImplausible) 
   EXPECT_EQ(airframe.mass.center_of_mass_m, Eigen::Vector3d::Zero());
   EXPECT_NEAR(airframe.rotors[0].thrust_coefficient, 2.0e-6 / (kRpm * kRpm), 1e-15);
   EXPECT_NEAR(airframe.rotors[0].drag_coefficient, 2.1e-7 / (kRpm * kRpm), 1e-16);
-  // Hover about 1100 rpm, about 24 % of the C_r = 46.48 rpm/% map (seeds/README.md).
+  // Hover about 1100 rpm, about 24 % of the C_r = 46.48 rpm/% map (docs/references.md).
   const Eigen::VectorXd speed = HoverSpeeds(airframe);
   EXPECT_NEAR(speed(0) / kRpm, 1099.4, 0.5);
   EXPECT_NEAR(airframe.throttle_map.CommandFor(speed(0)), 0.2365, 0.0005);

@@ -143,7 +143,7 @@ TEST(MassPropertiesTest, MirroredPartsGiveAnExactlyZeroCentreOfMass) {
 
 TEST(MassPropertiesTest, BifilarReproducesSeed002) {
   // Seed 002 Table 2 (m 0.80 kg, g 9.81, b 0.20 m, L 1.50 m) with eq. 17:
-  // T = 1.40 s -> 0.01039 kg*m^2, T = 1.85 s -> 0.01814 kg*m^2 (seeds/README.md).
+  // T = 1.40 s -> 0.01039 kg*m^2, T = 1.85 s -> 0.01814 kg*m^2 (docs/references.md).
   const double roll = BifilarInertia(0.80, 9.81, 1.40, 0.20, 1.50);
   const double yaw = BifilarInertia(0.80, 9.81, 1.85, 0.20, 1.50);
   EXPECT_NEAR(roll, 0.01039, 0.000005);
