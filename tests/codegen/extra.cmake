@@ -1,7 +1,7 @@
 # Fuzz target for the gains.json reader and what codegen builds from it
 # (hoverlab_add_fuzzer, tests/CMakeLists.txt): seeded with the hand-written
 # fixture and the gains `hoverlab design airframes/<name>.toml` writes for each
-# shipped airframe (fuzz/seeds/), reduced to the keys the reader reads (the
+# shipped airframe (fuzz/corpus/), reduced to the keys the reader reads (the
 # analysis blocks dropped) and written without whitespace, so that mutated files
 # stay within -max_len; crazyflie2's also has a controller of a type codegen skips.
 hoverlab_add_fuzzer(codegen_gains_fuzz
@@ -16,5 +16,5 @@ hoverlab_add_fuzzer(codegen_gains_fuzz
     ${HOVERLAB_FIRMWARE_CORE_SOURCES}
     ${CMAKE_SOURCE_DIR}/firmware/fixed_input.cpp
   LIBS -lcrypto
-  SEEDS ${CMAKE_SOURCE_DIR}/tests/codegen/data/gains-fixture.json ${CMAKE_SOURCE_DIR}/tests/codegen/fuzz/seeds
+  SEEDS ${CMAKE_SOURCE_DIR}/tests/codegen/data/gains-fixture.json ${CMAKE_SOURCE_DIR}/tests/codegen/fuzz/corpus
   MAX_LEN 16384)
