@@ -151,7 +151,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       options.threads = args->threads;
       // Everything the user can get wrong is checked before the first simulation.
       for (const std::string& s : options.scenarios) validate::FindScenario(s);
-      OutputDirectory out(args->report, "--report", "report");
+      OutputDirectory out(args->report, "--report", "report", {args->airframe, args->gains});
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
       const std::string gains_text = ReadFile(args->gains);
       const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
@@ -185,7 +185,8 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
     command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
     command->callback([args, &status] {
       const Clock clock(args->quiet);
-      OutputDirectory out(args->report, "--report", "run");  // refuses a user's path before any work
+      // Refuses a user's path (or one holding the airframe) before any work.
+      OutputDirectory out(args->report, "--report", "run", {args->airframe});
       const model::Airframe airframe = model::LoadAirframe(args->airframe);
       if (airframe.rotor_count() > HL_MAX_ROTORS) {  // before the design, not after it
         throw InputError(airframe.source_path, 0, "rotors",

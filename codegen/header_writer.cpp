@@ -626,7 +626,7 @@ void WriteCodegen(const std::string& gains_path, Numeric numeric, const std::str
                   const CodegenOptions& options) {
   const GainsFile gains = LoadGains(gains_path);
   const auto files = RenderCodegen(gains, numeric, options);  // throws before anything is written
-  OutputDirectory out(out_dir, "--output", "codegen");
+  OutputDirectory out(out_dir, "--output", "codegen", {gains_path});
   WriteCodegenInto(files, out.staging().string());
   out.Commit();
 }

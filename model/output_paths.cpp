@@ -100,18 +100,19 @@ std::vector<std::string> Entries(const fs::path& dir) {
 
 // The entries a marker lists (one per line after the header lines); empty
 // set with `valid` false when the file is not a marker.
-std::set<std::string> MarkerEntries(const fs::path& marker, bool& valid) {
+std::set<std::string> MarkerEntries(const fs::path& marker, bool& valid, std::string* kind = nullptr) {
   std::ifstream in(marker);
   std::string line;
   valid = static_cast<bool>(std::getline(in, line)) && line.rfind("hoverlab-output 1", 0) == 0;
   std::set<std::string> out;
   while (valid && std::getline(in, line)) {
     if (line.rfind("  ", 0) == 0) out.insert(line.substr(2));
+    if (kind != nullptr && line.rfind("kind: ", 0) == 0) *kind = line.substr(6);
   }
   return out;
 }
 
-void CheckReplaceableDirectory(const fs::path& target, const std::string& option) {
+void CheckReplaceableDirectory(const fs::path& target, const std::string& option, const std::string& kind) {
   std::error_code ec;
   const fs::file_status status = fs::symlink_status(target, ec);
   if (status.type() == fs::file_type::not_found) return;
@@ -133,7 +134,13 @@ void CheckReplaceableDirectory(const fs::path& target, const std::string& option
   if (ec) Refuse(target, option, "cannot read the existing directory: " + ec.message());
   if (top.empty()) return;
   bool valid = false;
-  const std::set<std::string> ours = MarkerEntries(target / kOutputMarker, valid);
+  std::string made_by;
+  const std::set<std::string> ours = MarkerEntries(target / kOutputMarker, valid, &made_by);
+  if (valid && made_by != kind) {
+    Refuse(target, option,
+           "was written by hoverlab as a '" + made_by + "' output; this command writes a '" + kind +
+               "' output and replaces only its own kind (it is left as it was): give another path");
+  }
   if (!valid) {
     std::sort(top.begin(), top.end());
     std::string sample;
@@ -214,12 +221,24 @@ fs::path NormalOutputPath(const std::string& path) {
   return p;
 }
 
-OutputDirectory::OutputDirectory(const std::string& path, const std::string& option, const std::string& kind)
+OutputDirectory::OutputDirectory(const std::string& path, const std::string& option, const std::string& kind,
+                                 const std::vector<std::string>& inputs)
     : option_(option), kind_(kind) {
   if (path.empty()) throw InputError("", 0, option, "the output path is empty");
   target_ = NormalOutputPath(path);
   if (target_ == target_.root_path()) Refuse(target_, option, "the file-system root cannot be an output directory");
-  CheckReplaceableDirectory(target_, option);
+  for (const std::string& input : inputs) {
+    // An input inside the output would be deleted with the old output.
+    const fs::path in = NormalOutputPath(input);
+    const auto [end, ignored] = std::mismatch(target_.begin(), target_.end(), in.begin(), in.end());
+    if (end == target_.end()) {
+      Refuse(target_, option,
+             (in == target_ ? "is " : "holds ") + input +
+                 ", which this command reads: the output would replace its own input (it is left as it was); "
+                 "give another output path");
+    }
+  }
+  CheckReplaceableDirectory(target_, option, kind);
   const fs::path parent = target_.parent_path();
   std::error_code ec;
   for (fs::path p = parent; !p.empty() && !fs::exists(p, ec); p = p.parent_path()) {
@@ -263,7 +282,7 @@ OutputDirectory::~OutputDirectory() {
 void OutputDirectory::Commit() {
   if (committed_) return;
   WriteMarker(staging_, kind_, true);
-  CheckReplaceableDirectory(target_, option_);
+  CheckReplaceableDirectory(target_, option_, kind_);
   const fs::path old = Sibling(target_, ".old.");
   std::error_code ec;
   const InterruptsHeld held;

@@ -17,6 +17,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace hoverlab {
 
@@ -31,10 +32,13 @@ class OutputDirectory {
  public:
   // Checks that `path` may be replaced (see above) and creates the staging
   // directory; `option` names the command-line option in messages
-  // ("--report"), `kind` is written into the marker ("report", "codegen").
-  // Throws InputError (exit 2) when the target belongs to someone else or
-  // cannot be created.
-  OutputDirectory(const std::string& path, const std::string& option, const std::string& kind);
+  // ("--report"), `kind` is written into the marker ("report", "codegen",
+  // "run"). A directory of another kind is refused too (codegen does not
+  // replace a run's set), and so is one that holds any of `inputs`, the
+  // files the command reads. Throws InputError (exit 2) when the target
+  // belongs to someone else or cannot be created.
+  OutputDirectory(const std::string& path, const std::string& option, const std::string& kind,
+                  const std::vector<std::string>& inputs = {});
   // Removes the staging directory (and any parent directories the
   // constructor created) unless Commit() succeeded.
   ~OutputDirectory();

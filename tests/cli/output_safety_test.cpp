@@ -90,8 +90,14 @@ TEST(OutputSafety, RunRefusesTheAirframeFileItselfAsItsOutput) {
   const std::string airframe = s.Write("carbon-h.toml", Slurp("airframes/carbon-h.toml"));
   const CliRun r = RunCli("run " + airframe + " --monte-carlo 0 --report " + airframe);
   EXPECT_EQ(r.exit_status, 2) << r.err;
-  EXPECT_NE(r.err.find("is a file"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("which this command reads"), std::string::npos) << r.err;
   EXPECT_EQ(Slurp(airframe), Slurp("airframes/carbon-h.toml"));
+  // Another user file as the output: refused as a file.
+  const std::string notes = s.Write("notes.txt", "mine\n");
+  const CliRun file = RunCli("run " + airframe + " --monte-carlo 0 --report " + notes);
+  EXPECT_EQ(file.exit_status, 2) << file.err;
+  EXPECT_NE(file.err.find("is a file"), std::string::npos) << file.err;
+  EXPECT_EQ(Slurp(notes), "mine\n");
 }
 
 TEST(OutputSafety, TrailingSlashAndRelativePathsNameTheSameReport) {
@@ -174,6 +180,30 @@ TEST(OutputSafety, AnInterruptedRunLeavesThePreviousOutputsAndNoStagingFiles) {
     EXPECT_EQ(Slurp(s.Path("out/metrics.json")), metrics_before);
     EXPECT_FALSE(s.HasStagingOf("out"));
   }
+}
+
+TEST(OutputSafety, AnOutputThatHoldsItsInputOrIsAnotherCommandsSetIsRefused) {
+  const Scratch s("overlap");
+  ASSERT_EQ(RunCli("run airframes/dji-f450.toml --monte-carlo 1 --report " + s.Path("out")).exit_status, 0);
+  const std::string gains_before = Slurp(s.Path("out/gains.json"));
+  // codegen into the run's directory, reading the gains.json inside it.
+  const CliRun codegen = RunCli("codegen " + s.Path("out/gains.json") + " --numeric q15 -o " + s.Path("out"));
+  EXPECT_EQ(codegen.exit_status, 2) << codegen.err;
+  EXPECT_NE(codegen.err.find("which this command reads"), std::string::npos) << codegen.err;
+  // validate's report over the run's set (another kind of output).
+  const CliRun validate = RunCli("validate airframes/dji-f450.toml --gains " + s.Path("out/gains.json") +
+                                 " --scenario seed001-recovery --report " + s.Path("out"));
+  EXPECT_EQ(validate.exit_status, 2) << validate.err;
+  // codegen elsewhere into a run's set, reading another gains file: another kind, refused.
+  const std::string gains = s.Gains("airframes/dji-f450.toml");
+  EXPECT_EQ(RunCli("codegen " + gains + " -o " + s.Path("out")).exit_status, 2);
+  EXPECT_EQ(Slurp(s.Path("out/gains.json")), gains_before);
+  EXPECT_TRUE(fs::is_regular_file(s.dir / "out" / "report.html"));
+  // An airframe inside the output directory of its own run.
+  s.Write("set/af.toml", Slurp("airframes/dji-f450.toml"));
+  const CliRun inside = RunCli("run " + s.Path("set/af.toml") + " --report " + s.Path("set"));
+  EXPECT_EQ(inside.exit_status, 2) << inside.err;
+  EXPECT_EQ(Slurp(s.Path("set/af.toml")), Slurp("airframes/dji-f450.toml"));
 }
 
 TEST(OutputSafety, FileOutputsReplaceOnlyWhatHoverlabWrote) {

@@ -122,6 +122,18 @@ TEST(OutputDirectory, AForgedMarkerWithoutTheHeaderIsNotOurs) {
   EXPECT_THROW(OutputDirectory((s.dir / "d").string(), "--report", "test"), InputError);
 }
 
+TEST(OutputDirectory, AnotherKindOrADirectoryHoldingAnInputIsRefused) {
+  const Scratch s("kind_and_inputs");
+  Produce(s.dir / "report", "x");  // kind "test"
+  EXPECT_THROW(OutputDirectory((s.dir / "report").string(), "-o", "codegen"), InputError);
+  EXPECT_THROW(OutputDirectory((s.dir / "report").string(), "--report", "test",
+                               {(s.dir / "report" / "result.txt").string()}),
+               InputError);
+  EXPECT_NO_THROW(OutputDirectory((s.dir / "report").string(), "--report", "test",
+                                  {(s.dir / "report-other.toml").string()}));
+  EXPECT_EQ(s.Read("report/result.txt"), "x");
+}
+
 TEST(OutputDirectory, AnEmptyDirectoryIsUsed) {
   const Scratch s("empty");
   fs::create_directories(s.dir / "report");
