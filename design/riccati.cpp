@@ -1139,7 +1139,9 @@ VectorXd BalancingScale(const Problem& p, const RiccatiOptions& options) {
   // Couplings through the inputs and the weights count as edges too, so a
   // state A alone does not connect still gets a sensible scale.
   const MatrixXd G = p.B.cwiseAbs() * p.B.cwiseAbs().transpose();
-  M += (M.norm() / std::max(G.norm(), std::numeric_limits<double>::min())) * 1e-3 * G;
+  if (G.norm() > 0.0 && M.norm() > 0.0) M += (1e-3 * M.norm() / G.norm()) * G;
+  // LAPACK's xerbla stops the process on a NaN argument: never hand it one.
+  if (!M.allFinite()) return {};
   const int n = p.n;
   int ilo = 0, ihi = 0, info = 0;
   VectorXd scale(n);

@@ -148,6 +148,18 @@ TEST(MatrixCli, SingleBadObjectExitsTwoNamingMatrixAndProperty) {
   EXPECT_NE(not_json.err.find(":2"), std::string::npos) << not_json.err;
 }
 
+TEST(MatrixCli, AnUnactuatedUnstableProblemIsRefusedNotStoppedInsideLapack) {
+  // Fuzzer finding (cli_matrix_fuzz): with B = 0 the balanced retry handed
+  // LAPACK's dgebal a NaN, whose xerbla stopped the whole process mid-batch.
+  const CliRun r = RunCli("care", R"([{"A": [[0, 1], [0, 0]], "B": [[0], [1]], "Q": [[2, 0], [0, 2]], "R": [[5]]},
+    {"A": [[2, 9], [4, 2]], "B": [[0], [0]], "Q": [[-73, -5], [-5, -2]], "R": [[1]], "S": null}])");
+  EXPECT_EQ(r.status, 2) << r.err;
+  const nlohmann::json out = nlohmann::json::parse(r.out);
+  ASSERT_EQ(out.size(), 2u);
+  EXPECT_TRUE(out[0].contains("X"));
+  EXPECT_EQ(out[1].value("failure", ""), "not_stabilizable") << out[1].dump();
+}
+
 TEST(MatrixCli, NumberBeyondDoubleRangeIsBadInputNotAnInternalError) {
   // Fuzzer finding (tests/cli/fuzz): nlohmann reports 1e999 as out_of_range, not parse_error,
   // and it escaped the reader as an internal failure (exit 1).
