@@ -792,7 +792,9 @@ struct Pid {
       const int32_t cr = CosQ15(in->state[HL_ROLL] >> 16);
       const int32_t cp = CosQ15(in->state[HL_PITCH] >> 16);
       int32_t cc = (cr * cp) >> 15;  // Q15
-      Acc cosine = B == 15 ? static_cast<Acc>(cc) : static_cast<Acc>(cc) << 16;
+      // * 65536, not << 16: cc is negative past 90 deg of tilt, and a left shift of a negative value is
+      // undefined in C++17 (found by the UBSan build; GCC emits the same shift for both).
+      Acc cosine = B == 15 ? static_cast<Acc>(cc) : static_cast<Acc>(cc) * 65536;
       if (cosine < p.tilt_cos_min) cosine = p.tilt_cos_min;
       thrust = thrust >= cosine ? static_cast<Acc>(max) : static_cast<Acc>(T::Fraction(thrust, cosine));
     }

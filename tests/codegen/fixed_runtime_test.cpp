@@ -358,7 +358,9 @@ TEST(FixedGuarantees, HoldForTheFixtureAndFailWhereASaturationCanAct) {
     x.lqr.u_trim[1] = static_cast<int32_t>((1u << bits) - 1u);  // full scale plus the term bound exceeds it
     EXPECT_EQ(hl_qconfig_guarantees(&x) & HL_QG_LQR_UNSATURATED, 0u) << bits;
     x = c;
-    x.mixer.rotor[0].collective_hi = x.mixer.rotor[0].curve[x.mixer.curve_points - 1].thrust * 2;  // beyond the curve
+    // Beyond the curve (in 64 bits: twice a Q31 thrust overflows int32_t).
+    x.mixer.rotor[0].collective_hi = static_cast<int32_t>(
+        std::min<int64_t>(int64_t{x.mixer.rotor[0].curve[x.mixer.curve_points - 1].thrust} * 2, INT32_MAX));
     if (x.mixer.rotor[0].collective_hi > 0)
       EXPECT_EQ(hl_qconfig_guarantees(&x) & HL_QG_THRUST_IN_CURVE, 0u) << bits;
     x = c;
