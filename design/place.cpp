@@ -38,6 +38,7 @@
 // (m = 2 and m = 25); n = 100 took 178 to 207 s. The subspaces alone take
 // 16 n^2 rank(B) bytes (8 GB at n = 1000, rank(B) = 500).
 #include "design/place.h"
+#include "design/balance.h"
 #include "design/staircase.h"
 
 #include <algorithm>
@@ -306,74 +307,45 @@ KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const V
   return out;
 }
 
-}  // namespace
-
-PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd& poles) {
-  return PlacePoles(A, B, poles, PlacementOptions{});
+// Closed-loop poles of K on (A, B), their conditioning, and the pole error
+// check: throws "poles_not_achieved" beyond options.max_relative_pole_error.
+void CheckAchieved(const MatrixXd& A, const MatrixXd& B, const VectorXcd& poles,
+                   const PlacementOptions& options, PlacementResult& result) {
+  const Eigen::Index n = A.rows();
+  const MatrixXd Ac = A - B * result.K;
+  Eigen::EigenSolver<MatrixXd> eig(Ac, true);
+  result.achieved_poles = MatchOrder(eig.eigenvalues(), poles);
+  result.conditioning = EigenvectorConditioning(eig.eigenvectors());
+  double worst = 0;
+  Eigen::Index worst_at = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double error = std::abs(result.achieved_poles(i) - poles(i)) / std::max(1.0, std::abs(poles(i)));
+    if (!std::isnan(worst) && (std::isnan(error) || error > worst)) {  // a NaN error is the worst
+      worst = error;
+      worst_at = i;
+    }
+  }
+  if (!(worst <= options.max_relative_pole_error)) {
+    throw NumericalError("poles_not_achieved", "poles",
+                         "pole " + ComplexText(poles(worst_at)) + " came out at " +
+                             ComplexText(result.achieved_poles(worst_at)) + " (relative error " + Num(worst) +
+                             ", accepted " + Num(options.max_relative_pole_error) +
+                             "; closed-loop eigenvector condition number " + Num(result.conditioning) +
+                             "): the gain overflows or is too sensitive for double precision");
+  }
+  result.diagnostics.push_back("largest relative pole error " + Num(worst));
+  if (result.conditioning > 1e8) {
+    result.diagnostics.push_back("warning: closed-loop eigenvectors nearly dependent (condition " +
+                                 Num(result.conditioning) + "); poles are sensitive");
+  }
 }
 
-PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd& requested,
-                           const PlacementOptions& options) {
-  if (A.rows() != A.cols() || A.rows() == 0) {
-    throw NumericalError("wrong_shape", "A",
-                         "must be square and non-empty, got " + std::to_string(A.rows()) + "x" +
-                             std::to_string(A.cols()));
-  }
+// Placement of validated, normalised poles (exact conjugates, shapes and
+// finiteness checked): the controllability test, then Ackermann or KNV.
+PlacementResult PlaceNormalised(const MatrixXd& A, const MatrixXd& B, VectorXcd poles,
+                                const PlacementOptions& options) {
   const Eigen::Index n = A.rows();
-  if (n > options.max_states) {
-    throw NumericalError("too_large", "A",
-                         "is " + std::to_string(n) + "x" + std::to_string(n) + "; pole placement takes at most " +
-                             std::to_string(options.max_states) + " states (memory n^2 rank(B), time n^4 a sweep)");
-  }
-  if (B.rows() != n || B.cols() == 0) {
-    throw NumericalError("wrong_shape", "B",
-                         "must have " + std::to_string(n) + " rows and at least one column, got " +
-                             std::to_string(B.rows()) + "x" + std::to_string(B.cols()));
-  }
-  if (requested.size() != n) {
-    throw NumericalError("wrong_shape", "poles",
-                         "expected " + std::to_string(n) + " poles, got " +
-                             std::to_string(requested.size()));
-  }
-  if (!A.allFinite()) throw NumericalError("not_finite", "A", "has a NaN or infinite entry");
-  if (!B.allFinite()) throw NumericalError("not_finite", "B", "has a NaN or infinite entry");
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (!std::isfinite(requested(i).real()) || !std::isfinite(requested(i).imag())) {
-      throw NumericalError("not_finite", "poles", "pole " + std::to_string(i) + " is not finite");
-    }
-  }
   PlacementResult result;
-  // Poles with a negligible imaginary part are real; conjugates must pair up.
-  VectorXcd poles = requested;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (std::abs(poles(i).imag()) <=
-        options.pole_equality_tolerance * std::max(1.0, std::abs(poles(i)))) {
-      poles(i) = poles(i).real();
-    }
-  }
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (poles(i).imag() == 0.0) continue;
-    int same = 0, conj = 0;
-    for (Eigen::Index j = 0; j < n; ++j) {
-      same += SamePole(poles(j), poles(i), options.pole_equality_tolerance) ? 1 : 0;
-      conj += SamePole(poles(j), std::conj(poles(i)), options.pole_equality_tolerance) ? 1 : 0;
-    }
-    if (same != conj) {
-      throw NumericalError("missing_conjugate", "poles",
-                           "pole " + ComplexText(poles(i)) + " appears " + std::to_string(same) +
-                               " times, its conjugate " + std::to_string(conj) + " times");
-    }
-  }
-  // Make conjugates exact so the gain comes out real.
-  for (Eigen::Index i = 0; i < n; ++i) {
-    if (poles(i).imag() <= 0.0) continue;
-    for (Eigen::Index j = 0; j < n; ++j) {
-      if (poles(j).imag() < 0.0 && SamePole(poles(j), std::conj(poles(i)), options.pole_equality_tolerance)) {
-        poles(j) = std::conj(poles(i));
-      }
-    }
-  }
-
   const ControllabilityStaircase staircase = StaircaseReduction(A, B, options.rank_tolerance);
   const MatrixXd& uncontrollable = staircase.uncontrollable;
   if (staircase.controllable_dimension < n) {
@@ -428,32 +400,112 @@ PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd
     result.diagnostics.push_back("KNV method 0: " + std::to_string(knv.sweeps) + " sweeps");
   }
 
-  const MatrixXd Ac = A - B * result.K;
-  Eigen::EigenSolver<MatrixXd> eig(Ac, true);
-  result.achieved_poles = MatchOrder(eig.eigenvalues(), poles);
-  result.conditioning = EigenvectorConditioning(eig.eigenvectors());
-  double worst = 0;
-  Eigen::Index worst_at = 0;
+  return result;
+}
+
+}  // namespace
+
+PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd& poles) {
+  return PlacePoles(A, B, poles, PlacementOptions{});
+}
+
+PlacementResult PlacePoles(const MatrixXd& A, const MatrixXd& B, const VectorXcd& requested,
+                           const PlacementOptions& options) {
+  if (A.rows() != A.cols() || A.rows() == 0) {
+    throw NumericalError("wrong_shape", "A",
+                         "must be square and non-empty, got " + std::to_string(A.rows()) + "x" +
+                             std::to_string(A.cols()));
+  }
+  const Eigen::Index n = A.rows();
+  if (n > options.max_states) {
+    throw NumericalError("too_large", "A",
+                         "is " + std::to_string(n) + "x" + std::to_string(n) + "; pole placement takes at most " +
+                             std::to_string(options.max_states) + " states (memory n^2 rank(B), time n^4 a sweep)");
+  }
+  if (B.rows() != n || B.cols() == 0) {
+    throw NumericalError("wrong_shape", "B",
+                         "must have " + std::to_string(n) + " rows and at least one column, got " +
+                             std::to_string(B.rows()) + "x" + std::to_string(B.cols()));
+  }
+  if (requested.size() != n) {
+    throw NumericalError("wrong_shape", "poles",
+                         "expected " + std::to_string(n) + " poles, got " +
+                             std::to_string(requested.size()));
+  }
+  if (!A.allFinite()) throw NumericalError("not_finite", "A", "has a NaN or infinite entry");
+  if (!B.allFinite()) throw NumericalError("not_finite", "B", "has a NaN or infinite entry");
   for (Eigen::Index i = 0; i < n; ++i) {
-    const double error = std::abs(result.achieved_poles(i) - poles(i)) / std::max(1.0, std::abs(poles(i)));
-    if (!std::isnan(worst) && (std::isnan(error) || error > worst)) {  // a NaN error is the worst
-      worst = error;
-      worst_at = i;
+    if (!std::isfinite(requested(i).real()) || !std::isfinite(requested(i).imag())) {
+      throw NumericalError("not_finite", "poles", "pole " + std::to_string(i) + " is not finite");
     }
   }
-  if (!(worst <= options.max_relative_pole_error)) {
-    throw NumericalError("poles_not_achieved", "poles",
-                         "pole " + ComplexText(poles(worst_at)) + " came out at " +
-                             ComplexText(result.achieved_poles(worst_at)) + " (relative error " + Num(worst) +
-                             ", accepted " + Num(options.max_relative_pole_error) +
-                             "): the gain overflows or is too sensitive for double precision");
+  // Poles with a negligible imaginary part are real; conjugates must pair up.
+  VectorXcd poles = requested;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (std::abs(poles(i).imag()) <=
+        options.pole_equality_tolerance * std::max(1.0, std::abs(poles(i)))) {
+      poles(i) = poles(i).real();
+    }
   }
-  result.diagnostics.push_back("largest relative pole error " + Num(worst));
-  if (result.conditioning > 1e8) {
-    result.diagnostics.push_back("warning: closed-loop eigenvectors nearly dependent (condition " +
-                                 Num(result.conditioning) + "); poles are sensitive");
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (poles(i).imag() == 0.0) continue;
+    int same = 0, conj = 0;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      same += SamePole(poles(j), poles(i), options.pole_equality_tolerance) ? 1 : 0;
+      conj += SamePole(poles(j), std::conj(poles(i)), options.pole_equality_tolerance) ? 1 : 0;
+    }
+    if (same != conj) {
+      throw NumericalError("missing_conjugate", "poles",
+                           "pole " + ComplexText(poles(i)) + " appears " + std::to_string(same) +
+                               " times, its conjugate " + std::to_string(conj) + " times");
+    }
   }
-  return result;
+  // Make conjugates exact so the gain comes out real.
+  for (Eigen::Index i = 0; i < n; ++i) {
+    if (poles(i).imag() <= 0.0) continue;
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (poles(j).imag() < 0.0 && SamePole(poles(j), std::conj(poles(i)), options.pole_equality_tolerance)) {
+        poles(j) = std::conj(poles(i));
+      }
+    }
+  }
+
+  try {
+    PlacementResult result = PlaceNormalised(A, B, poles, options);
+    CheckAchieved(A, B, poles, options, result);
+    return result;
+  } catch (const NumericalError& first_failure) {
+    // A pair in mixed units (a state in mm beside one in km) misleads the
+    // rank tests and the eigenvector choice: the same pair in balanced units
+    // (design/balance.h; the poles do not change, K = K_z D^-1), checked on
+    // the pair as given. Only after a failure, so a well-scaled problem is
+    // placed exactly as without it; the reason found on the pair as given is
+    // the one reported when balancing does not help.
+    const std::string failure = first_failure.failure();
+    if (failure != "not_controllable" && failure != "poles_not_achieved" &&
+        failure != "poles_ill_conditioned" && failure != "poles_not_assignable") {
+      throw;
+    }
+    const VectorXd d = StateBalancingScale(A, B, MatrixXd(), MatrixXd(), options.balance_min_spread);
+    if (d.size() == 0) throw;
+    const VectorXd di = d.cwiseInverse();
+    PlacementResult result;
+    try {
+      // The pole check on the balanced pair: the same closed loop, D^-1 (A - B K) D, whose
+      // eigenvalues are computed accurately (those of the unbalanced matrix are not).
+      const MatrixXd Az = di.asDiagonal() * A * d.asDiagonal(), Bz = di.asDiagonal() * B;
+      result = PlaceNormalised(Az, Bz, poles, options);
+      CheckAchieved(Az, Bz, poles, options, result);
+      result.K = result.K * di.asDiagonal();
+    } catch (const NumericalError&) {
+      throw first_failure;
+    }
+    result.diagnostics.push_back("balanced after the unscaled placement failed (" + failure +
+                                 "): diagonal state scaling (powers of two, design/balance.h) from " +
+                                 Num(d.minCoeff()) + " to " + Num(d.maxCoeff()));
+    result.balancing_scale = d;
+    return result;
+  }
 }
 
 }  // namespace hoverlab::design

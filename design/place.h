@@ -8,7 +8,11 @@
 // "poles_ill_conditioned" (m > 1, distinct poles: the eigenvector matrix
 // KNV reaches is singular to working precision) and "poles_not_achieved"
 // (the closed loop misses a requested pole by more than
-// PlacementOptions::max_relative_pole_error).
+// PlacementOptions::max_relative_pole_error; the message gives the error and
+// the closed-loop eigenvector condition number). The rank-based failures
+// and the pole error are tested again on the pair in balanced units
+// (design/balance.h) before they are reported: a pair whose states are in
+// very different units is placed, not refused.
 //
 // Dimensions: A n x n, B n x m, poles n (complex ones in conjugate pairs).
 // m = 1: Ackermann's formula evaluated in the controller-Hessenberg basis of
@@ -47,6 +51,11 @@ struct PlacementOptions {
   // before any arithmetic. The time and memory measured at the limit are in
   // place.cpp.
   int max_states = kPlacementMaxStates;
+  // When the pair as given fails (not controllable to the rank tolerance, a
+  // pole missed, an ill-conditioned eigenvector matrix), it is placed again in
+  // balanced units (design/balance.h) if that scaling spans more than this;
+  // the result is checked on the pair as given.
+  double balance_min_spread = 1e3;
 };
 
 struct PlacementResult {
@@ -54,6 +63,7 @@ struct PlacementResult {
   Eigen::VectorXcd achieved_poles;
   std::string method;                    // "ackermann" or "kautsky-nichols-van-dooren"
   double conditioning = 0;               // 2-norm condition number of the eigenvector matrix
+  Eigen::VectorXd balancing_scale;       // D when placed in balanced units (x = D z), else empty
   std::vector<std::string> diagnostics;
 };
 

@@ -89,6 +89,7 @@
 //  P. Van Dooren, "The generalized eigenstructure problem in linear system
 //    theory", IEEE Trans. Automat. Control 26(1), 111-129, 1981.
 #include "design/riccati.h"
+#include "design/balance.h"
 #include "design/staircase.h"
 
 #include <algorithm>
@@ -120,8 +121,6 @@ void dgetrs_(const char* trans, const int* n, const int* nrhs, const double* a, 
 void dgecon_(const char* norm, const int* n, const double* a, const int* lda,
              const double* anorm, double* rcond, double* work, int* iwork, int* info,
              std::size_t);
-void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi,
-             double* scale, int* info, std::size_t);
 void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
              const double* a, const int* lda, const double* b, const int* ldb, double* c,
              const int* ldc, double* scale, int* info, std::size_t, std::size_t);
@@ -1102,14 +1101,19 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
   }
   MatrixXd Ac = p.A - p.B * e.K;
   if (p.has_e) Ac = p.e_lu.solve(Ac);
-  const Eigen::EigenSolver<MatrixXd> eig(Ac, false);
-  if (eig.info() != Eigen::Success) {
+  // The closed loop's eigenvalues by LAPACK's dgeev, which balances first: those of a matrix
+  // whose states are in mixed units are otherwise computed inaccurately. The noise floor
+  // below is taken on the matrix as dgeev balances it, whose norm mixed units do not inflate.
+  const VectorXcd closed_loop = BalancedEigenvalues(Ac);
+  if (!closed_loop.allFinite()) {
     throw NumericalError("no_convergence", "A - B K", "the closed loop's eigenvalues could not be computed");
   }
   // Eigenvalues within rounding of the boundary are not proof of stability.
-  const double noise = 100.0 * p.n * kEps * std::max(1.0, Ac.norm());
-  for (Eigen::Index i = 0; i < eig.eigenvalues().size(); ++i) {
-    const std::complex<double> z = eig.eigenvalues()(i);
+  // dgebal can over-balance a matrix with entries at rounding level (a deadbeat closed loop),
+  // so the smaller of the two norms is the scale.
+  const double noise = 100.0 * p.n * kEps * std::max(1.0, std::min(Ac.norm(), BalancedNorm(Ac)));
+  for (Eigen::Index i = 0; i < closed_loop.size(); ++i) {
+    const std::complex<double> z = closed_loop(i);
     const bool stable = p.kind == Kind::kContinuous ? z.real() < -noise : std::abs(z) < 1.0 - noise;
     if (!stable) {
       throw NumericalError("closed_loop_not_stable", "A - B K",
@@ -1121,13 +1125,12 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
   r.K = e.K;
   r.residual = e.residual;
   r.normalized_residual = normalized;
-  r.closed_loop_eigenvalues = eig.eigenvalues();
+  r.closed_loop_eigenvalues = closed_loop;
 }
 
 RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options);
 
-// Diagonal state scaling x = D z chosen by LAPACK dgebal (powers of two, so
-// exact) to balance the rows and columns of A: the problem in z is
+// Diagonal state scaling x = D z (design/balance.h): the problem in z is
 //   A_z = D^-1 A D, B_z = D^-1 B, Q_z = D Q D, S_z = D S, X = D^-1 X_z D^-1,
 //   K = K_z D^-1,
 // the same equation in other units. Used (Solve) when the problem as given
@@ -1135,21 +1138,7 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options);
 // returns an empty vector otherwise.
 VectorXd BalancingScale(const Problem& p, const RiccatiOptions& options) {
   if (!options.balance || p.has_e) return {};
-  MatrixXd M = p.A.cwiseAbs();
-  // Couplings through the inputs and the weights count as edges too, so a
-  // state A alone does not connect still gets a sensible scale.
-  const MatrixXd G = p.B.cwiseAbs() * p.B.cwiseAbs().transpose();
-  if (G.norm() > 0.0 && M.norm() > 0.0) M += (1e-3 * M.norm() / G.norm()) * G;
-  // LAPACK's xerbla stops the process on a NaN argument: never hand it one.
-  if (!M.allFinite()) return {};
-  const int n = p.n;
-  int ilo = 0, ihi = 0, info = 0;
-  VectorXd scale(n);
-  const char job = 'S';
-  dgebal_(&job, &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
-  if (info != 0 || !scale.allFinite() || scale.minCoeff() <= 0) return {};
-  if (scale.maxCoeff() / scale.minCoeff() < options.balance_min_spread) return {};
-  return scale;
+  return StateBalancingScale(p.A, p.B, p.Q, p.has_s ? p.S : MatrixXd(), options.balance_min_spread);
 }
 
 RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
@@ -1205,7 +1194,7 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
     r.X = di.asDiagonal() * r.X * di.asDiagonal();
     r.K = r.K * di.asDiagonal();
     r.diagnostics.push_back("balanced after the unscaled solve failed (" + first_failure->failure() +
-                            "): diagonal state scaling (LAPACK dgebal, powers of two) from " + Num(d.minCoeff()) +
+                            "): diagonal state scaling (powers of two, design/balance.h) from " + Num(d.minCoeff()) +
                             " to " + Num(d.maxCoeff()));
     r.balancing_scale = d;
     CheckAnswer(p, r, options);  // on the problem as given

@@ -73,9 +73,9 @@ struct RiccatiOptions {
   // through its inverse).
   double max_normalized_residual = 1e-10;
   // When the problem as given fails, solve it again in balanced units
-  // (riccati.cpp, BalancingScale: the diagonal scaling LAPACK's dgebal
-  // proposes for A, used when it spans more than balance_min_spread; E = I
-  // only). The answer is checked on the problem as given; if both fail, the
+  // (design/balance.h: the diagonal state scaling, powers of two, that brings
+  // the entries of A, B, Q and S nearest to one in the log domain; used when
+  // it spans more than balance_min_spread; E = I only). The answer is checked on the problem as given; if both fail, the
   // first failure is reported.
   bool balance = true;
   double balance_min_spread = 1e3;

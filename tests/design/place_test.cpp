@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <complex>
+#include <limits>
 #include <functional>
 #include <random>
 #include <string>
@@ -249,6 +251,75 @@ TEST(PlacePolesFailures, MissingConjugate) {
   VectorXcd p2(2);
   p2 << Complex(-1, 1), Complex(-1, 2);
   EXPECT_EQ(FailureOf([&] { PlacePoles(A2, B2, p2); }), "missing_conjugate");
+}
+
+// The same pair in other units, x = D z with D spanning 1e-5 .. 1e5
+// (A_z = D^-1 A D, B_z = D^-1 B): as given it is refused as uncontrollable
+// (its relative rank tests see entries of 1e-10), in balanced units it is
+// placed, and the gain is checked on the pair as given.
+TEST(PlacePolesBalancing, RescaledControllablePairsArePlaced) {
+  MatrixXd A, B;
+  QuadrotorHover(A, B);
+  Eigen::VectorXd d(12);
+  for (int i = 0; i < 12; ++i) d(i) = std::pow(10.0, (i % 2 ? 5.0 : -5.0) * (1.0 - (i / 2) / 6.0));
+  const MatrixXd Az = d.cwiseInverse().asDiagonal() * A * d.asDiagonal();
+  const MatrixXd Bz = d.cwiseInverse().asDiagonal() * B;
+  VectorXcd poles(12);
+  for (int i = 0; i < 12; ++i) poles(i) = -1.0 - 0.5 * i;
+  PlacementOptions unbalanced;
+  unbalanced.balance_min_spread = std::numeric_limits<double>::infinity();
+  EXPECT_NE(FailureOf([&] { PlacePoles(Az, Bz, poles, unbalanced); }), "no error");
+  const PlacementResult r = PlacePoles(Az, Bz, poles);
+  EXPECT_EQ(r.balancing_scale.size(), 12);
+  // The check in the original units, where the eigenvalues are computed accurately:
+  // A_z - B_z K = D^-1 (A - B K D^-1) D.
+  EXPECT_LE(PoleError(A, B, r.K * d.cwiseInverse().asDiagonal(), poles), 1e-6);
+
+  // Single input: a chain of integrators, each state in units 1e5 apart.
+  const int n = 5;
+  MatrixXd A1 = MatrixXd::Zero(n, n), B1 = MatrixXd::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A1(i, i + 1) = 1;
+  B1(n - 1, 0) = 1;
+  Eigen::VectorXd d1(n);
+  for (int i = 0; i < n; ++i) d1(i) = std::pow(10.0, 5.0 * (i - 2));
+  const MatrixXd A1z = d1.cwiseInverse().asDiagonal() * A1 * d1.asDiagonal();
+  const MatrixXd B1z = d1.cwiseInverse().asDiagonal() * B1;
+  VectorXcd p1(n);
+  p1 << -1.0, -2.0, -3.0, Complex(-1, 1), Complex(-1, -1);
+  EXPECT_NE(FailureOf([&] { PlacePoles(A1z, B1z, p1, unbalanced); }), "no error");
+  const PlacementResult r1 = PlacePoles(A1z, B1z, p1);
+  EXPECT_LE(PoleError(A1, B1, r1.K * d1.cwiseInverse().asDiagonal(), p1), 1e-6);
+}
+
+// Balancing is a change of units, not of the system: a pair that is truly
+// uncontrollable is still refused, with the reason found as given.
+TEST(PlacePolesBalancing, UncontrollablePairsStayRefused) {
+  MatrixXd A(3, 3), B(3, 1);
+  A << 1, 1e4, 0, 0, 2, 0, 0, 0, 3;
+  B << 0, 1e-4, 0;
+  VectorXcd poles(3);
+  poles << -1, -2, -3;
+  EXPECT_EQ(FailureOf([&] { PlacePoles(A, B, poles); }), "not_controllable");
+}
+
+// A gain that misses its poles is refused with the error and the eigenvector
+// conditioning in the message, never returned with the error as a diagnostic.
+TEST(PlacePolesFailures, PoleErrorIsAFailureNamingTheConditioning) {
+  // A 14-state integrator chain, single input, poles spread from -1 to -1e3:
+  // Ackermann's gain grows like the product of the poles' magnitudes.
+  const int n = 14;
+  MatrixXd A = MatrixXd::Zero(n, n), B = MatrixXd::Zero(n, 1);
+  for (int i = 0; i + 1 < n; ++i) A(i, i + 1) = 1;
+  B(n - 1, 0) = 1;
+  VectorXcd poles(n);
+  for (int i = 0; i < n; ++i) poles(i) = -std::pow(10.0, 3.0 * i / (n - 1));
+  try {
+    const PlacementResult r = PlacePoles(A, B, poles);
+    ADD_FAILURE() << "placed with a pole error of " << PoleError(A, B, r.K, poles);
+  } catch (const NumericalError& e) {
+    EXPECT_EQ(e.failure(), "poles_not_achieved");
+    EXPECT_NE(std::string(e.what()).find("condition number"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
