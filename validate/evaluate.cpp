@@ -30,7 +30,12 @@ StepMetricOptions StepOptionsFor(const std::string& output) {
 std::map<std::string, OutputMetrics> EvaluateRun(const Scenario& scenario, const RunResult& run) {
   std::map<std::string, OutputMetrics> out;
   const Trace& trace = run.trace;
-  const MotorMetrics motor = ComputeMotorMetrics(trace.motor, trace.rotor_count);
+  // A hand-made RunResult may lack the period: the trace's spacing then (with
+  // fewer than two samples the high-pass never runs and any period will do).
+  const double period = run.loop_period_s > 0 ? run.loop_period_s
+                        : trace.t.size() >= 2  ? trace.t[1] - trace.t[0]
+                                               : 1.0;
+  const MotorMetrics motor = ComputeMotorMetrics(trace.motor, trace.rotor_count, trace.trim_command, period);
   for (const std::string& name : scenario.outputs) {
     OutputMetrics& m = out[name];
     m.motor = motor;
@@ -58,7 +63,8 @@ std::map<std::string, OutputMetrics> EvaluateRun(const Scenario& scenario, const
 const std::vector<std::string>& MetricNames() {
   static const std::vector<std::string> kNames = {
       "rise_time_s", "settling_time_s", "overshoot_pct", "steady_state_error", "iae", "ise",
-      "peak_motor_command", "rms_motor_command", "saturation_fraction", "max_tilt_rad", "diverged"};
+      "peak_motor_command", "rms_motor_command", "rms_motor_deviation", "rms_motor_deviation_hf",
+      "saturation_fraction", "max_tilt_rad", "diverged"};
   return kNames;
 }
 
@@ -71,6 +77,8 @@ std::optional<double> MetricValue(const OutputMetrics& m, const std::string& met
   if (metric == "ise") return m.step.ise;
   if (metric == "peak_motor_command") return m.motor.peak_motor_command;
   if (metric == "rms_motor_command") return m.motor.rms_motor_command;
+  if (metric == "rms_motor_deviation") return m.motor.rms_motor_deviation;
+  if (metric == "rms_motor_deviation_hf") return m.motor.rms_motor_deviation_hf;
   if (metric == "saturation_fraction") return m.motor.saturation_fraction;
   if (metric == "max_tilt_rad") return m.max_tilt_rad;
   if (metric == "diverged") return m.diverged ? 1.0 : 0.0;

@@ -120,24 +120,41 @@ StepMetrics ComputeStepMetrics(const std::vector<double>& t, const std::vector<d
 }
 
 MotorMetrics ComputeMotorMetrics(const std::vector<double>& commands, int per_tick,
-                                 double saturation_tolerance) {
+                                 const std::vector<double>& trim, double sample_period_s,
+                                 const MotorMetricOptions& options) {
+  assert(sample_period_s > 0);
   MotorMetrics out;
-  if (commands.empty() || per_tick <= 0) return out;
-  double sum_squares = 0;
+  if (per_tick <= 0) return out;
+  const std::size_t motors = static_cast<std::size_t>(per_tick);
+  const bool has_trim = trim.size() == motors;
+  const double a = std::exp(-2 * std::numbers::pi * options.high_pass_corner_hz * sample_period_s);
+  std::vector<double> previous_deviation(motors, 0.0), high_pass(motors, 0.0);
+  double sum_squares = 0, sum_deviation = 0, sum_high_pass = 0;
   std::size_t count = 0, saturated_ticks = 0;
-  const std::size_t ticks = commands.size() / static_cast<std::size_t>(per_tick);
+  const std::size_t ticks = commands.size() / motors;
+  if (ticks == 0) return out;
   for (std::size_t k = 0; k < ticks; ++k) {
     bool saturated = false;
-    for (int i = 0; i < per_tick; ++i) {
-      const double u = commands[k * static_cast<std::size_t>(per_tick) + static_cast<std::size_t>(i)];
+    for (std::size_t i = 0; i < motors; ++i) {
+      const double u = commands[k * motors + i];
       out.peak_motor_command = std::max(out.peak_motor_command, u);
       sum_squares += u * u;
       ++count;
-      if (u <= saturation_tolerance || u >= 1 - saturation_tolerance) saturated = true;
+      if (u <= options.saturation_tolerance || u >= 1 - options.saturation_tolerance) saturated = true;
+      // The high-pass sees u - trim_i; a constant trim cancels in the
+      // difference, so without a trim it runs on u itself.
+      const double d = has_trim ? u - trim[i] : u;
+      sum_deviation += d * d;
+      if (k > 0) high_pass[i] = a * (high_pass[i] + d - previous_deviation[i]);
+      previous_deviation[i] = d;
+      sum_high_pass += high_pass[i] * high_pass[i];
     }
     if (saturated) ++saturated_ticks;
   }
-  out.rms_motor_command = count > 0 ? std::sqrt(sum_squares / static_cast<double>(count)) : 0;
+  const double n = static_cast<double>(count);
+  out.rms_motor_command = std::sqrt(sum_squares / n);
+  if (has_trim) out.rms_motor_deviation = std::sqrt(sum_deviation / n);
+  out.rms_motor_deviation_hf = std::sqrt(sum_high_pass / n);
   out.saturation_fraction = static_cast<double>(saturated_ticks) / static_cast<double>(ticks);
   return out;
 }

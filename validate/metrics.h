@@ -18,8 +18,26 @@
 // First-order check (tests/validate/metrics_test.cpp): y = D (1 - exp(-t/T))
 // gives rise T ln 9, settling T ln 50, overshoot 0, iae D T (1 - exp(-t1/T)).
 //
-// Motor metrics over all rotors and control ticks: peak and RMS of the
-// normalised command, and the fraction of ticks with any motor at 0 or 1.
+// Motor metrics over all rotors and control ticks u_ik (rotor i, tick k,
+// normalised command in [0, 1], sample period T):
+//   peak_motor_command      max u_ik
+//   rms_motor_command       sqrt(mean u_ik^2): dominated by the hover level
+//   saturation_fraction     fraction of ticks with any motor at 0 or 1
+//   rms_motor_deviation     sqrt(mean d_ik^2), d_ik = u_ik - trim_i, trim_i
+//                           the rotor's trim (hover) command; undefined
+//                           without one trim per rotor
+//   rms_motor_deviation_hf  sqrt(mean y_ik^2), y the deviation through the
+//                           first-order high-pass y_k = a (y_(k-1) + d_k -
+//                           d_(k-1)), y_0 = 0, a = exp(-2 pi f_c T): gain
+//                           a |1 - e^(-jwT)| / |1 - a e^(-jwT)|, 0 at DC,
+//                           about 0.7 at f_c, 2a / (1 + a) at Nyquist.
+// The high-pass part is what the vehicle cannot follow (above the closed
+// loop's few hertz and the motor lag's corner): sensor noise passed through
+// the gains. The trim drops out of it, so a vehicle that needs another
+// hover level than the design's adds no high-frequency part.
+// Checks (tests/validate/metrics_test.cpp): a constant at trim gives 0 and 0;
+// A sin(wt) gives A / sqrt(2) and, above f_c, A |H| / sqrt(2); a ramp of
+// slope s tends to y = a s T / (1 - a), about s / (2 pi f_c).
 #pragma once
 
 #include <optional>
@@ -58,15 +76,28 @@ StepMetrics SegmentMetrics(const std::vector<double>& t, const std::vector<doubl
                            std::size_t begin, std::size_t end, double r,
                            const StepMetricOptions& options);
 
+struct MotorMetricOptions {
+  double saturation_tolerance = 1e-6;  // a command this close to 0 or 1 is saturated
+  // Corner of the high-pass of rms_motor_deviation_hf. 20 Hz: above the
+  // shipped designs' attitude crossover (2-4 Hz) and motor corners (3-11 Hz),
+  // below the Nyquist frequency of every loop rate hoverlab designs for.
+  double high_pass_corner_hz = 20;
+};
+
 struct MotorMetrics {
   double peak_motor_command = 0;
   double rms_motor_command = 0;
   double saturation_fraction = 0;
+  std::optional<double> rms_motor_deviation;  // null without a trim per rotor
+  double rms_motor_deviation_hf = 0;
 };
 
-// commands holds every motor's command tick after tick, per_tick of them.
+// commands holds every motor's command tick after tick, per_tick of them,
+// sampled every sample_period_s (> 0); trim holds the trim command of each
+// of the per_tick motors (empty: no trim, rms_motor_deviation undefined).
 MotorMetrics ComputeMotorMetrics(const std::vector<double>& commands, int per_tick,
-                                 double saturation_tolerance = 1e-6);
+                                 const std::vector<double>& trim, double sample_period_s,
+                                 const MotorMetricOptions& options = {});
 
 // angle + 2 pi n closest to `target` (so an error r - y is in (-pi, pi]).
 double UnwrapTowards(double angle, double target);

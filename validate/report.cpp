@@ -410,8 +410,9 @@ struct Row {
   std::vector<bool> best;
 };
 
-const std::set<std::string> kSharedMetrics = {"peak_motor_command", "rms_motor_command", "saturation_fraction",
-                                              "max_tilt_rad", "diverged"};
+const std::set<std::string> kSharedMetrics = {"peak_motor_command", "rms_motor_command", "rms_motor_deviation",
+                                              "rms_motor_deviation_hf", "saturation_fraction", "max_tilt_rad",
+                                              "diverged"};
 
 std::vector<Row> MetricRows(const ScenarioOutcome& outcome) {
   std::vector<Row> rows;

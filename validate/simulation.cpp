@@ -65,7 +65,13 @@ PlantSetup MakePlant(const model::Airframe& airframe, const codegen::GainsFile& 
   plant.curve_command = gains.curve_command;
   for (int i = 0; i < n && i < static_cast<int>(gains.allocation.size()); ++i) {
     plant.hover_thrust_share.push_back(gains.allocation[i][0]);
+    if (i < static_cast<int>(gains.curve_thrust_n.size())) {
+      plant.trim_command.push_back(Interpolate(gains.curve_thrust_n[static_cast<std::size_t>(i)],
+                                               gains.curve_command[static_cast<std::size_t>(i)],
+                                               gains.allocation[static_cast<std::size_t>(i)][0] * gains.hover_thrust_n));
+    }
   }
+  if (static_cast<int>(plant.trim_command.size()) != n) plant.trim_command.clear();
   model::VehicleParameters& v = plant.vehicle;
   const ParameterError& e = scenario.effects.parameter_error;
   if (e.enabled) {
@@ -187,6 +193,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
   Eigen::Vector3d force = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
 
   trace.rotor_count = n;
+  trace.trim_command = plant.trim_command;
   trace.t.reserve(static_cast<std::size_t>(ticks + 1));
   trace.state.reserve(static_cast<std::size_t>(ticks + 1));
   trace.setpoint.reserve(static_cast<std::size_t>(ticks + 1));

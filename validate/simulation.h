@@ -55,6 +55,10 @@ struct PlantSetup {
   std::vector<double> design_thrust_coefficient;  // what the firmware's thrust curve assumes
   std::vector<std::vector<double>> curve_thrust_n, curve_command;  // the firmware's thrust curve
   std::vector<double> hover_thrust_share;  // allocation[i][0]: rotor i's share of the collective
+  // Per command slot: the firmware's trim (hover) command, its thrust curve at
+  // hover_thrust_share[i] times the design hover thrust. The nominal vehicle
+  // with the ideal ESC hovers at it; another vehicle needs another level.
+  std::vector<double> trim_command;
   std::vector<int> command_to_rotor;       // wiring: the rotor command i drives; empty = identity
   std::vector<bool> failed;                // per rotor: gives no thrust (failed_motor); empty = none
 };
@@ -80,6 +84,7 @@ struct Trace {
   std::vector<std::array<double, 12>> state;      // true state, docs/architecture.md order
   std::vector<std::array<double, 6>> setpoint;    // x y z roll pitch yaw
   std::vector<double> motor;        // commands reaching the ESCs, rotor_count per tick
+  std::vector<double> trim_command; // PlantSetup::trim_command (rotor_count, or empty)
   int rotor_count = 0;
 };
 

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <numbers>
 
 #include "validate/metrics.h"
+#include "validate/random.h"
 
 namespace hoverlab::validate {
 namespace {
@@ -120,12 +122,101 @@ TEST(StepMetrics, RegulationWithoutAStepHasOnlyTheIntegralsAndTheError) {
 TEST(MotorMetrics, PeakRmsAndSaturationOfAKnownSequence) {
   // Two motors, four ticks; ticks 1 and 3 have a motor at a limit.
   const std::vector<double> u = {0.5, 0.5, 1.0, 0.2, 0.4, 0.6, 0.0, 0.8};
-  const MotorMetrics m = ComputeMotorMetrics(u, 2);
+  const MotorMetrics m = ComputeMotorMetrics(u, 2, {0.5, 0.4}, 1e-3);
   EXPECT_DOUBLE_EQ(m.peak_motor_command, 1.0);
   double sum = 0;
   for (double v : u) sum += v * v;
   EXPECT_DOUBLE_EQ(m.rms_motor_command, std::sqrt(sum / 8));
   EXPECT_DOUBLE_EQ(m.saturation_fraction, 0.5);
+  // Deviations from (0.5, 0.4): 0 0.1 0.5 -0.2 -0.1 0.2 -0.5 0.4.
+  ASSERT_TRUE(m.rms_motor_deviation.has_value());
+  EXPECT_NEAR(*m.rms_motor_deviation, std::sqrt((0.01 + 0.25 + 0.04 + 0.01 + 0.04 + 0.25 + 0.16) / 8), 1e-15);
+}
+
+// Commands of two motors with different trims, one sample per millisecond.
+struct TwoMotorCommands {
+  std::vector<double> trim = {0.42, 0.31};
+  std::vector<double> u;
+  double period_s = 1e-3;
+  // deviation(k, i) added to motor i's trim at tick k.
+  template <typename F>
+  TwoMotorCommands(int ticks, F deviation) {
+    for (int k = 0; k < ticks; ++k) {
+      for (int i = 0; i < 2; ++i) u.push_back(trim[static_cast<std::size_t>(i)] + deviation(k, i));
+    }
+  }
+};
+
+// Steady-state gain of y_k = a (y_(k-1) + d_k - d_(k-1)) at w.
+double HighPassGain(double a, double w, double period_s) {
+  const std::complex<double> z = std::exp(std::complex<double>(0, -w * period_s));
+  return a * std::abs(1.0 - z) / std::abs(1.0 - a * z);
+}
+
+TEST(MotorMetrics, ACommandHeldAtTrimDeviatesByNothing) {
+  const TwoMotorCommands c(5000, [](int, int) { return 0.0; });
+  const MotorMetrics m = ComputeMotorMetrics(c.u, 2, c.trim, c.period_s);
+  ASSERT_TRUE(m.rms_motor_deviation.has_value());
+  EXPECT_EQ(*m.rms_motor_deviation, 0.0);
+  EXPECT_EQ(m.rms_motor_deviation_hf, 0.0);
+  EXPECT_GT(m.rms_motor_command, 0.3);  // the old metric sees the hover level
+  // Without a trim per motor the deviation is undefined, not 0.
+  EXPECT_FALSE(ComputeMotorMetrics(c.u, 2, {0.42}, c.period_s).rms_motor_deviation.has_value());
+}
+
+TEST(MotorMetrics, ASinusoidAboutTrimHasRmsAmplitudeOverRootTwo) {
+  // 50 Hz, 20 samples a period, 200 whole periods; the motors out of phase.
+  const double amplitude = 0.05, w = 2 * std::numbers::pi * 50;
+  const TwoMotorCommands c(4000, [&](int k, int i) { return amplitude * std::sin(w * k * 1e-3 + i * 1.3); });
+  const MotorMetrics m = ComputeMotorMetrics(c.u, 2, c.trim, c.period_s);
+  ASSERT_TRUE(m.rms_motor_deviation.has_value());
+  EXPECT_NEAR(*m.rms_motor_deviation, amplitude / std::sqrt(2.0), 1e-12);
+  // Above the 20 Hz corner the high-pass keeps A |H| / sqrt(2) once its
+  // 8 ms start-up has passed (over 4 s a 3e-4 A effect; a = 1 / (1 + w_c T)
+  // instead of exp(-w_c T) would be 3.6e-4 A off).
+  const double a = std::exp(-2 * std::numbers::pi * 20 * c.period_s);
+  const double gain = HighPassGain(a, w, c.period_s);
+  EXPECT_GT(gain, 0.85);
+  EXPECT_NEAR(m.rms_motor_deviation_hf, amplitude * gain / std::sqrt(2.0), 1e-3 * amplitude * gain);
+}
+
+TEST(MotorMetrics, ASlowSinusoidOrRampHasASmallHighFrequencyPart) {
+  // 0.5 Hz, amplitude 0.05: the deviation is large, its part above 20 Hz is not.
+  const double amplitude = 0.05, w = 2 * std::numbers::pi * 0.5;
+  const TwoMotorCommands slow(4000, [&](int k, int) { return amplitude * std::sin(w * k * 1e-3); });
+  const MotorMetrics s = ComputeMotorMetrics(slow.u, 2, slow.trim, slow.period_s);
+  EXPECT_NEAR(*s.rms_motor_deviation, amplitude / std::sqrt(2.0), 1e-12);
+  const double a = std::exp(-2 * std::numbers::pi * 20 * slow.period_s);
+  EXPECT_NEAR(s.rms_motor_deviation_hf, amplitude * HighPassGain(a, w, slow.period_s) / std::sqrt(2.0),
+              1e-3 * amplitude);
+  EXPECT_LT(s.rms_motor_deviation_hf, 0.03 * *s.rms_motor_deviation);
+
+  // A ramp of 0.1 per second tends to a s T / (1 - a) = 7.5e-4, about s / (2 pi f_c).
+  const double slope = 0.1;
+  const TwoMotorCommands ramp(2000, [&](int k, int) { return slope * k * 1e-3; });
+  const MotorMetrics r = ComputeMotorMetrics(ramp.u, 2, ramp.trim, ramp.period_s);
+  const double settled = a * slope * 1e-3 / (1 - a);
+  EXPECT_NEAR(settled, slope / (2 * std::numbers::pi * 20), 1e-4);
+  EXPECT_LT(r.rms_motor_deviation_hf, settled);
+  EXPECT_GT(r.rms_motor_deviation_hf, 0.99 * settled);  // all but the first few ms at the steady value
+  EXPECT_LT(r.rms_motor_deviation_hf, 0.01 * *r.rms_motor_deviation);
+}
+
+TEST(MotorMetrics, WhiteNoiseAboutTrimKeepsTheHighPassShareOfItsPower) {
+  // White noise of variance s^2 leaves the high-pass with s^2 times the sum
+  // of its squared impulse response a, a (a - 1), a^2 (a - 1), ...: 2 a^2 / (1 + a).
+  RandomStream noise(3, 0);
+  const double sigma = 0.01;
+  const TwoMotorCommands c(20000, [&](int, int) { return sigma * noise.Normal(); });
+  const MotorMetrics m = ComputeMotorMetrics(c.u, 2, c.trim, c.period_s);
+  const double a = std::exp(-2 * std::numbers::pi * 20 * c.period_s);
+  EXPECT_NEAR(*m.rms_motor_deviation, sigma, 0.02 * sigma);
+  EXPECT_NEAR(m.rms_motor_deviation_hf, sigma * std::sqrt(2 * a * a / (1 + a)), 0.02 * sigma);
+  // A corner above the noise band's middle keeps less of it.
+  MotorMetricOptions high;
+  high.high_pass_corner_hz = 200;
+  EXPECT_LT(ComputeMotorMetrics(c.u, 2, c.trim, c.period_s, high).rms_motor_deviation_hf,
+            0.7 * m.rms_motor_deviation_hf);
 }
 
 TEST(UnwrapTowards, BringsAnAngleWithinPiOfTheTarget) {

@@ -66,6 +66,37 @@ TEST(Simulation, EveryControllerRecoversFromPiOverFour) {
   }
 }
 
+// The trim of the motor metrics is the command the nominal vehicle hovers
+// at: hover-noise without its imperfections holds every motor there, so the
+// deviation is float rounding; with the noise back the deviation and its
+// high-frequency part appear, and the latter is a part of the former.
+TEST(Simulation, TheNominalVehicleHoversAtTheTrimCommand) {
+  const Fixture f;
+  Scenario quiet = FindScenario("hover-noise");
+  quiet.effects = Effects{};
+  quiet.disturbances.clear();
+  const PlantSetup plant = MakePlant(f.airframe, f.gains, quiet);
+  ASSERT_EQ(plant.trim_command.size(), 4u);
+  for (double u : plant.trim_command) {
+    EXPECT_GT(u, 0.05);
+    EXPECT_LT(u, 0.95);
+  }
+  const Scenario noisy = FindScenario("hover-noise");
+  const PlantSetup noisy_plant = MakePlant(f.airframe, f.gains, noisy);
+  for (const char* name : {"pd", "pid", "lqr"}) {
+    SilController c = f.Controller(name);
+    const MotorMetrics held = EvaluateRun(quiet, Simulate(quiet, plant, c)).at("roll").motor;
+    ASSERT_TRUE(held.rms_motor_deviation.has_value()) << name;
+    EXPECT_LT(*held.rms_motor_deviation, 1e-5) << name;
+    EXPECT_LT(held.rms_motor_deviation_hf, 1e-5) << name;
+    EXPECT_GT(held.rms_motor_command, 0.1) << name;  // the hover level the old metric measures
+
+    const MotorMetrics noise = EvaluateRun(noisy, Simulate(noisy, noisy_plant, c)).at("roll").motor;
+    EXPECT_GT(noise.rms_motor_deviation_hf, 100 * held.rms_motor_deviation_hf + 1e-4) << name;
+    EXPECT_LT(noise.rms_motor_deviation_hf, *noise.rms_motor_deviation) << name;
+  }
+}
+
 TEST(Simulation, AWrongMotorOrderIsDetectedAsACrash) {
   const Fixture f;
   const Scenario s = FindScenario("fault-motor-order");
