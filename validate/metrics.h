@@ -78,9 +78,10 @@ StepMetrics SegmentMetrics(const std::vector<double>& t, const std::vector<doubl
 
 struct MotorMetricOptions {
   double saturation_tolerance = 1e-6;  // a command this close to 0 or 1 is saturated
-  // Corner of the high-pass of rms_motor_deviation_hf. 20 Hz: above the
-  // shipped designs' attitude crossover (2-4 Hz) and motor corners (3-11 Hz),
-  // below the Nyquist frequency of every loop rate hoverlab designs for.
+  // Corner of the high-pass of rms_motor_deviation_hf. 20 Hz: above the loop
+  // crossovers (0.6-4.3 Hz for the default dji-f450 designs) and the motor
+  // corners of the shipped airframes (3.2-5.3 Hz), below the Nyquist
+  // frequency of the loop rates hoverlab designs for.
   double high_pass_corner_hz = 20;
 };
 
