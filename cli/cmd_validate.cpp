@@ -36,6 +36,7 @@
 #include "model/file_io.h"
 #include "model/output_paths.h"
 #include "validate/report.h"
+#include "validate/verdict.h"
 #include "validate/validation.h"
 
 namespace hoverlab::cli {
@@ -64,8 +65,11 @@ struct Clock {
   }
 };
 
-void PrintSummary(const validate::Validation& v, const fs::path& dir) {
+void PrintSummary(const validate::Validation& v, const std::string& gains_text, const fs::path& dir) {
   std::cout << "report: " << (dir / "report.html").string() << "\n";
+  const validate::Ranking ranking =
+      validate::RankControllers(validate::GatherEvidence(v, nlohmann::json::parse(gains_text)));
+  std::cout << "  verdict: " << ranking.sentence << "\n";
   for (const auto& [name, text] : validate::Verdicts(v)) std::cout << "  " << name << ": " << text << "\n";
   const std::string claim = validate::Seed001Claim(v);
   if (!claim.empty()) std::cout << "  " << claim << "\n";
@@ -160,7 +164,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
       out.Commit();
       clock.Log() << "done\n";
-      PrintSummary(v, out.target());
+      PrintSummary(v, gains_text, out.target());
       status = 0;
     });
   }
@@ -223,7 +227,7 @@ void RegisterValidateCommands(CLI::App& app, int& status) {
       const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
       out.Commit();
       clock.Log() << "done\n";
-      PrintSummary(v, out.target());
+      PrintSummary(v, gains_text, out.target());
       status = 0;
     });
   }

@@ -1,6 +1,7 @@
 #include "validate/report.h"
 
 #include "model/output_paths.h"
+#include "validate/verdict.h"
 
 #include <unistd.h>
 
@@ -663,7 +664,7 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
   }
 }
 
-json MetricsJson(const Validation& v) {
+json MetricsJson(const Validation& v, const json& gains) {
   json out;
   out["hoverlab_version"] = Version();
   out["airframe_sha256"] = v.airframe_sha256;
@@ -747,6 +748,7 @@ json MetricsJson(const Validation& v) {
     }
     out["monte_carlo"] = mcs;
   }
+  out["verdict"] = RankingJson(RankControllers(GatherEvidence(v, gains)));
   return out;
 }
 
@@ -867,15 +869,6 @@ std::vector<ControllerVerdict> ControllerVerdicts(const Validation& v) {
 
 std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
   std::vector<std::pair<std::string, std::string>> out;
-  std::map<std::string, int> wins;
-  for (const ScenarioOutcome& s : v.scenarios) {
-    if (s.scenario.expect_crash) continue;
-    for (const Row& row : MetricRows(s)) {
-      for (std::size_t i = 0; i < row.best.size(); ++i) {
-        if (row.best[i]) wins[s.runs[i].controller]++;
-      }
-    }
-  }
   for (const ControllerVerdict& c : ControllerVerdicts(v)) {
     const std::string& name = c.controller;
     std::string text;
@@ -898,7 +891,6 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
               Fmt(100.0 * mc.recovered / std::max(1, mc.runs), 4) + " %), " + std::to_string(mc.settled) +
               " settled inside 2 % of the step.";
     }
-    text += " Best value on " + std::to_string(wins[name]) + " metric rows.";
     if (const ScenarioOutcome* s = FindOutcome(v, "seed001-recovery")) {
       if (const ControllerRun* r = FindRun(*s, name); r && !r->run.diverged) {
         const auto settle = WorstAttitude(*r, "settling_time_s");
@@ -913,8 +905,13 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
       if (const ControllerRun* r = FindRun(*s, name); r && !r->run.diverged) {
         const auto it = r->metrics.find("roll");
         if (it != r->metrics.end()) {
-          text += " With sensor noise its motor commands have RMS " + Fmt(it->second.motor.rms_motor_command, 3) +
-                  ", saturated " + Fmt(100 * it->second.motor.saturation_fraction, 3) + " % of the time.";
+          const MotorMetrics& motor = it->second.motor;
+          text += " With sensor noise (hover-noise) its motor commands deviate from trim by RMS " +
+                  (motor.rms_motor_deviation ? Fmt(*motor.rms_motor_deviation, 3) : std::string("—")) + ", " +
+                  Fmt(motor.rms_motor_deviation_hf, 3) + " of it above " +
+                  Fmt(MotorMetricOptions{}.high_pass_corner_hz, 3) + " Hz (command RMS " +
+                  Fmt(motor.rms_motor_command, 3) + ", the hover level), saturated " +
+                  Fmt(100 * motor.saturation_fraction, 3) + " % of the time.";
         }
       }
     }
@@ -922,6 +919,77 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
   }
   return out;
 }
+
+namespace {
+
+std::string OptionalText(const std::optional<double>& v, int digits = 3) {
+  if (!v) return "—";
+  if (std::isinf(*v)) return "never";
+  return Fmt(*v, digits);
+}
+
+// The ranking as table rows: place, controller, then the keys in ranking order.
+std::vector<std::vector<std::string>> RankingRows(const Ranking& ranking) {
+  std::vector<std::vector<std::string>> rows;
+  for (const RankedController& r : ranking.order) {
+    const ControllerEvidence& e = r.evidence;
+    std::string mc = "—";
+    if (e.has_monte_carlo()) {
+      mc = Fmt(100 * e.recovered_rate(), 4) + " % (" + std::to_string(e.monte_carlo_recovered) + " / " +
+           std::to_string(e.monte_carlo_runs) + ", " + std::to_string(e.monte_carlo_crashes) + " crashed)";
+    }
+    rows.push_back({std::to_string(r.place), e.controller, r.safe_to_fly ? "yes" : "no",
+                    std::to_string(e.scenario_crashes) + " / " + std::to_string(e.scenario_runs), mc,
+                    OptionalText(e.loop_disk_margin), OptionalText(e.simultaneous_disk_margin),
+                    OptionalText(e.settling_time_s), OptionalText(e.overshoot_pct),
+                    OptionalText(e.tracking_iae_ratio), OptionalText(e.rms_motor_deviation_hf),
+                    std::to_string(r.performance_score)});
+  }
+  return rows;
+}
+
+// The verdict's head: which controller to fly, the ranking behind it, and how it ranks.
+void WriteRanking(const Ranking& ranking, std::ostringstream& html, std::ostringstream& md) {
+  html << "<div class=\"claim\"><strong>" << Escape(ranking.sentence) << "</strong></div>";
+  md << "**" << ranking.sentence << "**\n\n";
+  const std::vector<std::string> head = {"place", "controller", "safe to fly", "scenario crashes",
+                                         "Monte Carlo recovered (worst)", "disk margin, loop at a time",
+                                         "disk margin, simultaneous", "worst settling (s)", "worst overshoot (%)",
+                                         "IAE / best IAE", "motor deviation above " +
+                                             Fmt(MotorMetricOptions{}.high_pass_corner_hz, 3) + " Hz",
+                                         "performance places"};
+  html << "<table><thead><tr>";
+  md << "|";
+  for (const std::string& h : head) {
+    html << "<th>" << Escape(h) << "</th>";
+    md << " " << h << " |";
+  }
+  html << "</tr></thead><tbody>";
+  md << "\n|";
+  for (std::size_t i = 0; i < head.size(); ++i) md << (i < 2 ? "---|" : "---:|");
+  md << "\n";
+  for (const std::vector<std::string>& row : RankingRows(ranking)) {
+    html << "<tr>";
+    md << "|";
+    for (const std::string& cell : row) {
+      html << "<td>" << Escape(cell) << "</td>";
+      md << " " << cell << " |";
+    }
+    html << "</tr>";
+    md << "\n";
+  }
+  html << "</tbody></table>";
+  const std::string how =
+      "Ranked by safety first: crashes in the nominal scenarios (a controller with any is not safe to fly), then the "
+      "lowest Monte Carlo recovered rate, then the disk margins of gains.json against the " +
+      Fmt(ranking.disk_margin_floor, 3) +
+      " floor (above it margins do not order); then performance: the places on worst settling, worst overshoot, "
+      "IAE relative to the best, and the high-frequency motor deviation, summed (smaller is better).";
+  html << "<p class=\"muted\">" << Escape(how) << "</p>";
+  md << "\n" << how << "\n\n";
+}
+
+}  // namespace
 
 void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std::string& dir) {
   const fs::path temp(dir);
@@ -954,7 +1022,7 @@ void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std:
       if (!fs::exists(temp / rel)) throw std::runtime_error("gnuplot wrote no " + rel);
     }
     // Plot scripts and their data stay beside the images (reproducible with gnuplot).
-    WriteText(temp / "metrics.json", MetricsJson(v).dump(2) + "\n");
+    WriteText(temp / "metrics.json", MetricsJson(v, inputs.gains).dump(2) + "\n");
 
     const auto verdicts = Verdicts(v);
     const std::string claim = Seed001Claim(v);
@@ -978,8 +1046,10 @@ void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std:
        << "`, gains sha256 `" << v.gains_sha256 << "`.\n\n";
 
     // Verdicts first: what a user wants to know.
-    html << "<section><h2>Verdict</h2><div class=\"cards\">";
+    html << "<section><h2>Verdict</h2>";
     md << "## Verdict\n\n";
+    WriteRanking(RankControllers(GatherEvidence(v, inputs.gains)), html, md);
+    html << "<div class=\"cards\">";
     const std::vector<ControllerVerdict> counts = ControllerVerdicts(v);
     for (std::size_t i = 0; i < verdicts.size(); ++i) {
       const auto& [name, text] = verdicts[i];
@@ -996,8 +1066,10 @@ void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std:
       md << "\n> " << claim << "\n";
     }
     if (!winners.empty()) {
-      html << "<h3>Who wins which metric</h3><table><thead><tr><th>metric</th><th class=\"l\">best-value count per controller</th></tr></thead><tbody>";
-      md << "\n### Who wins which metric\n\n";
+      html << "<h3>Best value per metric</h3><p class=\"muted\">A count of table rows, not the verdict: a controller "
+              "that crashed can hold the best value of a row.</p><table><thead><tr><th>metric</th><th "
+              "class=\"l\">best-value count per controller</th></tr></thead><tbody>";
+      md << "\n### Best value per metric\n\nA count of table rows, not the verdict.\n\n";
       for (const std::string& w : winners) {
         const auto colon = w.find(':');
         html << "<tr><td>" << Escape(w.substr(0, colon)) << "</td><td class=\"l\">" << Escape(w.substr(colon + 2))

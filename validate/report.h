@@ -43,9 +43,11 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
 //  "scenarios": {NAME: {CONTROLLER: {OUTPUT: {METRIC: value}}}},
 //  "monte_carlo"?: {NAME: {"runs", "seed", "threads", CONTROLLER: {"success_rate",
 //   "successes", "settled_rate", "settled", "crashes", "crash_rate",
-//   OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}}}
+//   OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}},
+//  "verdict": RankingJson (validate/verdict.h) of the controllers, with the
+//   margins read from `gains` (the gains.json as read; null: none)}
 // Undefined metrics are null.
-nlohmann::json MetricsJson(const Validation& validation);
+nlohmann::json MetricsJson(const Validation& validation, const nlohmann::json& gains);
 
 // What a controller did, counted from the divergence flag of its runs: the
 // nominal runs of the scenarios (fault demonstrations, expect_crash, apart)
@@ -67,12 +69,14 @@ struct ControllerVerdict {
 };
 std::vector<ControllerVerdict> ControllerVerdicts(const Validation& validation);
 
-// Plain-language verdict per controller (also in the report): the crash
-// counts of ControllerVerdicts first, then performance.
+// Plain-language card per controller (also in the report): the crash
+// counts of ControllerVerdicts first, then performance. Which controller to
+// fly is the ranking's (validate/verdict.h), not these cards'.
 std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& validation);
 
 // Which controller is best on each metric, counted over scenarios and
-// outputs: "metric -> controller (n of m)" lines, for the summary.
+// outputs: "metric -> controller (n of m)" lines, for the summary. A count,
+// not a verdict: a controller that crashed may hold the best value of a row.
 std::vector<std::string> WinnersByMetric(const Validation& validation);
 
 // Whether seed 001's claim holds here: LQR settles within 2 s on every axis

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -139,6 +140,94 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   // Box plots state n per controller, from the runs where the metric is defined.
   const std::string script = Slurp(f.dir / "report" / "plots" / "mc_seed001-recovery.gp");
   EXPECT_NE(script.find("\"pd\\nn = 16\" 1"), std::string::npos) << script.substr(0, 2000);
+}
+
+// The verdict ranks safety before performance: the LQR of the test gains
+// holds most of the best values, but with its hover-noise run marked as a
+// crash the report must name another controller, in the HTML, report.md and
+// metrics.json alike. The expected one is worked out here from the Monte
+// Carlo counts and the margins written into the gains (pd below the floor).
+TEST(Report, TheVerdictNamesASafeControllerNeverOneThatCrashed) {
+  const Fixture f;
+  Validation v = f.Run();
+  bool marked = false;
+  for (ScenarioOutcome& s : v.scenarios) {
+    if (s.scenario.name != "hover-noise") continue;
+    for (ControllerRun& r : s.runs) {
+      if (r.controller != "lqr") continue;
+      r.run.diverged = true;
+      r.run.divergence_reason = "marked as a crash by the test";
+      for (auto& [output, m] : r.metrics) m.diverged = true;
+      marked = true;
+    }
+  }
+  ASSERT_TRUE(marked);
+  ReportInputs inputs = f.Inputs();
+  const auto margins = [](double loop, double simultaneous) {
+    nlohmann::json m;
+    for (const char* input : {"thrust", "tau_x", "tau_y", "tau_z"}) m[input] = {{"disk_margin", loop + 0.1}};
+    m["tau_y"]["disk_margin"] = loop;
+    m["simultaneous"] = {{"disk_margin", simultaneous}};
+    return m;
+  };
+  inputs.gains["controllers"]["pd"]["margins"] = margins(0.5, 0.45);
+  inputs.gains["controllers"]["pid"]["margins"] = margins(0.7, 0.65);
+  inputs.gains["controllers"]["lqr"]["margins"] = margins(0.95, 0.9);
+
+  // Worst recovered count over the two Monte Carlos (same run counts).
+  const auto worst_recovered = [&v](const std::string& name) {
+    int worst = 1 << 30;
+    for (const MonteCarloResult& mc : v.monte_carlo) {
+      const std::size_t c = static_cast<std::size_t>(
+          std::find(mc.controllers.begin(), mc.controllers.end(), name) - mc.controllers.begin());
+      int ok = 0;
+      for (const MonteCarloRun& run : mc.runs) ok += run.success[c] ? 1 : 0;
+      worst = std::min(worst, ok);
+    }
+    return worst;
+  };
+  ASSERT_EQ(v.monte_carlo.size(), 2u);
+  ASSERT_EQ(v.monte_carlo[0].runs.size(), v.monte_carlo[1].runs.size());
+  const std::string expected = worst_recovered("pd") > worst_recovered("pid") ? "pd" : "pid";
+
+  WriteReport(inputs, v, (f.dir / "report").string());
+  const nlohmann::json m = nlohmann::json::parse(Slurp(f.dir / "report" / "metrics.json"));
+  const nlohmann::json& verdict = m["verdict"];
+  EXPECT_EQ(verdict["fly"], expected) << verdict.dump(1);
+  const std::string sentence = verdict["sentence"].get<std::string>();
+  EXPECT_EQ(sentence.rfind("Fly " + expected + ": no crash in 2 scenarios, ", 0), 0u) << sentence;
+  EXPECT_EQ(sentence.find("Fly lqr"), std::string::npos) << sentence;
+  ASSERT_EQ(verdict["ranking"].size(), 3u);
+  EXPECT_EQ(verdict["ranking"][2]["controller"], "lqr");
+  EXPECT_EQ(verdict["ranking"][2]["safe_to_fly"], false);
+  EXPECT_EQ(verdict["ranking"][2]["crashed_scenarios"], nlohmann::json::array({"hover-noise"}));
+  // Against the runner-up (pd or pid): their Monte Carlo, or pd's margin when that ties.
+  EXPECT_EQ(verdict["deciding_key"], worst_recovered("pd") == worst_recovered("pid") ? "disk_margin"
+                                                                                     : "monte_carlo_recovered_rate");
+  // The ranking's counts are the crash counts of the report.
+  for (const nlohmann::json& row : verdict["ranking"]) {
+    const std::string name = row["controller"];
+    EXPECT_EQ(row["scenario_crashes"], m["crashes"][name]["scenario_crashes"]) << name;
+    EXPECT_EQ(row["monte_carlo"]["recovered"], worst_recovered(name)) << name;
+  }
+  EXPECT_DOUBLE_EQ(verdict["ranking"][0]["loop_disk_margin"].get<double>(), expected == "pd" ? 0.5 : 0.7);
+
+  // The same sentence in both report forms (HTML escapes nothing of it but '&', '<', '>', '"').
+  const std::string md = Slurp(f.dir / "report" / "report.md");
+  EXPECT_NE(md.find("**" + sentence + "**"), std::string::npos);
+  std::string escaped;
+  for (char c : sentence) escaped += c == '&' ? "&amp;" : c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '"' ? "&quot;" : std::string(1, c);
+  EXPECT_NE(Slurp(f.dir / "report" / "report.html").find("<strong>" + escaped + "</strong>"), std::string::npos);
+  // The old verdict's row count is gone from the cards.
+  EXPECT_EQ(md.find("metric rows."), std::string::npos);
+
+  // The new motor metrics, per run and in the Monte Carlo distributions.
+  const nlohmann::json& noise = m["scenarios"]["hover-noise"]["pid"]["roll"];
+  ASSERT_TRUE(noise["rms_motor_deviation"].is_number());
+  EXPECT_GT(noise["rms_motor_deviation_hf"].get<double>(), 0.0);
+  EXPECT_LT(noise["rms_motor_deviation_hf"].get<double>(), noise["rms_motor_deviation"].get<double>());
+  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["lqr"]["roll"]["rms_motor_deviation_hf"]["count"], 16);
+  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["lqr"]["roll"]["rms_motor_deviation"]["count"], 16);
 }
 
 TEST(Report, NoCrashOnlyWhenNothingCrashed) {
