@@ -77,6 +77,10 @@ TEST(ValidateCli, WritesTheWholeReportAndExitsZero) {
     EXPECT_TRUE(mc["settled_rate"].is_number()) << controller;
   }
   EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["runs"], 6);
+  // The summary's verdict line is metrics.json's sentence.
+  const std::string sentence = m["verdict"]["sentence"];
+  EXPECT_EQ(sentence.rfind("Fly ", 0), 0u) << sentence;
+  EXPECT_NE(r.out.find("  verdict: " + sentence + "\n"), std::string::npos) << r.out;
   // The plot scripts run from the report directory (relative paths).
   EXPECT_EQ(Slurp(report + "/plots/seed001-recovery_time.gp").find(s.dir.string()), std::string::npos);
 }
