@@ -938,7 +938,7 @@ std::vector<std::vector<std::string>> RankingRows(const Ranking& ranking) {
       mc = Fmt(100 * e.recovered_rate(), 4) + " % (" + std::to_string(e.monte_carlo_recovered) + " / " +
            std::to_string(e.monte_carlo_runs) + ", " + std::to_string(e.monte_carlo_crashes) + " crashed)";
     }
-    rows.push_back({std::to_string(r.place), e.controller, r.safe_to_fly ? "yes" : "no",
+    rows.push_back({std::to_string(r.place), e.controller, r.eligible ? "yes" : "no",
                     std::to_string(e.scenario_crashes) + " / " + std::to_string(e.scenario_runs), mc,
                     OptionalText(e.loop_disk_margin), OptionalText(e.simultaneous_disk_margin),
                     OptionalText(e.settling_time_s), OptionalText(e.overshoot_pct),
@@ -952,7 +952,7 @@ std::vector<std::vector<std::string>> RankingRows(const Ranking& ranking) {
 void WriteRanking(const Ranking& ranking, std::ostringstream& html, std::ostringstream& md) {
   html << "<div class=\"claim\"><strong>" << Escape(ranking.sentence) << "</strong></div>";
   md << "**" << ranking.sentence << "**\n\n";
-  const std::vector<std::string> head = {"place", "controller", "safe to fly", "scenario crashes",
+  const std::vector<std::string> head = {"place", "controller", "eligible (no scenario crash)", "scenario crashes",
                                          "Monte Carlo recovered (worst)", "disk margin, loop at a time",
                                          "disk margin, simultaneous", "worst settling (s)", "worst overshoot (%)",
                                          "IAE / best IAE", "motor deviation above " +

@@ -367,7 +367,7 @@ Ranking RankControllers(std::vector<ControllerEvidence> evidence, const RankingO
   for (ControllerEvidence& e : evidence) {
     RankedController r;
     r.evidence = std::move(e);
-    r.safe_to_fly = r.evidence.scenario_crashes == 0;
+    r.eligible = r.evidence.scenario_crashes == 0;
     r.meets_margin_floor = MeetsFloor(r.evidence, options.disk_margin_floor);
     ranking.margins_compared = ranking.margins_compared || r.evidence.loop_disk_margin.has_value() ||
                                r.evidence.simultaneous_disk_margin.has_value();
@@ -390,7 +390,7 @@ Ranking RankControllers(std::vector<ControllerEvidence> evidence, const RankingO
     return ranking;
   }
   const RankedController& first = ranking.order.front();
-  if (!first.safe_to_fly) {
+  if (!first.eligible) {
     ranking.deciding_key = RankingKey::kNoneSafe;
   } else if (ranking.order.size() == 1) {
     ranking.deciding_key = RankingKey::kOnlyController;
@@ -401,7 +401,7 @@ Ranking RankControllers(std::vector<ControllerEvidence> evidence, const RankingO
     for (const RankedController& r : ranking.order) {
       if (r.place == 1) ranking.tied.push_back(r.evidence.controller);
     }
-  } else if (first.safe_to_fly) {
+  } else if (first.eligible) {
     ranking.fly = first.evidence.controller;
   }
   ranking.reason = Reason(ranking, first, ranking.order.size() > 1 ? ranking.order[1] : first);
@@ -422,7 +422,7 @@ json RankingJson(const Ranking& ranking) {
     const ControllerEvidence& e = r.evidence;
     json row = {{"controller", e.controller},
                 {"place", r.place},
-                {"safe_to_fly", r.safe_to_fly},
+                {"eligible", r.eligible},
                 {"scenario_runs", e.scenario_runs},
                 {"scenario_crashes", e.scenario_crashes},
                 {"crashed_scenarios", e.crashed_scenarios},

@@ -79,7 +79,7 @@ std::string RankingKeyName(RankingKey key);  // snake_case, for metrics.json
 struct RankedController {
   ControllerEvidence evidence;
   int place = 0;  // 1-based; controllers that tie share a place
-  bool safe_to_fly = false;
+  bool eligible = false;  // no crash in the nominal scenarios: only such a controller can be named
   bool meets_margin_floor = false;
   std::vector<int> performance_places;  // settling, overshoot, tracking, motor
   int performance_score = 0;            // their sum
@@ -107,7 +107,7 @@ Ranking RankControllers(std::vector<ControllerEvidence> evidence, const RankingO
 
 // metrics.json's "verdict": {"fly" (name or null), "tied", "deciding_key",
 // "reason", "sentence", "disk_margin_floor", "ranking": [{"controller",
-// "place", "safe_to_fly", "scenario_runs", "scenario_crashes",
+// "place", "eligible", "scenario_runs", "scenario_crashes",
 // "crashed_scenarios", "monte_carlo" ({"scenario", "runs", "recovered",
 // "recovered_rate", "crashes"} or null), "loop_disk_margin",
 // "loop_disk_margin_input", "simultaneous_disk_margin", "meets_margin_floor",

@@ -199,7 +199,7 @@ TEST(Report, TheVerdictNamesASafeControllerNeverOneThatCrashed) {
   EXPECT_EQ(sentence.find("Fly lqr"), std::string::npos) << sentence;
   ASSERT_EQ(verdict["ranking"].size(), 3u);
   EXPECT_EQ(verdict["ranking"][2]["controller"], "lqr");
-  EXPECT_EQ(verdict["ranking"][2]["safe_to_fly"], false);
+  EXPECT_EQ(verdict["ranking"][2]["eligible"], false);
   EXPECT_EQ(verdict["ranking"][2]["crashed_scenarios"], nlohmann::json::array({"hover-noise"}));
   // Against the runner-up (pd or pid): their Monte Carlo, or pd's margin when that ties.
   EXPECT_EQ(verdict["deciding_key"], worst_recovered("pd") == worst_recovered("pid") ? "disk_margin"

@@ -55,7 +55,7 @@ TEST(Ranking, AControllerThatWinsEveryPerformanceCriterionButCrashedIsNotRecomme
   EXPECT_EQ(Order(r), (std::vector<std::string>{"lqr", "pid", "pd"}));
   const RankedController& last = r.order.back();
   EXPECT_EQ(last.performance_places, (std::vector<int>{1, 1, 1, 1}));
-  EXPECT_FALSE(last.safe_to_fly);
+  EXPECT_FALSE(last.eligible);
   ASSERT_TRUE(r.fly.has_value());
   EXPECT_EQ(*r.fly, "lqr");
   EXPECT_EQ(r.deciding_key, RankingKey::kMonteCarloRecovered);  // lqr against pid, the runner-up
@@ -179,7 +179,7 @@ TEST(Ranking, WhenEveryControllerCrashedNoneIsRecommended) {
   EXPECT_EQ(r.sentence,
             "Fly none: every controller crashed in a nominal scenario (pd: seed001-recovery; pid: hover-noise; "
             "lqr: hover-noise, disturbance).");
-  for (const RankedController& c : r.order) EXPECT_FALSE(c.safe_to_fly) << c.evidence.controller;
+  for (const RankedController& c : r.order) EXPECT_FALSE(c.eligible) << c.evidence.controller;
 }
 
 TEST(Ranking, WithoutMonteCarloOrMarginsTheOtherKeysStillRank) {
@@ -230,7 +230,7 @@ TEST(Ranking, TheJsonCarriesTheRankingAndTheReason) {
   EXPECT_EQ(j["reason"], "pd crashed in 1 of 6 scenarios (hover-noise)");
   ASSERT_EQ(j["ranking"].size(), 2u);
   EXPECT_EQ(j["ranking"][1]["controller"], "pd");
-  EXPECT_EQ(j["ranking"][1]["safe_to_fly"], false);
+  EXPECT_EQ(j["ranking"][1]["eligible"], false);
   EXPECT_EQ(j["ranking"][1]["place"], 2);
   EXPECT_EQ(j["ranking"][0]["monte_carlo"]["recovered"], 1000);
   EXPECT_DOUBLE_EQ(j["ranking"][0]["loop_disk_margin"].get<double>(), 0.9);
