@@ -907,10 +907,9 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
         if (it != r->metrics.end()) {
           const MotorMetrics& motor = it->second.motor;
           text += " With sensor noise (hover-noise) its motor commands deviate from trim by RMS " +
-                  (motor.rms_motor_deviation ? Fmt(*motor.rms_motor_deviation, 3) : std::string("—")) + ", " +
-                  Fmt(motor.rms_motor_deviation_hf, 3) + " of it above " +
-                  Fmt(MotorMetricOptions{}.high_pass_corner_hz, 3) + " Hz (command RMS " +
-                  Fmt(motor.rms_motor_command, 3) + ", the hover level), saturated " +
+                  (motor.rms_motor_deviation ? Fmt(*motor.rms_motor_deviation, 3) : std::string("—")) + " (RMS " +
+                  Fmt(motor.rms_motor_deviation_hf, 3) + " above " + Fmt(MotorMetricOptions{}.high_pass_corner_hz, 3) +
+                  " Hz; the command's own RMS " + Fmt(motor.rms_motor_command, 3) + " is the hover level), saturated " +
                   Fmt(100 * motor.saturation_fraction, 3) + " % of the time.";
         }
       }
