@@ -175,6 +175,19 @@ bool IsStable(const Eigen::VectorXcd& eigenvalues, double dt, double tolerance) 
   return dt > 0 ? measure < 1 - tolerance : measure < -tolerance;
 }
 
+DiskMarginRequirement DiskMarginForFloors(double min_disk_margin, double min_gain_margin_db,
+                                          double min_phase_margin_deg) {
+  assert(min_disk_margin >= 0 && min_gain_margin_db >= 0 && min_phase_margin_deg >= 0);
+  const double g = std::pow(10.0, min_gain_margin_db / 20);
+  const double from_gain = 2 * (g - 1) / (g + 1);
+  const double from_phase = 2 * std::tan(min_phase_margin_deg * kPi / 360);
+  DiskMarginRequirement r{min_disk_margin, "min_disk_margin"};
+  if (from_gain > r.alpha) r = {from_gain, "min_gain_margin_db"};
+  if (from_phase > r.alpha) r = {from_phase, "min_phase_margin_deg"};
+  assert(r.alpha < 2);
+  return r;
+}
+
 LoopMargins ComputeLoopMargins(const std::function<Complex(double)>& loop, double dt,
                                const MarginOptions& options) {
   assert(options.grid_points >= 2 && options.omega_min_rad_s > 0);

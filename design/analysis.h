@@ -96,6 +96,25 @@ struct LoopMargins {
 LoopMargins ComputeLoopMargins(const std::function<std::complex<double>(double)>& loop, double dt,
                                const MarginOptions& options = {});
 
+// Margin floors as one balanced-disk requirement. A balanced disk margin
+// alpha (the symmetric disk of ComputeLoopMargins) guarantees a gain margin of
+// (2 + alpha)/(2 - alpha) up and its inverse down, and a phase margin of
+// 2 atan(alpha/2), simultaneously (P. Seiler, A. Packard, P. Gahinet, "An
+// introduction to disk margins", IEEE Control Systems 40(5), 2020). So the
+// floors hold whenever alpha >= max(min_disk_margin, 2 (G - 1)/(G + 1),
+// 2 tan(PM/2)), G = 10^(min_gain_margin_db/20), PM = min_phase_margin_deg.
+// Sufficient, not necessary: a loop can have 45 deg of phase margin with a
+// disk margin below 0.83. `binding` names the floor that sets alpha
+// ("min_disk_margin", "min_gain_margin_db" or "min_phase_margin_deg"; ties go
+// to the earlier one). Floors of 0 ask nothing; arguments must be >= 0 with
+// alpha < 2.
+struct DiskMarginRequirement {
+  double alpha = 0;
+  std::string binding;
+};
+DiskMarginRequirement DiskMarginForFloors(double min_disk_margin, double min_gain_margin_db,
+                                          double min_phase_margin_deg);
+
 // The loop transfer matrix at the plant input, L(w) = -C(w) P(w) (m x m), for
 // the positive-feedback interconnection of ClosedLoopMatrix (state_space.h).
 Eigen::MatrixXcd PlantInputLoop(const StateSpace& plant, const StateSpace& controller,

@@ -22,6 +22,13 @@
 // not be met (the most violated at Ipopt's last point) and the message
 // carrying Ipopt's status in words; "no_stabilizing_warm_start" when no guess
 // stabilises every sample.
+//
+// Margin floors (spec [margins]): after Ipopt every axis loop on every sample
+// is analysed exactly (ComputeLoopMargins); a disk margin below the enforced
+// floor, or a gain or phase margin below its own floor, by more than
+// margin_verify_tolerance (relative) is "tune_infeasible" with subject the
+// constraint, e.g. "disk_margin[roll, m+ I- kT+ tau-]", and the exact value,
+// the floor and the spec key that sets it in the message.
 #pragma once
 
 #include <functional>
@@ -31,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "design/analysis.h"
 #include "design/tune_problem.h"
 #include "design/tune_spec.h"
 #include "model/airframe.h"
@@ -43,6 +51,14 @@ struct TuneConstraintValue {
   double multiplier = 0;                   // Ipopt's lambda at the solution
   bool active = false;                     // within activity_tolerance of a bound
   std::optional<double> unaggregated;      // the true peak (peak_command_*), KS aside
+};
+
+// The exact margins (ComputeLoopMargins, analysis.h) of one axis loop on one
+// plant sample, broken at its virtual input; computed after Ipopt when the
+// margin floors are on.
+struct TuneMarginCheck {
+  std::string axis, sample, input;   // "roll", "nominal", "tau_x"
+  LoopMargins margins;
 };
 
 struct TuneTiming {
@@ -76,6 +92,11 @@ struct TuneResult {
   std::optional<double> cost_ratio_before_rounding;
   std::vector<std::string> diagnostics;
   std::string aggregate;                     // mean or worst
+  // Margin floors (empty checks when off): the disk margin enforced, the spec
+  // key that sets it, and the exact margins of every axis and sample.
+  double margin_floor = 0;
+  std::string margin_floor_key;
+  std::vector<TuneMarginCheck> margin_checks;
 };
 
 // Called after each Ipopt iteration with (iteration, max_iter).
@@ -88,6 +109,7 @@ struct TuneOptions {
   double fixed_point_full_scale = 0;
   double warm_start_max_bandwidth_rad_s = 40;
   double activity_tolerance = 1e-4;          // relative distance to a bound counted as active
+  double margin_verify_tolerance = 1e-3;     // relative shortfall of an exact margin accepted
   TuneProgress progress;                     // after each Ipopt iteration; may be empty
 };
 

@@ -274,6 +274,61 @@ std::vector<PidAxisGains> WarmStart(const TuneProblem& problem, const TuneOption
   return gains;
 }
 
+const char* OutputName(int output_index) {
+  static const char* names[4] = {"thrust", "tau_x", "tau_y", "tau_z"};
+  return names[output_index];
+}
+
+// The exact margins of every axis loop and sample (tune.h), and the first floor
+// missed by more than the tolerance: its constraint name and a sentence.
+struct MarginVerdict {
+  std::vector<TuneMarginCheck> checks;
+  std::string failed_constraint, message;
+};
+
+MarginVerdict VerifyMargins(const TuneProblem& problem, const Eigen::VectorXd& theta,
+                            double tolerance) {
+  const TuneProblemData& data = problem.data();
+  MarginVerdict verdict;
+  std::ostringstream os;
+  os.precision(6);
+  const double low = 1 - tolerance;
+  for (std::size_t s = 0; s < data.samples.size(); ++s) {
+    for (std::size_t a = 0; a < data.axes.size(); ++a) {
+      TuneMarginCheck check;
+      check.axis = data.axes[a].name;
+      check.sample = data.samples[s].label;
+      check.input = OutputName(data.axes[a].output_index);
+      check.margins = ComputeLoopMargins(
+          [&](double w) { return problem.LoopAt(theta, static_cast<int>(a), static_cast<int>(s), w); },
+          data.dt);
+      const LoopMargins& m = check.margins;
+      verdict.checks.push_back(check);
+      if (!verdict.failed_constraint.empty()) continue;
+      const std::string where = "[" + check.axis + ", " + check.sample + "]";
+      if (m.disk_margin < data.margin_floor * low) {
+        os << "exact disk margin " << m.disk_margin << " at " << m.disk_margin_frequency_rad_s
+           << " rad/s below the floor " << data.margin_floor << " (set by " << data.margin_floor_key << ")";
+        verdict.failed_constraint = "disk_margin" + where;
+      } else if (m.phase_margin_deg && *m.phase_margin_deg < data.margin_min_phase_deg * low) {
+        os << "exact phase margin " << *m.phase_margin_deg << " deg below margins.min_phase_margin_deg "
+           << data.margin_min_phase_deg;
+        verdict.failed_constraint = "phase_margin" + where;
+      } else if (m.gain_margin_db && *m.gain_margin_db < data.margin_min_gain_db * low) {
+        os << "exact gain margin " << *m.gain_margin_db << " dB below margins.min_gain_margin_db "
+           << data.margin_min_gain_db;
+        verdict.failed_constraint = "gain_margin" + where;
+      } else if (m.gain_margin_lower_db && -*m.gain_margin_lower_db < data.margin_min_gain_db * low) {
+        os << "exact lower gain margin " << *m.gain_margin_lower_db << " dB above -margins.min_gain_margin_db "
+           << -data.margin_min_gain_db;
+        verdict.failed_constraint = "gain_margin_lower" + where;
+      }
+    }
+  }
+  verdict.message = os.str();
+  return verdict;
+}
+
 }  // namespace
 
 TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& options) {
@@ -379,6 +434,9 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
   result.timing.after_s = Seconds(t_after, t_end);
   result.timing.total_s = Seconds(t_start, t_end);
 
+  result.margin_floor = data.margins_enabled ? data.margin_floor : 0.0;
+  result.margin_floor_key = data.margins_enabled ? data.margin_floor_key : "";
+
   const bool converged = nlp->status() == Ipopt::SUCCESS ||
                          nlp->status() == Ipopt::STOP_AT_ACCEPTABLE_POINT;
   const bool feasible = ev.stable && worst_violation <= options.ipopt.constraint_violation_tol;
@@ -390,11 +448,22 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
     if (!worst_name.empty()) {
       message << "; constraint " << worst_name << " cannot be met (violated by " << worst_violation
               << ")";
+      if (worst_name.rfind("disk_margin", 0) == 0) {
+        message << "; the floor " << data.margin_floor << " is set by " << data.margin_floor_key;
+      }
     }
     const bool infeasible = nlp->status() == Ipopt::LOCAL_INFEASIBILITY || !feasible;
     throw NumericalError(infeasible ? "tune_infeasible" : "tune_failed",
                          worst_name.empty() ? (ev.stable ? "ipopt" : "closed_loop") : worst_name,
                          message.str());
+  }
+  if (data.margins_enabled) {
+    MarginVerdict verdict = VerifyMargins(problem, theta, options.margin_verify_tolerance);
+    result.margin_checks = std::move(verdict.checks);
+    if (!verdict.failed_constraint.empty()) {
+      throw NumericalError("tune_infeasible", verdict.failed_constraint,
+                           "Ipopt: " + result.ipopt_status + "; " + verdict.message);
+    }
   }
   return result;
 }
@@ -407,6 +476,7 @@ TuneOptions OptionsFromSpec(const TuneSpec& spec) {
   options.fixed_point_format = spec.fixed_point.format;
   options.fixed_point_full_scale = spec.fixed_point.full_scale;
   options.warm_start_max_bandwidth_rad_s = spec.warm_start_max_bandwidth_rad_s;
+  options.margin_verify_tolerance = spec.margins.verify_tolerance;
   return options;
 }
 }  // namespace

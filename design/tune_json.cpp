@@ -26,6 +26,10 @@ nlohmann::json Bound(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
 
+nlohmann::json Optional(const std::optional<double>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
 }  // namespace
 
 void AddTunedController(nlohmann::json& gains, const TuneResult& result, const TuneSpec& spec) {
@@ -103,12 +107,36 @@ void AddTunedController(nlohmann::json& gains, const TuneResult& result, const T
     nlohmann::json j = {{"name", v.name},     {"value", v.value},         {"lower", Bound(v.lower)},
                         {"upper", Bound(v.upper)}, {"multiplier", v.multiplier}, {"active", v.active}};
     if (v.unaggregated) {
-      j[v.name.rfind("decay", 0) == 0 ? "spectral_radius" : "peak_unaggregated"] = *v.unaggregated;
+      const char* key = v.name.rfind("decay", 0) == 0         ? "spectral_radius"
+                        : v.name.rfind("disk_margin", 0) == 0 ? "grid_disk_margin"
+                                                              : "peak_unaggregated";
+      j[key] = *v.unaggregated;
     }
     constraints.push_back(j);
   }
   c["constraints"] = constraints;
   c["active_constraints"] = result.active_constraints;
+  if (spec.margins.enabled) {
+    nlohmann::json checks = nlohmann::json::array();
+    for (const TuneMarginCheck& m : result.margin_checks) {
+      checks.push_back({{"axis", m.axis},
+                        {"sample", m.sample},
+                        {"input", m.input},
+                        {"disk_margin", m.margins.disk_margin},
+                        {"phase_margin_deg", Optional(m.margins.phase_margin_deg)},
+                        {"gain_margin_db", Optional(m.margins.gain_margin_db)},
+                        {"gain_margin_lower_db", Optional(m.margins.gain_margin_lower_db)}});
+    }
+    c["margin_floors"] = {
+        {"min_disk_margin", spec.margins.min_disk_margin},
+        {"min_gain_margin_db", spec.margins.min_gain_margin_db},
+        {"min_phase_margin_deg", spec.margins.min_phase_margin_deg},
+        {"enforced_disk_margin", result.margin_floor},
+        {"set_by", result.margin_floor_key},
+        {"where", "loop at a time at each axis' virtual input, every plant sample (per-axis models)"},
+        {"exact", checks},
+    };
+  }
   c["diagnostics"] = result.diagnostics;
   gains["controllers"]["pid_tuned"] = c;
 }

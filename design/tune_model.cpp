@@ -6,6 +6,7 @@
 #include <cmath>
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "design/analysis.h"
 #include "model/errors.h"
 #include "model/mixer.h"
 
@@ -182,6 +183,23 @@ TuneProblemData BuildTuneProblemData(const model::Airframe& airframe, const Tune
   data.decay_enabled = spec.decay.enabled;
   data.decay_radius = spec.decay.radius;
   data.decay_trace_bound = spec.decay.trace_bound;
+  data.margins_enabled = spec.margins.enabled;
+  if (spec.margins.enabled) {
+    const DiskMarginRequirement floor = DiskMarginForFloors(
+        spec.margins.min_disk_margin, spec.margins.min_gain_margin_db, spec.margins.min_phase_margin_deg);
+    data.margin_min_disk = spec.margins.min_disk_margin;
+    data.margin_min_gain_db = spec.margins.min_gain_margin_db;
+    data.margin_min_phase_deg = spec.margins.min_phase_margin_deg;
+    data.margin_floor = floor.alpha;
+    data.margin_floor_key = "margins." + floor.binding;
+    data.margin_ks_sharpness = spec.margins.ks_sharpness;
+    const double w_max = M_PI / data.dt;
+    const double w_min = std::min(spec.margins.omega_min_rad_s, w_max / 10);
+    const int G = spec.margins.grid_points;
+    for (int k = 0; k < G; ++k) {
+      data.margin_grid_rad_s.push_back(w_min * std::pow(w_max / w_min, static_cast<double>(k) / (G - 1)));
+    }
+  }
   data.peak_enabled = spec.peak_command.enabled && !spec.peak_command.maneuvers.empty();
   data.command_min = spec.peak_command.command_min;
   data.command_max = spec.peak_command.command_max;

@@ -109,6 +109,27 @@ TuneProblem::TuneProblem(TuneProblemData data) : data_(std::move(data)) {
     }
   }
 
+  if (data_.margins_enabled) {
+    assert(!data_.margin_grid_rad_s.empty());
+    for (int s = 0; s < sample_count; ++s) {
+      for (const TuneAxis& axis : data_.axes) {
+        constraints_.push_back({"disk_margin[" + axis.name + ", " + data_.samples[s].label + "]",
+                                data_.margin_floor, kInf});
+      }
+    }
+    const int G = static_cast<int>(data_.margin_grid_rad_s.size());
+    margin_plant_.resize(data_.axes.size());
+    for (std::size_t a = 0; a < data_.axes.size(); ++a) {
+      for (int s = 0; s < sample_count; ++s) {
+        Eigen::MatrixXcd P(2, G);
+        for (int k = 0; k < G; ++k) {
+          P.col(k) = PlantResponse(static_cast<int>(a), s, data_.margin_grid_rad_s[k]);
+        }
+        margin_plant_[a].push_back(P);
+      }
+    }
+  }
+
   // J_LQR: DARE on the plant augmented with the integrator, same weights.
   lqr_cost_ = Eigen::VectorXd::Zero(sample_count);
   for (const TuneAxis& axis : data_.axes) {
@@ -245,6 +266,42 @@ TuneProblem::Loop TuneProblem::BuildLoop(const Eigen::VectorXd& theta, int a, in
     loop.dF[i](loop.idp) = g.kd * dalpha;
   }
   return loop;
+}
+
+Eigen::Vector2cd TuneProblem::PlantResponse(int a, int s, double omega) const {
+  const TuneAxisSample& plant = data_.axes[a].samples[s];
+  const int n = static_cast<int>(plant.Ad.rows());
+  const std::complex<double> z = std::polar(1.0, omega * data_.dt);
+  const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(n, n) - plant.Ad.cast<std::complex<double>>();
+  const Eigen::VectorXcd x = M.partialPivLu().solve(plant.Bd.col(0).cast<std::complex<double>>());
+  return x.head<2>();
+}
+
+namespace {
+
+// The axis controller's two transfer functions and their derivatives with
+// respect to the filter coefficient alpha, at z (tune_problem.h).
+struct PidResponse {
+  std::complex<double> integral;    // dt / (z - 1)
+  std::complex<double> derivative;  // alpha z / (z - 1 + alpha)
+  std::complex<double> d_derivative_d_alpha;  // z (z - 1) / (z - 1 + alpha)^2
+};
+
+PidResponse PidResponseAt(std::complex<double> z, double alpha, double dt) {
+  const std::complex<double> den = z - 1.0 + alpha;
+  return {dt / (z - 1.0), alpha * z / den, z * (z - 1.0) / (den * den)};
+}
+
+}  // namespace
+
+std::complex<double> TuneProblem::LoopAt(const Eigen::VectorXd& theta, int a, int s,
+                                         double omega) const {
+  const PidAxisGains g = Unpack(theta)[a];
+  const double alpha = data_.filter ? 1.0 - std::exp(-g.derivative_filter_rad_s * data_.dt) : 1.0;
+  const PidResponse c = PidResponseAt(std::polar(1.0, omega * data_.dt), alpha, data_.dt);
+  const Eigen::Vector2cd P = PlantResponse(a, s, omega);
+  const double ki = data_.integral ? g.ki : 0.0;
+  return (g.kp + ki * c.integral) * P(0) + g.kd * c.derivative * P(1);
 }
 
 Eigen::MatrixXd TuneProblem::ClosedLoop(const Eigen::VectorXd& theta, int axis, int sample) const {
@@ -388,6 +445,44 @@ TuneEvaluation TuneProblem::Evaluate(const Eigen::VectorXd& theta, bool gradient
             ev.constraint_jacobian(row, loop.vars[i]) = gmax(i);
             ev.constraint_jacobian(row + 1, loop.vars[i]) = gmin(i);
           }
+        }
+      }
+    }
+  }
+  if (data_.margins_enabled) {
+    const std::vector<double>& grid = data_.margin_grid_rad_s;
+    const int G = static_cast<int>(grid.size());
+    const double rho = data_.margin_ks_sharpness;
+    const std::vector<PidAxisGains> gains = Unpack(theta);
+    for (int s = 0; s < S; ++s) {
+      for (int a = 0; a < A; ++a, ++row) {
+        const AxisLayout& l = layout_[a];
+        const PidAxisGains& g = gains[a];
+        const double alpha = data_.filter ? 1.0 - std::exp(-g.derivative_filter_rad_s * data_.dt) : 1.0;
+        const double dalpha = data_.filter ? data_.dt * std::exp(-g.derivative_filter_rad_s * data_.dt) : 0.0;
+        const double ki = data_.integral ? g.ki : 0.0;
+        const Eigen::MatrixXcd& P = margin_plant_[a][s];
+        Eigen::VectorXd f(G);
+        Eigen::MatrixXd df = Eigen::MatrixXd::Zero(G, gradients ? nv : 0);
+        for (int k = 0; k < G; ++k) {
+          const PidResponse c = PidResponseAt(std::polar(1.0, grid[k] * data_.dt), alpha, data_.dt);
+          const std::complex<double> L = (g.kp + ki * c.integral) * P(0, k) + g.kd * c.derivative * P(1, k);
+          f(k) = std::log(std::abs(1.0 - L)) - std::log(std::abs(1.0 + L));
+          if (!gradients) continue;
+          const std::complex<double> w = -2.0 / (1.0 - L * L);  // df = Re(dL w)
+          df(k, l.kp) = (P(0, k) * w).real();
+          if (l.ki >= 0) df(k, l.ki) = (c.integral * P(0, k) * w).real();
+          df(k, l.kd) = (c.derivative * P(1, k) * w).real();
+          if (l.wf >= 0) df(k, l.wf) = (g.kd * c.d_derivative_d_alpha * dalpha * P(1, k) * w).real();
+        }
+        const double fmax = f.maxCoeff();
+        const Eigen::ArrayXd weight = (rho * (f.array() - fmax)).exp();
+        const double ks = fmax + std::log(weight.sum()) / rho;
+        ev.constraints(row) = std::isfinite(ks) ? 2 * std::exp(-ks) : 0.0;
+        ev.unaggregated(row) = 2 * std::exp(-fmax);
+        if (gradients && std::isfinite(ks)) {
+          const Eigen::RowVectorXd dks = (weight.matrix().transpose() * df) / weight.sum();
+          ev.constraint_jacobian.row(row) = -ev.constraints(row) * dks;
         }
       }
     }

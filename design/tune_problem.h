@@ -53,9 +53,25 @@
 //                KS(c) = max c + ln(sum exp(rho (c - max c))) / rho  >= max c,
 //                so KS <= command_max guarantees the true peak; likewise -KS(-c) >= command_min.
 //                Forward sensitivities dz[k+1] = A_cl dz[k] + dA_cl z[k] + B0 dkp r.
+//   disk margin  for every sample and axis, the loop broken at the plant input
+//                (the axis' virtual input), L(z) = K(z) P(z), u = -K(z) [y; w]:
+//                  K_y(z) = kp + ki dt / (z - 1),  K_w(z) = kd alpha z / (z - 1 + alpha),
+//                  P(z) = [y; w] rows of (zI - Ad)^-1 Bd,   z = exp(j w dt),
+//                the firmware's PID exactly (the loop of AnalyzeClosedLoop, analysis.h,
+//                on this axis plant). The balanced disk margin is
+//                alpha = 2 / sup_w |S - T|, S - T = (1 - L)/(1 + L) (the closed loop
+//                stable; the cost already demands it). On a grid w_k (log-spaced,
+//                omega_min .. pi/dt) with f_k = ln|1 - L_k| - ln|1 + L_k|,
+//                  g = 2 exp(-KS(f)) >= alpha_floor,  KS(f) = max f + ln(sum exp(rho (f - max f))) / rho,
+//                KS >= max f, so g <= 2 / max_k |S - T| (w_k): the floor holds on the grid; between
+//                grid points the exact margin (ComputeLoopMargins) is checked afterwards.
+//                Gradient exact: df_k = -Re(dL_k 2 / (1 - L_k^2)), dL/dkp = P_y,
+//                dL/dki = dt/(z-1) P_y, dL/dkd = alpha z/(z-1+alpha) P_w,
+//                dL/dw_f = kd z (z-1)/(z-1+alpha)^2 dt exp(-w_f dt) P_w.
 #pragma once
 
 #include <Eigen/Dense>
+#include <complex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -125,6 +141,12 @@ struct TuneProblemData {
   bool peak_enabled = false;
   double command_min = 0, command_max = 1, ks_sharpness = 1000;
   std::vector<TuneManeuver> maneuvers;
+  bool margins_enabled = false;
+  double margin_min_disk = 0, margin_min_gain_db = 0, margin_min_phase_deg = 0;  // the spec's floors
+  double margin_floor = 0;             // balanced disk margin required (DiskMarginForFloors)
+  std::string margin_floor_key;        // the spec floor that sets it, for messages
+  std::vector<double> margin_grid_rad_s;
+  double margin_ks_sharpness = 1000;
   Eigen::MatrixXd allocation;          // N x 4
   std::vector<RotorCommandMap> command_maps;  // N
   LyapunovMethod lyapunov_method = LyapunovMethod::kAuto;
@@ -142,8 +164,8 @@ struct TuneEvaluation {
   Eigen::MatrixXd sample_cost_gradient;  // S x n_theta
   Eigen::VectorXd constraints;         // in constraint_info() order
   Eigen::MatrixXd constraint_jacobian; // n_g x n_theta
-  // Per constraint row: decay -> rho(A_cl); peak -> the true max / min command
-  // (the quantity the smooth constraint bounds).
+  // Per constraint row: decay -> rho(A_cl); peak -> the true max / min command;
+  // disk margin -> 2 / max_k |S - T|(w_k) (the quantity the smooth constraint bounds).
   Eigen::VectorXd unaggregated;
   double max_lyapunov_residual = 0;
 };
@@ -171,12 +193,19 @@ class TuneProblem {
   // The closed-loop matrix of one axis and sample (for eigenvalue reports).
   Eigen::MatrixXd ClosedLoop(const Eigen::VectorXd& theta, int axis, int sample) const;
 
+  // The loop L(e^{jw dt}) = K P of one axis and sample broken at its virtual
+  // input (see the disk margin constraint above), for ComputeLoopMargins.
+  std::complex<double> LoopAt(const Eigen::VectorXd& theta, int axis, int sample,
+                              double omega_rad_s) const;
+
  private:
   struct AxisLayout {
     int first_var = 0, kp = -1, ki = -1, kd = -1, wf = -1;
   };
   struct Loop;  // closed-loop matrices and their derivatives
   Loop BuildLoop(const Eigen::VectorXd& theta, int axis, int sample) const;
+  // [P_y; P_w] of one axis and sample at omega (2 x 1).
+  Eigen::Vector2cd PlantResponse(int axis, int sample, double omega_rad_s) const;
 
   TuneProblemData data_;
   std::vector<std::string> names_;
@@ -184,6 +213,8 @@ class TuneProblem {
   Eigen::VectorXd lower_, upper_;
   std::vector<TuneConstraintInfo> constraints_;
   Eigen::VectorXd lqr_cost_;
+  // Plant responses on the margin grid, [axis][sample]: 2 x grid points.
+  std::vector<std::vector<Eigen::MatrixXcd>> margin_plant_;
 };
 
 }  // namespace hoverlab::design

@@ -178,7 +178,7 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
              {"loop_rate_hz", "integral", "tune_derivative_filter", "derivative_filter_rad_s",
               "motor_lag", "computation_delay", "aggregate", "warm_start_max_bandwidth_rad_s",
               "input_fraction",
-              "axes", "samples", "decay", "peak_command", "fixed_point", "ipopt"});
+              "axes", "samples", "decay", "peak_command", "margins", "fixed_point", "ipopt"});
   r.Number(root, "", "loop_rate_hz", spec.loop_rate_hz, kMinLoopRateHz, kMaxLoopRateHz);
   r.Bool(root, "", "integral", spec.integral);
   r.Bool(root, "", "tune_derivative_filter", spec.tune_derivative_filter);
@@ -253,6 +253,21 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
         p.maneuvers.push_back(maneuver);
       }
     }
+  }
+  if (const toml::table* t = r.Table(root, "", "margins")) {
+    MarginConstraint& m = spec.margins;
+    r.OnlyKeys(*t, "margins",
+               {"enabled", "min_disk_margin", "min_gain_margin_db", "min_phase_margin_deg",
+                "grid_points", "omega_min_rad_s", "ks_sharpness", "verify_tolerance"});
+    r.Bool(*t, "margins", "enabled", m.enabled);
+    // A balanced disk margin is below 2; 2 dB of gain margin needs 0.23, 89 deg of phase 1.97.
+    r.Number(*t, "margins", "min_disk_margin", m.min_disk_margin, 0, 1.99);
+    r.Number(*t, "margins", "min_gain_margin_db", m.min_gain_margin_db, 0, 40);
+    r.Number(*t, "margins", "min_phase_margin_deg", m.min_phase_margin_deg, 0, 89);
+    r.Integer(*t, "margins", "grid_points", m.grid_points, 20, 100000);
+    r.Number(*t, "margins", "omega_min_rad_s", m.omega_min_rad_s, 0, 1e4, true);
+    r.Number(*t, "margins", "ks_sharpness", m.ks_sharpness, 1, 1e6);
+    r.Number(*t, "margins", "verify_tolerance", m.verify_tolerance, 0, 0.5);
   }
   if (const toml::table* t = r.Table(root, "", "fixed_point")) {
     r.OnlyKeys(*t, "fixed_point", {"format", "full_scale"});

@@ -68,6 +68,24 @@ struct DecayConstraint {
   double trace_bound = 1e10;    // smooth surrogate: trace(X_r) <= trace_bound (tune_problem.h)
 };
 
+// Margin floors (docs/tune-spec.md, tune_problem.h): loop at a time at each
+// virtual input, on every plant sample. The three floors are enforced as one
+// balanced disk margin, the largest of min_disk_margin and the disk margins
+// that guarantee the gain and phase floors (DiskMarginForFloors, analysis.h);
+// a floor of 0 asks nothing. The same floors bind the LQR weight tuning.
+struct MarginConstraint {
+  bool enabled = false;
+  double min_disk_margin = 0.6;       // alpha of the balanced disk, [0, 2)
+  double min_gain_margin_db = 6;      // both sides: increase and decrease
+  double min_phase_margin_deg = 45;
+  int grid_points = 400;              // log-spaced, omega_min_rad_s .. pi / dt
+  double omega_min_rad_s = 0.05;
+  double ks_sharpness = 1000;         // Kreisselmeier-Steinhauser rho on ln|S - T|
+  // After Ipopt the exact margins (analysis.h) must meet every floor within
+  // this relative tolerance (the smooth constraint is taken on a grid).
+  double verify_tolerance = 1e-3;
+};
+
 struct FixedPointTarget {
   std::string format = "none";  // none, q15, q31
   double full_scale = 0;        // |gain| < full_scale; step full_scale / 2^(15|31)
@@ -98,6 +116,7 @@ struct TuneSpec {
   SampleSpread samples;
   DecayConstraint decay;
   PeakCommandConstraint peak_command;
+  MarginConstraint margins;
   FixedPointTarget fixed_point;
   IpoptSettings ipopt;
   // Warm start when no pole-placement PID is given: the largest natural
