@@ -258,6 +258,10 @@ json ThrustCurve(const HoverDesign& d, const model::Airframe& airframe) {
 
 }  // namespace
 
+json FlightLoopMarginsJson(const ClosedLoopAnalysis& analysis, const HoverDesign& d) {
+  return Margins(analysis, LoopDescription(d, false));
+}
+
 json GainsJson(const HoverDesign& d, const model::Airframe& airframe) {
   json g;
   g["format"] = "hoverlab-gains-1";

@@ -24,6 +24,10 @@ inline constexpr int kThrustCurvePoints = 16;
 // The whole gains document.
 nlohmann::json GainsJson(const HoverDesign& design, const model::Airframe& airframe);
 
+// The "margins" block of a controller (docs/gains-format.md) for an analysis on
+// design's discrete flight loop, as GainsJson writes it for pd, pid and lqr.
+nlohmann::json FlightLoopMarginsJson(const ClosedLoopAnalysis& analysis, const HoverDesign& design);
+
 // GainsJson serialised (indent 2, trailing newline) and written with
 // WriteFileAtomic: the file is complete or untouched. Throws
 // std::runtime_error on an I/O failure.

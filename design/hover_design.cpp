@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 #include "design/bryson.h"
 #include "linearize/trim.h"
@@ -507,6 +508,24 @@ AttitudePlacement DesignAttitudePlacement(const HoverDesign& d) {
 }
 
 }  // namespace
+
+PidAxesController PidAxesWithGains(const HoverDesign& d, const std::vector<AxisGains>& gains) {
+  PidAxesController c = d.pid;
+  if (gains.size() != c.axes.size()) {
+    throw std::invalid_argument("PidAxesWithGains: one gain set per axis expected");
+  }
+  for (std::size_t a = 0; a < gains.size(); ++a) c.axes[a].design.gains = gains[a];
+  c.analysis = AnalyzeClosedLoop(d.axes_flight_loop, AxesControllerSystem(c, d.axes_kept_states, d.dt),
+                                 kInputNames);
+  return c;
+}
+
+StateFeedbackController DesignFlightLoopLqr(const HoverDesign& d, const model::Airframe& airframe,
+                                            const DesignSpec& spec) {
+  std::vector<int> kept;
+  for (const auto& s : d.kept_states) kept.push_back(IndexOf(kStateNames, s));
+  return DesignFlightLoopLqi(d, spec, airframe, kept, 1.0);
+}
 
 std::string MarginShortfall(const ClosedLoopAnalysis& a, const MarginFloors& floors) {
   std::ostringstream os;

@@ -177,6 +177,20 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
 // (Ap, Bp: the flight loop's predictor blocks), in deviations from the trim.
 StateSpace FlightLoopLqiController(const HoverDesign& design, const StateFeedbackController& lqr);
 
+// The per-axis controller of `design` (its pid, or pd when every ki is 0) with the
+// given gains (axes in the order of design.pid.axes: roll, pitch, yaw, z),
+// analysed on the PD/PID flight loop exactly as gains.json's pid (the loop broken
+// at each virtual input, the others closed). For tuned gains.
+PidAxesController PidAxesWithGains(const HoverDesign& design, const std::vector<AxisGains>& gains);
+
+// The DLQR/LQI on design's flight loop with the Bryson maxima of `spec`'s
+// [lqr] tables (every kept state, integral output and input must be given
+// there, or the defaults apply), R unscaled, analysed on the flight loop; the
+// same computation as design.lqr with other weights. `airframe` is the one
+// `design` was made from.
+StateFeedbackController DesignFlightLoopLqr(const HoverDesign& design, const model::Airframe& airframe,
+                                            const DesignSpec& spec);
+
 // Empty when `analysis` is stable and every channel meets the floors; otherwise a sentence
 // naming the first channel and margin that does not.
 std::string MarginShortfall(const ClosedLoopAnalysis& analysis, const MarginFloors& floors);

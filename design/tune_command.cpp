@@ -67,6 +67,32 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
   const double pid_ratio = pid ? CostRatioToLqr(airframe, spec, *pid) : std::nan("");
   const TuneResult result = TunePid(airframe, spec, pid, progress);  // throws before anything is written
   AddTunedController(gains, result, spec);
+  // The margins gains.json gives every controller: the nominal flight loop (all
+  // rotors' lags, the coupled linearisation), loop at a time.
+  std::vector<AxisGains> flight_gains;
+  for (const AxisResult& axis : design.pid.axes) {
+    AxisGains g = axis.design.gains;
+    for (std::size_t a = 0; a < result.axis_names.size(); ++a) {
+      if (result.axis_names[a] != axis.axis) continue;
+      g = {result.gains[a].kp, result.gains[a].ki, result.gains[a].kd, result.gains[a].derivative_filter_rad_s};
+    }
+    flight_gains.push_back(g);
+  }
+  const PidAxesController tuned = PidAxesWithGains(design, flight_gains);
+  gains["controllers"]["pid_tuned"]["margins"] = FlightLoopMarginsJson(tuned.analysis, design);
+  if (spec.margins.enabled) {
+    const double keep = 1 - spec.margins.verify_tolerance;
+    const DiskMarginRequirement floor = DiskMarginForFloors(
+        spec.margins.min_disk_margin, spec.margins.min_gain_margin_db, spec.margins.min_phase_margin_deg);
+    const MarginFloors floors{spec.margins.min_phase_margin_deg * keep, spec.margins.min_gain_margin_db * keep,
+                              floor.alpha * keep};
+    const std::string shortfall = MarginShortfall(tuned.analysis, floors);
+    if (!shortfall.empty()) {
+      throw NumericalError("tune_infeasible", "margins.flight_loop",
+                           "the tuned PID meets the floors on the per-axis samples but not on the "
+                           "nominal coupled flight loop: " + shortfall);
+    }
+  }
   gains["controllers"]["pid_tuned"]["design"]["pole_placement_cost_ratio_to_lqr"] =
       std::isfinite(pid_ratio) ? nlohmann::json(pid_ratio) : nlohmann::json(nullptr);
   WriteFileAtomic(output_path, gains.dump(2) + "\n");
