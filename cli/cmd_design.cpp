@@ -18,6 +18,7 @@
 #include "design/gains_file.h"
 #include "design/hover_design.h"
 #include "design/tune.h"
+#include "design/tune_lqr.h"
 #include "model/airframe_loader.h"
 #include "model/output_paths.h"
 
@@ -144,13 +145,19 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
     status = 0;
   });
 
-  auto* tune = app.add_subcommand("tune", "Ipopt-optimised structured PID gains -> gains.json (pid_tuned)");
+  auto* tune = app.add_subcommand(
+      "tune", "Ipopt-optimised PID gains (pid_tuned) or LQR weights (lqr_tuned) -> gains.json");
   static std::string tune_airframe_path, tune_spec_path, tune_output_path;
   tune->add_option("AIRFRAME", tune_airframe_path, "airframe TOML file")->required();
   tune->add_option("--spec", tune_spec_path, "tune spec TOML file (docs/tune-spec.md)");
   tune->add_option("-o,--output", tune_output_path, "gains.json to write")->required();
   static bool tune_quiet = false;
   tune->add_flag("--quiet", tune_quiet, "no progress line on stderr");
+  static std::string tune_controller = "pid";
+  tune->add_option("--controller", tune_controller,
+                   "pid: per-axis PID gains (pid_tuned, the default); lqr: the LQR's Bryson weights under the "
+                   "spec's margin floors (lqr_tuned)")
+      ->check(CLI::IsMember({"pid", "lqr"}));
   tune->callback([&status] {
     CheckReplaceableFile(tune_output_path, "--output");
     ProgressLine line("tune", tune_quiet);
@@ -168,7 +175,11 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
       line.Note(text);
     };
     std::ostringstream summary;  // after the progress line is gone
-    design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+    if (tune_controller == "lqr") {
+      design::TuneLqrGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+    } else {
+      design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+    }
     line.Clear();
     std::cout << summary.str();  // results on stdout
     status = 0;

@@ -258,6 +258,8 @@ json ThrustCurve(const HoverDesign& d, const model::Airframe& airframe) {
 
 }  // namespace
 
+json StateFeedbackJson(const StateFeedbackController& c, const HoverDesign& d) { return StateFeedback(c, d); }
+
 json FlightLoopMarginsJson(const ClosedLoopAnalysis& analysis, const HoverDesign& d) {
   return Margins(analysis, LoopDescription(d, false));
 }

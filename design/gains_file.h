@@ -28,6 +28,10 @@ nlohmann::json GainsJson(const HoverDesign& design, const model::Airframe& airfr
 // design's discrete flight loop, as GainsJson writes it for pd, pid and lqr.
 nlohmann::json FlightLoopMarginsJson(const ClosedLoopAnalysis& analysis, const HoverDesign& design);
 
+// A state_feedback_predictor controller block (the layout of controllers.lqr),
+// analysed on design's flight loop; its continuous comparison is design's.
+nlohmann::json StateFeedbackJson(const StateFeedbackController& controller, const HoverDesign& design);
+
 // GainsJson serialised (indent 2, trailing newline) and written with
 // WriteFileAtomic: the file is complete or untouched. Throws
 // std::runtime_error on an I/O failure.

@@ -334,7 +334,7 @@ namespace {
 // The discrete LQI on the flight loop, see StateFeedbackController in hover_design.h.
 StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSpec& spec,
                                             const model::Airframe& airframe, const std::vector<int>& kept,
-                                            double r_scale) {
+                                            double r_scale, bool analyse = true) {
   StateFeedbackController c;
   c.method = "dlqr+lqi";
   c.state_names = kStateNames;
@@ -380,7 +380,7 @@ StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSp
   c.rotor_lag_decay.resize(nl);
   for (int i = 0; i < nl; ++i) c.rotor_lag_decay(i) = F.A(nk + i, nk + i);
   SetIntegratorLimits(d, c);
-  c.analysis = AnalyzeClosedLoop(F, FlightLoopLqiController(d, c), kInputNames);
+  if (analyse) c.analysis = AnalyzeClosedLoop(F, FlightLoopLqiController(d, c), kInputNames);
   return c;
 }
 
@@ -521,10 +521,29 @@ PidAxesController PidAxesWithGains(const HoverDesign& d, const std::vector<AxisG
 }
 
 StateFeedbackController DesignFlightLoopLqr(const HoverDesign& d, const model::Airframe& airframe,
-                                            const DesignSpec& spec) {
+                                            const DesignSpec& spec, bool analyse) {
   std::vector<int> kept;
   for (const auto& s : d.kept_states) kept.push_back(IndexOf(kStateNames, s));
-  return DesignFlightLoopLqi(d, spec, airframe, kept, 1.0);
+  return DesignFlightLoopLqi(d, spec, airframe, kept, 1.0, analyse);
+}
+
+StateSpace PerturbedFlightLoop(const HoverDesign& nominal, const model::Airframe& perturbed, double input_gain) {
+  HoverDesign d;
+  d.dt = nominal.dt;
+  d.computation_delay_samples = nominal.computation_delay_samples;
+  d.linear = linearize::Linearize(perturbed);
+  d.mixer = model::MixerFromGeometry(perturbed);
+  d.motor_time_constant_s.resize(perturbed.rotor_count());
+  for (int i = 0; i < perturbed.rotor_count(); ++i) d.motor_time_constant_s(i) = perturbed.rotors[i].time_constant_s;
+  std::vector<int> kept;
+  for (const auto& s : nominal.kept_states) kept.push_back(IndexOf(kStateNames, s));
+  StateSpace loop = BuildFlightLoop(d, perturbed, kept).discrete;
+  if (loop.states() != nominal.flight_loop.states()) {
+    throw NumericalError("unexpected_model_layout", "flight_loop",
+                         "the perturbed airframe's flight loop has another state count than the nominal one");
+  }
+  loop.B *= input_gain;
+  return loop;
 }
 
 std::string MarginShortfall(const ClosedLoopAnalysis& a, const MarginFloors& floors) {

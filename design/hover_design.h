@@ -188,8 +188,16 @@ PidAxesController PidAxesWithGains(const HoverDesign& design, const std::vector<
 // there, or the defaults apply), R unscaled, analysed on the flight loop; the
 // same computation as design.lqr with other weights. `airframe` is the one
 // `design` was made from.
+// analyse = false skips the (costly) margin analysis: `analysis` is then empty.
 StateFeedbackController DesignFlightLoopLqr(const HoverDesign& design, const model::Airframe& airframe,
-                                            const DesignSpec& spec);
+                                            const DesignSpec& spec, bool analyse = true);
+
+// The flight loop of `nominal` (same kept states, loop rate and delay) for a
+// perturbed vehicle: `perturbed` linearised at its own hover, its rotors' own
+// lags, and every virtual input applied with the gain input_gain (a thrust
+// coefficient error: the firmware keeps the nominal thrust curve), B scaled.
+// A plant sample for the LQR tuning (design/tune_lqr.h).
+StateSpace PerturbedFlightLoop(const HoverDesign& nominal, const model::Airframe& perturbed, double input_gain);
 
 // Empty when `analysis` is stable and every channel meets the floors; otherwise a sentence
 // naming the first channel and margin that does not.

@@ -61,6 +61,19 @@ struct TuneMarginCheck {
   LoopMargins margins;
 };
 
+// The floors an exact margin check holds a loop to (tune spec [margins]).
+struct TuneMarginFloors {
+  double disk_margin = 0;            // the enforced balanced disk margin (DiskMarginForFloors)
+  std::string disk_margin_key;       // the spec key that sets it
+  double gain_margin_db = 0, phase_margin_deg = 0;
+  double tolerance = 0;              // relative shortfall accepted
+};
+
+// Empty when `margins` meet every floor; otherwise a sentence with the exact
+// value and the floor, and `kind` set to "disk_margin", "phase_margin",
+// "gain_margin" or "gain_margin_lower".
+std::string MarginFloorShortfall(const LoopMargins& margins, const TuneMarginFloors& floors, std::string& kind);
+
 struct TuneTiming {
   double setup_s = 0;           // samples, models, J_LQR, warm start
   double inside_ipopt_s = 0;    // wall time of IpoptApplication::OptimizeTNLP

@@ -3,12 +3,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <ostream>
 
 #include "design/design_spec.h"
 #include "design/gains_file.h"
 #include "design/hover_design.h"
 #include "design/tune.h"
+#include "design/tune_lqr.h"
 #include "model/airframe_loader.h"
 #include "model/errors.h"
 #include "model/file_io.h"
@@ -119,6 +121,55 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
   summary << line;
   for (const std::string& name : result.active_constraints) summary << "  active: " << name << "\n";
   for (const std::string& d : result.diagnostics) summary << "  note: " << d << "\n";
+  return result;
+}
+
+LqrTuneResult TuneLqrGainsFile(const std::string& airframe_path, const std::string& spec_path,
+                               const std::string& output_path, std::ostream& summary,
+                               const TuneProgress& progress) {
+  const model::Airframe airframe = model::LoadAirframe(airframe_path);
+  const TuneSpec spec = spec_path.empty() ? DefaultTuneSpec() : LoadTuneSpec(spec_path);
+  if (!spec.margins.enabled) {  // before the design: a refusal costs nothing
+    throw InputError(spec_path.empty() ? "(default tune spec)" : spec_path, 0, "margins.enabled",
+                     "--controller lqr tunes the LQR weights against margin floors: set [margins] enabled = true "
+                     "(without floors the default weights are the optimum)");
+  }
+  DesignSpec design_spec;
+  design_spec.loop_rate_hz = spec.loop_rate_hz;
+  design_spec.computation_delay_samples = spec.computation_delay ? 1 : 0;
+  const HoverDesign design = DesignHoverControllers(airframe, design_spec);
+  nlohmann::json gains = GainsJson(design, airframe);
+  MergeIntoExisting(output_path, gains);
+  const LqrTuneResult result = TuneLqrWeights(airframe, design, spec, progress);  // throws before writing
+  AddTunedLqr(gains, result, design, spec);
+  WriteFileAtomic(output_path, gains.dump(2) + "\n");
+
+  char line[256];
+  summary << "hoverlab tune --controller lqr: " << airframe.name << ", " << result.sample_labels.size()
+          << " plant samples, floor: disk margin " << result.margin_floor << " (" << result.margin_floor_key << ")\n";
+  std::snprintf(line, sizeof line, "  J/J(default weights) %.6f\n", result.cost_ratio_to_default);
+  summary << line;
+  for (std::size_t i = 0; i < result.variable_names.size(); ++i) {
+    std::snprintf(line, sizeof line, "  %-24s x %.6g (log-scale %+.5f)\n", result.variable_names[i].c_str(),
+                  std::exp(result.log_scale(static_cast<Eigen::Index>(i))),
+                  result.log_scale(static_cast<Eigen::Index>(i)));
+    summary << line;
+  }
+  double worst_disk = std::numeric_limits<double>::infinity(), worst_pm = worst_disk, worst_gm = worst_disk;
+  for (const TuneMarginCheck& m : result.margin_checks) {
+    worst_disk = std::min(worst_disk, m.margins.disk_margin);
+    if (m.margins.phase_margin_deg) worst_pm = std::min(worst_pm, *m.margins.phase_margin_deg);
+    if (m.margins.gain_margin_db) worst_gm = std::min(worst_gm, *m.margins.gain_margin_db);
+    if (m.margins.gain_margin_lower_db) worst_gm = std::min(worst_gm, -*m.margins.gain_margin_lower_db);
+  }
+  std::snprintf(line, sizeof line,
+                "  exact, worst over inputs and samples: disk margin %.4f, phase margin %.2f deg, gain margin %.2f dB\n",
+                worst_disk, worst_pm, worst_gm);
+  summary << line;
+  std::snprintf(line, sizeof line, "  Ipopt: %s, %d iterations, %d DLQR evaluations, %.3f s\n",
+                result.ipopt_status.c_str(), result.iterations, result.evaluations, result.timing.total_s);
+  summary << line;
+  for (const std::string& name : result.active_constraints) summary << "  active: " << name << "\n";
   return result;
 }
 

@@ -289,10 +289,9 @@ struct MarginVerdict {
 MarginVerdict VerifyMargins(const TuneProblem& problem, const Eigen::VectorXd& theta,
                             double tolerance) {
   const TuneProblemData& data = problem.data();
+  const TuneMarginFloors floors{data.margin_floor, data.margin_floor_key, data.margin_min_gain_db,
+                                data.margin_min_phase_deg, tolerance};
   MarginVerdict verdict;
-  std::ostringstream os;
-  os.precision(6);
-  const double low = 1 - tolerance;
   for (std::size_t s = 0; s < data.samples.size(); ++s) {
     for (std::size_t a = 0; a < data.axes.size(); ++a) {
       TuneMarginCheck check;
@@ -302,34 +301,44 @@ MarginVerdict VerifyMargins(const TuneProblem& problem, const Eigen::VectorXd& t
       check.margins = ComputeLoopMargins(
           [&](double w) { return problem.LoopAt(theta, static_cast<int>(a), static_cast<int>(s), w); },
           data.dt);
-      const LoopMargins& m = check.margins;
       verdict.checks.push_back(check);
       if (!verdict.failed_constraint.empty()) continue;
-      const std::string where = "[" + check.axis + ", " + check.sample + "]";
-      if (m.disk_margin < data.margin_floor * low) {
-        os << "exact disk margin " << m.disk_margin << " at " << m.disk_margin_frequency_rad_s
-           << " rad/s below the floor " << data.margin_floor << " (set by " << data.margin_floor_key << ")";
-        verdict.failed_constraint = "disk_margin" + where;
-      } else if (m.phase_margin_deg && *m.phase_margin_deg < data.margin_min_phase_deg * low) {
-        os << "exact phase margin " << *m.phase_margin_deg << " deg below margins.min_phase_margin_deg "
-           << data.margin_min_phase_deg;
-        verdict.failed_constraint = "phase_margin" + where;
-      } else if (m.gain_margin_db && *m.gain_margin_db < data.margin_min_gain_db * low) {
-        os << "exact gain margin " << *m.gain_margin_db << " dB below margins.min_gain_margin_db "
-           << data.margin_min_gain_db;
-        verdict.failed_constraint = "gain_margin" + where;
-      } else if (m.gain_margin_lower_db && -*m.gain_margin_lower_db < data.margin_min_gain_db * low) {
-        os << "exact lower gain margin " << *m.gain_margin_lower_db << " dB above -margins.min_gain_margin_db "
-           << -data.margin_min_gain_db;
-        verdict.failed_constraint = "gain_margin_lower" + where;
+      std::string kind;
+      const std::string shortfall = MarginFloorShortfall(check.margins, floors, kind);
+      if (!shortfall.empty()) {
+        verdict.failed_constraint = kind + "[" + check.axis + ", " + check.sample + "]";
+        verdict.message = shortfall;
       }
     }
   }
-  verdict.message = os.str();
   return verdict;
 }
 
 }  // namespace
+
+std::string MarginFloorShortfall(const LoopMargins& m, const TuneMarginFloors& floors, std::string& kind) {
+  std::ostringstream os;
+  os.precision(6);
+  const double low = 1 - floors.tolerance;
+  if (m.disk_margin < floors.disk_margin * low) {
+    kind = "disk_margin";
+    os << "exact disk margin " << m.disk_margin << " at " << m.disk_margin_frequency_rad_s
+       << " rad/s below the floor " << floors.disk_margin << " (set by " << floors.disk_margin_key << ")";
+  } else if (m.phase_margin_deg && *m.phase_margin_deg < floors.phase_margin_deg * low) {
+    kind = "phase_margin";
+    os << "exact phase margin " << *m.phase_margin_deg << " deg below margins.min_phase_margin_deg "
+       << floors.phase_margin_deg;
+  } else if (m.gain_margin_db && *m.gain_margin_db < floors.gain_margin_db * low) {
+    kind = "gain_margin";
+    os << "exact gain margin " << *m.gain_margin_db << " dB below margins.min_gain_margin_db "
+       << floors.gain_margin_db;
+  } else if (m.gain_margin_lower_db && -*m.gain_margin_lower_db < floors.gain_margin_db * low) {
+    kind = "gain_margin_lower";
+    os << "exact lower gain margin " << *m.gain_margin_lower_db << " dB above -margins.min_gain_margin_db "
+       << -floors.gain_margin_db;
+  }
+  return os.str();
+}
 
 TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& options) {
   const auto t_start = Clock::now();

@@ -178,7 +178,7 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
              {"loop_rate_hz", "integral", "tune_derivative_filter", "derivative_filter_rad_s",
               "motor_lag", "computation_delay", "aggregate", "warm_start_max_bandwidth_rad_s",
               "input_fraction",
-              "axes", "samples", "decay", "peak_command", "margins", "fixed_point", "ipopt"});
+              "axes", "samples", "decay", "peak_command", "margins", "lqr_weights", "fixed_point", "ipopt"});
   r.Number(root, "", "loop_rate_hz", spec.loop_rate_hz, kMinLoopRateHz, kMaxLoopRateHz);
   r.Bool(root, "", "integral", spec.integral);
   r.Bool(root, "", "tune_derivative_filter", spec.tune_derivative_filter);
@@ -268,6 +268,11 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
     r.Number(*t, "margins", "omega_min_rad_s", m.omega_min_rad_s, 0, 1e4, true);
     r.Number(*t, "margins", "ks_sharpness", m.ks_sharpness, 1, 1e6);
     r.Number(*t, "margins", "verify_tolerance", m.verify_tolerance, 0, 0.5);
+  }
+  if (const toml::table* t = r.Table(root, "", "lqr_weights")) {
+    r.OnlyKeys(*t, "lqr_weights", {"log_scale_bound", "finite_difference_step"});
+    r.Number(*t, "lqr_weights", "log_scale_bound", spec.lqr_weights.log_scale_bound, 0, 10, true);
+    r.Number(*t, "lqr_weights", "finite_difference_step", spec.lqr_weights.finite_difference_step, 0, 0.1, true);
   }
   if (const toml::table* t = r.Table(root, "", "fixed_point")) {
     r.OnlyKeys(*t, "fixed_point", {"format", "full_scale"});

@@ -86,6 +86,13 @@ struct MarginConstraint {
   double verify_tolerance = 1e-3;
 };
 
+// LQR weight tuning (`hoverlab tune --controller lqr`, tune_lqr.h): the
+// Bryson maxima are the defaults of `hoverlab design` times exp(log-scale).
+struct LqrWeightTuning {
+  double log_scale_bound = 3;          // |log-scale| <= this (a factor e^3 = 20 either way)
+  double finite_difference_step = 1e-4;  // central differences in the log-scales
+};
+
 struct FixedPointTarget {
   std::string format = "none";  // none, q15, q31
   double full_scale = 0;        // |gain| < full_scale; step full_scale / 2^(15|31)
@@ -117,6 +124,7 @@ struct TuneSpec {
   DecayConstraint decay;
   PeakCommandConstraint peak_command;
   MarginConstraint margins;
+  LqrWeightTuning lqr_weights;
   FixedPointTarget fixed_point;
   IpoptSettings ipopt;
   // Warm start when no pole-placement PID is given: the largest natural
