@@ -387,6 +387,16 @@ TEST(TuneSpec, ShippedDefaultFileStatesTheDefaults) {
   }
   ASSERT_EQ(file.peak_command.maneuvers.size(), 2u);
   EXPECT_DOUBLE_EQ(file.peak_command.maneuvers[0].step, defaults.peak_command.maneuvers[0].step);
+  EXPECT_EQ(file.margins.enabled, defaults.margins.enabled);
+  EXPECT_EQ(file.margins.min_disk_margin, defaults.margins.min_disk_margin);
+  EXPECT_EQ(file.margins.min_gain_margin_db, defaults.margins.min_gain_margin_db);
+  EXPECT_EQ(file.margins.min_phase_margin_deg, defaults.margins.min_phase_margin_deg);
+  EXPECT_EQ(file.margins.grid_points, defaults.margins.grid_points);
+  EXPECT_EQ(file.margins.omega_min_rad_s, defaults.margins.omega_min_rad_s);
+  EXPECT_EQ(file.margins.ks_sharpness, defaults.margins.ks_sharpness);
+  EXPECT_EQ(file.margins.verify_tolerance, defaults.margins.verify_tolerance);
+  EXPECT_EQ(file.lqr_weights.log_scale_bound, defaults.lqr_weights.log_scale_bound);
+  EXPECT_EQ(file.lqr_weights.finite_difference_step, defaults.lqr_weights.finite_difference_step);
 }
 
 }  // namespace
