@@ -151,9 +151,12 @@ void AddTunedController(nlohmann::json& gains, const TuneResult& result, const T
 // `hoverlab tune`: loads the airframe and the spec (defaults when spec_path is
 // empty), runs the pole-placement design (design/hover_design.h) for the
 // gains document and the warm start (its "pid", or "pd" for a PD spec),
-// tunes, adds pid_tuned (with the pole-placement PID's cost ratio) and writes
-// output_path atomically; prints a summary to `summary`. Throws InputError or
-// NumericalError before anything is written.
+// tunes, adds pid_tuned (with the pole-placement PID's cost ratio and its
+// margins on the nominal flight loop, analysed as gains.json's pid) and writes
+// output_path atomically; prints a summary to `summary`. With margin floors
+// the flight-loop margins must meet them too (within verify_tolerance), else
+// NumericalError "tune_infeasible", subject "margins.flight_loop". Throws
+// InputError or NumericalError before anything is written.
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
                          const std::string& output_path, std::ostream& summary,
                          const TuneProgress& progress = {});

@@ -119,6 +119,20 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
                 result.ipopt_status.c_str(), result.iterations, result.timing.inside_ipopt_s,
                 result.timing.evaluations_s, result.timing.setup_s + result.timing.after_s);
   summary << line;
+  if (spec.margins.enabled) {
+    double disk = std::numeric_limits<double>::infinity(), phase = disk, gain = disk;
+    for (const TuneMarginCheck& m : result.margin_checks) {
+      disk = std::min(disk, m.margins.disk_margin);
+      if (m.margins.phase_margin_deg) phase = std::min(phase, *m.margins.phase_margin_deg);
+      if (m.margins.gain_margin_db) gain = std::min(gain, *m.margins.gain_margin_db);
+      if (m.margins.gain_margin_lower_db) gain = std::min(gain, -*m.margins.gain_margin_lower_db);
+    }
+    std::snprintf(line, sizeof line,
+                  "  floor: disk margin %.6g (%s); exact, worst over axes and samples: disk margin %.4f, "
+                  "phase margin %.2f deg, gain margin %.2f dB\n",
+                  result.margin_floor, result.margin_floor_key.c_str(), disk, phase, gain);
+    summary << line;
+  }
   for (const std::string& name : result.active_constraints) summary << "  active: " << name << "\n";
   for (const std::string& d : result.diagnostics) summary << "  note: " << d << "\n";
   return result;
