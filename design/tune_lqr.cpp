@@ -51,10 +51,10 @@ class LqrWeightProblem {
       : airframe_(airframe), design_(design), spec_(spec) {
     const StateFeedbackController& base = design.lqr;
     for (int j = 0; j < 4; ++j) names_.push_back(std::string("max_input.") + kInputs[j]);
-    for (const std::string& g : {"rate", "position", "velocity"}) {
+    for (const char* g : {"rate", "position", "velocity"}) {
       for (const auto& s : design.kept_states) {
         if (GroupOf(s) == g) {
-          names_.push_back("max_deviation." + g);
+          names_.push_back(std::string("max_deviation.") + g);
           break;
         }
       }

@@ -281,9 +281,15 @@ TEST(TuneLqr, TunedWeightsMeetTheFloorsOnEverySample) {
     ASSERT_TRUE(analysis.stable) << data.samples[s].label;
     for (const LoopMargins& m : analysis.margins) {
       EXPECT_GE(m.disk_margin, spec.margins.min_disk_margin * (1 - 1e-3)) << data.samples[s].label;
-      if (m.phase_margin_deg) EXPECT_GE(*m.phase_margin_deg, 45 * (1 - 1e-3));
-      if (m.gain_margin_db) EXPECT_GE(*m.gain_margin_db, 6 * (1 - 1e-3));
-      if (m.gain_margin_lower_db) EXPECT_LE(*m.gain_margin_lower_db, -6 * (1 - 1e-3));
+      if (m.phase_margin_deg) {
+        EXPECT_GE(*m.phase_margin_deg, 45 * (1 - 1e-3));
+      }
+      if (m.gain_margin_db) {
+        EXPECT_GE(*m.gain_margin_db, 6 * (1 - 1e-3));
+      }
+      if (m.gain_margin_lower_db) {
+        EXPECT_LE(*m.gain_margin_lower_db, -6 * (1 - 1e-3));
+      }
     }
   }
   // The nominal analysis the gains file reports agrees.
