@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "design/ipopt_setup.h"
 #include "design/tune.h"
 #include "design/tune_model.h"
 #include "model/errors.h"
@@ -22,28 +23,6 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-std::string StatusInWords(Ipopt::SolverReturn status) {
-  switch (status) {
-    case Ipopt::SUCCESS: return "solve succeeded";
-    case Ipopt::MAXITER_EXCEEDED: return "maximum iterations exceeded";
-    case Ipopt::CPUTIME_EXCEEDED: return "maximum CPU time exceeded";
-    case Ipopt::STOP_AT_TINY_STEP: return "search direction became too small";
-    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "solved to acceptable level";
-    case Ipopt::LOCAL_INFEASIBILITY: return "converged to a point of local infeasibility";
-    case Ipopt::USER_REQUESTED_STOP: return "stopped by the user callback";
-    case Ipopt::FEASIBLE_POINT_FOUND: return "feasible point found";
-    case Ipopt::DIVERGING_ITERATES: return "iterates diverging";
-    case Ipopt::RESTORATION_FAILURE: return "restoration phase failed";
-    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "error in step computation";
-    case Ipopt::INVALID_NUMBER_DETECTED: return "invalid number detected";
-    case Ipopt::TOO_FEW_DEGREES_OF_FREEDOM: return "too few degrees of freedom";
-    case Ipopt::INVALID_OPTION: return "invalid option";
-    case Ipopt::OUT_OF_MEMORY: return "out of memory";
-    case Ipopt::INTERNAL_ERROR: return "internal error";
-    case Ipopt::UNASSIGNED: return "no status (solver did not run)";
-  }
-  return "unknown status";
-}
 
 // The NLP in Ipopt's scaled variables x = theta / scale (and t for "worst").
 class TuneTnlp : public Ipopt::TNLP {
@@ -340,6 +319,46 @@ std::string MarginFloorShortfall(const LoopMargins& m, const TuneMarginFloors& f
   return os.str();
 }
 
+std::string IpoptStatusInWords(Ipopt::SolverReturn status) {
+  switch (status) {
+    case Ipopt::SUCCESS: return "solve succeeded";
+    case Ipopt::MAXITER_EXCEEDED: return "maximum iterations exceeded";
+    case Ipopt::CPUTIME_EXCEEDED: return "maximum CPU time exceeded";
+    case Ipopt::STOP_AT_TINY_STEP: return "search direction became too small";
+    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "solved to acceptable level";
+    case Ipopt::LOCAL_INFEASIBILITY: return "converged to a point of local infeasibility";
+    case Ipopt::USER_REQUESTED_STOP: return "stopped by the user callback";
+    case Ipopt::FEASIBLE_POINT_FOUND: return "feasible point found";
+    case Ipopt::DIVERGING_ITERATES: return "iterates diverging";
+    case Ipopt::RESTORATION_FAILURE: return "restoration phase failed";
+    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "error in step computation";
+    case Ipopt::INVALID_NUMBER_DETECTED: return "invalid number detected";
+    case Ipopt::TOO_FEW_DEGREES_OF_FREEDOM: return "too few degrees of freedom";
+    case Ipopt::INVALID_OPTION: return "invalid option";
+    case Ipopt::OUT_OF_MEMORY: return "out of memory";
+    case Ipopt::INTERNAL_ERROR: return "internal error";
+    case Ipopt::UNASSIGNED: return "no status (solver did not run)";
+  }
+  return "unknown status";
+}
+
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const IpoptSettings& settings) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetNumericValue("tol", settings.tol);
+  app->Options()->SetNumericValue("acceptable_tol", settings.acceptable_tol);
+  app->Options()->SetNumericValue("constr_viol_tol", settings.constraint_violation_tol);
+  app->Options()->SetIntegerValue("max_iter", settings.max_iter);
+  app->Options()->SetIntegerValue("print_level", settings.print_level);
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetIntegerValue("limited_memory_max_history", settings.limited_memory_max_history);
+  app->Options()->SetStringValue("mu_strategy", "adaptive");
+  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+    throw NumericalError("tune_failed", "ipopt", "Ipopt did not initialise (options rejected)");
+  }
+  return app;
+}
+
 TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& options) {
   const auto t_start = Clock::now();
   const TuneProblemData& data = problem.data();
@@ -361,27 +380,14 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
 
   Ipopt::SmartPtr<TuneTnlp> nlp =
       new TuneTnlp(problem, theta0, options.aggregate == "worst", options.progress, options.ipopt.max_iter);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetNumericValue("tol", options.ipopt.tol);
-  app->Options()->SetNumericValue("acceptable_tol", options.ipopt.acceptable_tol);
-  app->Options()->SetNumericValue("constr_viol_tol", options.ipopt.constraint_violation_tol);
-  app->Options()->SetIntegerValue("max_iter", options.ipopt.max_iter);
-  app->Options()->SetIntegerValue("print_level", options.ipopt.print_level);
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetIntegerValue("limited_memory_max_history",
-                                  options.ipopt.limited_memory_max_history);
-  app->Options()->SetStringValue("mu_strategy", "adaptive");
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
-    throw NumericalError("tune_failed", "ipopt", "Ipopt did not initialise (options rejected)");
-  }
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(options.ipopt);
   const auto t_ipopt = Clock::now();
   result.timing.setup_s = Seconds(t_start, t_ipopt);
   app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
   const auto t_after = Clock::now();
   result.timing.inside_ipopt_s = Seconds(t_ipopt, t_after);
   result.timing.evaluations_s = nlp->evaluation_seconds();
-  result.ipopt_status = StatusInWords(nlp->status());
+  result.ipopt_status = IpoptStatusInWords(nlp->status());
   result.iterations = nlp->iterations();
   if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
     result.iterations = stats->IterationCount();

@@ -13,6 +13,7 @@
 
 #include "design/analysis.h"
 #include "design/gains_file.h"
+#include "design/ipopt_setup.h"
 #include "design/lyapunov.h"
 #include "design/tune_model.h"
 #include "model/errors.h"
@@ -377,20 +378,6 @@ class LqrWeightTnlp : public Ipopt::TNLP {
   double evaluation_seconds_ = 0;
 };
 
-std::string StatusText(Ipopt::SolverReturn status) {
-  switch (status) {
-    case Ipopt::SUCCESS: return "solve succeeded";
-    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "solved to acceptable level";
-    case Ipopt::MAXITER_EXCEEDED: return "maximum iterations exceeded";
-    case Ipopt::LOCAL_INFEASIBILITY: return "converged to a point of local infeasibility";
-    case Ipopt::RESTORATION_FAILURE: return "restoration phase failed";
-    case Ipopt::STOP_AT_TINY_STEP: return "search direction became too small";
-    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "error in step computation";
-    case Ipopt::INVALID_NUMBER_DETECTED: return "invalid number detected";
-    default: return "Ipopt status " + std::to_string(static_cast<int>(status));
-  }
-}
-
 }  // namespace
 
 LqrTuneResult TuneLqrWeights(const model::Airframe& airframe, const HoverDesign& design, const TuneSpec& spec,
@@ -420,26 +407,14 @@ LqrTuneResult TuneLqrWeights(const model::Airframe& airframe, const HoverDesign&
   Ipopt::SmartPtr<LqrWeightTnlp> nlp =
       new LqrWeightTnlp(problem, reference, spec.lqr_weights.log_scale_bound,
                         spec.lqr_weights.finite_difference_step, progress, spec.ipopt.max_iter);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetNumericValue("tol", spec.ipopt.tol);
-  app->Options()->SetNumericValue("acceptable_tol", spec.ipopt.acceptable_tol);
-  app->Options()->SetNumericValue("constr_viol_tol", spec.ipopt.constraint_violation_tol);
-  app->Options()->SetIntegerValue("max_iter", spec.ipopt.max_iter);
-  app->Options()->SetIntegerValue("print_level", spec.ipopt.print_level);
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetIntegerValue("limited_memory_max_history", spec.ipopt.limited_memory_max_history);
-  app->Options()->SetStringValue("mu_strategy", "adaptive");
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
-    throw NumericalError("tune_failed", "ipopt", "Ipopt did not initialise (options rejected)");
-  }
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(spec.ipopt);
   const auto t_ipopt = Clock::now();
   result.timing.setup_s = Seconds(t_start, t_ipopt);
   app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
   const auto t_after = Clock::now();
   result.timing.inside_ipopt_s = Seconds(t_ipopt, t_after);
   result.timing.evaluations_s = nlp->evaluation_seconds();
-  result.ipopt_status = StatusText(nlp->status());
+  result.ipopt_status = IpoptStatusInWords(nlp->status());
   result.iterations = nlp->iterations();
   if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
     result.iterations = stats->IterationCount();
