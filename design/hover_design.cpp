@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 #include <sstream>
+#include <stdexcept>
 
 #include "design/bryson.h"
 #include "linearize/trim.h"
@@ -333,7 +334,7 @@ namespace {
 // The discrete LQI on the flight loop, see StateFeedbackController in hover_design.h.
 StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSpec& spec,
                                             const model::Airframe& airframe, const std::vector<int>& kept,
-                                            double r_scale) {
+                                            double r_scale, bool analyse = true) {
   StateFeedbackController c;
   c.method = "dlqr+lqi";
   c.state_names = kStateNames;
@@ -379,7 +380,7 @@ StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSp
   c.rotor_lag_decay.resize(nl);
   for (int i = 0; i < nl; ++i) c.rotor_lag_decay(i) = F.A(nk + i, nk + i);
   SetIntegratorLimits(d, c);
-  c.analysis = AnalyzeClosedLoop(F, FlightLoopLqiController(d, c), kInputNames);
+  if (analyse) c.analysis = AnalyzeClosedLoop(F, FlightLoopLqiController(d, c), kInputNames);
   return c;
 }
 
@@ -507,6 +508,43 @@ AttitudePlacement DesignAttitudePlacement(const HoverDesign& d) {
 }
 
 }  // namespace
+
+PidAxesController PidAxesWithGains(const HoverDesign& d, const std::vector<AxisGains>& gains) {
+  PidAxesController c = d.pid;
+  if (gains.size() != c.axes.size()) {
+    throw std::invalid_argument("PidAxesWithGains: one gain set per axis expected");
+  }
+  for (std::size_t a = 0; a < gains.size(); ++a) c.axes[a].design.gains = gains[a];
+  c.analysis = AnalyzeClosedLoop(d.axes_flight_loop, AxesControllerSystem(c, d.axes_kept_states, d.dt),
+                                 kInputNames);
+  return c;
+}
+
+StateFeedbackController DesignFlightLoopLqr(const HoverDesign& d, const model::Airframe& airframe,
+                                            const DesignSpec& spec, bool analyse) {
+  std::vector<int> kept;
+  for (const auto& s : d.kept_states) kept.push_back(IndexOf(kStateNames, s));
+  return DesignFlightLoopLqi(d, spec, airframe, kept, 1.0, analyse);
+}
+
+StateSpace PerturbedFlightLoop(const HoverDesign& nominal, const model::Airframe& perturbed, double input_gain) {
+  HoverDesign d;
+  d.dt = nominal.dt;
+  d.computation_delay_samples = nominal.computation_delay_samples;
+  d.linear = linearize::Linearize(perturbed);
+  d.mixer = model::MixerFromGeometry(perturbed);
+  d.motor_time_constant_s.resize(perturbed.rotor_count());
+  for (int i = 0; i < perturbed.rotor_count(); ++i) d.motor_time_constant_s(i) = perturbed.rotors[i].time_constant_s;
+  std::vector<int> kept;
+  for (const auto& s : nominal.kept_states) kept.push_back(IndexOf(kStateNames, s));
+  StateSpace loop = BuildFlightLoop(d, perturbed, kept).discrete;
+  if (loop.states() != nominal.flight_loop.states()) {
+    throw NumericalError("unexpected_model_layout", "flight_loop",
+                         "the perturbed airframe's flight loop has another state count than the nominal one");
+  }
+  loop.B *= input_gain;
+  return loop;
+}
 
 std::string MarginShortfall(const ClosedLoopAnalysis& a, const MarginFloors& floors) {
   std::ostringstream os;

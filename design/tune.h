@@ -22,6 +22,13 @@
 // not be met (the most violated at Ipopt's last point) and the message
 // carrying Ipopt's status in words; "no_stabilizing_warm_start" when no guess
 // stabilises every sample.
+//
+// Margin floors (spec [margins]): after Ipopt every axis loop on every sample
+// is analysed exactly (ComputeLoopMargins); a disk margin below the enforced
+// floor, or a gain or phase margin below its own floor, by more than
+// margin_verify_tolerance (relative) is "tune_infeasible" with subject the
+// constraint, e.g. "disk_margin[roll, m+ I- kT+ tau-]", and the exact value,
+// the floor and the spec key that sets it in the message.
 #pragma once
 
 #include <functional>
@@ -31,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "design/analysis.h"
 #include "design/tune_problem.h"
 #include "design/tune_spec.h"
 #include "model/airframe.h"
@@ -44,6 +52,27 @@ struct TuneConstraintValue {
   bool active = false;                     // within activity_tolerance of a bound
   std::optional<double> unaggregated;      // the true peak (peak_command_*), KS aside
 };
+
+// The exact margins (ComputeLoopMargins, analysis.h) of one axis loop on one
+// plant sample, broken at its virtual input; computed after Ipopt when the
+// margin floors are on.
+struct TuneMarginCheck {
+  std::string axis, sample, input;   // "roll", "nominal", "tau_x"
+  LoopMargins margins;
+};
+
+// The floors an exact margin check holds a loop to (tune spec [margins]).
+struct TuneMarginFloors {
+  double disk_margin = 0;            // the enforced balanced disk margin (DiskMarginForFloors)
+  std::string disk_margin_key;       // the spec key that sets it
+  double gain_margin_db = 0, phase_margin_deg = 0;
+  double tolerance = 0;              // relative shortfall accepted
+};
+
+// Empty when `margins` meet every floor; otherwise a sentence with the exact
+// value and the floor, and `kind` set to "disk_margin", "phase_margin",
+// "gain_margin" or "gain_margin_lower".
+std::string MarginFloorShortfall(const LoopMargins& margins, const TuneMarginFloors& floors, std::string& kind);
 
 struct TuneTiming {
   double setup_s = 0;           // samples, models, J_LQR, warm start
@@ -76,6 +105,11 @@ struct TuneResult {
   std::optional<double> cost_ratio_before_rounding;
   std::vector<std::string> diagnostics;
   std::string aggregate;                     // mean or worst
+  // Margin floors (empty checks when off): the disk margin enforced, the spec
+  // key that sets it, and the exact margins of every axis and sample.
+  double margin_floor = 0;
+  std::string margin_floor_key;
+  std::vector<TuneMarginCheck> margin_checks;
 };
 
 // Called after each Ipopt iteration with (iteration, max_iter).
@@ -88,6 +122,7 @@ struct TuneOptions {
   double fixed_point_full_scale = 0;
   double warm_start_max_bandwidth_rad_s = 40;
   double activity_tolerance = 1e-4;          // relative distance to a bound counted as active
+  double margin_verify_tolerance = 1e-3;     // relative shortfall of an exact margin accepted
   TuneProgress progress;                     // after each Ipopt iteration; may be empty
 };
 
@@ -116,9 +151,12 @@ void AddTunedController(nlohmann::json& gains, const TuneResult& result, const T
 // `hoverlab tune`: loads the airframe and the spec (defaults when spec_path is
 // empty), runs the pole-placement design (design/hover_design.h) for the
 // gains document and the warm start (its "pid", or "pd" for a PD spec),
-// tunes, adds pid_tuned (with the pole-placement PID's cost ratio) and writes
-// output_path atomically; prints a summary to `summary`. Throws InputError or
-// NumericalError before anything is written.
+// tunes, adds pid_tuned (with the pole-placement PID's cost ratio and its
+// margins on the nominal flight loop, analysed as gains.json's pid) and writes
+// output_path atomically; prints a summary to `summary`. With margin floors
+// the flight-loop margins must meet them too (within verify_tolerance), else
+// NumericalError "tune_infeasible", subject "margins.flight_loop". Throws
+// InputError or NumericalError before anything is written.
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
                          const std::string& output_path, std::ostream& summary,
                          const TuneProgress& progress = {});

@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 
+#include "design/ipopt_setup.h"
 #include "design/tune.h"
 #include "design/tune_model.h"
 #include "model/errors.h"
@@ -22,28 +23,6 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
 
-std::string StatusInWords(Ipopt::SolverReturn status) {
-  switch (status) {
-    case Ipopt::SUCCESS: return "solve succeeded";
-    case Ipopt::MAXITER_EXCEEDED: return "maximum iterations exceeded";
-    case Ipopt::CPUTIME_EXCEEDED: return "maximum CPU time exceeded";
-    case Ipopt::STOP_AT_TINY_STEP: return "search direction became too small";
-    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "solved to acceptable level";
-    case Ipopt::LOCAL_INFEASIBILITY: return "converged to a point of local infeasibility";
-    case Ipopt::USER_REQUESTED_STOP: return "stopped by the user callback";
-    case Ipopt::FEASIBLE_POINT_FOUND: return "feasible point found";
-    case Ipopt::DIVERGING_ITERATES: return "iterates diverging";
-    case Ipopt::RESTORATION_FAILURE: return "restoration phase failed";
-    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "error in step computation";
-    case Ipopt::INVALID_NUMBER_DETECTED: return "invalid number detected";
-    case Ipopt::TOO_FEW_DEGREES_OF_FREEDOM: return "too few degrees of freedom";
-    case Ipopt::INVALID_OPTION: return "invalid option";
-    case Ipopt::OUT_OF_MEMORY: return "out of memory";
-    case Ipopt::INTERNAL_ERROR: return "internal error";
-    case Ipopt::UNASSIGNED: return "no status (solver did not run)";
-  }
-  return "unknown status";
-}
 
 // The NLP in Ipopt's scaled variables x = theta / scale (and t for "worst").
 class TuneTnlp : public Ipopt::TNLP {
@@ -274,7 +253,111 @@ std::vector<PidAxisGains> WarmStart(const TuneProblem& problem, const TuneOption
   return gains;
 }
 
+const char* OutputName(int output_index) {
+  static const char* names[4] = {"thrust", "tau_x", "tau_y", "tau_z"};
+  return names[output_index];
+}
+
+// The exact margins of every axis loop and sample (tune.h), and the first floor
+// missed by more than the tolerance: its constraint name and a sentence.
+struct MarginVerdict {
+  std::vector<TuneMarginCheck> checks;
+  std::string failed_constraint, message;
+};
+
+MarginVerdict VerifyMargins(const TuneProblem& problem, const Eigen::VectorXd& theta,
+                            double tolerance) {
+  const TuneProblemData& data = problem.data();
+  const TuneMarginFloors floors{data.margin_floor, data.margin_floor_key, data.margin_min_gain_db,
+                                data.margin_min_phase_deg, tolerance};
+  MarginVerdict verdict;
+  for (std::size_t s = 0; s < data.samples.size(); ++s) {
+    for (std::size_t a = 0; a < data.axes.size(); ++a) {
+      TuneMarginCheck check;
+      check.axis = data.axes[a].name;
+      check.sample = data.samples[s].label;
+      check.input = OutputName(data.axes[a].output_index);
+      check.margins = ComputeLoopMargins(
+          [&](double w) { return problem.LoopAt(theta, static_cast<int>(a), static_cast<int>(s), w); },
+          data.dt);
+      verdict.checks.push_back(check);
+      if (!verdict.failed_constraint.empty()) continue;
+      std::string kind;
+      const std::string shortfall = MarginFloorShortfall(check.margins, floors, kind);
+      if (!shortfall.empty()) {
+        verdict.failed_constraint = kind + "[" + check.axis + ", " + check.sample + "]";
+        verdict.message = shortfall;
+      }
+    }
+  }
+  return verdict;
+}
+
 }  // namespace
+
+std::string MarginFloorShortfall(const LoopMargins& m, const TuneMarginFloors& floors, std::string& kind) {
+  std::ostringstream os;
+  os.precision(6);
+  const double low = 1 - floors.tolerance;
+  if (m.disk_margin < floors.disk_margin * low) {
+    kind = "disk_margin";
+    os << "exact disk margin " << m.disk_margin << " at " << m.disk_margin_frequency_rad_s
+       << " rad/s below the floor " << floors.disk_margin << " (set by " << floors.disk_margin_key << ")";
+  } else if (m.phase_margin_deg && *m.phase_margin_deg < floors.phase_margin_deg * low) {
+    kind = "phase_margin";
+    os << "exact phase margin " << *m.phase_margin_deg << " deg below margins.min_phase_margin_deg "
+       << floors.phase_margin_deg;
+  } else if (m.gain_margin_db && *m.gain_margin_db < floors.gain_margin_db * low) {
+    kind = "gain_margin";
+    os << "exact gain margin " << *m.gain_margin_db << " dB below margins.min_gain_margin_db "
+       << floors.gain_margin_db;
+  } else if (m.gain_margin_lower_db && -*m.gain_margin_lower_db < floors.gain_margin_db * low) {
+    kind = "gain_margin_lower";
+    os << "exact lower gain margin " << *m.gain_margin_lower_db << " dB above -margins.min_gain_margin_db "
+       << -floors.gain_margin_db;
+  }
+  return os.str();
+}
+
+std::string IpoptStatusInWords(Ipopt::SolverReturn status) {
+  switch (status) {
+    case Ipopt::SUCCESS: return "solve succeeded";
+    case Ipopt::MAXITER_EXCEEDED: return "maximum iterations exceeded";
+    case Ipopt::CPUTIME_EXCEEDED: return "maximum CPU time exceeded";
+    case Ipopt::STOP_AT_TINY_STEP: return "search direction became too small";
+    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "solved to acceptable level";
+    case Ipopt::LOCAL_INFEASIBILITY: return "converged to a point of local infeasibility";
+    case Ipopt::USER_REQUESTED_STOP: return "stopped by the user callback";
+    case Ipopt::FEASIBLE_POINT_FOUND: return "feasible point found";
+    case Ipopt::DIVERGING_ITERATES: return "iterates diverging";
+    case Ipopt::RESTORATION_FAILURE: return "restoration phase failed";
+    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "error in step computation";
+    case Ipopt::INVALID_NUMBER_DETECTED: return "invalid number detected";
+    case Ipopt::TOO_FEW_DEGREES_OF_FREEDOM: return "too few degrees of freedom";
+    case Ipopt::INVALID_OPTION: return "invalid option";
+    case Ipopt::OUT_OF_MEMORY: return "out of memory";
+    case Ipopt::INTERNAL_ERROR: return "internal error";
+    case Ipopt::UNASSIGNED: return "no status (solver did not run)";
+  }
+  return "unknown status";
+}
+
+Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const IpoptSettings& settings) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  app->Options()->SetStringValue("sb", "yes");
+  app->Options()->SetNumericValue("tol", settings.tol);
+  app->Options()->SetNumericValue("acceptable_tol", settings.acceptable_tol);
+  app->Options()->SetNumericValue("constr_viol_tol", settings.constraint_violation_tol);
+  app->Options()->SetIntegerValue("max_iter", settings.max_iter);
+  app->Options()->SetIntegerValue("print_level", settings.print_level);
+  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
+  app->Options()->SetIntegerValue("limited_memory_max_history", settings.limited_memory_max_history);
+  app->Options()->SetStringValue("mu_strategy", "adaptive");
+  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+    throw NumericalError("tune_failed", "ipopt", "Ipopt did not initialise (options rejected)");
+  }
+  return app;
+}
 
 TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& options) {
   const auto t_start = Clock::now();
@@ -297,27 +380,14 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
 
   Ipopt::SmartPtr<TuneTnlp> nlp =
       new TuneTnlp(problem, theta0, options.aggregate == "worst", options.progress, options.ipopt.max_iter);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  app->Options()->SetStringValue("sb", "yes");
-  app->Options()->SetNumericValue("tol", options.ipopt.tol);
-  app->Options()->SetNumericValue("acceptable_tol", options.ipopt.acceptable_tol);
-  app->Options()->SetNumericValue("constr_viol_tol", options.ipopt.constraint_violation_tol);
-  app->Options()->SetIntegerValue("max_iter", options.ipopt.max_iter);
-  app->Options()->SetIntegerValue("print_level", options.ipopt.print_level);
-  app->Options()->SetStringValue("hessian_approximation", "limited-memory");
-  app->Options()->SetIntegerValue("limited_memory_max_history",
-                                  options.ipopt.limited_memory_max_history);
-  app->Options()->SetStringValue("mu_strategy", "adaptive");
-  if (app->Initialize() != Ipopt::Solve_Succeeded) {
-    throw NumericalError("tune_failed", "ipopt", "Ipopt did not initialise (options rejected)");
-  }
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(options.ipopt);
   const auto t_ipopt = Clock::now();
   result.timing.setup_s = Seconds(t_start, t_ipopt);
   app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
   const auto t_after = Clock::now();
   result.timing.inside_ipopt_s = Seconds(t_ipopt, t_after);
   result.timing.evaluations_s = nlp->evaluation_seconds();
-  result.ipopt_status = StatusInWords(nlp->status());
+  result.ipopt_status = IpoptStatusInWords(nlp->status());
   result.iterations = nlp->iterations();
   if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
     result.iterations = stats->IterationCount();
@@ -379,6 +449,9 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
   result.timing.after_s = Seconds(t_after, t_end);
   result.timing.total_s = Seconds(t_start, t_end);
 
+  result.margin_floor = data.margins_enabled ? data.margin_floor : 0.0;
+  result.margin_floor_key = data.margins_enabled ? data.margin_floor_key : "";
+
   const bool converged = nlp->status() == Ipopt::SUCCESS ||
                          nlp->status() == Ipopt::STOP_AT_ACCEPTABLE_POINT;
   const bool feasible = ev.stable && worst_violation <= options.ipopt.constraint_violation_tol;
@@ -390,11 +463,22 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
     if (!worst_name.empty()) {
       message << "; constraint " << worst_name << " cannot be met (violated by " << worst_violation
               << ")";
+      if (worst_name.rfind("disk_margin", 0) == 0) {
+        message << "; the floor " << data.margin_floor << " is set by " << data.margin_floor_key;
+      }
     }
     const bool infeasible = nlp->status() == Ipopt::LOCAL_INFEASIBILITY || !feasible;
     throw NumericalError(infeasible ? "tune_infeasible" : "tune_failed",
                          worst_name.empty() ? (ev.stable ? "ipopt" : "closed_loop") : worst_name,
                          message.str());
+  }
+  if (data.margins_enabled) {
+    MarginVerdict verdict = VerifyMargins(problem, theta, options.margin_verify_tolerance);
+    result.margin_checks = std::move(verdict.checks);
+    if (!verdict.failed_constraint.empty()) {
+      throw NumericalError("tune_infeasible", verdict.failed_constraint,
+                           "Ipopt: " + result.ipopt_status + "; " + verdict.message);
+    }
   }
   return result;
 }
@@ -407,6 +491,7 @@ TuneOptions OptionsFromSpec(const TuneSpec& spec) {
   options.fixed_point_format = spec.fixed_point.format;
   options.fixed_point_full_scale = spec.fixed_point.full_scale;
   options.warm_start_max_bandwidth_rad_s = spec.warm_start_max_bandwidth_rad_s;
+  options.margin_verify_tolerance = spec.margins.verify_tolerance;
   return options;
 }
 }  // namespace
