@@ -122,9 +122,11 @@ std::string RenderFloat(const hl_config& c) {
   in.Floats("integrator_limit", c.lqr.integrator_limit);
   in.Int("predictor", c.lqr.predictor);
   in.Int("previous_command", c.lqr.previous_command);
+  in.Int("shared_lag", c.lqr.shared_lag);
   in.Floats("lag_decay", c.lqr.lag_decay);
   in.FloatRows("K_thrust", c.lqr.K_thrust);
   in.FloatRows("K_previous", c.lqr.K_previous);
+  in.FloatRows("K_lagged", c.lqr.K_lagged);
   in.Close();
   in.Open("mixer");
   const hl_mixer_config& m = c.mixer;
@@ -193,6 +195,16 @@ std::string RenderFixed(const hl_qconfig& c) {
   in.Ints("integral_gain", l.integral_gain);
   in.Int("integral_gain_frac", l.integral_gain_frac);
   in.Ints("integrator_limit", l.integrator_limit);
+  in.Int("predictor", l.predictor);
+  in.Int("previous_command", l.previous_command);
+  in.Int("shared_lag", l.shared_lag);
+  in.Int("K_lag_frac", l.K_lag_frac);
+  in.Int("K_previous_frac", l.K_previous_frac);
+  in.Int("lag_frac", l.lag_frac);
+  in.IntRows("K_lag", l.K_lag);
+  in.IntRows("K_previous", l.K_previous);
+  in.Ints("lag_decay", l.lag_decay);
+  in.IntRows("lag_input", l.lag_input);
   in.Close();
   in.Open("pid");
   in.Int("axis_count", c.pid.axis_count);
@@ -296,6 +308,9 @@ std::string FixedSpecialisation(const GainsFile& g, const std::vector<FixedBuild
   const int k_frac = common([](const hl_qconfig& c) { return int{c.lqr.K_frac}; }, true);
   const int ki_frac = common([](const hl_qconfig& c) { return int{c.lqr.Ki_frac}; }, true);
   const int gain_frac = common([](const hl_qconfig& c) { return int{c.lqr.integral_gain_frac}; }, true);
+  const int lag_gain_frac = common([](const hl_qconfig& c) { return int{c.lqr.K_lag_frac}; }, true);
+  const int previous_frac = common([](const hl_qconfig& c) { return int{c.lqr.K_previous_frac}; }, true);
+  const int lag_frac = common([](const hl_qconfig& c) { return int{c.lqr.lag_frac}; }, true);
   // The rotors' cell shift when every rotor has the same one (only read with the cell table).
   const int cell_shift = common(
       [](const hl_qconfig& c) {
@@ -320,6 +335,9 @@ std::string FixedSpecialisation(const GainsFile& g, const std::vector<FixedBuild
   h << "#define HLG_Q_K_FRAC " << k_frac << "\n";
   h << "#define HLG_Q_KI_FRAC " << ki_frac << "\n";
   h << "#define HLG_Q_INTEGRAL_GAIN_FRAC " << gain_frac << "\n";
+  h << "#define HLG_Q_K_LAG_FRAC " << lag_gain_frac << "\n";
+  h << "#define HLG_Q_K_PREVIOUS_FRAC " << previous_frac << "\n";
+  h << "#define HLG_Q_LAG_FRAC " << lag_frac << "\n";
   return h.str();
 }
 
@@ -334,20 +352,8 @@ Numeric ParseNumeric(const std::string& name) {
 
 const char* NumericName(Numeric n) { return n == Numeric::kFloat ? "float" : (n == Numeric::kQ15 ? "q15" : "q31"); }
 
-// Fixed point: the cores have no rotor-thrust predictor yet, so its controllers are left out
-// of q15/q31 headers and named in the header's "Not generated" line.
-GainsFile WithoutPredictorControllers(const GainsFile& g) {
-  GainsFile out = g;
-  out.controllers.clear();
-  for (const ControllerGains& c : g.controllers) {
-    if (c.predictor) out.skipped_controllers.push_back(c.name + " (state_feedback_predictor: float core only)");
-    else out.controllers.push_back(c);
-  }
-  return out;
-}
-
 std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric numeric, const CodegenOptions& options) {
-  const GainsFile g = numeric == Numeric::kFloat ? gains : WithoutPredictorControllers(gains);
+  const GainsFile& g = gains;
   std::ostringstream h;
   nlohmann::ordered_json report;
   const bool fixed = numeric != Numeric::kFloat;
@@ -393,7 +399,7 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric
   for (const ControllerGains& c : g.controllers) {
     if (!fixed) {
       float_configs.push_back(BuildFloatConfig(g, c, options));
-      structures.push_back(FloatGainStructure(c, float_configs.back(), options));
+      structures.push_back(FloatGainStructure(g, c, float_configs.back(), options));
     } else {
       fixed_builds.push_back(BuildFixedConfig(g, c, bits, options));
       structures.push_back(fixed_builds.back().structure);
@@ -413,9 +419,31 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric
        " * (bit m of HLG_KI_NONZERO_j: Ki[j][m]); HLG_INTEGRAL_STATES has the bit of every integral state.\n"
        " * The image skips the zero entries (exact: they are stored as 0) and hl_init refuses a config\n"
        " * with a nonzero entry outside these masks. Entries set to 0 by codegen: see sparsity.json. */\n";
+  {
+    // The predictor: one mode for every state-feedback controller, or -1 (the config decides).
+    int mode = 0;
+    bool first = true;
+    for (size_t n = 0; n < structures.size(); ++n) {
+      if (g.controllers[n].type != "state_feedback") continue;
+      const int m = structures[n].predictor_mode;
+      mode = first ? m : (m == mode ? mode : -1);
+      first = false;
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+        all.lag_nonzero[j] = static_cast<uint8_t>(all.lag_nonzero[j] | structures[n].lag_nonzero[j]);
+        all.previous_nonzero[j] = static_cast<uint8_t>(all.previous_nonzero[j] | structures[n].previous_nonzero[j]);
+      }
+    }
+    all.predictor_mode = mode;
+  }
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_K_NONZERO_" << j << " " << Hex(all.k_nonzero[j]) << "\n";
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KI_NONZERO_" << j << " " << Hex(all.ki_nonzero[j]) << "\n";
   h << "#define HLG_INTEGRAL_STATES " << Hex(all.integral_states) << "\n";
+  h << "/* Rotor-thrust predictor: 0 none, 1 per rotor (K_thrust on dT), 2 shared lag (K_lagged on the four\n"
+       " * lagged virtual inputs w), -1 mixed; bit l of HLG_KL_NONZERO_j: lag-state gain [j][l] not 0, bit m of\n"
+       " * HLG_KP_NONZERO_j: K_previous[j][m] not 0. */\n";
+  h << "#define HLG_PREDICTOR_MODE " << all.predictor_mode << "\n";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KL_NONZERO_" << j << " " << Hex(all.lag_nonzero[j]) << "\n";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KP_NONZERO_" << j << " " << Hex(all.previous_nonzero[j]) << "\n";
   {
     // The integrators as constants, when every state-feedback controller has the same ones.
     std::vector<std::vector<int>> lists;

@@ -165,6 +165,46 @@ double RowThreshold(const std::vector<double>& row, double relative) {
   return relative * largest;
 }
 
+// The predictor's lag-state gains in double (4 x L): with every rotor_lag_decay the same a (exact
+// double equality), the lag runs on the four virtual inputs, w[k+1] = a w + (1 - a) c, and
+// dT = allocation w (dT and w start at 0 and follow the same linear recursion), so
+// K_rotor_thrust dT = (K_rotor_thrust allocation) w: L = 4. Otherwise L = N, the K_rotor_thrust rows.
+struct LagGains {
+  bool shared = false;
+  std::vector<std::vector<double>> gains;  // 4 rows of L
+};
+LagGains PredictorLagGains(const GainsFile& g, const ControllerGains& c) {
+  LagGains out;
+  const size_t n = c.rotor_lag_decay.size();
+  out.shared = n > 0;
+  for (size_t i = 1; i < n; ++i) out.shared = out.shared && c.rotor_lag_decay[i] == c.rotor_lag_decay[0];
+  out.gains.assign(HL_NUM_VIRTUAL, {});
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    if (!out.shared) {
+      out.gains[j] = c.K_rotor_thrust[j];
+      continue;
+    }
+    out.gains[j].assign(HL_NUM_VIRTUAL, 0.0);
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+      for (size_t i = 0; i < n; ++i) out.gains[j][m] += c.K_rotor_thrust[j][i] * g.allocation[i][m];
+  }
+  return out;
+}
+
+// Largest |v_m - u_trim_m| the rotors can realise (N or N*m; a bound on w_m and dv_m): the largest
+// rotor thrust over the smallest nonzero |allocation_im|. A bound for sparsity.json's output change.
+double VirtualRange(const GainsFile& g, int m) {
+  double range = 0;
+  for (int i = 0; i < g.rotor_count; ++i)
+    if (g.allocation[i][m] != 0) range = std::max(range, g.rotor_thrust_max_n[i] / std::fabs(g.allocation[i][m]));
+  return range;
+}
+double ThrustRange(const GainsFile& g) {
+  double range = 0;
+  for (int i = 0; i < g.rotor_count; ++i) range = std::max(range, g.rotor_thrust_max_n[i]);
+  return range;
+}
+
 void AddBounds(GainStructure* s) {
   for (double& b : s->output_change_bound) b = 0;
   for (const DroppedEntry& d : s->dropped) s->output_change_bound[d.row] += std::fabs(d.value) * d.signal_range;
@@ -205,7 +245,41 @@ double ErrorRange(const CodegenOptions& o, int i) {
   return o.rate_range_rad_s;
 }
 
-GainStructure FloatGainStructure(const ControllerGains& c, const hl_config& cfg, const CodegenOptions& o) {
+namespace {
+
+// The predictor's part of FloatGainStructure: its mode, masks and the entries SetFloatPredictor drops
+// (signal ranges: the largest rotor thrust for dT, VirtualRange for w and dv).
+void PredictorFloatStructure(const GainsFile& g, const ControllerGains& c, const hl_config& cfg,
+                             const CodegenOptions& o, GainStructure* s) {
+  const hl_lqr_config& l = cfg.lqr;
+  const LagGains lag = PredictorLagGains(g, c);
+  s->predictor_mode = lag.shared ? kPredictorModeShared : kPredictorModePerRotor;
+  const std::string where = "controllers." + c.name + ".predictor";
+  const std::string lag_name = lag.shared ? ".K_lagged" : ".K_rotor_thrust";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    for (size_t i = 0; i < lag.gains[j].size(); ++i) {
+      const float stored = lag.shared ? l.K_lagged[j][i] : l.K_thrust[j][i];
+      if (stored > 0.0f || stored < 0.0f) s->lag_nonzero[j] = static_cast<uint8_t>(s->lag_nonzero[j] | (1u << i));
+      if (DroppedInFloat(lag.gains[j][i], lag.gains[j], o.structural_zero_relative))
+        s->dropped.push_back({where + lag_name + Idx(static_cast<size_t>(j)) + Idx(i), j, static_cast<int>(i), false,
+                              lag.gains[j][i], RowThreshold(lag.gains[j], o.structural_zero_relative),
+                              lag.shared ? VirtualRange(g, static_cast<int>(i)) : ThrustRange(g)});
+    }
+    for (int m = 0; m < HL_NUM_VIRTUAL && c.previous_command; ++m) {
+      if (l.K_previous[j][m] > 0.0f || l.K_previous[j][m] < 0.0f)
+        s->previous_nonzero[j] = static_cast<uint8_t>(s->previous_nonzero[j] | (1u << m));
+      if (DroppedInFloat(c.K_previous_command[j][m], c.K_previous_command[j], o.structural_zero_relative))
+        s->dropped.push_back({where + ".K_previous_command" + Idx(static_cast<size_t>(j)) + Idx(static_cast<size_t>(m)), j,
+                              m, false, c.K_previous_command[j][m],
+                              RowThreshold(c.K_previous_command[j], o.structural_zero_relative), VirtualRange(g, m)});
+    }
+  }
+}
+
+}  // namespace
+
+GainStructure FloatGainStructure(const GainsFile& g, const ControllerGains& c, const hl_config& cfg,
+                                 const CodegenOptions& o) {
   GainStructure s;
   if (c.type != "state_feedback") return s;
   const std::string where = "controllers." + c.name;
@@ -226,6 +300,7 @@ GainStructure FloatGainStructure(const ControllerGains& c, const hl_config& cfg,
   }
   for (size_t m = 0; m < c.integral_outputs.size(); ++m)
     s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
+  if (c.predictor) PredictorFloatStructure(g, c, cfg, o, &s);
   AddBounds(&s);
   return s;
 }
@@ -238,17 +313,29 @@ const ControllerGains& FindController(const GainsFile& gains, const std::string&
 
 namespace {
 
-// The rotor-thrust predictor of a "state_feedback_predictor" controller (hl_lqr_config).
-void SetFloatPredictor(const ControllerGains& c, hl_lqr_config& l) {
+// The rotor-thrust predictor of a "state_feedback_predictor" controller (hl_lqr_config). Every
+// gain goes through the float structural-zero rule of its row, like K (PredictorFloatStructure
+// lists what it drops); a shared lag gets K_lagged = K_rotor_thrust allocation.
+void SetFloatPredictor(const GainsFile& g, const ControllerGains& c, const CodegenOptions& o, hl_lqr_config& l) {
   l.predictor = c.predictor ? 1 : 0;
   l.previous_command = c.predictor && c.previous_command ? 1 : 0;
   if (!c.predictor) return;
-  for (size_t i = 0; i < c.rotor_lag_decay.size(); ++i) {
-    l.lag_decay[i] = static_cast<float>(c.rotor_lag_decay[i]);
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.K_thrust[j][i] = static_cast<float>(c.K_rotor_thrust[j][i]);
+  const LagGains lag = PredictorLagGains(g, c);
+  l.shared_lag = lag.shared ? 1 : 0;
+  auto zeroed = [&](const std::vector<double>& row, size_t i) {
+    return DroppedInFloat(row[i], row, o.structural_zero_relative) ? 0.0f : static_cast<float>(row[i]);
+  };
+  for (size_t i = 0; i < c.rotor_lag_decay.size(); ++i) l.lag_decay[i] = static_cast<float>(c.rotor_lag_decay[i]);
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    for (size_t i = 0; i < lag.gains[j].size(); ++i) {
+      if (lag.shared) l.K_lagged[j][i] = zeroed(lag.gains[j], i);
+      else l.K_thrust[j][i] = zeroed(lag.gains[j], i);
+    }
+    // Shared lag: K_thrust is kept as gains.json has it (the step does not read it).
+    if (lag.shared)
+      for (size_t i = 0; i < c.rotor_lag_decay.size(); ++i) l.K_thrust[j][i] = static_cast<float>(c.K_rotor_thrust[j][i]);
+    for (int m = 0; m < HL_NUM_VIRTUAL && c.previous_command; ++m) l.K_previous[j][m] = zeroed(c.K_previous_command[j], m);
   }
-  for (int j = 0; j < HL_NUM_VIRTUAL && c.previous_command; ++j)
-    for (int m = 0; m < HL_NUM_VIRTUAL; ++m) l.K_previous[j][m] = static_cast<float>(c.K_previous_command[j][m]);
 }
 
 }  // namespace
@@ -315,21 +402,144 @@ hl_config BuildFloatConfig(const GainsFile& g, const ControllerGains& c, const C
       l.integral_state_index[k] = static_cast<uint8_t>(StateIndex(c.integral_outputs[k]));
       l.integrator_limit[k] = static_cast<float>(c.integrator_limit[k]);
     }
-    SetFloatPredictor(c, l);
+    SetFloatPredictor(g, c, o, l);
   }
   hl_state probe;
   RequireConfigOk(hl_init(&probe, &cfg), g, "controllers." + c.name);
   return cfg;
 }
 
+namespace {
+
+// The predictor's tables of a fixed-point config (hl_qlqr_config), like K's: lag states s_l of
+// scale thrust_scale (per rotor, dT_i) or virtual_scale[l] (shared lag, w_l); dv of virtual_scale.
+//   predictor.K_lag[j][l]      = gain_jl * scale(s_l) / virtual_scale_j, one accumulation per row;
+//   predictor.K_previous[j][m] = K_previous_command_jm * virtual_scale_m / virtual_scale_j, per row;
+//   predictor.lag, per lag state one accumulation: a_l, then (1 - a_l) allocation_lj
+//     virtual_scale_j / thrust_scale (per rotor) or (1 - a) (shared lag), every sample <= 2^B - 1.
+void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& quant, const double* sv, double st,
+                       double kmax, int acc_bits, const CodegenOptions& o, FixedBuild* out) {
+  hl_qlqr_config& l = out->config.lqr;
+  const std::string where = "controllers." + c.name + ".predictor";
+  const LagGains lag = PredictorLagGains(g, c);
+  const size_t lags = lag.gains[0].size();
+  l.predictor = 1;
+  l.previous_command = c.previous_command ? 1 : 0;
+  l.shared_lag = lag.shared ? 1 : 0;
+  auto scale = [&](size_t t) { return lag.shared ? sv[t] : st; };
+  std::vector<std::string> names;
+  std::vector<double> values, phys;
+  std::vector<Group> groups;
+  const std::string lag_name = lag.shared ? ".K_lagged" : ".K_rotor_thrust";
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    Group row{{}, kmax};
+    for (size_t t = 0; t < lags; ++t) {
+      names.push_back(where + lag_name + Idx(static_cast<size_t>(j)) + Idx(t));
+      values.push_back(lag.gains[j][t] * scale(t) / sv[j]);
+      phys.push_back(sv[j] / scale(t));
+      row.entries.push_back(values.size() - 1);
+    }
+    groups.push_back(row);
+  }
+  QuantizedTable t_lag = quant.Table(where + ".K_lag",
+                                     lag.shared ? "(K_rotor_thrust allocation)[j][l] * virtual_scale[l] / virtual_scale[j]"
+                                                : "K_rotor_thrust[j][i] * thrust_scale / virtual_scale[j]",
+                                     names, values, phys, groups, acc_bits, o.min_significant);
+  l.K_lag_frac = static_cast<int8_t>(t_lag.frac);
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    for (size_t t = 0; t < lags; ++t) l.K_lag[j][t] = Q(t_lag, static_cast<size_t>(j) * lags + t);
+  out->tables.push_back(t_lag);
+
+  if (c.previous_command) {
+    names.clear(); values.clear(); phys.clear(); groups.clear();
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      Group row{{}, kmax};
+      for (int m = 0; m < HL_NUM_VIRTUAL; ++m) {
+        names.push_back(where + ".K_previous_command" + Idx(static_cast<size_t>(j)) + Idx(static_cast<size_t>(m)));
+        values.push_back(c.K_previous_command[j][m] * sv[m] / sv[j]);
+        phys.push_back(sv[j] / sv[m]);
+        row.entries.push_back(values.size() - 1);
+      }
+      groups.push_back(row);
+    }
+    QuantizedTable t_prev = quant.Table(where + ".K_previous", "K_previous_command[j][m] * virtual_scale[m] / virtual_scale[j]",
+                                        names, values, phys, groups, acc_bits, o.min_significant);
+    l.K_previous_frac = static_cast<int8_t>(t_prev.frac);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+      for (int m = 0; m < HL_NUM_VIRTUAL; ++m) l.K_previous[j][m] = Q(t_prev, static_cast<size_t>(j * HL_NUM_VIRTUAL + m));
+    out->tables.push_back(t_prev);
+  }
+
+  // The lag: per lag state its decay, then its input coefficients (shared: one, on the diagonal).
+  names.clear(); values.clear(); phys.clear(); groups.clear();
+  struct Slot {
+    size_t lag, input;  // input: HL_NUM_VIRTUAL for the decay
+  };
+  std::vector<Slot> slots;
+  for (size_t t = 0; t < lags; ++t) {
+    const double a = lag.shared ? c.rotor_lag_decay[0] : c.rotor_lag_decay[t];
+    const std::string decay_name = where + ".rotor_lag_decay" + Idx(lag.shared ? 0 : t);
+    Group group{{}, kmax};
+    names.push_back(decay_name);
+    values.push_back(a);
+    phys.push_back(1.0);
+    group.entries.push_back(values.size() - 1);
+    slots.push_back({t, HL_NUM_VIRTUAL});
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      if (lag.shared && static_cast<size_t>(j) != t) continue;
+      names.push_back(lag.shared ? "1 - " + decay_name
+                                 : "(1 - " + decay_name + ") vehicle.allocation" + Idx(t) + Idx(static_cast<size_t>(j)));
+      const double per = lag.shared ? 1.0 : sv[j] / st;
+      values.push_back(lag.shared ? 1.0 - a : (1.0 - a) * g.allocation[t][j] * per);
+      phys.push_back(1.0 / per);
+      group.entries.push_back(values.size() - 1);
+      slots.push_back({t, static_cast<size_t>(j)});
+    }
+    groups.push_back(group);
+  }
+  QuantizedTable t_lag_update = quant.Table(
+      where + ".lag", lag.shared ? "a and 1 - a (w <- a w + (1 - a) c)" : "a_i, then (1 - a_i) A[i][j] virtual_scale[j] / thrust_scale",
+      names, values, phys, groups, acc_bits, o.min_significant);
+  l.lag_frac = static_cast<int8_t>(t_lag_update.frac);
+  for (size_t n = 0; n < slots.size(); ++n) {
+    if (slots[n].input == HL_NUM_VIRTUAL) l.lag_decay[slots[n].lag] = Q(t_lag_update, n);
+    else l.lag_input[slots[n].lag][slots[n].input] = Q(t_lag_update, n);
+  }
+  out->tables.push_back(t_lag_update);
+}
+
+// The predictor's part of the fixed-point GainStructure: mode, masks (quantised entries not 0) and
+// the entries that quantise to 0 (half an LSB in physical units; signal ranges: the lag state's and
+// dv's full scales).
+void FixedPredictorStructure(const GainsFile& g, const ControllerGains& c, const std::vector<QuantizedTable>& tables,
+                             const double* sv, double st, GainStructure* s) {
+  const LagGains lag = PredictorLagGains(g, c);
+  s->predictor_mode = lag.shared ? kPredictorModeShared : kPredictorModePerRotor;
+  const std::string where = "controllers." + c.name + ".predictor";
+  for (const QuantizedTable& t : tables) {
+    const bool is_lag = t.name == where + ".K_lag", is_previous = t.name == where + ".K_previous";
+    if (!is_lag && !is_previous) continue;
+    const size_t cols = is_lag ? lag.gains[0].size() : HL_NUM_VIRTUAL;
+    for (size_t n = 0; n < t.entries.size(); ++n) {
+      const QuantizedEntry& e = t.entries[n];
+      const int j = static_cast<int>(n / cols), i = static_cast<int>(n % cols);
+      uint8_t* mask = is_lag ? &s->lag_nonzero[j] : &s->previous_nonzero[j];
+      if (e.quantised != 0) {
+        *mask = static_cast<uint8_t>(*mask | (1u << i));
+      } else if (e.value != 0) {
+        const double half_lsb = std::ldexp(0.5, -t.frac) * std::fabs(e.value / e.normalised);
+        const double range = is_lag && !lag.shared ? st : sv[i];
+        s->dropped.push_back({e.name, j, i, false, e.value, half_lsb, range});
+      }
+    }
+  }
+}
+
+}  // namespace
+
 FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bits, const CodegenOptions& o) {
   if (bits != 15 && bits != 31) throw std::invalid_argument("word_bits must be 15 or 31");
   CheckCodegenOptions(o);
-  if (c.predictor) {
-    throw InputError(g.path, 0, "controllers." + c.name + ".predictor",
-                     "the fixed-point cores (q15, q31) do not run the rotor-thrust predictor yet; "
-                     "use --numeric float for this controller");
-  }
   FixedBuild out;
   out.word_bits = bits;
   hl_qconfig& q = out.config;
@@ -641,6 +851,7 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.u_trim[j] = Q(tu, j);
       out.tables.push_back(tu);
     }
+    if (c.predictor) AddFixedPredictor(g, c, quant, sv, st, kmax, acc_bits, o, &out);
   }
   if (c.type == "state_feedback") {
     GainStructure& s = out.structure;
@@ -665,6 +876,7 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
     }
     for (size_t m = 0; m < c.integral_outputs.size(); ++m)
       s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
+    if (c.predictor) FixedPredictorStructure(g, c, out.tables, sv, st, &s);
     AddBounds(&s);
   }
   hl_qstate probe;

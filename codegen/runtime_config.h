@@ -90,12 +90,20 @@ struct DroppedEntry {
   double threshold = 0;  // float: the row's drop threshold; fixed: half an LSB in physical units
   double signal_range = 0;
 };
+// GainStructure::predictor_mode values (firmware/core_dimensions.h's HLG_PREDICTOR_MODE).
+constexpr int kPredictorModeNone = 0, kPredictorModePerRotor = 1, kPredictorModeShared = 2;
 struct GainStructure {
   uint16_t k_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // bit i of row j: K[j][i] != 0 in the config
   uint8_t ki_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};  // bit m of row j: Ki[j][m] != 0
   uint16_t integral_states = 0;                       // bit of each integral_state_index
   std::vector<DroppedEntry> dropped;
   double output_change_bound[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  // The rotor-thrust predictor (firmware/core_dimensions.h, HLG_PREDICTOR_MODE / HLG_KL_NONZERO_j /
+  // HLG_KP_NONZERO_j): 0 none, 1 per rotor, 2 shared lag; bit l of lag_nonzero[j]: the lag-state
+  // gain [j][l] is not 0 (K_thrust per rotor, K_lagged shared); previous_nonzero[j]: K_previous[j][m].
+  int predictor_mode = 0;
+  uint8_t lag_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  uint8_t previous_nonzero[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
 };
 
 // Refuses options no firmware can run (InputError keyed by the option of
@@ -112,7 +120,7 @@ double ErrorRange(const CodegenOptions& options, int state_index);
 
 // The structure of a built state-feedback config (float or fixed point: nonzero = the stored
 // entry is not 0) plus the entries codegen dropped on the way.
-GainStructure FloatGainStructure(const ControllerGains& controller, const hl_config& config,
+GainStructure FloatGainStructure(const GainsFile& gains, const ControllerGains& controller, const hl_config& config,
                                  const CodegenOptions& options = {});
 
 struct FixedBuild {

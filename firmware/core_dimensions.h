@@ -108,6 +108,52 @@ inline bool PidAxesMatch(int count, const Axis* axes) {
   return ok;
 }
 
+// The LQR's rotor-thrust predictor (hl_lqr_config.predictor, hl_qlqr_config.predictor), written by
+// codegen as the union over the state-feedback controllers of the header:
+//  HLG_PREDICTOR_MODE: 0 none, 1 per rotor (K_thrust on dT), 2 shared lag (K_lagged on w); -1 when
+//    the controllers differ (the config decides at run time). hl_init refuses another mode.
+//  HLG_KL_NONZERO_j: bit l set when the lag-state gain [j][l] may be nonzero (float K_thrust[j][l]
+//    per rotor or K_lagged[j][l] shared; fixed point K_lag[j][l]); HLG_KP_NONZERO_j: K_previous[j][m].
+// As for K, the others are exactly 0 (hl_init refuses a config that is not) and their products are
+// left out. The host library: run-time mode, every bit set.
+#if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_PREDICTOR_MODE)
+constexpr int kCorePredictorMode = HLG_PREDICTOR_MODE;
+constexpr uint8_t kCoreLagNonzero[HL_NUM_VIRTUAL] = {HLG_KL_NONZERO_0, HLG_KL_NONZERO_1, HLG_KL_NONZERO_2,
+                                                     HLG_KL_NONZERO_3};
+constexpr uint8_t kCorePreviousNonzero[HL_NUM_VIRTUAL] = {HLG_KP_NONZERO_0, HLG_KP_NONZERO_1, HLG_KP_NONZERO_2,
+                                                          HLG_KP_NONZERO_3};
+#else
+constexpr int kCorePredictorMode = -1;
+constexpr uint8_t kCoreLagNonzero[HL_NUM_VIRTUAL] = {0xffu, 0xffu, 0xffu, 0xffu};
+constexpr uint8_t kCorePreviousNonzero[HL_NUM_VIRTUAL] = {0xfu, 0xfu, 0xfu, 0xfu};
+#endif
+enum PredictorMode { kPredictorNone = 0, kPredictorPerRotor = 1, kPredictorSharedLag = 2 };
+// The mode of a config (predictor, shared_lag fields), and the one the step runs: the compiled one in
+// an image (hl_init checks they agree), the config's on the host.
+inline int ConfiguredPredictorMode(int predictor, int shared_lag) {
+  return predictor == 0 ? kPredictorNone : (shared_lag != 0 ? kPredictorSharedLag : kPredictorPerRotor);
+}
+inline int PredictorModeOf(int predictor, int shared_lag) {
+  return kCorePredictorMode >= 0 ? kCorePredictorMode : ConfiguredPredictorMode(predictor, shared_lag);
+}
+inline bool PredictorModeMatches(int predictor, int shared_lag) {
+  return kCorePredictorMode < 0 || kCorePredictorMode == ConfiguredPredictorMode(predictor, shared_lag);
+}
+constexpr bool LagUses(int j, int l) { return ((kCoreLagNonzero[j] >> l) & 1u) != 0; }
+constexpr bool PreviousUses(int j, int m) { return ((kCorePreviousNonzero[j] >> m) & 1u) != 0; }
+// True when the lag-state gains (4 x lags) and K_previous are zero outside the compiled masks.
+template <typename T>
+bool PredictorMatchesStructure(const T (&k_lag)[HL_NUM_VIRTUAL][HL_MAX_ROTORS],
+                               const T (&k_previous)[HL_NUM_VIRTUAL][HL_NUM_VIRTUAL], int lags) {
+  bool ok = true;
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    for (int l = 0; l < lags; ++l) ok = ok && (LagUses(j, l) || !(k_lag[j][l] > T(0) || k_lag[j][l] < T(0)));
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+      ok = ok && (PreviousUses(j, m) || !(k_previous[j][m] > T(0) || k_previous[j][m] < T(0)));
+  }
+  return ok;
+}
+
 // Columns some row of K uses: a non-finite error in one of them reaches v (float core).
 constexpr uint16_t kCoreKColumns = kCoreKNonzero[0] | kCoreKNonzero[1] | kCoreKNonzero[2] | kCoreKNonzero[3];
 constexpr bool KUses(int j, int i) { return ((kCoreKNonzero[j] >> i) & 1u) != 0; }
@@ -166,8 +212,9 @@ constexpr int8_t kCoreErrorShift[HL_NUM_STATES] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
 //  HLG_Q_CURVE_CELL_SHIFT: every rotor's curve_cell_shift when they agree (-1: per rotor, read).
 //  HLG_Q_W_FRAC, HLG_Q_TO_THRUST_FRAC, HLG_Q_CURVE_SLOPE_FRAC: the mixer's fracs (the vehicle's:
 //    the same in every controller), so its shifts are immediates.
-//  HLG_Q_K_FRAC, HLG_Q_KI_FRAC, HLG_Q_INTEGRAL_GAIN_FRAC: the state-feedback fracs when every
-//    state-feedback controller of the header has the same ones (-1: not fixed, read the config).
+//  HLG_Q_K_FRAC, HLG_Q_KI_FRAC, HLG_Q_INTEGRAL_GAIN_FRAC, HLG_Q_K_LAG_FRAC, HLG_Q_K_PREVIOUS_FRAC,
+//    HLG_Q_LAG_FRAC: the state-feedback (and predictor) fracs when every state-feedback controller of
+//    the header has the same ones (-1: not fixed, read the config).
 #if defined(HL_CORE_DIMENSIONS_FROM_GAINS) && defined(HLG_Q_GUARANTEES)
 constexpr uint32_t kCoreQGuarantees = HLG_Q_GUARANTEES;
 constexpr int kCoreQCurveCells = HLG_Q_CURVE_CELLS_USABLE;
@@ -178,6 +225,9 @@ constexpr int kCoreQCurveSlopeFrac = HLG_Q_CURVE_SLOPE_FRAC;
 constexpr int kCoreQKFrac = HLG_Q_K_FRAC;
 constexpr int kCoreQKiFrac = HLG_Q_KI_FRAC;
 constexpr int kCoreQIntegralGainFrac = HLG_Q_INTEGRAL_GAIN_FRAC;
+constexpr int kCoreQKLagFrac = HLG_Q_K_LAG_FRAC;
+constexpr int kCoreQKPreviousFrac = HLG_Q_K_PREVIOUS_FRAC;
+constexpr int kCoreQLagFrac = HLG_Q_LAG_FRAC;
 #else
 constexpr uint32_t kCoreQGuarantees = 0;
 constexpr int kCoreQCurveCells = -1;
@@ -188,6 +238,9 @@ constexpr int kCoreQCurveSlopeFrac = -1;
 constexpr int kCoreQKFrac = -1;
 constexpr int kCoreQKiFrac = -1;
 constexpr int kCoreQIntegralGainFrac = -1;
+constexpr int kCoreQKLagFrac = -1;
+constexpr int kCoreQKPreviousFrac = -1;
+constexpr int kCoreQLagFrac = -1;
 #endif
 // The compiled value when there is one (>= 0), else the config's.
 constexpr int QFixed(int compiled, int configured) { return compiled >= 0 ? compiled : configured; }

@@ -521,7 +521,13 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
       uint64_t k_sum = 0, ki_sum = 0;
       for (int i = 0; i < HL_NUM_STATES; ++i) k_sum = AddBound(k_sum, AbsOf(l.K[j][i]) * max);  // |e_i| <= max
       for (int k = 0; k < l.integral_count; ++k) ki_sum = AddBound(ki_sum, AbsOf(l.Ki[j][k]) * (max + 1));  // |xi| <= 2^B
-      const uint64_t total = AddBound(AddBound(AbsOf(l.u_trim[j]), RoundedBound(k_sum, l.K_frac)), RoundedBound(ki_sum, l.Ki_frac));
+      uint64_t total = AddBound(AddBound(AbsOf(l.u_trim[j]), RoundedBound(k_sum, l.K_frac)), RoundedBound(ki_sum, l.Ki_frac));
+      if (l.predictor) {  // |s_l|, |dv_m| <= max
+        uint64_t lag_sum = 0, previous_sum = 0;
+        for (int t = 0; t < HL_MAX_ROTORS; ++t) lag_sum = AddBound(lag_sum, AbsOf(l.K_lag[j][t]) * max);
+        for (int k = 0; k < HL_NUM_VIRTUAL; ++k) previous_sum = AddBound(previous_sum, AbsOf(l.K_previous[j][k]) * max);
+        total = AddBound(AddBound(total, RoundedBound(lag_sum, l.K_lag_frac)), RoundedBound(previous_sum, l.K_previous_frac));
+      }
       if (total > max) g &= ~HL_QG_LQR_UNSATURATED;
     }
   }
@@ -542,6 +548,36 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
     }
   }
   return g;
+}
+
+// hl_q*_init's checks of the predictor (hl_qlqr_config): flags 0 or 1, a shared lag only with a
+// predictor, the compiled mode, fracs and masks; entries within +-(2^B - 1), decays >= 0. A shared lag
+// has one decay and one input gain, on the diagonal of lag_input; every table of a config without a
+// predictor, and K_previous without previous_command, is 0 (nothing unread may be nonzero).
+template <int B>
+__attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
+  const int32_t max = Q<B>::kMax;
+  auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
+  auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
+  bool ok = l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
+            PredictorModeMatches(l.predictor, l.shared_lag) && frac_ok(l.K_lag_frac) && frac_ok(l.K_previous_frac) &&
+            frac_ok(l.lag_frac) && QMatches(kCoreQKLagFrac, l.K_lag_frac) &&
+            QMatches(kCoreQKPreviousFrac, l.K_previous_frac) && QMatches(kCoreQLagFrac, l.lag_frac);
+  const int lags = l.shared_lag ? HL_NUM_VIRTUAL : rotors;
+  for (int t = 0; ok && t < HL_MAX_ROTORS; ++t) {
+    const bool used = l.predictor && t < lags;
+    ok = used ? l.lag_decay[t] >= 0 && l.lag_decay[t] <= max : l.lag_decay[t] == 0;
+    if (used && l.shared_lag) ok = ok && l.lag_decay[t] == l.lag_decay[0] && l.lag_input[t][t] == l.lag_input[0][0];
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      const bool input_used = used && (!l.shared_lag || j == t);
+      ok = ok && (input_used ? in_range(l.lag_input[t][j]) : l.lag_input[t][j] == 0);
+      ok = ok && (used ? in_range(l.K_lag[j][t]) : l.K_lag[j][t] == 0);
+    }
+  }
+  for (int j = 0; ok && j < HL_NUM_VIRTUAL; ++j)
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+      ok = ok && (l.predictor && l.previous_command ? in_range(l.K_previous[j][m]) : l.K_previous[j][m] == 0);
+  return ok && PredictorMatchesStructure(l.K_lag, l.K_previous, lags);
 }
 
 template <int B>
@@ -596,6 +632,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
     ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index);
     ok = ok && QMatches(kCoreQKFrac, l.K_frac) && QMatches(kCoreQKiFrac, l.Ki_frac) &&
          QMatches(kCoreQIntegralGainFrac, l.integral_gain_frac) && IntegralsMatch(l.integral_count, l.integral_state_index);
+    ok = ok && PredictorValid<B>(l, m.rotor_count);
   } else {
     ok = false;
   }
@@ -821,6 +858,56 @@ struct Pid {
   }
 };
 
+// Loops over the predictor's columns (lag states, previous-command entries): unrolled for Q15 (the
+// masks become constants), rolled for Q31, as ForEach.
+template <int B, typename F>
+inline __attribute__((always_inline)) void ForEachColumn(int n, F&& f) {
+  if constexpr (B == 15) {
+#pragma GCC unroll 8
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+      if (i >= n) break;
+      f(i);
+    }
+  } else {
+#pragma GCC unroll 1
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
+// The predictor's update after the mixer (hl_qlqr_config): dv = Saturate(realised v - u_trim), the
+// command in flight c = the stored dv (previous_command) or the new one, then every lag state
+// s_l <- Saturate(ShiftRound(lag_decay_l s_l + sum_j lag_input[l][j] c_j, lag_frac)) (shared lag:
+// only lag_input[l][l], the others are 0), then the stored dv. Integers: always committed.
+template <int B, int R>
+inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, hl_qstate* state, const int32_t* realised) {
+  using T = Q<B>;
+  using Acc = typename T::Acc;
+  const hl_qlqr_config& l = c->lqr;
+  const int32_t max = T::kMax;
+  int32_t dv[HL_NUM_VIRTUAL];
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    dv[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - l.u_trim[j], max));
+  const int32_t* command = l.previous_command ? state->previous_command : dv;
+  const int frac = QFixed(kCoreQLagFrac, l.lag_frac);
+  if (PredictorModeOf(l.predictor, l.shared_lag) == kPredictorSharedLag) {
+    ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+      const Acc a = T::Mul(l.lag_decay[m], state->lag_state[m]) + T::Mul(l.lag_input[m][m], command[m]);
+      state->lag_state[m] = static_cast<int32_t>(T::Clamp(T::ShiftRound(a, frac), max));
+    });
+  } else {
+    const int n = R > 0 ? R : (c->mixer.rotor_count <= HL_MAX_ROTORS ? c->mixer.rotor_count : HL_MAX_ROTORS);
+    ForEachColumn<B>(n, [&](int i) __attribute__((always_inline)) {
+      Acc a = T::Mul(l.lag_decay[i], state->lag_state[i]);
+#pragma GCC unroll 4
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) a += T::Mul(l.lag_input[i][j], command[j]);
+      state->lag_state[i] = static_cast<int32_t>(T::Clamp(T::ShiftRound(a, frac), max));
+    });
+  }
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
+}
+
 template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
@@ -884,6 +971,10 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     }
     const int integral_count = IntegralCount(l.integral_count);
     const int k_frac = QFixed(kCoreQKFrac, l.K_frac), ki_frac = QFixed(kCoreQKiFrac, l.Ki_frac);
+    const int predictor_mode = PredictorModeOf(l.predictor, l.shared_lag);
+    const int lags = predictor_mode == kPredictorSharedLag ? HL_NUM_VIRTUAL : Mixer<B, R, P>::Rotors(c->mixer);
+    const int lag_gain_frac = QFixed(kCoreQKLagFrac, l.K_lag_frac);
+    const int previous_frac = QFixed(kCoreQKPreviousFrac, l.K_previous_frac);
     // Q15: rows unrolled, so the masks are constants. Q31: rolled (each row's 64-bit shifts and
     // clamps are long on a Cortex-M0; unrolled they would not fit 8 KiB), masks read from a table.
     const TableBases tables(c);
@@ -910,11 +1001,27 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       }
       const Acc k_term = T::ShiftRound(acc, k_frac);
       const Acc i_term = T::ShiftRound(acc_i, ki_frac);
-      if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + |k_term| + |i_term| <= max: no clamp acts
-        v[j] = static_cast<int32_t>(static_cast<Acc>(l.u_trim[j]) - k_term - i_term);
+      // The predictor's terms (0 without one): K_lag s and K_previous dv, each rounded like K e.
+      Acc lag_term = 0, previous_term = 0;
+      if (predictor_mode != kPredictorNone) {
+        Acc acc_lag = 0, acc_previous = 0;
+        ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
+          if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
+        });
+        if (l.previous_command) {
+          ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+            if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
+          });
+        }
+        lag_term = T::ShiftRound(acc_lag, lag_gain_frac);
+        previous_term = T::ShiftRound(acc_previous, previous_frac);
+      }
+      if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
+        v[j] = static_cast<int32_t>(static_cast<Acc>(l.u_trim[j]) - k_term - i_term - lag_term - previous_term);
       } else {
-        v[j] = static_cast<int32_t>(
-            T::Clamp(static_cast<Acc>(l.u_trim[j]) - T::Clamp(k_term, two) - T::Clamp(i_term, two), max));
+        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(l.u_trim[j]) - T::Clamp(k_term, two) - T::Clamp(i_term, two) -
+                                                 T::Clamp(lag_term, two) - T::Clamp(previous_term, two),
+                                             max));
       }
     };
     ForEach<B>(HL_NUM_VIRTUAL, row);
@@ -969,6 +1076,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
 #pragma GCC unroll 1
       for (int m = 0; m < integral_count; ++m) commit(m, any_saturation);
     }
+    if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone) PredictorCommit<B, R>(c, state, out->virtual_input);
   }
   Finish(state, out, flags, saturation_word);
 #pragma GCC diagnostic pop

@@ -227,31 +227,43 @@ bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   return !__builtin_isnan(probe);
 }
 
-// The predictor's feedback (hl_lqr_config): acc -= K_thrust dT + K_previous dv. The state's
-// dT and dv are finite (committed only when finite), so acc stays finite when it was.
+// The predictor's feedback (hl_lqr_config): acc -= K_thrust dT + K_previous dv, or with a shared lag
+// acc -= K_lagged w + K_previous dv. Only the entries the structure marks (kCoreLagNonzero,
+// kCorePreviousNonzero; all on the host) are multiplied: the others are exactly 0. The state's dT, w
+// and dv are finite (committed only when finite), so acc stays finite when it was.
 template <int R>
 void PredictorFeedback(const hl_state* state, const hl_config* config, float* acc) {
   const hl_lqr_config& lqr = config->lqr;
+  const int mode = PredictorModeOf(lqr.predictor, lqr.shared_lag);
   const int n = R > 0 ? R : config->mixer.rotor_count;
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
     float a = acc[j];
+    if (mode == kPredictorSharedLag) {
+#pragma GCC unroll 4
+      for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+        if (LagUses(j, m)) a -= lqr.K_lagged[j][m] * state->lagged_command[m];
+    } else {
 #pragma GCC unroll 8
-    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
-      if (i >= n) break;
-      a -= lqr.K_thrust[j][i] * state->predicted_thrust[i];
+      for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+        if (i >= n) break;
+        if (LagUses(j, i)) a -= lqr.K_thrust[j][i] * state->predicted_thrust[i];
+      }
     }
     if (lqr.previous_command) {
 #pragma GCC unroll 4
-      for (int m = 0; m < HL_NUM_VIRTUAL; ++m) a -= lqr.K_previous[j][m] * state->previous_command[m];
+      for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+        if (PreviousUses(j, m)) a -= lqr.K_previous[j][m] * state->previous_command[m];
     }
     acc[j] = a;
   }
 }
 
-// The predictor's update after the mixer from the realised command v[k] (output->virtual_input):
-// dT_i <- a_i dT_i + (1 - a_i) allocation_i c, c = the command in flight this period (dv with
-// the one-sample delay, else v[k] - u_trim); then dv <- v[k] - u_trim. Committed only if finite.
+// The predictor's update after the mixer from the realised command v[k] (output->virtual_input),
+// with c = the command in flight this period (dv with the one-sample delay, else v[k] - u_trim):
+// per rotor dT_i <- a_i dT_i + (1 - a_i) allocation_i c; shared lag w <- a w + (1 - a) c (then
+// allocation w is the per-rotor dT, docs/firmware.md); then dv <- v[k] - u_trim. Committed only if
+// finite.
 template <int R>
 void PredictorCommit(hl_state* state, const hl_config* config, const float* realised) {
   const hl_lqr_config& lqr = config->lqr;
@@ -260,21 +272,34 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) dv[j] = realised[j] - lqr.u_trim[j];
   const float* c = lqr.previous_command ? state->previous_command : dv;
-  float next[HL_MAX_ROTORS];
   float probe = (dv[0] - dv[0]) + (dv[1] - dv[1]) + (dv[2] - dv[2]) + (dv[3] - dv[3]);
+  if (PredictorModeOf(lqr.predictor, lqr.shared_lag) == kPredictorSharedLag) {
+    const float decay = lqr.lag_decay[0], gain = 1.0f - decay;
+    float next[HL_NUM_VIRTUAL];
+#pragma GCC unroll 4
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m) {
+      next[m] = decay * state->lagged_command[m] + gain * c[m];
+      probe += next[m] - next[m];
+    }
+    if (__builtin_isnan(probe)) return;
+#pragma GCC unroll 4
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m) state->lagged_command[m] = next[m];
+  } else {
+    float next[HL_MAX_ROTORS];
 #pragma GCC unroll 8
-  for (int i = 0; i < HL_MAX_ROTORS; ++i) {
-    if (i >= n) break;
-    const float* a = config->mixer.allocation[i];
-    const float t = a[0] * c[0] + a[1] * c[1] + a[2] * c[2] + a[3] * c[3];
-    next[i] = lqr.lag_decay[i] * state->predicted_thrust[i] + (1.0f - lqr.lag_decay[i]) * t;
-    probe += next[i] - next[i];
-  }
-  if (__builtin_isnan(probe)) return;
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+      if (i >= n) break;
+      const float* a = config->mixer.allocation[i];
+      const float t = a[0] * c[0] + a[1] * c[1] + a[2] * c[2] + a[3] * c[3];
+      next[i] = lqr.lag_decay[i] * state->predicted_thrust[i] + (1.0f - lqr.lag_decay[i]) * t;
+      probe += next[i] - next[i];
+    }
+    if (__builtin_isnan(probe)) return;
 #pragma GCC unroll 8
-  for (int i = 0; i < HL_MAX_ROTORS; ++i) {
-    if (i >= n) break;
-    state->predicted_thrust[i] = next[i];
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+      if (i >= n) break;
+      state->predicted_thrust[i] = next[i];
+    }
   }
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
@@ -322,7 +347,8 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
     PidVirtualInputs(state, config, input, v, increments, saturation, &next, &flags, &finite);
   } else {
     finite = LqrVirtualInputs(state, config, input, v, increments);
-    if (config->lqr.predictor) PredictorFeedback<R>(state, config, v);
+    if (PredictorModeOf(config->lqr.predictor, config->lqr.shared_lag) != kPredictorNone)
+      PredictorFeedback<R>(state, config, v);
   }
   // Sum of squares <= kVirtualBound^2: finite, and the mixer's bound is the identity. Otherwise
   // test finiteness; a finite v beyond the bound is clamped by the mixer.
@@ -367,7 +393,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
       if (winds) continue;
       state->integrator[m] = Integrate(state->integrator[m], increments[m], l.integrator_limit[m]);
     }
-    if (l.predictor) PredictorCommit<R>(state, config, output->virtual_input);
+    if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone) PredictorCommit<R>(state, config, output->virtual_input);
   }
 #pragma GCC diagnostic pop
   __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);
@@ -461,13 +487,26 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
            IsFinite(l.integrator_limit[k]);
     ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index) &&
          IntegralsMatch(l.integral_count, l.integral_state_index);
-    ok = ok && l.predictor <= 1 && l.previous_command <= 1;
+    ok = ok && l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
+         PredictorModeMatches(l.predictor, l.shared_lag);
     for (int i = 0; ok && l.predictor && i < m.rotor_count; ++i) {
       ok = l.lag_decay[i] >= 0.0f && l.lag_decay[i] < 1.0f;
+      // A shared lag is one a for every rotor (w stands for dT only then).
+      ok = ok && (!l.shared_lag || SameFloat(l.lag_decay[i], l.lag_decay[0]));
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) ok = ok && IsFinite(l.K_thrust[j][i]);
     }
-    for (int j = 0; ok && l.predictor && l.previous_command && j < HL_NUM_VIRTUAL; ++j)
-      for (int k = 0; k < HL_NUM_VIRTUAL; ++k) ok = ok && IsFinite(l.K_previous[j][k]);
+    for (int j = 0; ok && l.predictor && j < HL_NUM_VIRTUAL; ++j)
+      for (int k = 0; k < HL_NUM_VIRTUAL; ++k)
+        ok = ok && IsFinite(l.K_previous[j][k]) && IsFinite(l.K_lagged[j][k]) &&
+             (l.previous_command || !(l.K_previous[j][k] < 0.0f || l.K_previous[j][k] > 0.0f));
+    // The gains the step reads lie within the compiled structure.
+    if (ok && l.predictor) {
+      float lag_gains[HL_NUM_VIRTUAL][HL_MAX_ROTORS] = {};
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+        for (int i = 0; i < (l.shared_lag ? HL_NUM_VIRTUAL : m.rotor_count); ++i)
+          lag_gains[j][i] = l.shared_lag ? l.K_lagged[j][i] : l.K_thrust[j][i];
+      ok = PredictorMatchesStructure(lag_gains, l.K_previous, l.shared_lag ? HL_NUM_VIRTUAL : m.rotor_count);
+    }
   } else {
     ok = false;
   }

@@ -125,12 +125,20 @@ typedef struct {
    * and after the mixer, with c = dv (previous_command = 1: one-sample delay) or the
    * realised v[k] - u_trim (previous_command = 0):
    *   dT_i = lag_decay_i dT_i + (1 - lag_decay_i) sum_j allocation_ij c_j,   dv = v[k] - u_trim.
-   * lag_decay_i = exp(-dt / tau_i): the zero-order hold of the first-order thrust lag. */
+   * lag_decay_i = exp(-dt / tau_i): the zero-order hold of the first-order thrust lag.
+   * Shared lag (shared_lag = 1, every lag_decay_i the same a): dT = allocation w exactly, with
+   * w[k+1] = a w + (1 - a) c a 4-vector (both start at 0 and obey the same linear recursion), so
+   *   K_thrust dT = (K_thrust allocation) w = K_lagged w,
+   * a 4 x 4 gain on the four lagged virtual inputs instead of 4 x N gains and N x 4 allocation
+   * products a step. Then the step reads K_lagged (codegen computes the product in double and
+   * applies the structural-zero rule to it) and lag_decay[0], not K_thrust. */
   uint8_t predictor;                               /* 1: run the predictor */
   uint8_t previous_command;                        /* 1: dv is a state (K_previous used) */
+  uint8_t shared_lag;                              /* 1: the lag runs on w (K_lagged) */
   float lag_decay[HL_MAX_ROTORS];                  /* in [0, 1) */
   float K_thrust[HL_NUM_VIRTUAL][HL_MAX_ROTORS];
   float K_previous[HL_NUM_VIRTUAL][HL_NUM_VIRTUAL];
+  float K_lagged[HL_NUM_VIRTUAL][HL_NUM_VIRTUAL];  /* shared_lag: K_thrust allocation; else 0 */
 } hl_lqr_config;
 
 /* One knot of rotor i's thrust curve as the step reads it (hl_rotor_plan.knot). */
@@ -214,8 +222,9 @@ typedef struct {
   float integrator[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
   float rate_filter[HL_MAX_PID_AXES];
   uint8_t rate_filter_valid;
-  float predicted_thrust[HL_MAX_ROTORS];       /* LQR predictor: dT_i (hl_lqr_config) */
+  float predicted_thrust[HL_MAX_ROTORS];       /* LQR predictor: dT_i (hl_lqr_config); 0 with shared_lag */
   float previous_command[HL_NUM_VIRTUAL];      /* LQR predictor: dv */
+  float lagged_command[HL_NUM_VIRTUAL];        /* LQR predictor with shared_lag: w (dT = allocation w) */
 } hl_state;
 
 typedef struct {

@@ -64,6 +64,24 @@ typedef struct {
   int32_t integral_gain[HL_MAX_INTEGRAL];         /* dt * error_scale / integral_scale */
   int8_t integral_gain_frac;
   int32_t integrator_limit[HL_MAX_INTEGRAL];      /* Q31 of integral_scale */
+  /* Rotor-thrust predictor (hl_lqr_config.predictor) in integers, on L lag states s_l (Q_B):
+   *   shared_lag = 0: L = rotor_count, s_i = dT_i, Q_B of thrust_scale;
+   *   shared_lag = 1: L = 4, s_l = w_l (dT = allocation w), Q_B of virtual_scale[l];
+   * and dv_j = realised v_j - u_trim_j, Q_B of virtual_scale[j], saturated to +-(2^B - 1).
+   *   v_j -= ShiftRound(sum_l K_lag[j][l] s_l, K_lag_frac) + ShiftRound(sum_m K_previous[j][m] dv_m, K_previous_frac)
+   * and after the mixer, c = dv (previous_command = 1) or the new dv:
+   *   s_l <- Saturate(ShiftRound(lag_decay[l] s_l + sum_j lag_input[l][j] c_j, lag_frac), 2^B - 1)
+   * with lag_decay[l] = a_l and lag_input[l][j] = (1 - a_l) allocation[l][j] virtual_scale[j] /
+   * thrust_scale (shared_lag = 0) or (1 - a) when j = l, else 0 (shared_lag = 1), in lag_frac bits. */
+  uint8_t predictor;                              /* 1: run it (0: every table below is 0) */
+  uint8_t previous_command;                       /* 1: dv is a state (K_previous used) */
+  uint8_t shared_lag;
+  int8_t K_lag_frac, K_previous_frac, lag_frac;
+  int32_t K_lag[HL_NUM_VIRTUAL][HL_MAX_ROTORS];   /* K_thrust * thrust_scale / virtual_scale_j, or
+                                                     (K_thrust allocation)_jl * virtual_scale_l / virtual_scale_j */
+  int32_t K_previous[HL_NUM_VIRTUAL][HL_NUM_VIRTUAL];  /* K_previous_jm * virtual_scale_m / virtual_scale_j */
+  int32_t lag_decay[HL_MAX_ROTORS];
+  int32_t lag_input[HL_MAX_ROTORS][HL_NUM_VIRTUAL];
 } hl_qlqr_config;
 
 /* Cells of a rotor's thrust-curve segment lookup (hl_qrotor.curve_cell). */
@@ -134,6 +152,8 @@ typedef struct {
   int32_t rate_filter[HL_MAX_PID_AXES];   /* Q_B of error_scale[rate_index] */
   int8_t saturation_sign[HL_NUM_VIRTUAL]; /* word aligned: the step writes it as one word */
   uint8_t rate_filter_valid;
+  int32_t lag_state[HL_MAX_ROTORS];       /* LQR predictor: s_l, Q_B (hl_qlqr_config) */
+  int32_t previous_command[HL_NUM_VIRTUAL]; /* LQR predictor: dv, Q_B of virtual_scale */
 } hl_qstate;
 
 typedef struct {

@@ -70,25 +70,7 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   for (const std::string& name : names) scenarios.push_back(FindScenario(name));
   for (const Scenario& scenario : scenarios) CheckScenarioForRotorCount(scenario, airframe.rotor_count());
 
-  // The fixed-point cores do not run the LQR's rotor-thrust predictor yet:
-  // such a controller is left out of a q15/q31 validation, and the report
-  // says so, instead of refusing the whole gains file.
-  codegen::GainsFile flown = gains;
-  if (options.numeric != Numeric::kFloat) {
-    std::erase_if(flown.controllers, [&v](const codegen::ControllerGains& c) {
-      if (!c.predictor) return false;
-      v.notes.push_back("controller \"" + c.name +
-                        "\" (state_feedback_predictor) is not flown with the fixed-point core: q15 and q31 do not "
-                        "run the rotor-thrust predictor yet; validate it with --numeric float.");
-      return true;
-    });
-    if (flown.controllers.empty()) {
-      throw InputError(gains.path, 0, "controllers",
-                       "no controller of this gains file runs on the fixed-point core (the rotor-thrust predictor "
-                       "is float only): use --numeric float");
-    }
-  }
-  std::vector<SilController> controllers = BuildControllers(flown, options.numeric);
+  std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
 
   std::vector<std::string> stiff_scenarios;

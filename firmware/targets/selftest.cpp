@@ -118,11 +118,16 @@ void Run(const char* name, const hl_config* config) {
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Float(out.virtual_input[j]);
     Put(" s");
     for (int j = 0; j < 4; ++j) Float(state.integrator[j]);
+    Put(" p");  // the LQR predictor's state: dT (per rotor), w (shared lag), dv
+    for (int i = 0; i < HLG_ROTOR_COUNT; ++i) Float(state.predicted_thrust[i]);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Float(state.lagged_command[j]);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Float(state.previous_command[j]);
     EndLine();
   }
 }
 #define HL_RUN(name) Run(#name, &hlg_##name##_config);
 #else
+constexpr int kLagStates = HLG_ROTOR_COUNT > HL_NUM_VIRTUAL ? HLG_ROTOR_COUNT : HL_NUM_VIRTUAL;
 void Run(const char* name, const hl_qconfig* config) {
   hl_qstate state;
   Put("init ");
@@ -158,6 +163,9 @@ void Run(const char* name, const hl_qconfig* config) {
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Hex(static_cast<uint32_t>(out.virtual_input[j]));
     Put(" s");
     for (int j = 0; j < 4; ++j) Hex(static_cast<uint32_t>(state.integrator[j]));
+    Put(" p");  // the LQR predictor's state: the lag states (dT per rotor or w), dv
+    for (int i = 0; i < kLagStates; ++i) Hex(static_cast<uint32_t>(state.lag_state[i]));
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Hex(static_cast<uint32_t>(state.previous_command[j]));
     EndLine();
   }
 }

@@ -1,6 +1,6 @@
 // Compares the self-test output of a Cortex-M image (QEMU) with the host
 // build of the same source: `exact` demands identical text (fixed point);
-// `float` parses the hex words after m/v/s as IEEE singles and allows a
+// `float` parses the hex words after m/v/s/p as IEEE singles and allows a
 // relative difference of 1e-6 (everything else must be identical).
 // Prints how many words were bit-identical. Exit 0 on agreement.
 #include <cmath>
@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
     bool numeric = false;
     while (a >> ta) {
       if (!(b >> tb)) return std::cerr << "line " << i << " shorter on target\n", 1;
-      if (ta == "m" || ta == "v" || ta == "s") numeric = true;
-      if (numeric && ta.size() == 8 && ta != "m" && ta != "v" && ta != "s") {
+      if (ta == "m" || ta == "v" || ta == "s" || ta == "p") numeric = true;
+      if (numeric && ta.size() == 8) {
         const uint32_t ua = static_cast<uint32_t>(std::stoul(ta, nullptr, 16));
         const uint32_t ub = static_cast<uint32_t>(std::stoul(tb, nullptr, 16));
         float fa, fb;
