@@ -172,21 +172,27 @@ TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes
 
 namespace {
 
-// The fixed-point cores do not run the flight-loop LQR's rotor-thrust
-// predictor yet: a q15 validation of design's gains flies PD and PID and
-// says the LQR was left out, instead of refusing the gains file.
-TEST(ValidateCli, AFixedPointValidationLeavesThePredictorLqrOutAndSaysSo) {
+// The fixed-point cores run the flight-loop LQR's rotor-thrust predictor: a q15 and a q31
+// validation of design's gains fly the LQR (no note that leaves it out), and it recovers and
+// settles from seed 001's upset in every axis, as the float core does.
+TEST(ValidateCli, AFixedPointValidationFliesThePredictorLqr) {
   const Scratch s("q15_predictor");
   const std::string gains = (s.dir / "design.json").string();
   ASSERT_EQ(RunCli("design airframes/dji-f450.toml -o " + gains).exit_status, 0);
-  const std::string report = (s.dir / "report").string();
-  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + gains +
-                          " --numeric q15 --scenario seed001-recovery --report " + report);
-  ASSERT_EQ(r.exit_status, 0) << r.err;
-  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
-  EXPECT_TRUE(m["scenarios"]["seed001-recovery"].contains("pid"));
-  EXPECT_FALSE(m["scenarios"]["seed001-recovery"].contains("lqr"));
-  EXPECT_NE(Slurp(report + "/report.md").find("not flown with the fixed-point core"), std::string::npos);
+  for (const char* numeric : {"q15", "q31"}) {
+    const std::string report = (s.dir / (std::string("report_") + numeric)).string();
+    const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + gains + " --numeric " + numeric +
+                            " --scenario seed001-recovery --report " + report);
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+    const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+    const nlohmann::json& scenario = m["scenarios"]["seed001-recovery"];
+    ASSERT_TRUE(scenario.contains("lqr")) << numeric;
+    for (const char* axis : {"roll", "pitch", "yaw"}) {
+      EXPECT_FALSE(scenario["lqr"][axis]["diverged"].get<bool>()) << numeric << " " << axis;
+      EXPECT_TRUE(scenario["lqr"][axis]["settling_time_s"].is_number()) << numeric << " " << axis;
+    }
+    EXPECT_EQ(Slurp(report + "/report.md").find("not flown with the fixed-point core"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -8,12 +8,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "codegen/header_writer.h"
 #include "codegen/runtime_config.h"
 #include "model/errors.h"
 #include "model/file_io.h"
+#include "tests/codegen/predictor_fixture.h"
 
 namespace {
 
@@ -203,25 +205,12 @@ TEST(Codegen, FloatDropsOnlyEntriesBelowTheRelativeThresholdAndBoundsTheOutputCh
   EXPECT_EQ(BuildFloatConfig(gains, FindController(gains, "lqr"), keep).lqr.K[1][0], 3e-13f);
 }
 
-// "state_feedback_predictor": the float config carries the predictor exactly as gains.json
-// states it; the fixed-point headers leave the controller out and say so; the fixed build
-// refuses it naming the key; a decay outside [0, 1) is refused on parsing.
-TEST(Codegen, PredictorControllerRunsInFloatAndIsNamedAsNotGeneratedInFixedPoint) {
-  json g = json::parse(hoverlab::ReadFile(kFixture));
-  json& l = g["controllers"]["lqr"];
-  const size_t n = g["vehicle"]["rotor_count"].get<size_t>();
-  l["type"] = "state_feedback_predictor";
-  json decay = json::array(), kt = json::array(), kv = json::array();
-  for (size_t i = 0; i < n; ++i) decay.push_back(0.96 - 0.01 * static_cast<double>(i));
-  for (int j = 0; j < 4; ++j) {
-    json row = json::array(), prev = json::array();
-    for (size_t i = 0; i < n; ++i) row.push_back(0.01 * (j + 1) + 0.001 * static_cast<double>(i));
-    for (int m = 0; m < 4; ++m) prev.push_back(j == m ? 0.25 : -0.01);
-    kt.push_back(row);
-    kv.push_back(prev);
-  }
-  l["predictor"] = {{"rotor_lag_decay", decay}, {"K_rotor_thrust", kt}, {"previous_command", true},
-                    {"K_previous_command", kv}};
+// "state_feedback_predictor" with per-rotor lags: the float config carries the predictor as
+// gains.json states it (K_thrust per rotor, no shared lag); the q15 and q31 headers carry the LQR
+// with its predictor tables (nothing "Not generated"), every entry within half an LSB and every
+// accumulator bound within its limit; a decay outside [0, 1) is refused on parsing.
+TEST(Codegen, PredictorControllerWithPerRotorLagsRunsInFloatAndFixedPoint) {
+  json g = hl_test::FixtureWithPredictor(false);
   const GainsFile gains = ParseGains("mem.json", g.dump());
   const ControllerGains& c = FindController(gains, "lqr");
   EXPECT_TRUE(c.predictor);
@@ -229,26 +218,78 @@ TEST(Codegen, PredictorControllerRunsInFloatAndIsNamedAsNotGeneratedInFixedPoint
   const hl_config cfg = BuildFloatConfig(gains, c);
   EXPECT_EQ(cfg.lqr.predictor, 1);
   EXPECT_EQ(cfg.lqr.previous_command, 1);
-  EXPECT_EQ(cfg.lqr.lag_decay[1], static_cast<float>(0.95));
-  EXPECT_EQ(cfg.lqr.K_thrust[2][1], static_cast<float>(0.031));
-  EXPECT_EQ(cfg.lqr.K_previous[3][3], 0.25f);
+  EXPECT_EQ(cfg.lqr.shared_lag, 0);
+  EXPECT_EQ(cfg.lqr.lag_decay[1], static_cast<float>(c.rotor_lag_decay[1]));
+  EXPECT_EQ(cfg.lqr.K_thrust[2][1], static_cast<float>(c.K_rotor_thrust[2][1]));
+  EXPECT_EQ(cfg.lqr.K_previous[3][3], 0.04f);
+  EXPECT_EQ(cfg.lqr.K_previous[3][1], static_cast<float>(-0.004));
   const std::string header = RenderCodegen(gains, Numeric::kFloat).at("hoverlab_gains.h");
-  EXPECT_NE(header.find("K_thrust"), std::string::npos);
-  const std::string q15 = RenderCodegen(gains, Numeric::kQ15).at("hoverlab_gains.h");
-  EXPECT_NE(q15.find("lqr (state_feedback_predictor: float core only)"), std::string::npos);
-  EXPECT_EQ(q15.find("hlg_lqr_config"), std::string::npos);
-  try {
-    BuildFixedConfig(gains, c, 15);
-    FAIL() << "expected InputError";
-  } catch (const hoverlab::InputError& e) {
-    EXPECT_EQ(e.key(), "controllers.lqr.predictor");
+  EXPECT_NE(header.find("#define HLG_PREDICTOR_MODE 1"), std::string::npos);
+  for (Numeric numeric : {Numeric::kQ15, Numeric::kQ31}) {
+    const auto files = RenderCodegen(gains, numeric);
+    const std::string& q = files.at("hoverlab_gains.h");
+    EXPECT_EQ(q.find("Not generated"), std::string::npos);
+    EXPECT_NE(q.find("hlg_lqr_config"), std::string::npos);
+    EXPECT_NE(q.find("#define HLG_PREDICTOR_MODE 1"), std::string::npos);
+    const json report = json::parse(files.at("quantization.json"));
+    std::set<std::string> tables;
+    for (const auto& t : report["controllers"]["lqr"]["tables"]) {
+      tables.insert(t["table"].get<std::string>());
+      EXPECT_LE(t["max_error_lsb"].get<double>(), 0.5) << t["table"];
+      if (t.contains("accumulator_bound")) EXPECT_LE(t["accumulator_bound"].get<double>(), t["accumulator_limit"].get<double>());
+    }
+    for (const char* name : {"controllers.lqr.predictor.K_lag", "controllers.lqr.predictor.K_previous",
+                             "controllers.lqr.predictor.lag"})
+      EXPECT_EQ(tables.count(name), 1u) << name;
   }
-  l["predictor"]["rotor_lag_decay"][0] = 1.0;
+  const FixedBuild b = BuildFixedConfig(gains, c, 15);
+  EXPECT_EQ(b.config.lqr.predictor, 1);
+  EXPECT_EQ(b.config.lqr.shared_lag, 0);
+  // Rotor 2's decay in lag_frac bits, to the nearest integer.
+  EXPECT_EQ(b.config.lqr.lag_decay[2], std::lround(std::ldexp(c.rotor_lag_decay[2], b.config.lqr.lag_frac)));
+  g["controllers"]["lqr"]["predictor"]["rotor_lag_decay"][0] = 1.0;
   try {
     ParseGains("mem.json", g.dump());
     FAIL() << "expected InputError";
   } catch (const hoverlab::InputError& e) {
     EXPECT_EQ(e.key(), "controllers.lqr.predictor.rotor_lag_decay[0]");
+  }
+}
+
+// One time constant for every rotor: the lag runs on the four virtual inputs, K_lagged =
+// K_rotor_thrust allocation (here D, diagonal up to the rounding of effectiveness allocation = I),
+// its off-diagonal rounding residue dropped as structural zeros (listed in sparsity.json) and the
+// masks in the header; in fixed point the lag table holds a and 1 - a per lag state.
+TEST(Codegen, SharedLagRunsTheProductOfThrustGainsAndAllocationOnFourLaggedInputs) {
+  const GainsFile gains = ParseGains("mem.json", hl_test::FixtureWithPredictor(true).dump());
+  const ControllerGains& c = FindController(gains, "lqr");
+  const hl_config cfg = BuildFloatConfig(gains, c);
+  ASSERT_EQ(cfg.lqr.shared_lag, 1);
+  const double d[4] = {0.45, 2.4, 2.3, 1.0};
+  for (int j = 0; j < 4; ++j)
+    for (int m = 0; m < 4; ++m) {
+      double product = 0;
+      for (int i = 0; i < gains.rotor_count; ++i) product += c.K_rotor_thrust[j][i] * gains.allocation[i][m];
+      EXPECT_NEAR(product, j == m ? d[j] : 0.0, 1e-9) << j << " " << m;
+      EXPECT_EQ(cfg.lqr.K_lagged[j][m], std::fabs(product) <= 1e-9 * d[j] ? 0.0f : static_cast<float>(product)) << j << m;
+    }
+  const auto files = RenderCodegen(gains, Numeric::kFloat);
+  const std::string& h = files.at("hoverlab_gains.h");
+  EXPECT_NE(h.find("#define HLG_PREDICTOR_MODE 2"), std::string::npos);
+  EXPECT_NE(h.find("#define HLG_KL_NONZERO_1 0x002u"), std::string::npos);
+  EXPECT_NE(h.find("#define HLG_KP_NONZERO_1 0x00fu"), std::string::npos);  // off-diagonal K_previous kept
+  for (int bits : {15, 31}) {
+    const FixedBuild b = BuildFixedConfig(gains, c, bits);
+    const hl_qlqr_config& l = b.config.lqr;
+    ASSERT_EQ(l.shared_lag, 1);
+    for (int t = 0; t < 4; ++t) {
+      EXPECT_EQ(l.lag_decay[t], std::lround(std::ldexp(c.rotor_lag_decay[0], l.lag_frac))) << bits;
+      EXPECT_EQ(l.lag_input[t][t], std::lround(std::ldexp(1.0 - c.rotor_lag_decay[0], l.lag_frac))) << bits;
+      for (int j = 0; j < 4; ++j)
+        if (j != t) EXPECT_EQ(l.lag_input[t][j], 0);
+    }
+    EXPECT_EQ(b.structure.predictor_mode, kPredictorModeShared);
+    EXPECT_EQ(b.structure.lag_nonzero[2], 0x4u);
   }
 }
 

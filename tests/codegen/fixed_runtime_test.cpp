@@ -8,15 +8,19 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <random>
+#include <vector>
 
 #include "codegen/header_writer.h"
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "firmware/hl_controller_fixed.h"
+#include "tests/codegen/predictor_fixture.h"
 
 namespace {
 
@@ -424,6 +428,146 @@ TEST(FixedGuarantees, HeaderCarriesTheImageConstantsOfEveryController) {
             std::string::npos);
   EXPECT_NE(h.find("#define HLG_Q_W_FRAC " + std::to_string(lqr.mixer.W_frac) + "\n"), std::string::npos);
 }
+
+// The rotor-thrust predictor in fixed point against the float core on 400 hover steps of the
+// fixture's LQR with design-sized predictor gains (tests/codegen/predictor_fixture.h), shared lag
+// (w) and per-rotor lags (dT): lag states, stored dv and the demand v, in LSB of their own Q_B
+// signals. Bounds (Q15): dv is v - u_trim, so it inherits v's difference (a few LSB: the K, Ki and
+// input roundings); a lag state adds its rounding deadband, the largest s with round(a s) = s,
+// 0.5 / (1 - a) = 12.7 LSB at a = 0.9608, to the averaged dv difference. Q31: float's own rounding
+// (24-bit mantissas) is the larger error, ~2^7 Q31 LSB of a full-scale signal, through the same
+// sums. The figures the comments give were measured on this fixture.
+struct PredictorBounds {
+  double state_lsb, previous_lsb, demand_lsb;
+};
+class FixedPredictor : public ::testing::TestWithParam<std::tuple<int, bool>> {
+ protected:
+  int bits() const { return std::get<0>(GetParam()); }
+  bool shared() const { return std::get<1>(GetParam()); }
+  // The largest differences over 400 hover steps, and the largest |lag state| of the float core (LSB).
+  struct Run {
+    double state = 0, previous = 0, demand = 0, moved = 0;
+  };
+  Run Compare(const GainsFile& gains, const hl_qconfig& fixed_config) const {
+    const ControllerGains& c = FindController(gains, "lqr");
+    hl_config fc = BuildFloatConfig(gains, c);
+    hl_state fs{};
+    EXPECT_EQ(hl_init(&fs, &fc), HL_OK);
+    EXPECT_EQ(hl_arm(&fs), HL_OK);
+    Fixed q{bits(), fixed_config};
+    q.Init();
+    const double full = std::ldexp(1.0, bits());
+    const int lags = shared() ? 4 : gains.rotor_count;
+    std::mt19937 rng(11);
+    Run r;
+    for (int k = 0; k < 400; ++k) {
+      const hl_input in = Hover(k, &rng);
+      hl_output fo;
+      hl_qoutput qo;
+      hl_step(&fs, &fc, &in, &fo);
+      q.Step(in, &qo);
+      EXPECT_EQ(fo.flags, qo.flags) << k;
+      for (int t = 0; t < lags; ++t) {
+        const double value = shared() ? fs.lagged_command[t] : fs.predicted_thrust[t];
+        const double scale = shared() ? q.config.virtual_scale[t] : q.config.thrust_scale;
+        r.state = std::max(r.state, std::fabs(q.state.lag_state[t] - value / scale * full));
+        r.moved = std::max(r.moved, std::fabs(value / scale * full));
+      }
+      for (int j = 0; j < 4; ++j) {
+        const double scale = q.config.virtual_scale[j];
+        r.previous = std::max(r.previous, std::fabs(q.state.previous_command[j] - fs.previous_command[j] / scale * full));
+        r.demand = std::max(r.demand, std::fabs(qo.virtual_input[j] - fo.virtual_input[j] / scale * full));
+      }
+    }
+    return r;
+  }
+  // Q15: measured 2.2 / 2.6 LSB (lag state, per rotor / shared), 4.1 / 5.1 LSB (dv and v). Q31: the
+  // inputs' own quantisation dominates (one Q31 LSB of the position input is 15 um, times K's z
+  // column), InputBound: measured 1534 / 1135 LSB (lag state), 5965 / 5969 (dv), 5941 / 5954 (v).
+  PredictorBounds Bounds(const hl_qconfig& q, const ControllerGains& c) const {
+    if (bits() == 15) return {0.5 / (1 - 0.9607894391523232) + 2, 8.0, 8.0};
+    const double input = InputBound(q, c);
+    return {input, 2 * input, 2 * input};
+  }
+  // Largest over j of sum_i |K_ji| input_scale_i / virtual_scale_j: the change of v_j, in Q31 LSB of
+  // v_j, from one Q31 LSB of every input (the float core's inputs are exact, the fixed core's are
+  // rounded to that LSB).
+  static double InputBound(const hl_qconfig& q, const ControllerGains& c) {
+    const double scale[12] = {HL_QIN_POSITION_SCALE, HL_QIN_POSITION_SCALE, HL_QIN_POSITION_SCALE,
+                              HL_QIN_VELOCITY_SCALE, HL_QIN_VELOCITY_SCALE, HL_QIN_VELOCITY_SCALE,
+                              HL_QIN_ANGLE_SCALE,    HL_QIN_ANGLE_SCALE,    HL_QIN_ANGLE_SCALE,
+                              HL_QIN_RATE_SCALE,     HL_QIN_RATE_SCALE,     HL_QIN_RATE_SCALE};
+    double worst = 0;
+    for (int j = 0; j < 4; ++j) {
+      double sum = 0;
+      for (int i = 0; i < 12; ++i) sum += std::fabs(c.K[j][i]) * scale[i] / q.virtual_scale[j];
+      worst = std::max(worst, sum);
+    }
+    return worst;
+  }
+};
+
+TEST_P(FixedPredictor, TracksTheFloatPredictorAroundHoverWithinStatedLsb) {
+  const GainsFile gains = ParseGains("mem.json", hl_test::FixtureWithPredictor(shared()).dump());
+  const FixedBuild b = BuildFixedConfig(gains, FindController(gains, "lqr"), bits());
+  ASSERT_EQ(b.config.lqr.shared_lag, shared() ? 1 : 0);
+  const Run r = Compare(gains, b.config);
+  std::printf("q%d %s: lag state %.2f LSB, dv %.2f LSB, v %.2f LSB, largest lag state %.0f LSB\n", bits(),
+              shared() ? "shared" : "per rotor", r.state, r.previous, r.demand, r.moved);
+  const PredictorBounds bound = Bounds(b.config, FindController(gains, "lqr"));
+  EXPECT_LE(r.state, bound.state_lsb);
+  EXPECT_LE(r.previous, bound.previous_lsb);
+  EXPECT_LE(r.demand, bound.demand_lsb);
+  // The predictor moved well beyond the bounds: a core that ignored it would not pass.
+  EXPECT_GT(r.moved, 4 * bound.state_lsb);
+}
+
+// Negative control: the same comparison with a decay 1/64 too small in the fixed config (a =
+// 0.945 instead of 0.961) breaks the lag-state bound, so the bound is tight enough to catch a
+// predictor with a wrong lag.
+TEST_P(FixedPredictor, AWrongDecayBreaksTheBound) {
+  const GainsFile gains = ParseGains("mem.json", hl_test::FixtureWithPredictor(shared()).dump());
+  FixedBuild b = BuildFixedConfig(gains, FindController(gains, "lqr"), bits());
+  hl_qlqr_config& l = b.config.lqr;
+  const int lags = shared() ? 4 : gains.rotor_count;
+  for (int t = 0; t < lags; ++t) l.lag_decay[t] -= static_cast<int32_t>(std::ldexp(1.0, l.lag_frac - 6));
+  const Run r = Compare(gains, b.config);
+  EXPECT_GT(r.state, Bounds(b.config, FindController(gains, "lqr")).state_lsb);
+}
+
+// Bad predictor configs are refused by hl_q*_init, like the rest of the config.
+TEST_P(FixedPredictor, InitRefusesABrokenPredictor) {
+  const GainsFile gains = ParseGains("mem.json", hl_test::FixtureWithPredictor(shared()).dump());
+  const hl_qconfig good = BuildFixedConfig(gains, FindController(gains, "lqr"), bits()).config;
+  auto init = [&](const hl_qconfig& c) {
+    hl_qstate s{};
+    return bits() == 15 ? hl_q15_init(&s, &c) : hl_q31_init(&s, &c);
+  };
+  ASSERT_EQ(init(good), HL_OK);
+  std::vector<std::function<void(hl_qlqr_config&)>> breaks = {
+      [](hl_qlqr_config& l) { l.predictor = 2; },
+      [](hl_qlqr_config& l) { l.lag_decay[0] = -1; },
+      [](hl_qlqr_config& l) { l.lag_frac = 100; },
+      [](hl_qlqr_config& l) { l.K_lag[1][7] = 5; },          // a lag state no rotor has
+      [](hl_qlqr_config& l) { l.previous_command = 0; },     // K_previous nonzero but unread
+      [](hl_qlqr_config& l) { l.predictor = 0; },            // tables nonzero but unread
+      [&](hl_qlqr_config& l) { l.K_lag[0][0] = bits() == 15 ? 32768 : INT32_MIN; },  // beyond +-(2^B - 1)
+  };
+  if (!shared()) breaks.push_back([](hl_qlqr_config& l) { l.shared_lag = 1; });  // the decays differ
+  if (shared()) breaks.push_back([](hl_qlqr_config& l) { l.lag_decay[3] += 1; });  // one decay for every w
+  if (shared()) breaks.push_back([](hl_qlqr_config& l) { l.lag_input[1][2] = 1; });  // off the diagonal
+  for (size_t n = 0; n < breaks.size(); ++n) {
+    hl_qconfig bad = good;
+    breaks[n](bad.lqr);
+    EXPECT_EQ(init(bad), HL_ERR_CONFIG) << n;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Lags, FixedPredictor, ::testing::Combine(::testing::Values(15, 31), ::testing::Bool()),
+                         [](const auto& info) {
+                           return std::string("q") + std::to_string(std::get<0>(info.param)) +
+                                  (std::get<1>(info.param) ? "_shared" : "_per_rotor");
+                         });
 
 INSTANTIATE_TEST_SUITE_P(Controllers, FixedRuntime,
                          ::testing::Combine(::testing::Values(15, 31), ::testing::Values("lqr", "pid", "pd")),

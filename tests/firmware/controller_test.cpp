@@ -199,6 +199,81 @@ TEST_F(ControllerTest, LqrPredictorFollowsTheFirstOrderLagOfItsOwnDelayedCommand
   EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
 }
 
+// One time constant for every rotor (shared_lag): the step runs w[k+1] = a w + (1 - a) c and
+// K_lagged = K_thrust allocation on it. Against the same double reference of the per-rotor law as
+// above (dT_i per rotor), and against the per-rotor path of the same gains (shared_lag = 0): the
+// same closed loop within float rounding, and allocation w equals the per-rotor dT.
+TEST_F(ControllerTest, SharedLagPredictorEqualsThePerRotorLawWhenEveryRotorHasOneTimeConstant) {
+  hl_config c = hl_test::LqrConfig(vehicle_.E);
+  hl_lqr_config& l = c.lqr;
+  l.predictor = 1;
+  l.previous_command = 1;
+  const float decay = 0.9607894f;
+  for (int i = 0; i < 4; ++i) {
+    l.lag_decay[i] = decay;
+    for (int j = 0; j < 4; ++j) l.K_thrust[j][i] = 0.05f * static_cast<float>((j + 1) * (i % 2 ? -1 : 1)) + 0.01f * i;
+  }
+  for (int j = 0; j < 4; ++j)
+    for (int m = 0; m < 4; ++m) l.K_previous[j][m] = j == m ? 0.3f : 0.02f * static_cast<float>(m - j);
+  hl_config per_rotor = c;
+  l.shared_lag = 1;
+  for (int j = 0; j < 4; ++j)
+    for (int m = 0; m < 4; ++m) {
+      double product = 0;
+      for (int i = 0; i < 4; ++i) product += double(l.K_thrust[j][i]) * c.mixer.allocation[i][m];
+      l.K_lagged[j][m] = static_cast<float>(product);
+    }
+  Start(c);
+  hl_state twin{};
+  ASSERT_EQ(hl_init(&twin, &per_rotor), HL_OK);
+  ASSERT_EQ(hl_arm(&twin), HL_OK);
+  double dT[4] = {0, 0, 0, 0}, dv[4] = {0, 0, 0, 0};
+  double moved = 0;
+  for (int k = 0; k < 40; ++k) {
+    hl_input in = Hover(static_cast<uint32_t>(k) * 2000u);
+    in.state[HL_ROLL] = 0.05f * std::sin(0.3f * static_cast<float>(k));
+    in.state[HL_Z] = 1.0f + 0.02f * std::cos(0.2f * static_cast<float>(k));
+    in.state[HL_R] = 0.1f;
+    hl_config plain = c;
+    plain.lqr.predictor = 0;
+    plain.lqr.shared_lag = 0;
+    hl_state plain_state = state_;
+    hl_output plain_out{}, twin_out{};
+    hl_step(&plain_state, &plain, &in, &plain_out);
+    hl_step(&state_, &c, &in, &out_);
+    hl_step(&twin, &per_rotor, &in, &twin_out);
+    ASSERT_EQ(out_.flags & HL_FLAG_MIXER_LIMITS, 0u) << k;
+    for (int j = 0; j < 4; ++j) {
+      double extra = 0;
+      for (int i = 0; i < 4; ++i) extra += l.K_thrust[j][i] * dT[i];
+      for (int m = 0; m < 4; ++m) extra += l.K_previous[j][m] * dv[m];
+      EXPECT_NEAR(out_.virtual_input[j], plain_out.virtual_input[j] - extra, 2e-5) << k << " " << j;
+      EXPECT_NEAR(out_.virtual_input[j], twin_out.virtual_input[j], 2e-5) << k << " " << j;
+    }
+    for (int i = 0; i < 4; ++i) {
+      double t = 0;
+      for (int j = 0; j < 4; ++j) t += c.mixer.allocation[i][j] * dv[j];
+      dT[i] = decay * dT[i] + (1 - decay) * t;
+      double from_w = 0;
+      for (int m = 0; m < 4; ++m) from_w += c.mixer.allocation[i][m] * state_.lagged_command[m];
+      EXPECT_NEAR(from_w, dT[i], 1e-5) << k << " " << i;
+      EXPECT_NEAR(twin.predicted_thrust[i], dT[i], 1e-5) << k << " " << i;
+      EXPECT_EQ(state_.predicted_thrust[i], 0.0f);  // the shared path keeps w, not dT
+      moved = std::max(moved, std::abs(dT[i]));
+    }
+    for (int j = 0; j < 4; ++j) dv[j] = out_.virtual_input[j] - l.u_trim[j];
+  }
+  EXPECT_GT(moved, 1e-3);  // the predictor moved
+  // A shared lag needs one decay for every rotor.
+  hl_config bad = c;
+  bad.lqr.lag_decay[3] = 0.95f;
+  hl_state s{};
+  EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
+  bad = c;
+  bad.lqr.K_lagged[1][2] = __builtin_nanf("");
+  EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
+}
+
 TEST_F(ControllerTest, MixerKeepsRollPitchAndScalesYawFirst) {
   hl_config c = hl_test::BaseConfig(vehicle_.E);
   const float v[4] = {12.0f, 0.5f, -0.4f, 0.6f};  // yaw demand beyond what the rotors can add
