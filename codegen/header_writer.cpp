@@ -435,13 +435,33 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric
     }
     all.predictor_mode = mode;
   }
+  // u_trim entries that are 0 in every state-feedback controller (constants in the image), and the
+  // predictors' previous_command when they all agree (-1: the config's).
+  unsigned u_trim_nonzero = 0;
+  int previous_command = -2;  // -2: no predictor yet
+  for (size_t n = 0; n < g.controllers.size(); ++n) {
+    if (g.controllers[n].type != "state_feedback") continue;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      const bool nonzero = fixed ? fixed_builds[n].config.lqr.u_trim[j] != 0
+                                 : (float_configs[n].lqr.u_trim[j] > 0.0f || float_configs[n].lqr.u_trim[j] < 0.0f);
+      if (nonzero) u_trim_nonzero |= 1u << j;
+    }
+    if (!g.controllers[n].predictor) continue;
+    const int p = g.controllers[n].previous_command ? 1 : 0;
+    previous_command = previous_command == -2 ? p : (previous_command == p ? p : -1);
+  }
+  if (previous_command == -2) previous_command = -1;
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_K_NONZERO_" << j << " " << Hex(all.k_nonzero[j]) << "\n";
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KI_NONZERO_" << j << " " << Hex(all.ki_nonzero[j]) << "\n";
   h << "#define HLG_INTEGRAL_STATES " << Hex(all.integral_states) << "\n";
+  h << "/* Bit j: u_trim[j] is not 0 in some state-feedback controller (the others are 0: constants in the image). */\n";
+  h << "#define HLG_U_TRIM_NONZERO " << Hex(u_trim_nonzero) << "\n";
   h << "/* Rotor-thrust predictor: 0 none, 1 per rotor (K_thrust on dT), 2 shared lag (K_lagged on the four\n"
        " * lagged virtual inputs w), -1 mixed; bit l of HLG_KL_NONZERO_j: lag-state gain [j][l] not 0, bit m of\n"
        " * HLG_KP_NONZERO_j: K_previous[j][m] not 0. */\n";
   h << "#define HLG_PREDICTOR_MODE " << all.predictor_mode << "\n";
+  h << "/* previous_command of every predictor (1: K_previous on dv), -1: they differ or there is none. */\n";
+  h << "#define HLG_PREDICTOR_PREVIOUS_COMMAND " << previous_command << "\n";
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KL_NONZERO_" << j << " " << Hex(all.lag_nonzero[j]) << "\n";
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) h << "#define HLG_KP_NONZERO_" << j << " " << Hex(all.previous_nonzero[j]) << "\n";
   {

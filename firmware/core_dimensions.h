@@ -45,11 +45,23 @@ constexpr uint16_t kCoreKNonzero[HL_NUM_VIRTUAL] = {HLG_K_NONZERO_0, HLG_K_NONZE
 constexpr uint8_t kCoreKiNonzero[HL_NUM_VIRTUAL] = {HLG_KI_NONZERO_0, HLG_KI_NONZERO_1, HLG_KI_NONZERO_2,
                                                     HLG_KI_NONZERO_3};
 constexpr uint16_t kCoreIntegralStates = HLG_INTEGRAL_STATES;
+#if defined(HLG_U_TRIM_NONZERO)
+constexpr uint8_t kCoreUTrimNonzero = HLG_U_TRIM_NONZERO;
 #else
+constexpr uint8_t kCoreUTrimNonzero = 0xfu;
+#endif
+#else
+constexpr uint8_t kCoreUTrimNonzero = 0xfu;
 constexpr uint16_t kCoreKNonzero[HL_NUM_VIRTUAL] = {0xfffu, 0xfffu, 0xfffu, 0xfffu};
 constexpr uint8_t kCoreKiNonzero[HL_NUM_VIRTUAL] = {0xfu, 0xfu, 0xfu, 0xfu};
 constexpr uint16_t kCoreIntegralStates = 0xfffu;
 #endif
+// HLG_U_TRIM_NONZERO: bit j set when u_trim_j may be nonzero (a torque trim is 0 at a symmetric hover);
+// the others are +0 in the config (hl_init refuses another value), so the step uses the constant.
+constexpr bool UTrimUses(int j) { return ((kCoreUTrimNonzero >> j) & 1u) != 0; }
+template <typename T>
+inline T UTrim(const T* u_trim, int j) { return UTrimUses(j) ? u_trim[j] : T(0); }
+
 // Integral states of the LQI (HLG_INTEGRAL_COUNT / HLG_INTEGRAL_ORDER, written by codegen when
 // every state-feedback controller of the header integrates the same states in the same order):
 // in an image the count and the state of each integrator are constants, and hl_init refuses a
@@ -122,7 +134,13 @@ constexpr uint8_t kCoreLagNonzero[HL_NUM_VIRTUAL] = {HLG_KL_NONZERO_0, HLG_KL_NO
                                                      HLG_KL_NONZERO_3};
 constexpr uint8_t kCorePreviousNonzero[HL_NUM_VIRTUAL] = {HLG_KP_NONZERO_0, HLG_KP_NONZERO_1, HLG_KP_NONZERO_2,
                                                           HLG_KP_NONZERO_3};
+#if defined(HLG_PREDICTOR_PREVIOUS_COMMAND)
+constexpr int kCorePredictorPrevious = HLG_PREDICTOR_PREVIOUS_COMMAND;
 #else
+constexpr int kCorePredictorPrevious = -1;
+#endif
+#else
+constexpr int kCorePredictorPrevious = -1;
 constexpr int kCorePredictorMode = -1;
 constexpr uint8_t kCoreLagNonzero[HL_NUM_VIRTUAL] = {0xffu, 0xffu, 0xffu, 0xffu};
 constexpr uint8_t kCorePreviousNonzero[HL_NUM_VIRTUAL] = {0xfu, 0xfu, 0xfu, 0xfu};
@@ -138,6 +156,12 @@ inline int PredictorModeOf(int predictor, int shared_lag) {
 }
 inline bool PredictorModeMatches(int predictor, int shared_lag) {
   return kCorePredictorMode < 0 || kCorePredictorMode == ConfiguredPredictorMode(predictor, shared_lag);
+}
+// previous_command of a predictor config: HLG_PREDICTOR_PREVIOUS_COMMAND (0 or 1, -1: the config's) in an
+// image, where hl_init refuses a predictor config with the other value.
+inline bool PreviousCommandOf(int configured) { return kCorePredictorPrevious >= 0 ? kCorePredictorPrevious != 0 : configured != 0; }
+inline bool PreviousCommandMatches(int predictor, int configured) {
+  return predictor == 0 || kCorePredictorPrevious < 0 || kCorePredictorPrevious == configured;
 }
 constexpr bool LagUses(int j, int l) { return ((kCoreLagNonzero[j] >> l) & 1u) != 0; }
 constexpr bool PreviousUses(int j, int m) { return ((kCorePreviousNonzero[j] >> m) & 1u) != 0; }
@@ -261,7 +285,8 @@ bool GainsMatchStructure(const T (&u_trim)[HL_NUM_VIRTUAL], const T (&K)[HL_NUM_
     for (int i = 0; i < HL_NUM_STATES; ++i) k_used |= static_cast<uint32_t>(K[j][i] > T(0) || K[j][i] < T(0)) << i;
     for (int m = 0; m < integral_count; ++m) ki_used |= static_cast<uint32_t>(Ki[j][m] > T(0) || Ki[j][m] < T(0)) << m;
     const bool dense = kCoreKNonzero[j] == 0xfffu && kCoreKiNonzero[j] == 0xfu;
-    ok = ok && (k_used & ~static_cast<uint32_t>(kCoreKNonzero[j])) == 0 &&
+    const bool trim_zero = !(u_trim[j] > T(0) || u_trim[j] < T(0)) && !IsNegativeZero(u_trim[j]);
+    ok = ok && (UTrimUses(j) || trim_zero) && (k_used & ~static_cast<uint32_t>(kCoreKNonzero[j])) == 0 &&
          (ki_used & ~static_cast<uint32_t>(kCoreKiNonzero[j])) == 0 && (dense || !IsNegativeZero(u_trim[j]));
   }
   for (int m = 0; m < integral_count; ++m)

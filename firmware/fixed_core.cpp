@@ -560,7 +560,8 @@ __attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
   auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
   auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
   bool ok = l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
-            PredictorModeMatches(l.predictor, l.shared_lag) && frac_ok(l.K_lag_frac) && frac_ok(l.K_previous_frac) &&
+            PredictorModeMatches(l.predictor, l.shared_lag) && PreviousCommandMatches(l.predictor, l.previous_command) &&
+            frac_ok(l.K_lag_frac) && frac_ok(l.K_previous_frac) &&
             frac_ok(l.lag_frac) && QMatches(kCoreQKLagFrac, l.K_lag_frac) &&
             QMatches(kCoreQKPreviousFrac, l.K_previous_frac) && QMatches(kCoreQLagFrac, l.lag_frac);
   const int lags = l.shared_lag ? HL_NUM_VIRTUAL : rotors;
@@ -887,8 +888,8 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
   int32_t dv[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
-    dv[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - l.u_trim[j], max));
-  const int32_t* command = l.previous_command ? state->previous_command : dv;
+    dv[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - UTrim(l.u_trim, j), max));
+  const int32_t* command = PreviousCommandOf(l.previous_command) ? state->previous_command : dv;
   const int frac = QFixed(kCoreQLagFrac, l.lag_frac);
   if (PredictorModeOf(l.predictor, l.shared_lag) == kPredictorSharedLag) {
     ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
@@ -1008,7 +1009,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
         ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
           if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
         });
-        if (l.previous_command) {
+        if (PreviousCommandOf(l.previous_command)) {
           ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
             if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
           });
@@ -1017,9 +1018,9 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
         previous_term = T::ShiftRound(acc_previous, previous_frac);
       }
       if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
-        v[j] = static_cast<int32_t>(static_cast<Acc>(l.u_trim[j]) - k_term - i_term - lag_term - previous_term);
+        v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - lag_term - previous_term);
       } else {
-        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(l.u_trim[j]) - T::Clamp(k_term, two) - T::Clamp(i_term, two) -
+        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) - T::Clamp(i_term, two) -
                                                  T::Clamp(lag_term, two) - T::Clamp(previous_term, two),
                                              max));
       }

@@ -205,7 +205,7 @@ bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   float acc[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-    float a = lqr.u_trim[j];
+    float a = UTrim(lqr.u_trim, j);
 #pragma GCC unroll 12
     for (int i = 0; i < HL_NUM_STATES; ++i)
       if (KUses(j, i)) a -= lqr.K[j][i] * e[i];
@@ -250,7 +250,7 @@ void PredictorFeedback(const hl_state* state, const hl_config* config, float* ac
         if (LagUses(j, i)) a -= lqr.K_thrust[j][i] * state->predicted_thrust[i];
       }
     }
-    if (lqr.previous_command) {
+    if (PreviousCommandOf(lqr.previous_command)) {
 #pragma GCC unroll 4
       for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
         if (PreviousUses(j, m)) a -= lqr.K_previous[j][m] * state->previous_command[m];
@@ -263,25 +263,27 @@ void PredictorFeedback(const hl_state* state, const hl_config* config, float* ac
 // with c = the command in flight this period (dv with the one-sample delay, else v[k] - u_trim):
 // per rotor dT_i <- a_i dT_i + (1 - a_i) allocation_i c; shared lag w <- a w + (1 - a) c (then
 // allocation w is the per-rotor dT, docs/firmware.md); then dv <- v[k] - u_trim. Committed only if
-// finite.
+// finite: the new values are summed and s - s tested, NaN iff some value is NaN or +-Inf (Inf + -Inf
+// is NaN too) or the sum of finite values overflows (then nothing is committed either: a safe skip of
+// an absurd state, one compare instead of one per value).
 template <int R>
 void PredictorCommit(hl_state* state, const hl_config* config, const float* realised) {
   const hl_lqr_config& lqr = config->lqr;
   const int n = R > 0 ? R : config->mixer.rotor_count;
   float dv[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
-  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) dv[j] = realised[j] - lqr.u_trim[j];
-  const float* c = lqr.previous_command ? state->previous_command : dv;
-  float probe = (dv[0] - dv[0]) + (dv[1] - dv[1]) + (dv[2] - dv[2]) + (dv[3] - dv[3]);
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) dv[j] = realised[j] - UTrim(lqr.u_trim, j);
+  const float* c = PreviousCommandOf(lqr.previous_command) ? state->previous_command : dv;
+  float sum = (dv[0] + dv[1]) + (dv[2] + dv[3]);
   if (PredictorModeOf(lqr.predictor, lqr.shared_lag) == kPredictorSharedLag) {
     const float decay = lqr.lag_decay[0], gain = 1.0f - decay;
     float next[HL_NUM_VIRTUAL];
 #pragma GCC unroll 4
     for (int m = 0; m < HL_NUM_VIRTUAL; ++m) {
       next[m] = decay * state->lagged_command[m] + gain * c[m];
-      probe += next[m] - next[m];
+      sum += next[m];
     }
-    if (__builtin_isnan(probe)) return;
+    if (__builtin_isnan(sum - sum)) return;
 #pragma GCC unroll 4
     for (int m = 0; m < HL_NUM_VIRTUAL; ++m) state->lagged_command[m] = next[m];
   } else {
@@ -292,9 +294,9 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
       const float* a = config->mixer.allocation[i];
       const float t = a[0] * c[0] + a[1] * c[1] + a[2] * c[2] + a[3] * c[3];
       next[i] = lqr.lag_decay[i] * state->predicted_thrust[i] + (1.0f - lqr.lag_decay[i]) * t;
-      probe += next[i] - next[i];
+      sum += next[i];
     }
-    if (__builtin_isnan(probe)) return;
+    if (__builtin_isnan(sum - sum)) return;
 #pragma GCC unroll 8
     for (int i = 0; i < HL_MAX_ROTORS; ++i) {
       if (i >= n) break;
@@ -488,7 +490,7 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index) &&
          IntegralsMatch(l.integral_count, l.integral_state_index);
     ok = ok && l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
-         PredictorModeMatches(l.predictor, l.shared_lag);
+         PredictorModeMatches(l.predictor, l.shared_lag) && PreviousCommandMatches(l.predictor, l.previous_command);
     for (int i = 0; ok && l.predictor && i < m.rotor_count; ++i) {
       ok = l.lag_decay[i] >= 0.0f && l.lag_decay[i] < 1.0f;
       // A shared lag is one a for every rotor (w stands for dT only then).
