@@ -287,7 +287,7 @@ std::string G(double x) {
 std::string FixedSpecialisation(const GainsFile& g, const std::vector<FixedBuild>& builds) {
   std::ostringstream h;
   uint32_t guarantees = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
-                        HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
+                        HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL | HL_QG_PREDICTOR_LAG_BOUNDED;
   for (const FixedBuild& b : builds) guarantees &= hl_qconfig_guarantees(&b.config);
   // A value every build (or every state-feedback build) has, else -1 (the image reads the config).
   auto common = [&](auto field, bool state_feedback_only) {

@@ -500,6 +500,25 @@ void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& 
   QuantizedTable t_lag_update = quant.Table(
       where + ".lag", lag.shared ? "a and 1 - a (w <- a w + (1 - a) c)" : "a_i, then (1 - a_i) A[i][j] virtual_scale[j] / thrust_scale",
       names, values, phys, groups, acc_bits, o.min_significant);
+  if (lag.shared) {
+    // 1 - a as 2^frac minus the quantised a: the lag's DC gain is exactly 1 in fixed point (and
+    // HL_QG_PREDICTOR_LAG_BOUNDED holds), still within half an LSB of 1 - a.
+    const int64_t one = static_cast<int64_t>(1) << t_lag_update.frac;
+    double bound = std::ldexp(1.0, t_lag_update.frac - 1);
+    for (size_t n = 0; n + 1 < slots.size(); n += 2) {
+      QuantizedEntry& e = t_lag_update.entries[n + 1];
+      e.quantised = one - t_lag_update.entries[n].quantised;
+      e.represented = std::ldexp(static_cast<double>(e.quantised), -t_lag_update.frac) * phys[n + 1];
+      e.error_lsb = std::fabs(static_cast<double>(e.quantised) - std::ldexp(e.normalised, t_lag_update.frac));
+      t_lag_update.max_coefficient = std::max(t_lag_update.max_coefficient, std::fabs(static_cast<double>(e.quantised)));
+      bound = std::max(bound, std::ldexp(1.0, t_lag_update.frac - 1) +
+                                  (std::fabs(static_cast<double>(t_lag_update.entries[n].quantised)) +
+                                   std::fabs(static_cast<double>(e.quantised))) * kmax);
+    }
+    t_lag_update.accumulator_bound = bound;
+    if (t_lag_update.max_coefficient > kmax || bound > t_lag_update.accumulator_limit)
+      throw InputError(g.path, 0, where + ".rotor_lag_decay[0]", "1 - a does not fit the lag's fixed-point table");
+  }
   l.lag_frac = static_cast<int8_t>(t_lag_update.frac);
   for (size_t n = 0; n < slots.size(); ++n) {
     if (slots[n].input == HL_NUM_VIRTUAL) l.lag_decay[slots[n].lag] = Q(t_lag_update, n);

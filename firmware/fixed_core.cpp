@@ -68,7 +68,12 @@ struct Q<15> {
   static Acc Mul(int32_t coef, int32_t sample) { return coef * sample; }  // |.| < 2^30
   static int32_t ShiftRound(Acc x, int s) { return RoundShiftTwice(x, s); }  // every frac is >= 0
   static int32_t ShiftFloor(Acc x, int s) { return x >> s; }  // the mixer's products (Mixer)
-  static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
+  // x clamped to [-limit, limit] (0 <= limit <= 2^31 - 1), |x| <= limit tested as one unsigned compare:
+  // x + limit wraps to [0, 2 limit] exactly for those x (the value of the two compares).
+  static Acc Clamp(Acc x, Acc limit) {
+    if (static_cast<uint32_t>(x) + static_cast<uint32_t>(limit) > 2u * static_cast<uint32_t>(limit)) return x < 0 ? -limit : limit;
+    return x;
+  }
   // floor(num 2^15 / den) for 0 <= num < den < 2^15 by one unsigned division (num 2^15 < 2^30);
   // on a Cortex-M0 libgcc's __aeabi_uidiv, about half the instructions of a 15-pass restoring loop.
   static uint32_t Fraction(int32_t num, int32_t den) {
@@ -503,7 +508,7 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
   const uint64_t two = 2 * max + 1;
   const hl_qmixer_config& m = c->mixer;
   uint32_t g = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
-               HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
+               HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL | HL_QG_PREDICTOR_LAG_BOUNDED;
   if (c->kind == HL_CONTROLLER_PID_AXES) {
     const hl_qpid_config& p = c->pid;
     // |e|, |d| <= max. Q15: |gain| * max < 2^30, in 32 bits (this runs in the image's init).
@@ -529,6 +534,11 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
         total = AddBound(AddBound(total, RoundedBound(lag_sum, l.K_lag_frac)), RoundedBound(previous_sum, l.K_previous_frac));
       }
       if (total > max) g &= ~HL_QG_LQR_UNSATURATED;
+    }
+    for (int t = 0; l.predictor && t < HL_MAX_ROTORS; ++t) {  // unused lag states are all 0 (init)
+      uint64_t gain = AbsOf(l.lag_decay[t]);
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) gain += AbsOf(l.lag_input[t][j]);
+      if (gain > (static_cast<uint64_t>(1) << l.lag_frac)) g &= ~HL_QG_PREDICTOR_LAG_BOUNDED;
     }
   }
   for (int i = 0; i < m.rotor_count; ++i) {
@@ -559,9 +569,11 @@ __attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
   const int32_t max = Q<B>::kMax;
   auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
   auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
+  // The gain tables' fracs >= 2 with a predictor: the step adds their two rounded sums (Step's row).
+  auto gain_frac_ok = [&](int f) { return frac_ok(f) && (l.predictor == 0 || f >= 2); };
   bool ok = l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
             PredictorModeMatches(l.predictor, l.shared_lag) && PreviousCommandMatches(l.predictor, l.previous_command) &&
-            frac_ok(l.K_lag_frac) && frac_ok(l.K_previous_frac) &&
+            gain_frac_ok(l.K_lag_frac) && (l.previous_command ? gain_frac_ok(l.K_previous_frac) : l.K_previous_frac == 0) &&
             frac_ok(l.lag_frac) && QMatches(kCoreQKLagFrac, l.K_lag_frac) &&
             QMatches(kCoreQKPreviousFrac, l.K_previous_frac) && QMatches(kCoreQLagFrac, l.lag_frac);
   const int lags = l.shared_lag ? HL_NUM_VIRTUAL : rotors;
@@ -886,15 +898,22 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
   const hl_qlqr_config& l = c->lqr;
   const int32_t max = T::kMax;
   int32_t dv[HL_NUM_VIRTUAL];
+  // A trim that is the constant 0 (HLG_U_TRIM_NONZERO) leaves dv_j = realised v_j, within +-max already
+  // (the demand is, and the mixer only scales or clips it): its saturation is the identity, left out.
 #pragma GCC unroll 4
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
-    dv[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - UTrim(l.u_trim, j), max));
+    dv[j] = UTrimUses(j) ? static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - l.u_trim[j], max)) : realised[j];
   const int32_t* command = PreviousCommandOf(l.previous_command) ? state->previous_command : dv;
   const int frac = QFixed(kCoreQLagFrac, l.lag_frac);
+  auto bounded = [&](Acc a) __attribute__((always_inline)) {
+    return static_cast<int32_t>(Relies<B>(HL_QG_PREDICTOR_LAG_BOUNDED) ? a : T::Clamp(a, max));
+  };
   if (PredictorModeOf(l.predictor, l.shared_lag) == kPredictorSharedLag) {
+    // One decay and one input gain for every w_m (hl_q*_init checks the copies are equal): two loads.
+    const int32_t decay = l.lag_decay[0], gain = l.lag_input[0][0];
     ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
-      const Acc a = T::Mul(l.lag_decay[m], state->lag_state[m]) + T::Mul(l.lag_input[m][m], command[m]);
-      state->lag_state[m] = static_cast<int32_t>(T::Clamp(T::ShiftRound(a, frac), max));
+      const Acc a = T::Mul(decay, state->lag_state[m]) + T::Mul(gain, command[m]);
+      state->lag_state[m] = bounded(T::ShiftRound(a, frac));
     });
   } else {
     const int n = R > 0 ? R : (c->mixer.rotor_count <= HL_MAX_ROTORS ? c->mixer.rotor_count : HL_MAX_ROTORS);
@@ -902,7 +921,7 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
       Acc a = T::Mul(l.lag_decay[i], state->lag_state[i]);
 #pragma GCC unroll 4
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) a += T::Mul(l.lag_input[i][j], command[j]);
-      state->lag_state[i] = static_cast<int32_t>(T::Clamp(T::ShiftRound(a, frac), max));
+      state->lag_state[i] = bounded(T::ShiftRound(a, frac));
     });
   }
 #pragma GCC unroll 4
@@ -1002,8 +1021,8 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       }
       const Acc k_term = T::ShiftRound(acc, k_frac);
       const Acc i_term = T::ShiftRound(acc_i, ki_frac);
-      // The predictor's terms (0 without one): K_lag s and K_previous dv, each rounded like K e.
-      Acc lag_term = 0, previous_term = 0;
+      // The predictor's term (0 without one): K_lag s and K_previous dv, each rounded like K e.
+      Acc predictor_term = 0;
       if (predictor_mode != kPredictorNone) {
         Acc acc_lag = 0, acc_previous = 0;
         ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
@@ -1014,14 +1033,15 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
             if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
           });
         }
-        lag_term = T::ShiftRound(acc_lag, lag_gain_frac);
-        previous_term = T::ShiftRound(acc_previous, previous_frac);
+        // One term, saturated once: each rounded sum is at most 2^(W-2) + 1 in magnitude (fracs >= 2,
+        // hl_q*_init), so their sum fits the accumulator word W.
+        predictor_term = T::ShiftRound(acc_lag, lag_gain_frac) + T::ShiftRound(acc_previous, previous_frac);
       }
       if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
-        v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - lag_term - previous_term);
+        v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - predictor_term);
       } else {
-        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) - T::Clamp(i_term, two) -
-                                                 T::Clamp(lag_term, two) - T::Clamp(previous_term, two),
+        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) -
+                                                 T::Clamp(i_term, two) - T::Clamp(predictor_term, two),
                                              max));
       }
     };

@@ -197,6 +197,11 @@ void hl_q31_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* in
 #define HL_QG_CURVE_IN_RANGE 0x8u
 #define HL_QG_PID_TERMS_UNSATURATED 0x10u
 #define HL_QG_PID_INCREMENTS_SMALL 0x20u
+/*   HL_QG_PREDICTOR_LAG_BOUNDED: every lag state of the predictor has |lag_decay[l]| + sum_j
+ *     |lag_input[l][j]| <= 2^lag_frac, so with |s_l|, |c_j| <= 2^B - 1 the update's rounded value stays
+ *     within +-(2^B - 1) and its saturation does not act (codegen makes a + (1 - a) exactly 2^lag_frac
+ *     for a shared lag; true without a predictor). */
+#define HL_QG_PREDICTOR_LAG_BOUNDED 0x40u
 uint32_t hl_qconfig_guarantees(const hl_qconfig* config);
 
 /* Fills the mixer's derived segment lookup (curve_cell_shift, curve_cell, curve_cells_usable)

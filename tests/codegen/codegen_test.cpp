@@ -284,11 +284,14 @@ TEST(Codegen, SharedLagRunsTheProductOfThrustGainsAndAllocationOnFourLaggedInput
     ASSERT_EQ(l.shared_lag, 1);
     for (int t = 0; t < 4; ++t) {
       EXPECT_EQ(l.lag_decay[t], std::lround(std::ldexp(c.rotor_lag_decay[0], l.lag_frac))) << bits;
-      EXPECT_EQ(l.lag_input[t][t], std::lround(std::ldexp(1.0 - c.rotor_lag_decay[0], l.lag_frac))) << bits;
+      // 1 - a as 2^frac - q(a): unit DC gain, still within half an LSB of 1 - a.
+      EXPECT_EQ(l.lag_input[t][t], (int64_t{1} << l.lag_frac) - l.lag_decay[t]) << bits;
+      EXPECT_LE(std::fabs(l.lag_input[t][t] - std::ldexp(1.0 - c.rotor_lag_decay[0], l.lag_frac)), 0.5) << bits;
       for (int j = 0; j < 4; ++j)
         if (j != t) EXPECT_EQ(l.lag_input[t][j], 0);
     }
     EXPECT_EQ(b.structure.predictor_mode, kPredictorModeShared);
+    EXPECT_TRUE(hl_qconfig_guarantees(&b.config) & HL_QG_PREDICTOR_LAG_BOUNDED) << bits;
     EXPECT_EQ(b.structure.lag_nonzero[2], 0x4u);
   }
 }

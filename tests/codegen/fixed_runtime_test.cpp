@@ -329,7 +329,7 @@ TEST(FixedMixer, InitRefusesACorruptedCellTableAndDeriveFallsBackToTheSearch) {
 TEST(FixedGuarantees, HoldForTheFixtureAndFailWhereASaturationCanAct) {
   const GainsFile gains = LoadGains(kFixture);
   const uint32_t all = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
-                       HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
+                       HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL | HL_QG_PREDICTOR_LAG_BOUNDED;
   for (int bits : {15, 31}) {
     // PID: the fixture's terms can leave 2^(B+1) - 1 for a full-scale error; gains a sixteenth as
     // large (fracs + 4) cannot. A gain of full scale with frac 0 can, and (Q15) an integral gain
@@ -511,6 +511,9 @@ TEST_P(FixedPredictor, TracksTheFloatPredictorAroundHoverWithinStatedLsb) {
   const GainsFile gains = ParseGains("mem.json", hl_test::FixtureWithPredictor(shared()).dump());
   const FixedBuild b = BuildFixedConfig(gains, FindController(gains, "lqr"), bits());
   ASSERT_EQ(b.config.lqr.shared_lag, shared() ? 1 : 0);
+  // The lag's saturation is provably inactive for a shared lag (a + (1 - a) = 1 exactly), not for
+  // per-rotor lags, whose inputs sum |(1 - a) allocation_ij| over four virtual inputs.
+  EXPECT_EQ((hl_qconfig_guarantees(&b.config) & HL_QG_PREDICTOR_LAG_BOUNDED) != 0, shared());
   const Run r = Compare(gains, b.config);
   std::printf("q%d %s: lag state %.2f LSB, dv %.2f LSB, v %.2f LSB, largest lag state %.0f LSB\n", bits(),
               shared() ? "shared" : "per rotor", r.state, r.previous, r.demand, r.moved);
