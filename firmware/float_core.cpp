@@ -500,7 +500,8 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
     for (int j = 0; ok && l.predictor && j < HL_NUM_VIRTUAL; ++j)
       for (int k = 0; k < HL_NUM_VIRTUAL; ++k)
         ok = ok && IsFinite(l.K_previous[j][k]) && IsFinite(l.K_lagged[j][k]) &&
-             (l.previous_command || !(l.K_previous[j][k] < 0.0f || l.K_previous[j][k] > 0.0f));
+             (l.previous_command || !(l.K_previous[j][k] < 0.0f || l.K_previous[j][k] > 0.0f)) &&
+             (l.shared_lag || !(l.K_lagged[j][k] < 0.0f || l.K_lagged[j][k] > 0.0f));  // nothing unread nonzero
     // The gains the step reads lie within the compiled structure.
     if (ok && l.predictor) {
       float lag_gains[HL_NUM_VIRTUAL][HL_MAX_ROTORS] = {};

@@ -272,6 +272,12 @@ TEST_F(ControllerTest, SharedLagPredictorEqualsThePerRotorLawWhenEveryRotorHasOn
   bad = c;
   bad.lqr.K_lagged[1][2] = __builtin_nanf("");
   EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
+  // The per-rotor law does not read K_lagged: a nonzero one is refused, not silently ignored.
+  bad = per_rotor;
+  bad.lqr.K_lagged[0][0] = 0.5f;
+  EXPECT_EQ(hl_init(&s, &bad), HL_ERR_CONFIG);
+  bad.lqr.K_lagged[0][0] = 0.0f;
+  EXPECT_EQ(hl_init(&s, &bad), HL_OK);
 }
 
 TEST_F(ControllerTest, MixerKeepsRollPitchAndScalesYawFirst) {
