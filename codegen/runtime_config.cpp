@@ -462,8 +462,9 @@ void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& 
       }
       groups.push_back(row);
     }
-    QuantizedTable t_prev = quant.Table(where + ".K_previous", "K_previous_command[j][m] * virtual_scale[m] / virtual_scale[j]",
-                                        names, values, phys, groups, acc_bits, o.min_significant);
+    QuantizedTable t_prev =
+        quant.Table(where + ".K_previous", "K_previous_command[j][m] * virtual_scale[m] / virtual_scale[j]", names,
+                    values, phys, groups, acc_bits, o.min_significant);
     l.K_previous_frac = static_cast<int8_t>(t_prev.frac);
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
       for (int m = 0; m < HL_NUM_VIRTUAL; ++m) l.K_previous[j][m] = Q(t_prev, static_cast<size_t>(j * HL_NUM_VIRTUAL + m));
@@ -498,7 +499,8 @@ void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& 
     groups.push_back(group);
   }
   QuantizedTable t_lag_update = quant.Table(
-      where + ".lag", lag.shared ? "a and 1 - a (w <- a w + (1 - a) c)" : "a_i, then (1 - a_i) A[i][j] virtual_scale[j] / thrust_scale",
+      where + ".lag",
+      lag.shared ? "a and 1 - a (w <- a w + (1 - a) c)" : "a_i, then (1 - a_i) A[i][j] virtual_scale[j] / thrust_scale",
       names, values, phys, groups, acc_bits, o.min_significant);
   if (lag.shared) {
     // 1 - a as 2^frac minus the quantised a: the lag's DC gain is exactly 1 in fixed point (and

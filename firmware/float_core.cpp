@@ -395,7 +395,8 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
       if (winds) continue;
       state->integrator[m] = Integrate(state->integrator[m], increments[m], l.integrator_limit[m]);
     }
-    if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone) PredictorCommit<R>(state, config, output->virtual_input);
+    if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone)
+      PredictorCommit<R>(state, config, output->virtual_input);
   }
 #pragma GCC diagnostic pop
   __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);

@@ -236,7 +236,8 @@ TEST(Codegen, PredictorControllerWithPerRotorLagsRunsInFloatAndFixedPoint) {
     for (const auto& t : report["controllers"]["lqr"]["tables"]) {
       tables.insert(t["table"].get<std::string>());
       EXPECT_LE(t["max_error_lsb"].get<double>(), 0.5) << t["table"];
-      if (t.contains("accumulator_bound")) EXPECT_LE(t["accumulator_bound"].get<double>(), t["accumulator_limit"].get<double>());
+      if (t.contains("accumulator_bound"))
+        EXPECT_LE(t["accumulator_bound"].get<double>(), t["accumulator_limit"].get<double>()) << t["table"];
     }
     for (const char* name : {"controllers.lqr.predictor.K_lag", "controllers.lqr.predictor.K_previous",
                              "controllers.lqr.predictor.lag"})
