@@ -417,6 +417,20 @@ namespace {
 //   predictor.K_previous[j][m] = K_previous_command_jm * virtual_scale_m / virtual_scale_j, per row;
 //   predictor.lag, per lag state one accumulation: a_l, then (1 - a_l) allocation_lj
 //     virtual_scale_j / thrust_scale (per rotor) or (1 - a) (shared lag), every sample <= 2^B - 1.
+// The firmware adds the two rounded predictor sums in one accumulator word, which needs fracs >= 2
+// (hl_q*_init refuses fewer): a gain table with fewer would mean gains of 2^(B-2) times the scale
+// ratio, refused here naming its largest entry.
+void RequirePredictorFrac(const GainsFile& g, const QuantizedTable& t) {
+  if (t.frac >= 2) return;
+  size_t largest = 0;
+  for (size_t i = 0; i < t.entries.size(); ++i)
+    if (std::fabs(t.entries[i].normalised) > std::fabs(t.entries[largest].normalised)) largest = i;
+  throw InputError(g.path, 0, t.entries.at(largest).name,
+                   "value " + Quantiser::Print(t.entries[largest].value) +
+                       " is too large for the fixed-point predictor (its table would have " + std::to_string(t.frac) +
+                       " fractional bits, the firmware needs 2)");
+}
+
 void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& quant, const double* sv, double st,
                        double kmax, int acc_bits, const CodegenOptions& o, FixedBuild* out) {
   hl_qlqr_config& l = out->config.lqr;
@@ -445,6 +459,7 @@ void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& 
                                      lag.shared ? "(K_rotor_thrust allocation)[j][l] * virtual_scale[l] / virtual_scale[j]"
                                                 : "K_rotor_thrust[j][i] * thrust_scale / virtual_scale[j]",
                                      names, values, phys, groups, acc_bits, o.min_significant);
+  RequirePredictorFrac(g, t_lag);
   l.K_lag_frac = static_cast<int8_t>(t_lag.frac);
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
     for (size_t t = 0; t < lags; ++t) l.K_lag[j][t] = Q(t_lag, static_cast<size_t>(j) * lags + t);
@@ -465,6 +480,7 @@ void AddFixedPredictor(const GainsFile& g, const ControllerGains& c, Quantiser& 
     QuantizedTable t_prev =
         quant.Table(where + ".K_previous", "K_previous_command[j][m] * virtual_scale[m] / virtual_scale[j]", names,
                     values, phys, groups, acc_bits, o.min_significant);
+    RequirePredictorFrac(g, t_prev);
     l.K_previous_frac = static_cast<int8_t>(t_prev.frac);
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
       for (int m = 0; m < HL_NUM_VIRTUAL; ++m) l.K_previous[j][m] = Q(t_prev, static_cast<size_t>(j * HL_NUM_VIRTUAL + m));

@@ -248,6 +248,18 @@ TEST(Codegen, PredictorControllerWithPerRotorLagsRunsInFloatAndFixedPoint) {
   EXPECT_EQ(b.config.lqr.shared_lag, 0);
   // Rotor 2's decay in lag_frac bits, to the nearest integer.
   EXPECT_EQ(b.config.lqr.lag_decay[2], std::lround(std::ldexp(c.rotor_lag_decay[2], b.config.lqr.lag_frac)));
+  // A previous-command gain so large that its table would need fewer than 2 fractional bits (the
+  // firmware adds the two predictor sums in one word) is refused naming the entry.
+  json huge = g;
+  huge["controllers"]["lqr"]["predictor"]["K_previous_command"][2][2] = 2e4;
+  const GainsFile huge_gains = ParseGains("mem.json", huge.dump());
+  try {
+    BuildFixedConfig(huge_gains, FindController(huge_gains, "lqr"), 15);
+    FAIL() << "expected InputError";
+  } catch (const hoverlab::InputError& e) {
+    EXPECT_EQ(e.key(), "controllers.lqr.predictor.K_previous_command[2][2]");
+    EXPECT_NE(std::string(e.what()).find("fixed-point predictor"), std::string::npos) << e.what();
+  }
   g["controllers"]["lqr"]["predictor"]["rotor_lag_decay"][0] = 1.0;
   try {
     ParseGains("mem.json", g.dump());
