@@ -68,7 +68,12 @@ struct Q<15> {
   static Acc Mul(int32_t coef, int32_t sample) { return coef * sample; }  // |.| < 2^30
   static int32_t ShiftRound(Acc x, int s) { return RoundShiftTwice(x, s); }  // every frac is >= 0
   static int32_t ShiftFloor(Acc x, int s) { return x >> s; }  // the mixer's products (Mixer)
-  static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
+  // x clamped to [-limit, limit] (0 <= limit <= 2^31 - 1), |x| <= limit tested as one unsigned compare:
+  // x + limit wraps to [0, 2 limit] exactly for those x (the value of the two compares).
+  static Acc Clamp(Acc x, Acc limit) {
+    if (static_cast<uint32_t>(x) + static_cast<uint32_t>(limit) > 2u * static_cast<uint32_t>(limit)) return x < 0 ? -limit : limit;
+    return x;
+  }
   // floor(num 2^15 / den) for 0 <= num < den < 2^15 by one unsigned division (num 2^15 < 2^30);
   // on a Cortex-M0 libgcc's __aeabi_uidiv, about half the instructions of a 15-pass restoring loop.
   static uint32_t Fraction(int32_t num, int32_t den) {
@@ -503,7 +508,7 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
   const uint64_t two = 2 * max + 1;
   const hl_qmixer_config& m = c->mixer;
   uint32_t g = HL_QG_LQR_UNSATURATED | HL_QG_MIXER_W_UNSATURATED | HL_QG_THRUST_IN_CURVE | HL_QG_CURVE_IN_RANGE |
-               HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL;
+               HL_QG_PID_TERMS_UNSATURATED | HL_QG_PID_INCREMENTS_SMALL | HL_QG_PREDICTOR_LAG_BOUNDED;
   if (c->kind == HL_CONTROLLER_PID_AXES) {
     const hl_qpid_config& p = c->pid;
     // |e|, |d| <= max. Q15: |gain| * max < 2^30, in 32 bits (this runs in the image's init).
@@ -521,8 +526,19 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
       uint64_t k_sum = 0, ki_sum = 0;
       for (int i = 0; i < HL_NUM_STATES; ++i) k_sum = AddBound(k_sum, AbsOf(l.K[j][i]) * max);  // |e_i| <= max
       for (int k = 0; k < l.integral_count; ++k) ki_sum = AddBound(ki_sum, AbsOf(l.Ki[j][k]) * (max + 1));  // |xi| <= 2^B
-      const uint64_t total = AddBound(AddBound(AbsOf(l.u_trim[j]), RoundedBound(k_sum, l.K_frac)), RoundedBound(ki_sum, l.Ki_frac));
+      uint64_t total = AddBound(AddBound(AbsOf(l.u_trim[j]), RoundedBound(k_sum, l.K_frac)), RoundedBound(ki_sum, l.Ki_frac));
+      if (l.predictor) {  // |s_l|, |dv_m| <= max
+        uint64_t lag_sum = 0, previous_sum = 0;
+        for (int t = 0; t < HL_MAX_ROTORS; ++t) lag_sum = AddBound(lag_sum, AbsOf(l.K_lag[j][t]) * max);
+        for (int k = 0; k < HL_NUM_VIRTUAL; ++k) previous_sum = AddBound(previous_sum, AbsOf(l.K_previous[j][k]) * max);
+        total = AddBound(AddBound(total, RoundedBound(lag_sum, l.K_lag_frac)), RoundedBound(previous_sum, l.K_previous_frac));
+      }
       if (total > max) g &= ~HL_QG_LQR_UNSATURATED;
+    }
+    for (int t = 0; l.predictor && t < HL_MAX_ROTORS; ++t) {  // unused lag states are all 0 (init)
+      uint64_t gain = AbsOf(l.lag_decay[t]);
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) gain += AbsOf(l.lag_input[t][j]);
+      if (gain > (static_cast<uint64_t>(1) << l.lag_frac)) g &= ~HL_QG_PREDICTOR_LAG_BOUNDED;
     }
   }
   for (int i = 0; i < m.rotor_count; ++i) {
@@ -542,6 +558,39 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
     }
   }
   return g;
+}
+
+// hl_q*_init's checks of the predictor (hl_qlqr_config): flags 0 or 1, a shared lag only with a
+// predictor, the compiled mode, fracs and masks; entries within +-(2^B - 1), decays >= 0. A shared lag
+// has one decay and one input gain, on the diagonal of lag_input; every table of a config without a
+// predictor, and K_previous without previous_command, is 0 (nothing unread may be nonzero).
+template <int B>
+__attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
+  const int32_t max = Q<B>::kMax;
+  auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
+  auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
+  // The gain tables' fracs >= 2 with a predictor: the step adds their two rounded sums (Step's row).
+  auto gain_frac_ok = [&](int f) { return frac_ok(f) && (l.predictor == 0 || f >= 2); };
+  bool ok = l.predictor <= 1 && l.previous_command <= 1 && l.shared_lag <= 1 && (l.predictor || !l.shared_lag) &&
+            PredictorModeMatches(l.predictor, l.shared_lag) && PreviousCommandMatches(l.predictor, l.previous_command) &&
+            gain_frac_ok(l.K_lag_frac) && (l.previous_command ? gain_frac_ok(l.K_previous_frac) : l.K_previous_frac == 0) &&
+            frac_ok(l.lag_frac) && QMatches(kCoreQKLagFrac, l.K_lag_frac) &&
+            QMatches(kCoreQKPreviousFrac, l.K_previous_frac) && QMatches(kCoreQLagFrac, l.lag_frac);
+  const int lags = l.shared_lag ? HL_NUM_VIRTUAL : rotors;
+  for (int t = 0; ok && t < HL_MAX_ROTORS; ++t) {
+    const bool used = l.predictor && t < lags;
+    ok = used ? l.lag_decay[t] >= 0 && l.lag_decay[t] <= max : l.lag_decay[t] == 0;
+    if (used && l.shared_lag) ok = ok && l.lag_decay[t] == l.lag_decay[0] && l.lag_input[t][t] == l.lag_input[0][0];
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      const bool input_used = used && (!l.shared_lag || j == t);
+      ok = ok && (input_used ? in_range(l.lag_input[t][j]) : l.lag_input[t][j] == 0);
+      ok = ok && (used ? in_range(l.K_lag[j][t]) : l.K_lag[j][t] == 0);
+    }
+  }
+  for (int j = 0; ok && j < HL_NUM_VIRTUAL; ++j)
+    for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
+      ok = ok && (l.predictor && l.previous_command ? in_range(l.K_previous[j][m]) : l.K_previous[j][m] == 0);
+  return ok && PredictorMatchesStructure(l.K_lag, l.K_previous, lags);
 }
 
 template <int B>
@@ -596,6 +645,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
     ok = ok && GainsMatchStructure(l.u_trim, l.K, l.Ki, l.integral_count, l.integral_state_index);
     ok = ok && QMatches(kCoreQKFrac, l.K_frac) && QMatches(kCoreQKiFrac, l.Ki_frac) &&
          QMatches(kCoreQIntegralGainFrac, l.integral_gain_frac) && IntegralsMatch(l.integral_count, l.integral_state_index);
+    ok = ok && PredictorValid<B>(l, m.rotor_count);
   } else {
     ok = false;
   }
@@ -821,6 +871,63 @@ struct Pid {
   }
 };
 
+// Loops over the predictor's columns (lag states, previous-command entries): unrolled for Q15 (the
+// masks become constants), rolled for Q31, as ForEach.
+template <int B, typename F>
+inline __attribute__((always_inline)) void ForEachColumn(int n, F&& f) {
+  if constexpr (B == 15) {
+#pragma GCC unroll 8
+    for (int i = 0; i < HL_MAX_ROTORS; ++i) {
+      if (i >= n) break;
+      f(i);
+    }
+  } else {
+#pragma GCC unroll 1
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
+// The predictor's update after the mixer (hl_qlqr_config): dv = Saturate(realised v - u_trim), the
+// command in flight c = the stored dv (previous_command) or the new one, then every lag state
+// s_l <- Saturate(ShiftRound(lag_decay_l s_l + sum_j lag_input[l][j] c_j, lag_frac)) (shared lag:
+// only lag_input[l][l], the others are 0), then the stored dv. Integers: always committed.
+template <int B, int R>
+inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, hl_qstate* state, const int32_t* realised) {
+  using T = Q<B>;
+  using Acc = typename T::Acc;
+  const hl_qlqr_config& l = c->lqr;
+  const int32_t max = T::kMax;
+  int32_t dv[HL_NUM_VIRTUAL];
+  // A trim that is the constant 0 (HLG_U_TRIM_NONZERO) leaves dv_j = realised v_j, within +-max already
+  // (the demand is, and the mixer only scales or clips it): its saturation is the identity, left out.
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    dv[j] = UTrimUses(j) ? static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - l.u_trim[j], max)) : realised[j];
+  const int32_t* command = PreviousCommandOf(l.previous_command) ? state->previous_command : dv;
+  const int frac = QFixed(kCoreQLagFrac, l.lag_frac);
+  auto bounded = [&](Acc a) __attribute__((always_inline)) {
+    return static_cast<int32_t>(Relies<B>(HL_QG_PREDICTOR_LAG_BOUNDED) ? a : T::Clamp(a, max));
+  };
+  if (PredictorModeOf(l.predictor, l.shared_lag) == kPredictorSharedLag) {
+    // One decay and one input gain for every w_m (hl_q*_init checks the copies are equal): two loads.
+    const int32_t decay = l.lag_decay[0], gain = l.lag_input[0][0];
+    ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+      const Acc a = T::Mul(decay, state->lag_state[m]) + T::Mul(gain, command[m]);
+      state->lag_state[m] = bounded(T::ShiftRound(a, frac));
+    });
+  } else {
+    const int n = R > 0 ? R : (c->mixer.rotor_count <= HL_MAX_ROTORS ? c->mixer.rotor_count : HL_MAX_ROTORS);
+    ForEachColumn<B>(n, [&](int i) __attribute__((always_inline)) {
+      Acc a = T::Mul(l.lag_decay[i], state->lag_state[i]);
+#pragma GCC unroll 4
+      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) a += T::Mul(l.lag_input[i][j], command[j]);
+      state->lag_state[i] = bounded(T::ShiftRound(a, frac));
+    });
+  }
+#pragma GCC unroll 4
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
+}
+
 template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
@@ -884,6 +991,10 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     }
     const int integral_count = IntegralCount(l.integral_count);
     const int k_frac = QFixed(kCoreQKFrac, l.K_frac), ki_frac = QFixed(kCoreQKiFrac, l.Ki_frac);
+    const int predictor_mode = PredictorModeOf(l.predictor, l.shared_lag);
+    const int lags = predictor_mode == kPredictorSharedLag ? HL_NUM_VIRTUAL : Mixer<B, R, P>::Rotors(c->mixer);
+    const int lag_gain_frac = QFixed(kCoreQKLagFrac, l.K_lag_frac);
+    const int previous_frac = QFixed(kCoreQKPreviousFrac, l.K_previous_frac);
     // Q15: rows unrolled, so the masks are constants. Q31: rolled (each row's 64-bit shifts and
     // clamps are long on a Cortex-M0; unrolled they would not fit 8 KiB), masks read from a table.
     const TableBases tables(c);
@@ -910,11 +1021,28 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
       }
       const Acc k_term = T::ShiftRound(acc, k_frac);
       const Acc i_term = T::ShiftRound(acc_i, ki_frac);
-      if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + |k_term| + |i_term| <= max: no clamp acts
-        v[j] = static_cast<int32_t>(static_cast<Acc>(l.u_trim[j]) - k_term - i_term);
+      // The predictor's term (0 without one): K_lag s and K_previous dv, each rounded like K e.
+      Acc predictor_term = 0;
+      if (predictor_mode != kPredictorNone) {
+        Acc acc_lag = 0, acc_previous = 0;
+        ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
+          if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
+        });
+        if (PreviousCommandOf(l.previous_command)) {
+          ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+            if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
+          });
+        }
+        // One term, saturated once: each rounded sum is at most 2^(W-2) + 1 in magnitude (fracs >= 2,
+        // hl_q*_init), so their sum fits the accumulator word W.
+        predictor_term = T::ShiftRound(acc_lag, lag_gain_frac) + T::ShiftRound(acc_previous, previous_frac);
+      }
+      if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
+        v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - predictor_term);
       } else {
-        v[j] = static_cast<int32_t>(
-            T::Clamp(static_cast<Acc>(l.u_trim[j]) - T::Clamp(k_term, two) - T::Clamp(i_term, two), max));
+        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) -
+                                                 T::Clamp(i_term, two) - T::Clamp(predictor_term, two),
+                                             max));
       }
     };
     ForEach<B>(HL_NUM_VIRTUAL, row);
@@ -969,6 +1097,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
 #pragma GCC unroll 1
       for (int m = 0; m < integral_count; ++m) commit(m, any_saturation);
     }
+    if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone) PredictorCommit<B, R>(c, state, out->virtual_input);
   }
   Finish(state, out, flags, saturation_word);
 #pragma GCC diagnostic pop
