@@ -8,6 +8,7 @@ hoverlab_add_fuzzer(cli_matrix_fuzz
     ${CMAKE_SOURCE_DIR}/design/riccati.cpp
     ${CMAKE_SOURCE_DIR}/design/place.cpp
     ${CMAKE_SOURCE_DIR}/design/staircase.cpp
+    ${CMAKE_SOURCE_DIR}/design/balance.cpp
   LIBS ${LAPACK_LIBRARIES}
   SEEDS ${CMAKE_SOURCE_DIR}/tests/cli/fuzz/corpus
   MAX_LEN 2048)
