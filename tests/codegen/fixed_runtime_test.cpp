@@ -368,9 +368,10 @@ TEST(FixedGuarantees, HoldForTheFixtureAndFailWhereASaturationCanAct) {
     if (x.mixer.rotor[0].collective_hi > 0)
       EXPECT_EQ(hl_qconfig_guarantees(&x) & HL_QG_THRUST_IN_CURVE, 0u) << bits;
     x = c;
-    // Overshoots the next command (in 64 bits: four times a Q31 slope overflows int32_t).
-    x.mixer.rotor[0].curve[0].slope = static_cast<int32_t>(
-        std::min<int64_t>(int64_t{x.mixer.rotor[0].curve[0].slope} * 4, INT32_MAX));
+    // A first segment that starts at full scale with its rising slope: its far end lies beyond
+    // full scale (multiplying a Q31 slope instead would overflow int32_t).
+    ASSERT_GT(x.mixer.rotor[0].curve[0].slope, 0) << bits;
+    x.mixer.rotor[0].curve[0].command = static_cast<int32_t>((1u << bits) - 1u);
     EXPECT_EQ(hl_qconfig_guarantees(&x) & HL_QG_CURVE_IN_RANGE, 0u) << bits;
     x = c;
     x.mixer.rotor[3].W[2] = static_cast<int32_t>((1u << bits) - 1u);
