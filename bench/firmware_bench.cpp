@@ -63,10 +63,8 @@ using Config = hl_config;
 using State = hl_state;
 using Output = hl_output;
 constexpr bool kFixedPoint = false;
-void Start(State* state, const Config* config) {
-  hl_init(state, config);
-  hl_arm(state);
-}
+hl_status Init(State* state, const Config* config) { return hl_init(state, config); }
+hl_status Arm(State* state) { return hl_arm(state); }
 // The controller's input, converted from SI before the bracket (for fixed point by the
 // caller's hl_qinput_from_si, which is not part of the step).
 struct Input {
@@ -81,14 +79,14 @@ using Config = hl_qconfig;
 using State = hl_qstate;
 using Output = hl_qoutput;
 constexpr bool kFixedPoint = true;
-void Start(State* state, const Config* config) {
+hl_status Init(State* state, const Config* config) {
 #if HLG_WORD_BITS == 15
-  hl_q15_init(state, config);
+  return hl_q15_init(state, config);
 #else
-  hl_q31_init(state, config);
+  return hl_q31_init(state, config);
 #endif
-  hl_qarm(state);
 }
+hl_status Arm(State* state) { return hl_qarm(state); }
 struct Input {
   hl_qinput value;
   void Set(const hl_input& si) { hl_qinput_from_si(&si, &value); }
@@ -113,10 +111,22 @@ void Measure(const char* name, State* state, const Config* config, const Input& 
 
 void Bench(const char* name, const Config* config) {
   State state;
-  Start(&state, config);
   hl_input si;
   Input in;
   Output out;
+  // Armed only after HL_FAILSAFE_RECOVERY_STEPS good steps (hl_arm refuses before): a bench
+  // of a refused arm would time the disarmed step, so it stops instead.
+  hl_status status = Init(&state, config);
+  for (uint32_t k = 0; status == HL_OK && k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    Hover(&si, k);
+    in.Set(si);
+    Step(&state, config, in, &out);
+  }
+  if (status == HL_OK) status = Arm(&state);
+  if (status != HL_OK) {
+    hl_semihost_write("bench: init or arm refused\n");
+    hl_semihost_exit(1);
+  }
   for (uint32_t k = 0; k < 5; ++k) {
     Hover(&si, k);
     in.Set(si);

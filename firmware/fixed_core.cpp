@@ -657,6 +657,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   ok = ok && (Relied<B>() == 0 || (Guarantees<B>(c) & Relied<B>()) == Relied<B>());
   if (!ok) return HL_ERR_CONFIG;
   state->magic = kStateMagic;
+  state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // no estimate seen yet
   return HL_OK;
 }
 
@@ -741,7 +742,6 @@ inline __attribute__((always_inline)) void Finish(hl_qstate* state, hl_qoutput* 
   state->saturation_sign[1] = static_cast<int8_t>(saturation_word >> 8);
   state->saturation_sign[2] = static_cast<int8_t>(saturation_word >> 16);
   state->saturation_sign[3] = static_cast<int8_t>(saturation_word >> 24);
-  state->failsafe = 0;
   state->last_flags = static_cast<uint16_t>(flags);
   out->flags = flags;
 }
@@ -941,17 +941,23 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
   }
   uint32_t flags = 0;
   const bool stale = static_cast<uint32_t>(in->now_us - in->estimate_time_us) > c->stale_timeout_us;
+  // Good steps still needed before failsafe clears (hl_qstate.failsafe, as in the float core).
+  const unsigned pending = state->failsafe;
   if (!in->valid) flags |= HL_FLAG_INPUT_INVALID;
   if (stale) flags |= HL_FLAG_INPUT_STALE;
+  if (!in->valid || stale) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
   if (!state->armed) {
     Fill(c, c->disarmed_command, out);
     out->flags = flags | HL_FLAG_DISARMED;
     return;
   }
-  if (!in->valid || stale) {
+  if (!in->valid || stale || pending > 1) {
     Fill(c, c->failsafe_command, out);
     out->flags = flags | HL_FLAG_FAILSAFE;
-    state->failsafe = 1;
     return;
   }
   const int32_t max = T::kMax;
@@ -1133,8 +1139,8 @@ uint32_t hl_qconfig_guarantees(const hl_qconfig* config) {
 }
 
 hl_status hl_qarm(hl_qstate* state) {
-  if (state == nullptr || state->magic != kStateMagic) return HL_ERR_NOT_READY;
-  *state = hl_qstate{};
+  if (state == nullptr || state->magic != kStateMagic || state->failsafe != 0) return HL_ERR_NOT_READY;
+  *state = hl_qstate{};  // failsafe stays 0: it was
   state->magic = kStateMagic;
   state->armed = 1;
   return HL_OK;

@@ -3,8 +3,10 @@
 //
 // One step, in order:
 //   1. input check: every state and setpoint finite, |angles| bounded, the
-//      estimate not older than stale_timeout_us. Otherwise the outputs are the
-//      failsafe command and nothing in the state changes.
+//      estimate not older than stale_timeout_us. A failed check restarts the
+//      failsafe countdown (hl_state.failsafe = HL_FAILSAFE_RECOVERY_STEPS), a
+//      passed one counts it down; while it is not 0 the outputs are the
+//      failsafe (armed) or disarmed command and nothing else in the state changes.
 //   2. controller -> virtual inputs v = [thrust, tau_x, tau_y, tau_z] using the
 //      integrator values of the previous step (candidate new values are kept
 //      aside, not committed).
@@ -322,21 +324,27 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
   uint32_t flags = 0;
   const bool is_pid = config->kind == HL_CONTROLLER_PID_AXES;
   const bool stale = static_cast<uint32_t>(input->now_us - input->estimate_time_us) > config->stale_timeout_us;
-  // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the
-  // explicit test runs whenever its answer is reported without computing v.
+  // Good steps still needed before failsafe clears (hl_state.failsafe; 0 in flight).
+  const unsigned pending = state->failsafe;
+  // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the explicit test runs
+  // whenever the step answers without computing v (PID, stale, disarmed, failsafe pending).
   bool valid = AnglesValid(config, input);
-  if (valid && (is_pid || stale || !state->armed)) valid = OthersFinite(input);
+  if (valid && (is_pid || stale || !state->armed || pending != 0)) valid = OthersFinite(input);
   if (!valid) flags |= HL_FLAG_INPUT_INVALID;
   if (stale) flags |= HL_FLAG_INPUT_STALE;
+  if (!valid || stale) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
   if (!state->armed) {
     FillCommands(config, config->disarmed_command, output);
     output->flags = flags | HL_FLAG_DISARMED;
     return;
   }
-  if (!valid || stale) {
+  if (!valid || stale || pending > 1) {
     FillCommands(config, config->failsafe_command, output);
     output->flags = flags | HL_FLAG_FAILSAFE;
-    state->failsafe = 1;
     return;
   }
 
@@ -358,7 +366,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
   if (!(finite && (bounded || AllFinite4(v)))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
     FillCommands(config, config->failsafe_command, output);
     output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
-    state->failsafe = 1;
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
     return;
   }
 
@@ -400,7 +408,6 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
   }
 #pragma GCC diagnostic pop
   __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);
-  state->failsafe = 0;
   state->last_flags = static_cast<uint16_t>(flags);
   output->flags = flags;
 }
@@ -516,13 +523,14 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
   }
   if (!ok) return HL_ERR_CONFIG;
   state->magic = kStateMagic;
+  state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // no estimate seen yet
   return HL_OK;
 }
 
 hl_status hl_arm(hl_state* state) {
-  if (!StateUsable(state)) return HL_ERR_NOT_READY;
+  if (!StateUsable(state) || state->failsafe != 0) return HL_ERR_NOT_READY;
   const uint32_t magic = state->magic;
-  *state = hl_state{};
+  *state = hl_state{};  // failsafe stays 0: it was
   state->magic = magic;
   state->armed = 1;
   return HL_OK;

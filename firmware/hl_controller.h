@@ -15,7 +15,7 @@
  *               commands in [0, 1] and flags saying which limit was hit.
  *
  * Pipeline of one step (docs/firmware.md has the equations):
- *   input check (finite, not stale) -> controller -> virtual inputs
+ *   input check (finite, not stale; failsafe count) -> controller -> virtual inputs
  *   v = [thrust N, tau_x, tau_y, tau_z N*m] -> mixer with desaturation
  *   (roll/pitch first, then yaw, then collective) -> rotor thrusts T_i (N)
  *   -> per-rotor piecewise-linear thrust curve -> motor commands [0, 1].
@@ -75,8 +75,38 @@ typedef enum {
 typedef enum {
   HL_OK = 0,
   HL_ERR_CONFIG = 1,     /* dimensions out of range, non-finite or inconsistent table */
-  HL_ERR_NOT_READY = 2   /* hl_arm before hl_init, or with failsafe active */
+  HL_ERR_NOT_READY = 2   /* hl_arm before hl_init, or with failsafe active (below) */
 } hl_status;
+
+/* Failsafe (float and fixed point alike; docs/firmware.md, "Failsafe and arming").
+ *
+ * A step's input is bad when a state or setpoint is NaN/Inf, an angle or angle setpoint
+ * exceeds max_abs_angle_rad, the arithmetic of finite inputs overflows (float), the fixed-point
+ * input is marked invalid (hl_qinput.valid = 0), or the estimate is stale
+ * (now_us - estimate_time_us > stale_timeout_us). Failsafe is active while
+ * state.failsafe != 0; state.failsafe counts the consecutive good steps still needed:
+ *   hl_init                    failsafe = HL_FAILSAFE_RECOVERY_STEPS (no estimate seen yet)
+ *   a step with bad input      failsafe = HL_FAILSAFE_RECOVERY_STEPS, armed or not
+ *   a step with good input     failsafe = failsafe - 1 if it was not 0, armed or not
+ *   hl_arm, hl_disarm          failsafe unchanged
+ * So failsafe clears after HL_FAILSAFE_RECOVERY_STEPS consecutive good steps, and only then:
+ *   - hl_arm succeeds (HL_ERR_NOT_READY while failsafe is active, the state untouched and still
+ *     disarmed). A disarmed vehicle must be stepped on its estimate before it can be armed.
+ *   - an armed step runs the controller. An armed step while failsafe is active (its own input
+ *     bad, or good but fewer than HL_FAILSAFE_RECOVERY_STEPS in a row) outputs
+ *     failsafe_command with HL_FLAG_FAILSAFE and changes nothing in the state but the count;
+ *     the step whose good input brings the count to 0 is a normal step.
+ * A disarmed step outputs disarmed_command with HL_FLAG_DISARMED (never HL_FLAG_FAILSAFE) and
+ * counts the same way. Not latched while armed: an estimate that comes back after a dropout
+ * gives control back after the count (integrators and filters as they were before it), instead
+ * of holding failsafe_command (0, motors off, by default) until the vehicle hits the ground; the
+ * decision to land or disarm on a lost estimate belongs to the supervisor that reads
+ * HL_FLAG_FAILSAFE, as in PX4 and ArduPilot, whose estimator failsafes clear when the estimate
+ * recovers while their arming checks refuse an unhealthy one. The count is in steps, not
+ * estimates: a stale-but-within-timeout estimate repeated for the count is good input.
+ * 10 steps are 20 ms at the 500 Hz loop of the shipped airframes, the default stale timeout:
+ * an estimator that was declared lost must then stay fresh for as long as it took to lose it. */
+#define HL_FAILSAFE_RECOVERY_STEPS 10
 
 /* One axis of a PD/PID controller (gains.json controllers.<pd|pid>.axes.*).
  *   e = setpoint - measured            (yaw error wrapped to (-pi, pi])
@@ -216,7 +246,7 @@ typedef struct {
 typedef struct {
   uint32_t magic;                              /* set by hl_init */
   uint8_t armed;
-  uint8_t failsafe;                            /* last step was failsafe */
+  uint8_t failsafe;                            /* good steps still needed: 0 = failsafe inactive */
   uint16_t last_flags;                         /* mixer/output limits of the last step */
   int8_t saturation_sign[HL_NUM_VIRTUAL];      /* +1/-1: v_j pushed a limit last step */
   float integrator[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
@@ -241,7 +271,8 @@ typedef struct {
 } hl_output;
 
 /* Checks the config (dimensions, finite entries, monotone thrust curve) and
- * resets the state: disarmed, integrators and filters zero. */
+ * resets the state: disarmed, integrators and filters zero, failsafe active
+ * (HL_FAILSAFE_RECOVERY_STEPS good steps needed before hl_arm succeeds). */
 hl_status hl_init(hl_state* state, const hl_config* config);
 
 /* Fills the derived mixer fields of a hand-filled config (collective_inverse,
@@ -249,13 +280,16 @@ hl_status hl_init(hl_state* state, const hl_config* config);
  * is not strictly increasing in thrust. */
 hl_status hl_config_derive(hl_config* config);
 
-/* Arming resets integrators and filters; disarming forces disarmed_command. */
+/* Arming: HL_ERR_NOT_READY before hl_init or while failsafe is active (the state is then
+ * unchanged, still disarmed); otherwise resets integrators, filters and the predictor and arms.
+ * Disarming forces disarmed_command from the next step on; neither touches the failsafe count. */
 hl_status hl_arm(hl_state* state);
 void hl_disarm(hl_state* state);
 
-/* One control period. Never fails: on an invalid or stale input the outputs
- * are failsafe_command, HL_FLAG_FAILSAFE is set and `state` is left exactly as
- * it was. Output commands are always finite and in [0, 1]. The four structs
+/* One control period. Never fails: armed with failsafe active (an invalid or stale input,
+ * or fewer than HL_FAILSAFE_RECOVERY_STEPS good ones since the last) the outputs are
+ * failsafe_command, HL_FLAG_FAILSAFE is set and `state` is left as it was but for the failsafe
+ * count (see above). Output commands are always finite and in [0, 1]. The four structs
  * must be distinct objects (the step reads and writes them as non-overlapping). */
 void hl_step(hl_state* state, const hl_config* config, const hl_input* input, hl_output* output);
 

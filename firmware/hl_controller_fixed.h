@@ -16,7 +16,16 @@
  * position 32768 m (LSB 15 um), velocity 128 m/s, angles pi (binary angle),
  * body rates 64 rad/s; angles are wrapped to (-pi, pi] by the conversion. A NaN has no integer form: hl_qinput_from_si() marks an
  * input with a non-finite or out-of-range value invalid (valid = 0), and the
- * step treats it like the float core treats a NaN (failsafe, state untouched).
+ * step treats it like the float core treats a NaN (bad input: failsafe, state
+ * untouched but for the failsafe count).
+ *
+ * Failsafe and arming are the float core's, byte for byte (hl_controller.h, "Failsafe"):
+ * hl_qstate.failsafe counts the good steps still needed (HL_FAILSAFE_RECOVERY_STEPS after
+ * hl_q*_init and after every bad step, one less after every good one, armed or not), and
+ * hl_qarm returns HL_ERR_NOT_READY, the state unchanged, while it is not 0. The count is the
+ * same function of the sequence of good and bad steps in the float, Q15 and Q31 cores; which
+ * inputs are bad follows each core's input check (here valid = 0 also for a value beyond its
+ * input scale, which the float core accepts).
  *
  * Motor commands are Q_B of 1.0: command = motor[i] / 2^B, in [0, 1).
  */
@@ -146,7 +155,7 @@ typedef struct {
 typedef struct {
   uint32_t magic;
   uint8_t armed;
-  uint8_t failsafe;
+  uint8_t failsafe;                       /* good steps still needed: 0 = failsafe inactive */
   uint16_t last_flags;
   int32_t integrator[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES]; /* Q31 */
   int32_t rate_filter[HL_MAX_PID_AXES];   /* Q_B of error_scale[rate_index] */
@@ -172,6 +181,7 @@ typedef struct {
 
 hl_status hl_q15_init(hl_qstate* state, const hl_qconfig* config);
 hl_status hl_q31_init(hl_qstate* state, const hl_qconfig* config);
+/* HL_ERR_NOT_READY before init or while failsafe is active (state unchanged), as hl_arm. */
 hl_status hl_qarm(hl_qstate* state);
 void hl_qdisarm(hl_qstate* state);
 void hl_q15_step(hl_qstate* state, const hl_qconfig* config, const hl_qinput* input, hl_qoutput* output);

@@ -1,5 +1,7 @@
 #include "validate/sil_controller.h"
 
+#include <vector>
+
 #include "model/errors.h"
 
 namespace hoverlab::validate {
@@ -35,24 +37,29 @@ SilController::SilController(const codegen::GainsFile& gains, const codegen::Con
 void SilController::Reset() {
   hl_status status = HL_OK;
   switch (numeric_) {
-    case Numeric::kFloat:
-      status = hl_init(&float_state_, &float_config_);
-      if (status == HL_OK) status = hl_arm(&float_state_);
-      break;
-    case Numeric::kQ15:
-      status = hl_q15_init(&fixed_state_, &fixed_config_);
-      if (status == HL_OK) status = hl_qarm(&fixed_state_);
-      break;
-    case Numeric::kQ31:
-      status = hl_q31_init(&fixed_state_, &fixed_config_);
-      if (status == HL_OK) status = hl_qarm(&fixed_state_);
-      break;
+    case Numeric::kFloat: status = hl_init(&float_state_, &float_config_); break;
+    case Numeric::kQ15: status = hl_q15_init(&fixed_state_, &fixed_config_); break;
+    case Numeric::kQ31: status = hl_q31_init(&fixed_state_, &fixed_config_); break;
   }
   if (status != HL_OK) {
     throw InputError("", 0, "controllers." + name_,
                      std::string("the firmware core rejects this controller's ") + NumericName(numeric_) +
                          " config (hl_status " + std::to_string(static_cast<int>(status)) + ")");
   }
+  armed_ = false;
+}
+
+void SilController::Arm(const hl_input& first_estimate) {
+  std::vector<double> discarded(static_cast<std::size_t>(rotor_count_));
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) CoreStep(first_estimate, discarded.data());
+  const hl_status status = numeric_ == Numeric::kFloat ? hl_arm(&float_state_) : hl_qarm(&fixed_state_);
+  if (status != HL_OK) {
+    throw InputError("", 0, "controllers." + name_,
+                     std::string("the firmware core (") + NumericName(numeric_) +
+                         ") refuses to arm on the scenario's first estimate: its input check rejects it (hl_status " +
+                         std::to_string(static_cast<int>(status)) + ")");
+  }
+  armed_ = true;
 }
 
 uint32_t SilController::Step(const double* state12, const double* setpoint6, uint32_t now_us,
@@ -62,6 +69,11 @@ uint32_t SilController::Step(const double* state12, const double* setpoint6, uin
   for (int i = 0; i < HL_NUM_SETPOINTS; ++i) input.setpoint[i] = static_cast<float>(setpoint6[i]);
   input.now_us = now_us;
   input.estimate_time_us = now_us;
+  if (!armed_) Arm(input);
+  return CoreStep(input, motor_out);
+}
+
+uint32_t SilController::CoreStep(const hl_input& input, double* motor_out) {
   if (numeric_ == Numeric::kFloat) {
     hl_output output{};
     hl_step(&float_state_, &float_config_, &input, &output);

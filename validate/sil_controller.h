@@ -35,11 +35,16 @@ class SilController {
   int rotor_count() const { return rotor_count_; }
   double loop_rate_hz() const { return loop_rate_hz_; }
 
-  // hl_init + hl_arm: integrators and filters zero, armed.
+  // hl_init: integrators and filters zero, disarmed, failsafe active. The first Step arms.
   void Reset();
 
   // One control period: 12-state estimate and the 6 setpoints (SI) ->
   // motor commands in [0, 1] (rotor_count of them). Returns the HL_FLAG_* mask.
+  // The first Step after Reset arms the core first, as a vehicle that has held its first
+  // estimate on the ground: HL_FAILSAFE_RECOVERY_STEPS disarmed steps on that estimate (their
+  // outputs discarded), then hl_arm, which resets everything those steps touched but the
+  // failsafe count, so the closed loop starts where an armed init would. Throws InputError
+  // when the core refuses to arm on it (an estimate the input check rejects).
   uint32_t Step(const double* state12, const double* setpoint6, uint32_t now_us, double* motor_out);
 
  private:
@@ -51,6 +56,10 @@ class SilController {
   hl_qconfig fixed_config_{};
   hl_state float_state_{};
   hl_qstate fixed_state_{};
+  bool armed_ = false;
+
+  uint32_t CoreStep(const hl_input& input, double* motor_out);
+  void Arm(const hl_input& first_estimate);
 };
 
 }  // namespace hoverlab::validate

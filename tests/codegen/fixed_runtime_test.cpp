@@ -28,14 +28,39 @@ using namespace hoverlab::codegen;
 
 const std::string kFixture = std::string(HOVERLAB_SOURCE_DIR) + "/tests/codegen/data/gains-fixture.json";
 
+// hl_q*_init, HL_FAILSAFE_RECOVERY_STEPS disarmed steps on a good hover estimate (hl_qarm refuses
+// before), hl_qarm; the float core's the same way. The first status that is not HL_OK.
+hl_status InitAndArm(hl_qstate* state, const hl_qconfig& config) {
+  const hl_status init = config.word_bits == 15 ? hl_q15_init(state, &config) : hl_q31_init(state, &config);
+  if (init != HL_OK) return init;
+  hl_input si{};
+  si.state[HL_Z] = si.setpoint[HL_SP_Z] = 1.0f;
+  hl_qinput in;
+  hl_qinput_from_si(&si, &in);
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    hl_qoutput out;
+    if (config.word_bits == 15) hl_q15_step(state, &config, &in, &out);
+    else hl_q31_step(state, &config, &in, &out);
+  }
+  return hl_qarm(state);
+}
+hl_status InitAndArm(hl_state* state, const hl_config& config) {
+  const hl_status init = hl_init(state, &config);
+  if (init != HL_OK) return init;
+  hl_input in{};
+  in.state[HL_Z] = in.setpoint[HL_SP_Z] = 1.0f;
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    hl_output out;
+    hl_step(state, &config, &in, &out);
+  }
+  return hl_arm(state);
+}
+
 struct Fixed {
   int bits;
   hl_qconfig config;
   hl_qstate state{};
-  void Init() {
-    ASSERT_EQ(bits == 15 ? hl_q15_init(&state, &config) : hl_q31_init(&state, &config), HL_OK);
-    ASSERT_EQ(hl_qarm(&state), HL_OK);
-  }
+  void Init() { ASSERT_EQ(InitAndArm(&state, config), HL_OK); }
   void Step(const hl_input& si, hl_qoutput* out) {
     hl_qinput q;
     hl_qinput_from_si(&si, &q);
@@ -65,8 +90,7 @@ class FixedRuntime : public ::testing::TestWithParam<std::tuple<int, const char*
 TEST_P(FixedRuntime, TracksTheFloatControllerAroundHover) {
   hl_config fc = BuildFloatConfig(gains_, controller());
   hl_state fs{};
-  ASSERT_EQ(hl_init(&fs, &fc), HL_OK);
-  ASSERT_EQ(hl_arm(&fs), HL_OK);
+  ASSERT_EQ(InitAndArm(&fs, fc), HL_OK);
   Fixed q{bits(), BuildFixedConfig(gains_, controller(), bits()).config};
   q.Init();
   std::mt19937 rng(7);
@@ -100,7 +124,7 @@ TEST_P(FixedRuntime, NanAndStaleInputFailSafeWithoutTouchingState) {
   hl_qoutput out;
   for (int k = 0; k < 20; ++k) q.Step(Hover(k, &rng), &out);
   hl_qstate before = q.state;
-  before.failsafe = 1;
+  before.failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // everything but the failsafe count is kept
   hl_input bad = Hover(20, &rng);
   bad.state[HL_ROLL] = NAN;
   q.Step(bad, &out);
@@ -111,8 +135,16 @@ TEST_P(FixedRuntime, NanAndStaleInputFailSafeWithoutTouchingState) {
   q.Step(bad, &out);
   EXPECT_TRUE(out.flags & HL_FLAG_INPUT_STALE);
   EXPECT_EQ(std::memcmp(&before, &q.state, sizeof before), 0);
-  q.Step(Hover(22, &rng), &out);
+  // Good input again: failsafe held, the state kept, for HL_FAILSAFE_RECOVERY_STEPS - 1 steps.
+  for (int k = 1; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    q.Step(Hover(21 + k, &rng), &out);
+    EXPECT_EQ(out.flags, HL_FLAG_FAILSAFE) << k;
+    before.failsafe = static_cast<uint8_t>(HL_FAILSAFE_RECOVERY_STEPS - k);
+    EXPECT_EQ(std::memcmp(&before, &q.state, sizeof before), 0) << k;
+  }
+  q.Step(Hover(21 + HL_FAILSAFE_RECOVERY_STEPS, &rng), &out);
   EXPECT_EQ(out.flags & HL_FLAG_FAILSAFE, 0u);
+  EXPECT_EQ(q.state.failsafe, 0);
 }
 
 TEST_P(FixedRuntime, IntegratorsHoldWhileCollectiveSaturatesHigh) {
@@ -151,6 +183,10 @@ TEST_P(FixedRuntime, RandomInputsIncludingNanInfDenormalsKeepCommandsInRange) {
     in.now_us = static_cast<uint32_t>(n) * 2000u;
     in.estimate_time_us = pick(rng) == 0 ? in.now_us - 100000u : in.now_us;
     hl_qoutput out;
+    // Most steps have a bad entry: with the recovery count running, almost none would reach the
+    // controller. Every step starts from a cleared failsafe (the count has its own tests), so
+    // each one's arithmetic meets its random input.
+    q.state.failsafe = 0;
     q.Step(in, &out);
     if (out.flags & HL_FLAG_FAILSAFE) ++failsafes;
     for (int i = 0; i < 4; ++i) {
@@ -196,8 +232,7 @@ TEST(FixedMixer, WholeDemandThatFitsKeepsRollPitchEvenWhenRollPitchAloneDoesNot)
   hl_qinput_from_si(&in, &q);
   hl_qstate s;
   hl_qoutput wide;
-  ASSERT_EQ(hl_q15_init(&s, &c), HL_OK);
-  ASSERT_EQ(hl_qarm(&s), HL_OK);
+  ASSERT_EQ(InitAndArm(&s, c), HL_OK);
   hl_q15_step(&s, &c, &q, &wide);
   ASSERT_EQ(wide.flags, 0u);
   const int32_t* v = wide.virtual_input;
@@ -224,8 +259,7 @@ TEST(FixedMixer, WholeDemandThatFitsKeepsRollPitchEvenWhenRollPitchAloneDoesNot)
   }
   ASSERT_GT(rp_spread, w_hi - w_lo) << "roll/pitch alone must not fit for this fixture to mean anything";
   hl_qoutput tight;
-  ASSERT_EQ(hl_q15_init(&s, &c), HL_OK);
-  ASSERT_EQ(hl_qarm(&s), HL_OK);
+  ASSERT_EQ(InitAndArm(&s, c), HL_OK);
   hl_q15_step(&s, &c, &q, &tight);
   EXPECT_EQ(tight.flags, 0u) << "nothing scaled or clipped";
   for (int j = 0; j < 4; ++j) EXPECT_EQ(tight.virtual_input[j], v[j]) << j;
@@ -237,8 +271,7 @@ TEST(FixedMixer, WholeDemandThatFitsKeepsRollPitchEvenWhenRollPitchAloneDoesNot)
     m.rotor[i].collective_lo += 1;
     m.rotor[i].collective_hi += 1;
   }
-  ASSERT_EQ(hl_q15_init(&s, &c), HL_OK);
-  ASSERT_EQ(hl_qarm(&s), HL_OK);
+  ASSERT_EQ(InitAndArm(&s, c), HL_OK);
   hl_q15_step(&s, &c, &q, &tight);
   EXPECT_EQ(tight.flags, HL_FLAG_LIMIT_THRUST_LOW);
   EXPECT_EQ(tight.virtual_input[0], v[0] + 1);
@@ -251,8 +284,7 @@ TEST(FixedMixer, WholeDemandThatFitsKeepsRollPitchEvenWhenRollPitchAloneDoesNot)
     m.rotor[i].collective_lo = static_cast<int32_t>(v[0] + w_lo);
     m.rotor[i].collective_hi = static_cast<int32_t>(v[0] + w_hi - 1);
   }
-  ASSERT_EQ(hl_q15_init(&s, &c), HL_OK);
-  ASSERT_EQ(hl_qarm(&s), HL_OK);
+  ASSERT_EQ(InitAndArm(&s, c), HL_OK);
   hl_q15_step(&s, &c, &q, &tight);
   EXPECT_TRUE(tight.flags & HL_FLAG_LIMIT_ROLL_PITCH);
   EXPECT_LT(tight.virtual_input[1], v[1]);
@@ -452,8 +484,7 @@ class FixedPredictor : public ::testing::TestWithParam<std::tuple<int, bool>> {
     const ControllerGains& c = FindController(gains, "lqr");
     hl_config fc = BuildFloatConfig(gains, c);
     hl_state fs{};
-    EXPECT_EQ(hl_init(&fs, &fc), HL_OK);
-    EXPECT_EQ(hl_arm(&fs), HL_OK);
+    EXPECT_EQ(InitAndArm(&fs, fc), HL_OK);
     Fixed q{bits(), fixed_config};
     q.Init();
     const double full = std::ldexp(1.0, bits());

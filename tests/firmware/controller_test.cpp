@@ -24,10 +24,7 @@ class ControllerTest : public ::testing::Test {
   Vehicle vehicle_{};
   hl_state state_{};
   hl_output out_{};
-  void Start(const hl_config& c) {
-    ASSERT_EQ(hl_init(&state_, &c), HL_OK);
-    ASSERT_EQ(hl_arm(&state_), HL_OK);
-  }
+  void Start(const hl_config& c) { ASSERT_EQ(hl_test::InitAndArm(&state_, c), HL_OK); }
   // E T: the virtual inputs the rotor thrusts realise.
   void Realised(const hl_config& c, const float* thrust, double* v) {
     for (int j = 0; j < 4; ++j) {
@@ -225,8 +222,7 @@ TEST_F(ControllerTest, SharedLagPredictorEqualsThePerRotorLawWhenEveryRotorHasOn
     }
   Start(c);
   hl_state twin{};
-  ASSERT_EQ(hl_init(&twin, &per_rotor), HL_OK);
-  ASSERT_EQ(hl_arm(&twin), HL_OK);
+  ASSERT_EQ(hl_test::InitAndArm(&twin, per_rotor), HL_OK);
   double dT[4] = {0, 0, 0, 0}, dv[4] = {0, 0, 0, 0};
   double moved = 0;
   for (int k = 0; k < 40; ++k) {
@@ -345,7 +341,7 @@ TEST_F(ControllerTest, NanInputGivesFailsafeAndLeavesStateUntouched) {
   hl_input in = Hover(0);
   in.setpoint[HL_SP_ROLL] = 0.2f;
   for (int k = 0; k < 10; ++k) hl_step(&state_, &c, &in, &out_);
-  state_.failsafe = 1;  // compare everything but the failsafe marker
+  state_.failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // compare everything but the failsafe count
   const hl_state before = state_;
   for (float bad : {NAN, INFINITY, -INFINITY}) {
     hl_input broken = in;
@@ -367,6 +363,8 @@ TEST_F(ControllerTest, NanInputGivesFailsafeAndLeavesStateUntouched) {
   hl_step(&state_, &c, &broken, &out_);
   EXPECT_TRUE(out_.flags & HL_FLAG_FAILSAFE);
   EXPECT_EQ(std::memcmp(&before, &state_, sizeof state_), 0);
+  for (int k = 1; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) hl_step(&state_, &c, &in, &out_);
+  EXPECT_EQ(out_.flags, HL_FLAG_FAILSAFE) << "still counting good steps";
   hl_step(&state_, &c, &in, &out_);
   EXPECT_EQ(out_.flags & HL_FLAG_FAILSAFE, 0u);
 }
@@ -387,6 +385,9 @@ TEST_F(ControllerTest, StaleEstimateGivesFailsafeUntilAFreshOneArrives) {
   EXPECT_EQ(std::memcmp(&before, &compare, sizeof compare), 0);
   in.now_us = in.estimate_time_us + 20000;  // exactly the timeout: still fresh
   hl_step(&state_, &c, &in, &out_);
+  EXPECT_EQ(out_.flags, HL_FLAG_FAILSAFE) << "fresh, but the first good step of the recovery count";
+  EXPECT_EQ(state_.failsafe, HL_FAILSAFE_RECOVERY_STEPS - 1);
+  for (int k = 1; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) hl_step(&state_, &c, &in, &out_);
   EXPECT_EQ(out_.flags & HL_FLAG_FAILSAFE, 0u);
 }
 
@@ -442,6 +443,9 @@ TEST_F(ControllerTest, RandomInputsIncludingNanInfDenormalsGiveFiniteCommandsInU
       for (float& s : in.setpoint) s = pick(rng) < 14 ? uniform(rng) : specials[pick(rng) % 11];
       in.now_us = static_cast<uint32_t>(n) * 2000u;
       in.estimate_time_us = pick(rng) == 0 ? in.now_us - 100000u : in.now_us;
+      // Most steps have a bad entry: with the recovery count running, almost none would reach
+      // the controller. Every step starts from a cleared failsafe (the count has its own tests).
+      state_.failsafe = 0;
       hl_step(&state_, &c, &in, &out_);
       (out_.flags & HL_FLAG_FAILSAFE) ? ++failsafes : ++normal;
       for (int i = 0; i < 4; ++i) {

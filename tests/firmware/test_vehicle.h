@@ -140,4 +140,17 @@ inline hl_input Hover(uint32_t now_us) {
   return in;
 }
 
+// hl_init, then HL_FAILSAFE_RECOVERY_STEPS disarmed steps on a good hover estimate (hl_arm refuses
+// before: failsafe is active from init), then hl_arm. Returns the first status that is not HL_OK.
+inline hl_status InitAndArm(hl_state* state, const hl_config& c) {
+  const hl_status init = hl_init(state, &c);
+  if (init != HL_OK) return init;
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    const hl_input in = Hover(0);
+    hl_output out;
+    hl_step(state, &c, &in, &out);
+  }
+  return hl_arm(state);
+}
+
 }  // namespace hl_test

@@ -44,7 +44,16 @@ void CheckMotors(const float* motor, int count) {
 void FlyFloat(const GainsFile& g, const ControllerGains& c) {
   const hl_config cfg = BuildFloatConfig(g, c);
   hl_state state{};
-  if (hl_init(&state, &cfg) != HL_OK || hl_arm(&state) != HL_OK) __builtin_trap();
+  if (hl_init(&state, &cfg) != HL_OK) __builtin_trap();
+  // Armed after HL_FAILSAFE_RECOVERY_STEPS good (disarmed) steps, refused before.
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    if (hl_arm(&state) != HL_ERR_NOT_READY) __builtin_trap();
+    const hl_input in = Input(0);
+    hl_output out{};
+    hl_step(&state, &cfg, &in, &out);
+    if (!(out.flags & HL_FLAG_DISARMED)) __builtin_trap();
+  }
+  if (hl_arm(&state) != HL_OK) __builtin_trap();
   for (int k = 0; k < 3; ++k) {
     const hl_input in = Input(k);
     hl_output out{};
@@ -57,7 +66,18 @@ void FlyFixed(const GainsFile& g, const ControllerGains& c, int bits) {
   const FixedBuild build = BuildFixedConfig(g, c, bits);
   hl_qstate state{};
   const hl_status init = bits == 15 ? hl_q15_init(&state, &build.config) : hl_q31_init(&state, &build.config);
-  if (init != HL_OK || hl_qarm(&state) != HL_OK) __builtin_trap();
+  if (init != HL_OK) __builtin_trap();
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+    if (hl_qarm(&state) != HL_ERR_NOT_READY) __builtin_trap();
+    const hl_input si = Input(0);
+    hl_qinput in{};
+    hl_qinput_from_si(&si, &in);
+    hl_qoutput out{};
+    if (bits == 15) hl_q15_step(&state, &build.config, &in, &out);
+    else hl_q31_step(&state, &build.config, &in, &out);
+    if (!(out.flags & HL_FLAG_DISARMED)) __builtin_trap();
+  }
+  if (hl_qarm(&state) != HL_OK) __builtin_trap();
   for (int k = 0; k < 3; ++k) {
     const hl_input si = Input(k);
     hl_qinput in{};
