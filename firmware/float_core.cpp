@@ -73,15 +73,18 @@ bool AnglesValid(const hl_config* config, const hl_input* input) {
          (Bits(r[HL_SP_PITCH]) << 1) <= limit && (Bits(r[HL_SP_YAW]) << 1) <= limit;
 }
 
-// The other twelve inputs finite: x - x is 0 for every finite x and NaN for NaN
-// and +-Inf, so one compare covers them all.
+// The other twelve inputs finite and the position errors too: x - x is 0 for every finite x
+// and NaN for NaN and +-Inf, so one compare covers them all. The positions enter as d - d with
+// d = x - x_ref: NaN when either is not finite or their difference overflows (3e38 - -3e38),
+// so that a step that does not run the controller (disarmed, failsafe counting) rejects what
+// the controller would. The same number of operations as x - x and x_ref - x_ref.
 bool OthersFinite(const hl_input* input) {
   const float* x = input->state;
   const float* r = input->setpoint;
-  float probe = (x[HL_X] - x[HL_X]) + (x[HL_Y] - x[HL_Y]) + (x[HL_Z] - x[HL_Z]);
+  const float dx = x[HL_X] - r[HL_SP_X], dy = x[HL_Y] - r[HL_SP_Y], dz = x[HL_Z] - r[HL_SP_Z];
+  float probe = (dx - dx) + (dy - dy) + (dz - dz);
   probe += (x[HL_VX] - x[HL_VX]) + (x[HL_VY] - x[HL_VY]) + (x[HL_VZ] - x[HL_VZ]);
   probe += (x[HL_P] - x[HL_P]) + (x[HL_Q] - x[HL_Q]) + (x[HL_R] - x[HL_R]);
-  probe += (r[HL_SP_X] - r[HL_SP_X]) + (r[HL_SP_Y] - r[HL_SP_Y]) + (r[HL_SP_Z] - r[HL_SP_Z]);
   return !__builtin_isnan(probe);
 }
 

@@ -682,3 +682,24 @@ TEST_F(ControllerTest, InitRefusesAPlanThatDoesNotMatchItsTables) {
   bad.mixer.rotor[0].thrust_gain = 2.0f * bad.mixer.rotor[0].thrust_gain;
   EXPECT_EQ(hl_init(&state_, &bad), HL_ERR_CONFIG);
 }
+
+// Finite inputs whose position error overflows float arithmetic are bad input even where the
+// controller does not run (disarmed): the vehicle is not armed on them. The PID fixture has no
+// y loop, so only the input check can see this error.
+TEST_F(ControllerTest, ArmingIsRefusedOnFiniteInputsWhosePositionErrorOverflows) {
+  for (hl_config c : {hl_test::PidConfig(vehicle_.E), hl_test::LqrConfig(vehicle_.E)}) {
+    ASSERT_EQ(hl_init(&state_, &c), HL_OK);
+    hl_input in = Hover(0);
+    in.state[HL_Y] = 3e38f;
+    in.setpoint[HL_SP_Y] = -3e38f;
+    for (int k = 0; k < 2 * HL_FAILSAFE_RECOVERY_STEPS; ++k) {
+      hl_step(&state_, &c, &in, &out_);
+      EXPECT_EQ(out_.flags, HL_FLAG_DISARMED | HL_FLAG_INPUT_INVALID) << k;
+    }
+    EXPECT_EQ(hl_arm(&state_), HL_ERR_NOT_READY);
+    in.setpoint[HL_SP_Y] = 3e38f;  // the same finite values, an error of 0: good input
+    for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) hl_step(&state_, &c, &in, &out_);
+    EXPECT_EQ(out_.flags, HL_FLAG_DISARMED);
+    EXPECT_EQ(hl_arm(&state_), HL_OK);
+  }
+}
