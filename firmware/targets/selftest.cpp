@@ -1,8 +1,12 @@
 // Self-test program: runs every generated controller (hoverlab_gains.h from
-// the gains directory) on a fixed input sequence - hover with deterministic
-// perturbations, a saturating setpoint step, NaNs, Infs, an overflowing error, a stale
-// estimate, a denormal, a tumble and a setpoint far below (the mixer's slow paths),
-// disarming - and prints each step's outputs as exact hex words.
+// the gains directory) on a fixed input sequence and prints each step's outputs
+// and state as exact hex words. The sequence (Timeline below): arming refused
+// right after init and while failsafe is active, accepted after
+// HL_FAILSAFE_RECOVERY_STEPS good steps; hover with deterministic perturbations,
+// a saturating setpoint step, a tumble and a setpoint far below (the mixer's
+// slow paths), a denormal; NaNs, Infs, an overflowing error, a stale estimate
+// while armed, the recovery count restarted by a bad step within it; disarming,
+// a bad input while disarmed, arming refused and then accepted again.
 // The same source builds for the host (stdout) and the Cortex-M images
 // (semihosting); tests/firmware compares the two.
 #include <stdint.h>
@@ -45,7 +49,14 @@ float Noise(float amplitude) {  // uniform in [-amplitude, amplitude], exact int
   return amplitude * (static_cast<float>(r) * 0.001f);
 }
 
-constexpr int kSteps = 60;
+// Step k of the sequence. Disarmed until the arm after step 15; armed 16..79 (bad input
+// 52..58 and 64, failsafe held through 73, control again from 74); disarmed 80..93 (NaN at 83);
+// armed again from 94.
+constexpr int kSteps = 100;
+constexpr int kDisarmBefore = 80;
+// Steps after which hl_arm is tried: refused (stale at 5, one good step short at 14, NaN at 83),
+// accepted (15, 93).
+bool TryArmAfter(int k) { return k == 5 || k == 14 || k == 15 || k == 83 || k == 93; }
 
 void MakeInput(int k, hl_input* in) {
   const float amp[HL_NUM_STATES] = {0.05f, 0.05f, 0.05f, 0.1f, 0.1f, 0.1f, 0.05f, 0.05f, 0.1f, 0.3f, 0.3f, 0.2f};
@@ -53,30 +64,18 @@ void MakeInput(int k, hl_input* in) {
   in->state[HL_Z] += 1.0f;
   for (int i = 0; i < HL_NUM_SETPOINTS; ++i) in->setpoint[i] = 0.0f;
   in->setpoint[HL_SP_Z] = 1.0f;
-  if (k >= 15 && k < 30) {  // saturating step: climb 5 m, roll 0.8 rad, yaw 2.5 rad
+  in->now_us = static_cast<uint32_t>(k) * 2000u + 100000u;
+  in->estimate_time_us = in->now_us;
+  if (k == 5 || k == 56 || k == 57 || k == 64) in->estimate_time_us = in->now_us - 50000u;  // stale
+  if (k >= 30 && k < 45) {  // saturating step: climb 5 m, roll 0.8 rad, yaw 2.5 rad
     in->setpoint[HL_SP_Z] = 6.0f;
     in->setpoint[HL_SP_ROLL] = 0.8f;
     in->setpoint[HL_SP_YAW] = 2.5f;
   }
-  in->now_us = static_cast<uint32_t>(k) * 2000u;
-  in->estimate_time_us = in->now_us;
-  if (k == 22) in->state[HL_ROLL] = __builtin_nanf("");
-  if (k == 23) in->state[HL_VZ] = __builtin_inff();
-  if (k == 26 || k == 27) in->estimate_time_us = in->now_us - 50000u;
-  if (k == 28) in->state[HL_P] = 1e-40f;  // denormal
-  // Non-finite values in columns an attitude-altitude K leaves out (the image skips those
-  // products and probes the errors instead): NaN x, -Inf vx, and finite x, y whose error
-  // overflows (3e38 - -3e38).
-  if (k == 24) in->state[HL_X] = __builtin_nanf("");
-  if (k == 25) {
-    in->state[HL_Y] = 3e38f;
-    in->setpoint[HL_SP_Y] = -3e38f;
-  }
-  if (k == 29) in->state[HL_VX] = -__builtin_inff();
   // The mixer's slow paths: a tumble far from the setpoint (float: beyond the rotors' roll/pitch
   // and yaw authority, so both are scaled; fixed point: the largest error inside its declared
   // input ranges), then a setpoint far below (the collective clipped low).
-  if (k >= 32 && k < 35) {
+  if (k >= 45 && k < 48) {
 #if defined(HLG_NUMERIC_FLOAT)
     const float big = 1.0f;
 #else
@@ -89,7 +88,30 @@ void MakeInput(int k, hl_input* in) {
     in->state[HL_Q] = -15.0f - 35.0f * big;
     in->state[HL_R] = -15.0f - 25.0f * big;
   }
-  if (k >= 36 && k < 39) in->setpoint[HL_SP_Z] = -19.0f;
+  if (k >= 48 && k < 51) in->setpoint[HL_SP_Z] = -19.0f;
+  if (k == 51) in->state[HL_P] = 1e-40f;  // denormal: good input
+  if (k == 52 || k == 83) in->state[HL_ROLL] = __builtin_nanf("");
+  if (k == 53) in->state[HL_VZ] = __builtin_inff();
+  // Non-finite values in columns an attitude-altitude K leaves out (the image skips those
+  // products and probes the errors instead): NaN x, -Inf vx, and finite x, y whose error
+  // overflows (3e38 - -3e38).
+  if (k == 54) in->state[HL_X] = __builtin_nanf("");
+  if (k == 55) {
+    in->state[HL_Y] = 3e38f;
+    in->setpoint[HL_SP_Y] = -3e38f;
+  }
+  if (k == 58) in->state[HL_VX] = -__builtin_inff();
+}
+
+// "c NAME arm K STATUS COUNT": hl_arm's (hl_qarm's) answer after step k and the failsafe count.
+void PutArm(const char* name, int k, uint32_t status, uint32_t count) {
+  Put("c ");
+  Put(name);
+  Put(" arm");
+  Hex(static_cast<uint32_t>(k));
+  Hex(status);
+  Hex(count);
+  EndLine();
 }
 
 #if defined(HLG_NUMERIC_FLOAT)
@@ -98,11 +120,11 @@ void Run(const char* name, const hl_config* config) {
   Put("init ");
   Put(name);
   Hex(static_cast<uint32_t>(hl_init(&state, config)));
-  Hex(static_cast<uint32_t>(hl_arm(&state)));
+  Hex(static_cast<uint32_t>(hl_arm(&state)));  // refused: no estimate seen yet
   EndLine();
   lcg = 12345u;
   for (int k = 0; k < kSteps; ++k) {
-    if (k == 55) hl_disarm(&state);
+    if (k == kDisarmBefore) hl_disarm(&state);
     hl_input in;
     MakeInput(k, &in);
     hl_output out;
@@ -112,6 +134,9 @@ void Run(const char* name, const hl_config* config) {
     Hex(static_cast<uint32_t>(k));
     Put(" f");
     Hex(out.flags);
+    Put(" r");
+    Hex(state.failsafe);
+    Hex(state.armed);
     Put(" m");
     for (int i = 0; i < HLG_ROTOR_COUNT; ++i) Float(out.motor[i]);
     Put(" v");
@@ -123,6 +148,7 @@ void Run(const char* name, const hl_config* config) {
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Float(state.lagged_command[j]);
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Float(state.previous_command[j]);
     EndLine();
+    if (TryArmAfter(k)) PutArm(name, k, static_cast<uint32_t>(hl_arm(&state)), state.failsafe);
   }
 }
 #define HL_RUN(name) Run(#name, &hlg_##name##_config);
@@ -137,11 +163,11 @@ void Run(const char* name, const hl_qconfig* config) {
 #else
   Hex(static_cast<uint32_t>(hl_q31_init(&state, config)));
 #endif
-  Hex(static_cast<uint32_t>(hl_qarm(&state)));
+  Hex(static_cast<uint32_t>(hl_qarm(&state)));  // refused: no estimate seen yet
   EndLine();
   lcg = 12345u;
   for (int k = 0; k < kSteps; ++k) {
-    if (k == 55) hl_qdisarm(&state);
+    if (k == kDisarmBefore) hl_qdisarm(&state);
     hl_input si;
     MakeInput(k, &si);
     hl_qinput in;
@@ -157,6 +183,9 @@ void Run(const char* name, const hl_qconfig* config) {
     Hex(static_cast<uint32_t>(k));
     Put(" f");
     Hex(out.flags);
+    Put(" r");
+    Hex(state.failsafe);
+    Hex(state.armed);
     Put(" m");
     for (int i = 0; i < HLG_ROTOR_COUNT; ++i) Hex(static_cast<uint32_t>(out.motor[i]));
     Put(" v");
@@ -167,6 +196,7 @@ void Run(const char* name, const hl_qconfig* config) {
     for (int i = 0; i < kLagStates; ++i) Hex(static_cast<uint32_t>(state.lag_state[i]));
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) Hex(static_cast<uint32_t>(state.previous_command[j]));
     EndLine();
+    if (TryArmAfter(k)) PutArm(name, k, static_cast<uint32_t>(hl_qarm(&state)), state.failsafe);
   }
 }
 #define HL_RUN(name) Run(#name, &hlg_##name##_config);
