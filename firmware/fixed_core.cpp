@@ -928,6 +928,48 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
+// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
+// bytes are adjacent, armed first (little endian: the low byte).
+static_assert(offsetof(hl_qstate, failsafe) == offsetof(hl_qstate, armed) + 1, "armed, failsafe adjacent");
+inline bool ArmedWithoutFailsafe(const hl_qstate* state) {
+  uint16_t bytes;
+  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
+  return bytes == 1u;
+}
+
+// A step that is disarmed, or has failsafe active, or bad input: the float core's OutsideControl
+// (hl_controller.h, "Failsafe"), byte for byte. True when the controller runs this step after all.
+inline __attribute__((always_inline)) bool OutsideControl(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                                    hl_qoutput* out) {
+  uint32_t flags = 0;
+  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
+  if (stale) flags |= HL_FLAG_INPUT_STALE;
+  const unsigned pending = state->failsafe;
+  const bool bad = !valid || stale;
+  if (bad) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
+  if (!state->armed) {
+    Fill(c, c->disarmed_command, out);
+    out->flags = flags | HL_FLAG_DISARMED;
+    return false;
+  }
+  if (bad || pending > 1) {
+    Fill(c, c->failsafe_command, out);
+    out->flags = flags | HL_FLAG_FAILSAFE;
+    return false;
+  }
+  return true;
+}
+// The same out of line, for the Q31 step: its 64-bit arithmetic keeps more registers when the
+// rare path is a call (the M0 LQR step 4992 -> 4949 instructions; Q15 is shorter inline).
+__attribute__((noinline, cold)) bool OutsideControlCall(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                                        hl_qoutput* out) {
+  return OutsideControl(state, c, valid, stale, out);
+}
+
 template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
@@ -939,27 +981,13 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     out->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
     return;
   }
-  uint32_t flags = 0;
   const bool stale = static_cast<uint32_t>(in->now_us - in->estimate_time_us) > c->stale_timeout_us;
-  // Good steps still needed before failsafe clears (hl_qstate.failsafe, as in the float core).
-  const unsigned pending = state->failsafe;
-  if (!in->valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  if (!in->valid || stale) {
-    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
-  } else if (pending != 0) {
-    state->failsafe = static_cast<uint8_t>(pending - 1);
+  if (!state->armed || !in->valid || stale || state->failsafe != 0) {
+    const bool run = B == 31 ? OutsideControlCall(state, c, in->valid != 0, stale, out)
+                             : OutsideControl(state, c, in->valid != 0, stale, out);
+    if (!run) return;
   }
-  if (!state->armed) {
-    Fill(c, c->disarmed_command, out);
-    out->flags = flags | HL_FLAG_DISARMED;
-    return;
-  }
-  if (!in->valid || stale || pending > 1) {
-    Fill(c, c->failsafe_command, out);
-    out->flags = flags | HL_FLAG_FAILSAFE;
-    return;
-  }
+  uint32_t flags = 0;
   const int32_t max = T::kMax;
   const Acc two = static_cast<Acc>(2) * max + 1;
   int32_t* v = out->virtual_input;  // the demand, in place of the realised inputs (Mixer::Run)

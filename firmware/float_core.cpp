@@ -24,6 +24,8 @@
 // The step is Step<R, P>, specialised on the rotor count and the curve length
 // (firmware/core_dimensions.h): run-time values on the host, the generated
 // header's constants in a Cortex-M image.
+#include <stddef.h>
+
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller.h"
@@ -312,6 +314,44 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
+// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
+// bytes are adjacent, armed first (little endian: the low byte).
+static_assert(offsetof(hl_state, failsafe) == offsetof(hl_state, armed) + 1, "armed, failsafe adjacent");
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "armed is the low byte");
+inline bool ArmedWithoutFailsafe(const hl_state* state) {
+  uint16_t bytes;
+  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
+  return bytes == 1u;
+}
+
+// A step that is disarmed, or has failsafe active, or bad input (hl_controller.h, "Failsafe"):
+// restarts or counts down the failsafe count and writes the disarmed or failsafe outputs. True
+// when the controller runs this step after all: armed, and its good input ended the count.
+__attribute__((noinline, cold)) bool OutsideControl(hl_state* state, const hl_config* config, bool valid, bool stale,
+                                                    hl_output* output) {
+  uint32_t flags = 0;
+  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
+  if (stale) flags |= HL_FLAG_INPUT_STALE;
+  const unsigned pending = state->failsafe;
+  const bool bad = !valid || stale;
+  if (bad) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
+  if (!state->armed) {
+    FillCommands(config, config->disarmed_command, output);
+    output->flags = flags | HL_FLAG_DISARMED;
+    return false;
+  }
+  if (bad || pending > 1) {
+    FillCommands(config, config->failsafe_command, output);
+    output->flags = flags | HL_FLAG_FAILSAFE;
+    return false;
+  }
+  return true;
+}
+
 template <int R, int P>
 // The four structs are distinct objects (hl_step's contract): __restrict lets the compiler keep
 // values in registers across the stores into `output`.
@@ -324,32 +364,17 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
     output->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
     return;
   }
-  uint32_t flags = 0;
   const bool is_pid = config->kind == HL_CONTROLLER_PID_AXES;
   const bool stale = static_cast<uint32_t>(input->now_us - input->estimate_time_us) > config->stale_timeout_us;
-  // Good steps still needed before failsafe clears (hl_state.failsafe; 0 in flight).
-  const unsigned pending = state->failsafe;
+  const bool flying = ArmedWithoutFailsafe(state);
   // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the explicit test runs
-  // whenever the step answers without computing v (PID, stale, disarmed, failsafe pending).
+  // whenever the step answers without computing v (PID, stale, disarmed, failsafe active).
   bool valid = AnglesValid(config, input);
-  if (valid && (is_pid || stale || !state->armed || pending != 0)) valid = OthersFinite(input);
-  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  if (!valid || stale) {
-    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
-  } else if (pending != 0) {
-    state->failsafe = static_cast<uint8_t>(pending - 1);
+  if (valid && (is_pid || stale || !flying)) valid = OthersFinite(input);
+  if (!flying || !valid || stale) {
+    if (!OutsideControl(state, config, valid, stale, output)) return;
   }
-  if (!state->armed) {
-    FillCommands(config, config->disarmed_command, output);
-    output->flags = flags | HL_FLAG_DISARMED;
-    return;
-  }
-  if (!valid || stale || pending > 1) {
-    FillCommands(config, config->failsafe_command, output);
-    output->flags = flags | HL_FLAG_FAILSAFE;
-    return;
-  }
+  uint32_t flags = 0;
 
   float v[HL_NUM_VIRTUAL];
   float increments[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
