@@ -103,7 +103,7 @@ typedef enum {
  * decision to land or disarm on a lost estimate belongs to the supervisor that reads
  * HL_FLAG_FAILSAFE, as in PX4 and ArduPilot, whose estimator failsafes clear when the estimate
  * recovers while their arming checks refuse an unhealthy one. The count is in steps, not
- * estimates: a stale-but-within-timeout estimate repeated for the count is good input.
+ * estimates: one estimate presented again within its timeout counts once per step.
  * 10 steps are 20 ms at the 500 Hz loop of the shipped airframes, the default stale timeout:
  * an estimator that was declared lost must then stay fresh for as long as it took to lose it. */
 #define HL_FAILSAFE_RECOVERY_STEPS 10
