@@ -657,6 +657,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   ok = ok && (Relied<B>() == 0 || (Guarantees<B>(c) & Relied<B>()) == Relied<B>());
   if (!ok) return HL_ERR_CONFIG;
   state->magic = kStateMagic;
+  state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // no estimate seen yet
   return HL_OK;
 }
 
@@ -741,7 +742,6 @@ inline __attribute__((always_inline)) void Finish(hl_qstate* state, hl_qoutput* 
   state->saturation_sign[1] = static_cast<int8_t>(saturation_word >> 8);
   state->saturation_sign[2] = static_cast<int8_t>(saturation_word >> 16);
   state->saturation_sign[3] = static_cast<int8_t>(saturation_word >> 24);
-  state->failsafe = 0;
   state->last_flags = static_cast<uint16_t>(flags);
   out->flags = flags;
 }
@@ -928,6 +928,48 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
+// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
+// bytes are adjacent, armed first (little endian: the low byte).
+static_assert(offsetof(hl_qstate, failsafe) == offsetof(hl_qstate, armed) + 1, "armed, failsafe adjacent");
+inline bool ArmedWithoutFailsafe(const hl_qstate* state) {
+  uint16_t bytes;
+  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
+  return bytes == 1u;
+}
+
+// A step that is disarmed, or has failsafe active, or bad input: the float core's OutsideControl
+// (hl_controller.h, "Failsafe"), byte for byte. True when the controller runs this step after all.
+inline __attribute__((always_inline)) bool OutsideControl(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                                    hl_qoutput* out) {
+  uint32_t flags = 0;
+  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
+  if (stale) flags |= HL_FLAG_INPUT_STALE;
+  const unsigned pending = state->failsafe;
+  const bool bad = !valid || stale;
+  if (bad) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
+  if (!state->armed) {
+    Fill(c, c->disarmed_command, out);
+    out->flags = flags | HL_FLAG_DISARMED;
+    return false;
+  }
+  if (bad || pending > 1) {
+    Fill(c, c->failsafe_command, out);
+    out->flags = flags | HL_FLAG_FAILSAFE;
+    return false;
+  }
+  return true;
+}
+// The same out of line, for the Q31 step: its 64-bit arithmetic keeps more registers when the
+// rare path is a call (the M0 LQR step 4992 -> 4949 instructions; Q15 is shorter inline).
+__attribute__((noinline, cold)) bool OutsideControlCall(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                                        hl_qoutput* out) {
+  return OutsideControl(state, c, valid, stale, out);
+}
+
 template <int B, int R, int P>
 void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   using T = Q<B>;
@@ -939,21 +981,13 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     out->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
     return;
   }
-  uint32_t flags = 0;
   const bool stale = static_cast<uint32_t>(in->now_us - in->estimate_time_us) > c->stale_timeout_us;
-  if (!in->valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  if (!state->armed) {
-    Fill(c, c->disarmed_command, out);
-    out->flags = flags | HL_FLAG_DISARMED;
-    return;
+  if (!state->armed || !in->valid || stale || state->failsafe != 0) {
+    const bool run = B == 31 ? OutsideControlCall(state, c, in->valid != 0, stale, out)
+                             : OutsideControl(state, c, in->valid != 0, stale, out);
+    if (!run) return;
   }
-  if (!in->valid || stale) {
-    Fill(c, c->failsafe_command, out);
-    out->flags = flags | HL_FLAG_FAILSAFE;
-    state->failsafe = 1;
-    return;
-  }
+  uint32_t flags = 0;
   const int32_t max = T::kMax;
   const Acc two = static_cast<Acc>(2) * max + 1;
   int32_t* v = out->virtual_input;  // the demand, in place of the realised inputs (Mixer::Run)
@@ -1133,8 +1167,8 @@ uint32_t hl_qconfig_guarantees(const hl_qconfig* config) {
 }
 
 hl_status hl_qarm(hl_qstate* state) {
-  if (state == nullptr || state->magic != kStateMagic) return HL_ERR_NOT_READY;
-  *state = hl_qstate{};
+  if (state == nullptr || state->magic != kStateMagic || state->failsafe != 0) return HL_ERR_NOT_READY;
+  *state = hl_qstate{};  // failsafe stays 0: it was
   state->magic = kStateMagic;
   state->armed = 1;
   return HL_OK;

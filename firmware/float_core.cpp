@@ -3,8 +3,10 @@
 //
 // One step, in order:
 //   1. input check: every state and setpoint finite, |angles| bounded, the
-//      estimate not older than stale_timeout_us. Otherwise the outputs are the
-//      failsafe command and nothing in the state changes.
+//      estimate not older than stale_timeout_us. A failed check restarts the
+//      failsafe countdown (hl_state.failsafe = HL_FAILSAFE_RECOVERY_STEPS), a
+//      passed one counts it down; while it is not 0 the outputs are the
+//      failsafe (armed) or disarmed command and nothing else in the state changes.
 //   2. controller -> virtual inputs v = [thrust, tau_x, tau_y, tau_z] using the
 //      integrator values of the previous step (candidate new values are kept
 //      aside, not committed).
@@ -22,6 +24,8 @@
 // The step is Step<R, P>, specialised on the rotor count and the curve length
 // (firmware/core_dimensions.h): run-time values on the host, the generated
 // header's constants in a Cortex-M image.
+#include <stddef.h>
+
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller.h"
@@ -71,15 +75,18 @@ bool AnglesValid(const hl_config* config, const hl_input* input) {
          (Bits(r[HL_SP_PITCH]) << 1) <= limit && (Bits(r[HL_SP_YAW]) << 1) <= limit;
 }
 
-// The other twelve inputs finite: x - x is 0 for every finite x and NaN for NaN
-// and +-Inf, so one compare covers them all.
+// The other twelve inputs finite and the position errors too: x - x is 0 for every finite x
+// and NaN for NaN and +-Inf, so one compare covers them all. The positions enter as d - d with
+// d = x - x_ref: NaN when either is not finite or their difference overflows (3e38 - -3e38),
+// so that a step that does not run the controller (disarmed, failsafe counting) rejects what
+// the controller would. The same number of operations as x - x and x_ref - x_ref.
 bool OthersFinite(const hl_input* input) {
   const float* x = input->state;
   const float* r = input->setpoint;
-  float probe = (x[HL_X] - x[HL_X]) + (x[HL_Y] - x[HL_Y]) + (x[HL_Z] - x[HL_Z]);
+  const float dx = x[HL_X] - r[HL_SP_X], dy = x[HL_Y] - r[HL_SP_Y], dz = x[HL_Z] - r[HL_SP_Z];
+  float probe = (dx - dx) + (dy - dy) + (dz - dz);
   probe += (x[HL_VX] - x[HL_VX]) + (x[HL_VY] - x[HL_VY]) + (x[HL_VZ] - x[HL_VZ]);
   probe += (x[HL_P] - x[HL_P]) + (x[HL_Q] - x[HL_Q]) + (x[HL_R] - x[HL_R]);
-  probe += (r[HL_SP_X] - r[HL_SP_X]) + (r[HL_SP_Y] - r[HL_SP_Y]) + (r[HL_SP_Z] - r[HL_SP_Z]);
   return !__builtin_isnan(probe);
 }
 
@@ -307,6 +314,44 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
+// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
+// bytes are adjacent, armed first (little endian: the low byte).
+static_assert(offsetof(hl_state, failsafe) == offsetof(hl_state, armed) + 1, "armed, failsafe adjacent");
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "armed is the low byte");
+inline bool ArmedWithoutFailsafe(const hl_state* state) {
+  uint16_t bytes;
+  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
+  return bytes == 1u;
+}
+
+// A step that is disarmed, or has failsafe active, or bad input (hl_controller.h, "Failsafe"):
+// restarts or counts down the failsafe count and writes the disarmed or failsafe outputs. True
+// when the controller runs this step after all: armed, and its good input ended the count.
+__attribute__((noinline, cold)) bool OutsideControl(hl_state* state, const hl_config* config, bool valid, bool stale,
+                                                    hl_output* output) {
+  uint32_t flags = 0;
+  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
+  if (stale) flags |= HL_FLAG_INPUT_STALE;
+  const unsigned pending = state->failsafe;
+  const bool bad = !valid || stale;
+  if (bad) {
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
+  } else if (pending != 0) {
+    state->failsafe = static_cast<uint8_t>(pending - 1);
+  }
+  if (!state->armed) {
+    FillCommands(config, config->disarmed_command, output);
+    output->flags = flags | HL_FLAG_DISARMED;
+    return false;
+  }
+  if (bad || pending > 1) {
+    FillCommands(config, config->failsafe_command, output);
+    output->flags = flags | HL_FLAG_FAILSAFE;
+    return false;
+  }
+  return true;
+}
+
 template <int R, int P>
 // The four structs are distinct objects (hl_step's contract): __restrict lets the compiler keep
 // values in registers across the stores into `output`.
@@ -319,26 +364,17 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
     output->flags = HL_FLAG_FAILSAFE | HL_FLAG_DISARMED;
     return;
   }
-  uint32_t flags = 0;
   const bool is_pid = config->kind == HL_CONTROLLER_PID_AXES;
   const bool stale = static_cast<uint32_t>(input->now_us - input->estimate_time_us) > config->stale_timeout_us;
-  // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the
-  // explicit test runs whenever its answer is reported without computing v.
+  const bool flying = ArmedWithoutFailsafe(state);
+  // The LQR path finds non-finite inputs through v (LqrVirtualInputs); the explicit test runs
+  // whenever the step answers without computing v (PID, stale, disarmed, failsafe active).
   bool valid = AnglesValid(config, input);
-  if (valid && (is_pid || stale || !state->armed)) valid = OthersFinite(input);
-  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  if (!state->armed) {
-    FillCommands(config, config->disarmed_command, output);
-    output->flags = flags | HL_FLAG_DISARMED;
-    return;
+  if (valid && (is_pid || stale || !flying)) valid = OthersFinite(input);
+  if (!flying || !valid || stale) {
+    if (!OutsideControl(state, config, valid, stale, output)) return;
   }
-  if (!valid || stale) {
-    FillCommands(config, config->failsafe_command, output);
-    output->flags = flags | HL_FLAG_FAILSAFE;
-    state->failsafe = 1;
-    return;
-  }
+  uint32_t flags = 0;
 
   float v[HL_NUM_VIRTUAL];
   float increments[HL_MAX_INTEGRAL > HL_MAX_PID_AXES ? HL_MAX_INTEGRAL : HL_MAX_PID_AXES];
@@ -358,7 +394,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
   if (!(finite && (bounded || AllFinite4(v)))) {  // non-finite LQR inputs, or finite ones that overflow: invalid
     FillCommands(config, config->failsafe_command, output);
     output->flags = flags | HL_FLAG_FAILSAFE | HL_FLAG_INPUT_INVALID;
-    state->failsafe = 1;
+    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
     return;
   }
 
@@ -400,7 +436,6 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
   }
 #pragma GCC diagnostic pop
   __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);
-  state->failsafe = 0;
   state->last_flags = static_cast<uint16_t>(flags);
   output->flags = flags;
 }
@@ -516,13 +551,14 @@ hl_status hl_init(hl_state* state, const hl_config* config) {
   }
   if (!ok) return HL_ERR_CONFIG;
   state->magic = kStateMagic;
+  state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;  // no estimate seen yet
   return HL_OK;
 }
 
 hl_status hl_arm(hl_state* state) {
-  if (!StateUsable(state)) return HL_ERR_NOT_READY;
+  if (!StateUsable(state) || state->failsafe != 0) return HL_ERR_NOT_READY;
   const uint32_t magic = state->magic;
-  *state = hl_state{};
+  *state = hl_state{};  // failsafe stays 0: it was
   state->magic = magic;
   state->armed = 1;
   return HL_OK;
