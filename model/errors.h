@@ -1,9 +1,11 @@
 // Error types shared by every host-side stage.
 //
-// Two tiers (docs/architecture.md): programmer errors (dimension mismatch inside the
-// library) are assertions; user data that cannot be used throws one of the
-// types below, and the CLI maps them to exit status 2. Anything else that
-// escapes is an internal failure (exit status 1).
+// Two tiers (docs/architecture.md): a broken precondition inside the library
+// (a dimension mismatch, a caller's contract) is a programming error, checked
+// by HOVERLAB_CHECK in every build type and thrown as InternalError (exit
+// status 1); user data that cannot be used throws InputError or
+// NumericalError, and the CLI maps them to exit status 2. Anything else that
+// escapes is an internal failure too (exit status 1).
 #pragma once
 
 #include <stdexcept>
@@ -58,4 +60,60 @@ class NumericalError : public std::runtime_error {
   std::string subject_;
 };
 
+// A broken precondition inside hoverlab: a bug, not bad input. Carries the
+// condition as written, the source location and what must hold. Thrown by
+// HOVERLAB_CHECK; what() reads "FILE:LINE: precondition 'COND' failed: MESSAGE".
+class InternalError : public std::logic_error {
+ public:
+  InternalError(std::string condition, std::string file, int line, std::string message)
+      : std::logic_error(Format(condition, file, line, message)),
+        condition_(std::move(condition)), file_(std::move(file)), line_(line),
+        message_(std::move(message)) {}
+
+  const std::string& condition() const { return condition_; }
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  static std::string Format(const std::string& condition, const std::string& file, int line,
+                            const std::string& message) {
+    std::string out = file;
+    out.append(":").append(std::to_string(line)).append(": precondition '").append(condition);
+    out.append("' failed");
+    if (!message.empty()) out.append(": ").append(message);
+    return out;
+  }
+  std::string condition_;
+  std::string file_;
+  int line_;
+  std::string message_;
+};
+
+namespace detail {
+
+// The throwing half of HOVERLAB_CHECK, out of line and marked cold so that a
+// check costs its comparison and a predicted branch on the success path.
+[[noreturn, gnu::cold, gnu::noinline]] inline void ThrowInternalError(const char* condition,
+                                                                      const char* file, int line,
+                                                                      const char* message) {
+  throw InternalError(condition, file, line, message);
+}
+
+}  // namespace detail
+
 }  // namespace hoverlab
+
+// HOVERLAB_CHECK(condition, "what must hold"): a precondition that stays on in
+// Release builds. Throws hoverlab::InternalError naming the condition, the
+// file and line and the message (a string literal) when `condition` is false;
+// on success it evaluates `condition` once and builds no string. For
+// preconditions on hoverlab's own callers; user data gets InputError or
+// NumericalError instead. File names are relative to the source tree
+// (-fmacro-prefix-map in the top-level CMakeLists.txt).
+#define HOVERLAB_CHECK(condition, message)                                                \
+  do {                                                                                    \
+    if (!(condition)) [[unlikely]] {                                                      \
+      ::hoverlab::detail::ThrowInternalError(#condition, __FILE__, __LINE__, "" message); \
+    }                                                                                     \
+  } while (false)
