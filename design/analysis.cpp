@@ -1,10 +1,11 @@
 #include "design/analysis.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 #include <numbers>
+
+#include "model/errors.h"
 
 namespace hoverlab::design {
 namespace {
@@ -177,20 +178,22 @@ bool IsStable(const Eigen::VectorXcd& eigenvalues, double dt, double tolerance) 
 
 DiskMarginRequirement DiskMarginForFloors(double min_disk_margin, double min_gain_margin_db,
                                           double min_phase_margin_deg) {
-  assert(min_disk_margin >= 0 && min_gain_margin_db >= 0 && min_phase_margin_deg >= 0);
+  HOVERLAB_CHECK(min_disk_margin >= 0 && min_gain_margin_db >= 0 && min_phase_margin_deg >= 0,
+                 "the margin floors are non-negative (the spec reader rejects the rest)");
   const double g = std::pow(10.0, min_gain_margin_db / 20);
   const double from_gain = 2 * (g - 1) / (g + 1);
   const double from_phase = 2 * std::tan(min_phase_margin_deg * kPi / 360);
   DiskMarginRequirement r{min_disk_margin, "min_disk_margin"};
   if (from_gain > r.alpha) r = {from_gain, "min_gain_margin_db"};
   if (from_phase > r.alpha) r = {from_phase, "min_phase_margin_deg"};
-  assert(r.alpha < 2);
+  HOVERLAB_CHECK(r.alpha < 2, "a disk margin below 2 (the spec reader bounds the floors)");
   return r;
 }
 
 LoopMargins ComputeLoopMargins(const std::function<Complex(double)>& loop, double dt,
                                const MarginOptions& options) {
-  assert(options.grid_points >= 2 && options.omega_min_rad_s > 0);
+  HOVERLAB_CHECK(options.grid_points >= 2 && options.omega_min_rad_s > 0,
+                 "a frequency grid of two or more points from a positive frequency");
   CountedLoop L{loop};
   const bool discrete = dt > 0;
   const double w_max = discrete ? kPi / dt : options.omega_max_rad_s;
@@ -287,7 +290,8 @@ LoopMargins ComputeLoopMargins(const std::function<Complex(double)>& loop, doubl
 
 MultiloopDiskMargin ComputeMultiloopDiskMargin(const std::function<Eigen::MatrixXcd(double)>& loop,
                                                double dt, const MarginOptions& options) {
-  assert(options.grid_points >= 2 && options.omega_min_rad_s > 0);
+  HOVERLAB_CHECK(options.grid_points >= 2 && options.omega_min_rad_s > 0,
+                 "a frequency grid of two or more points from a positive frequency");
   MultiloopDiskMargin out;
   const bool discrete = dt > 0;
   const double w_max = discrete ? kPi / dt : options.omega_max_rad_s;
@@ -365,7 +369,8 @@ Eigen::MatrixXcd PlantInputLoop(const StateSpace& plant, const StateSpace& contr
 
 Complex LoopAtATime(const Eigen::MatrixXcd& L, int channel) {
   const int m = static_cast<int>(L.rows());
-  assert(L.cols() == m && channel >= 0 && channel < m);
+  HOVERLAB_CHECK(L.cols() == m && channel >= 0 && channel < m,
+                 "a square loop matrix and a channel within it");
   if (m == 1) return L(0, 0);
   std::vector<int> others;
   for (int i = 0; i < m; ++i)
@@ -386,7 +391,8 @@ Complex LoopAtATime(const Eigen::MatrixXcd& L, int channel) {
 ClosedLoopAnalysis AnalyzeClosedLoop(const StateSpace& plant, const StateSpace& controller,
                                      const std::vector<std::string>& channel_names,
                                      const MarginOptions& options) {
-  assert(static_cast<int>(channel_names.size()) == plant.inputs());
+  HOVERLAB_CHECK(static_cast<int>(channel_names.size()) == plant.inputs(),
+                 "one channel name per plant input");
   ClosedLoopAnalysis result;
   const Eigen::MatrixXd A = ClosedLoopMatrix(plant, controller);
   result.raw_eigenvalues = A.eigenvalues();

@@ -1,6 +1,5 @@
 #include "design/bryson.h"
 
-#include <cassert>
 #include <cmath>
 #include <sstream>
 
@@ -10,7 +9,7 @@ namespace hoverlab::design {
 
 BrysonWeights BrysonRule(const std::vector<double>& max_deviation,
                          const std::vector<std::string>& names, const std::string& source) {
-  assert(max_deviation.size() == names.size());
+  HOVERLAB_CHECK(max_deviation.size() == names.size(), "one name per maximum deviation");
   const int n = static_cast<int>(max_deviation.size());
   BrysonWeights out;
   out.weight = Eigen::MatrixXd::Zero(n, n);

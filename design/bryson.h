@@ -20,7 +20,7 @@ struct BrysonWeights {
 
 // Throws InputError (key `names[i]`, file `source`) when a maximum is not a
 // positive finite number. `names` labels the entries for that message and
-// must have the same length as `max_deviation` (asserted).
+// must have the same length as `max_deviation` (InternalError).
 BrysonWeights BrysonRule(const std::vector<double>& max_deviation,
                          const std::vector<std::string>& names, const std::string& source = "");
 

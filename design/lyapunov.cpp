@@ -5,7 +5,6 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/KLUSupport>
 #include <Eigen/Sparse>
-#include <cassert>
 #include <cmath>
 #include <sstream>
 #include <vector>
@@ -167,7 +166,7 @@ LyapunovResult DiscreteLyapunov(const Eigen::MatrixXd& A, const Eigen::MatrixXd&
       result.P = SolveSparseKronecker(A, Q);
       break;
     case LyapunovMethod::kAuto:
-      assert(false);
+      HOVERLAB_CHECK(result.method != LyapunovMethod::kAuto, "kAuto is resolved to a solver above");
   }
   const Eigen::MatrixXd res = A.transpose() * result.P * A + Q - result.P;
   result.residual = res.norm() / std::max(1.0, result.P.norm());

@@ -1,13 +1,15 @@
 #include "design/state_space.h"
 
-#include <cassert>
+#include "model/errors.h"
 
 namespace hoverlab::design {
 
 Eigen::MatrixXcd FrequencyResponse(const StateSpace& system, double omega_rad_s) {
   const int n = system.states();
-  assert(system.A.cols() == n && system.B.rows() == n && system.C.cols() == n);
-  assert(system.D.rows() == system.C.rows() && system.D.cols() == system.B.cols());
+  HOVERLAB_CHECK(system.A.cols() == n && system.B.rows() == n && system.C.cols() == n,
+                 "A is n x n, B has n rows, C has n columns");
+  HOVERLAB_CHECK(system.D.rows() == system.C.rows() && system.D.cols() == system.B.cols(),
+                 "D is outputs x inputs");
   const std::complex<double> s =
       system.is_discrete() ? std::exp(std::complex<double>(0, omega_rad_s * system.dt))
                            : std::complex<double>(0, omega_rad_s);
@@ -21,9 +23,10 @@ Eigen::MatrixXcd FrequencyResponse(const StateSpace& system, double omega_rad_s)
 }
 
 Eigen::MatrixXd ClosedLoopMatrix(const StateSpace& plant, const StateSpace& controller) {
-  assert(plant.D.isZero(0));
-  assert(controller.inputs() == plant.outputs() && controller.outputs() == plant.inputs());
-  assert(plant.dt == controller.dt);
+  HOVERLAB_CHECK(plant.D.isZero(0), "the plant is strictly proper (D = 0)");
+  HOVERLAB_CHECK(controller.inputs() == plant.outputs() && controller.outputs() == plant.inputs(),
+                 "the controller reads the plant outputs and drives its inputs");
+  HOVERLAB_CHECK(plant.dt == controller.dt, "plant and controller share one sample time");
   const int np = plant.states();
   const int nc = controller.states();
   Eigen::MatrixXd A(np + nc, np + nc);

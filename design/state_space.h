@@ -25,14 +25,15 @@ struct StateSpace {
 };
 
 // G(w), the p x m complex frequency response at angular frequency w (rad/s).
-// Asserts consistent dimensions (programmer error).
+// Throws InternalError unless the dimensions are consistent (programmer error).
 Eigen::MatrixXcd FrequencyResponse(const StateSpace& system, double omega_rad_s);
 
 // The closed loop of a plant P (inputs u, outputs y, D_P = 0) and a controller
 // C (inputs y, outputs u) in positive feedback u = C(y), i.e. the controller
 // carries its own signs (u = -K x is C.D = -K). The state is [x_P; x_C]:
 //   A_cl = [[A_P + B_P D_C C_P, B_P C_C], [B_C C_P, A_C]].
-// Both systems must share dt. Asserts dimensions and D_P == 0.
+// Both systems must share dt. Throws InternalError unless dt, the
+// dimensions and D_P == 0 hold.
 Eigen::MatrixXd ClosedLoopMatrix(const StateSpace& plant, const StateSpace& controller);
 
 }  // namespace hoverlab::design

@@ -4,7 +4,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <limits>
 
@@ -30,7 +29,8 @@ double RotorCommandMap::Eval(double thrust_n, double* derivative) const {
   // bound a demand goes, so it never sees a flat (zero-gradient) piece.
   const std::vector<double>& s = speed_rad_s;
   const std::vector<double>& c = command;
-  assert(s.size() >= 2 && s.size() == c.size());
+  HOVERLAB_CHECK(s.size() >= 2 && s.size() == c.size(),
+                 "the throttle table has two or more (speed, command) pairs");
   const double knee_speed = 0.05 * s.back();
   const double knee_thrust = thrust_coefficient * knee_speed * knee_speed;
   double speed, dspeed;
@@ -66,11 +66,12 @@ struct TuneProblem::Loop {
 };
 
 TuneProblem::TuneProblem(TuneProblemData data) : data_(std::move(data)) {
-  assert(data_.dt > 0);
+  HOVERLAB_CHECK(data_.dt > 0, "a positive loop period");
   const int sample_count = static_cast<int>(data_.samples.size());
   std::vector<double> lo, hi;
   for (const TuneAxis& axis : data_.axes) {
-    assert(static_cast<int>(axis.samples.size()) == sample_count);
+    HOVERLAB_CHECK(static_cast<int>(axis.samples.size()) == sample_count,
+                   "every axis has one plant per sample");
     AxisLayout layout;
     layout.first_var = static_cast<int>(names_.size());
     auto add = [&](const char* gain, double l, double h) {
@@ -110,7 +111,7 @@ TuneProblem::TuneProblem(TuneProblemData data) : data_(std::move(data)) {
   }
 
   if (data_.margins_enabled) {
-    assert(!data_.margin_grid_rad_s.empty());
+    HOVERLAB_CHECK(!data_.margin_grid_rad_s.empty(), "margin constraints come with a frequency grid");
     for (int s = 0; s < sample_count; ++s) {
       for (const TuneAxis& axis : data_.axes) {
         constraints_.push_back({"disk_margin[" + axis.name + ", " + data_.samples[s].label + "]",
@@ -159,7 +160,7 @@ TuneProblem::TuneProblem(TuneProblemData data) : data_(std::move(data)) {
 }
 
 Eigen::VectorXd TuneProblem::Pack(const std::vector<PidAxisGains>& gains) const {
-  assert(gains.size() == data_.axes.size());
+  HOVERLAB_CHECK(gains.size() == data_.axes.size(), "one set of gains per tuned axis");
   Eigen::VectorXd theta(variable_count());
   for (std::size_t a = 0; a < gains.size(); ++a) {
     const AxisLayout& l = layout_[a];
@@ -309,7 +310,7 @@ Eigen::MatrixXd TuneProblem::ClosedLoop(const Eigen::VectorXd& theta, int axis, 
 }
 
 TuneEvaluation TuneProblem::Evaluate(const Eigen::VectorXd& theta, bool gradients) const {
-  assert(theta.size() == variable_count());
+  HOVERLAB_CHECK(theta.size() == variable_count(), "one value per tuning variable");
   const int S = static_cast<int>(data_.samples.size());
   const int A = static_cast<int>(data_.axes.size());
   const int nv = variable_count();
@@ -487,7 +488,7 @@ TuneEvaluation TuneProblem::Evaluate(const Eigen::VectorXd& theta, bool gradient
       }
     }
   }
-  assert(row == ev.constraints.size());
+  HOVERLAB_CHECK(row == ev.constraints.size(), "every constraint row was filled");
   return ev;
 }
 

@@ -3,7 +3,6 @@
 #include "linearize/linear_model.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <unsupported/Eigen/AutoDiff>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -41,7 +40,8 @@ struct ModelContext {
 double ThrottleSlope(const model::ThrottleMap& map, double command) {
   const std::vector<double>& c = map.command;
   const std::vector<double>& s = map.speed_rad_s;
-  assert(c.size() == s.size() && c.size() >= 2);
+  HOVERLAB_CHECK(c.size() == s.size() && c.size() >= 2,
+                 "the throttle table has two or more (command, speed) pairs");
   size_t k = static_cast<size_t>(std::upper_bound(c.begin(), c.end(), command) - c.begin());
   k = std::clamp<size_t>(k, 1, c.size() - 1);
   return (s[k] - s[k - 1]) / (c[k] - c[k - 1]);
@@ -188,7 +188,7 @@ LinearModel Linearize(const model::Airframe& airframe, const LinearizeOptions& o
   for (int i = 0; i < nx; ++i) {
     const Eigen::VectorXd& row = derivative(i).derivatives();
     if (row.size() == 0) continue;  // a constant row: no dependence at all
-    assert(row.size() == nz);
+    HOVERLAB_CHECK(row.size() == nz, "every non-constant row has one derivative per state and input");
     model.A.row(i) = row.head(nx).transpose();
     model.B.row(i) = row.tail(nu).transpose();
   }
@@ -228,8 +228,8 @@ LinearModel LinearizeByCentralDifferences(const model::Airframe& airframe,
 }
 
 DiscreteModel DiscretizeZoh(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double dt) {
-  assert(A.rows() == A.cols());
-  assert(B.rows() == A.rows());
+  HOVERLAB_CHECK(A.rows() == A.cols(), "A is square");
+  HOVERLAB_CHECK(B.rows() == A.rows(), "B has one row per state");
   if (!(dt > 0) || !std::isfinite(dt)) {
     throw NumericalError("dt_not_positive", "dt",
                          "the sample time must be positive and finite, is " + std::to_string(dt));
@@ -252,8 +252,8 @@ DelayedDiscreteModel AugmentInputDelay(const DiscreteModel& plant, int delay_sam
                                        const std::vector<std::string>& state_names,
                                        const std::vector<std::string>& input_names) {
   const Eigen::Index n = plant.A.rows(), m = plant.B.cols();
-  assert(static_cast<Eigen::Index>(state_names.size()) == n);
-  assert(static_cast<Eigen::Index>(input_names.size()) == m);
+  HOVERLAB_CHECK(static_cast<Eigen::Index>(state_names.size()) == n, "one name per state");
+  HOVERLAB_CHECK(static_cast<Eigen::Index>(input_names.size()) == m, "one name per input");
   if (delay_samples < 1) {
     throw NumericalError("delay_not_positive", "delay_samples",
                          "an input delay must be at least one sample, is " +

@@ -73,7 +73,7 @@ LinearModel LinearizeByCentralDifferences(const model::Airframe& airframe,
 //   expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]],
 //   Ad = e^{A dt},  Bd = int_0^dt e^{A s} ds B.
 // Eigen's MatrixExponential (scaling and squaring, Pade), O((n+m)^3).
-// Asserts A square and B with as many rows; throws NumericalError
+// Requires A square and B with as many rows (InternalError); throws NumericalError
 // ("dt_not_positive", "dt") for dt <= 0 or not finite, and ("not_finite",
 // "A" or "B") for NaN/Inf entries.
 DiscreteModel DiscretizeZoh(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, double dt);
@@ -90,7 +90,8 @@ DiscreteModel DiscretizeZoh(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, 
 // The extra states are named "<input>[k-j]" (j = d .. 1). A controller
 // designed on (A_aug, B_aug) feeds back its own past outputs, which the
 // firmware holds anyway. Throws NumericalError ("delay_not_positive",
-// "delay_samples") for d < 1; asserts the name lists match the sizes.
+// "delay_samples") for d < 1; InternalError unless the name lists match the
+// sizes.
 struct DelayedDiscreteModel {
   double dt = 0;
   int delay_samples = 0;

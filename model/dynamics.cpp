@@ -4,9 +4,10 @@
 #include "model/dynamics.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <unsupported/Eigen/AutoDiff>
+
+#include "model/errors.h"
 
 namespace hoverlab::model {
 namespace {
@@ -147,8 +148,9 @@ VehicleParameters ParametersFrom(const Airframe& airframe) {
 }
 
 void SetInertia(VehicleParameters& parameters, const Eigen::Matrix3d& inertia_kg_m2) {
-  assert((inertia_kg_m2 - inertia_kg_m2.transpose()).cwiseAbs().maxCoeff() <=
-         1e-12 * inertia_kg_m2.cwiseAbs().maxCoeff());
+  HOVERLAB_CHECK((inertia_kg_m2 - inertia_kg_m2.transpose()).cwiseAbs().maxCoeff() <=
+                     1e-12 * inertia_kg_m2.cwiseAbs().maxCoeff(),
+                 "the inertia tensor is symmetric");
   parameters.inertia_kg_m2 = inertia_kg_m2;
   parameters.inertia_inverse = inertia_kg_m2.inverse();
 }
@@ -170,8 +172,8 @@ State SimulationDerivativeOf(const VehicleParameters& p, const State& state, con
   constexpr auto RotorsOf = [](int rows) { return rows == Eigen::Dynamic ? rows : rows - I::kSizeWithoutRotors; };
   using Rotors = Eigen::Matrix<Scalar, RotorsOf(kRows), 1, 0, RotorsOf(kMaxRows), 1>;
   const int n = p.rotor_count();
-  assert(state.size() == I::kSizeWithoutRotors + n);
-  assert(rotor_speed_command.size() == n);
+  HOVERLAB_CHECK(state.size() == I::kSizeWithoutRotors + n, "the simulation state holds 13 + N entries");
+  HOVERLAB_CHECK(rotor_speed_command.size() == n, "one rotor speed command per rotor");
 
   Rotors speed(n), acceleration(n);
   State derivative(state.size());
@@ -224,8 +226,8 @@ GroundContactStatus ProjectSimulationStateOf(const VehicleParameters& p, const C
                                              State& state) {
   using I = SimulationIndex;
   const int n = p.rotor_count();
-  assert(state.size() == I::kSizeWithoutRotors + n);
-  assert(rotor_speed_command.size() == n);
+  HOVERLAB_CHECK(state.size() == I::kSizeWithoutRotors + n, "the simulation state holds 13 + N entries");
+  HOVERLAB_CHECK(rotor_speed_command.size() == n, "one rotor speed command per rotor");
   state.template segment<4>(I::kQuaternion).normalize();
   for (int i = 0; i < n; ++i) {
     if (!(p.time_constant_s(i) > 0)) {
@@ -262,14 +264,15 @@ SimulationState SimulationDerivative(const VehicleParameters& p, const Simulatio
                                      const RotorVector& rotor_speed_command,
                                      const Eigen::Vector3d& external_force_world,
                                      const Eigen::Vector3d& external_torque_body) {
-  assert(p.rotor_count() <= kMaxSimulationRotors);
+  HOVERLAB_CHECK(p.rotor_count() <= kMaxSimulationRotors,
+                 "SimulationState holds at most kMaxSimulationRotors rotors");
   return SimulationDerivativeOf<double>(p, state, rotor_speed_command, external_force_world,
                                         external_torque_body);
 }
 
 SimulationConstants SimulationConstantsFrom(const VehicleParameters& p) {
   const int n = p.rotor_count();
-  assert(n <= kMaxSimulationRotors);
+  HOVERLAB_CHECK(n <= kMaxSimulationRotors, "SimulationState holds at most kMaxSimulationRotors rotors");
   SimulationConstants c;
   c.rotor_count = n;
   c.inverse_mass = 1.0 / p.mass_kg;
@@ -297,8 +300,8 @@ SimulationState SimulationDerivative(const SimulationConstants& c, const Simulat
                                      const Eigen::Vector3d& external_torque_body) {
   using I = SimulationIndex;
   const int n = c.rotor_count;
-  assert(state.size() == I::kSizeWithoutRotors + n);
-  assert(rotor_speed_command.size() == n);
+  HOVERLAB_CHECK(state.size() == I::kSizeWithoutRotors + n, "the simulation state holds 13 + N entries");
+  HOVERLAB_CHECK(rotor_speed_command.size() == n, "one rotor speed command per rotor");
   SimulationState derivative(state.size());
 
   // Rotors: lag, then thrust, torques and angular momentum (RigidBodyRates).
@@ -369,14 +372,16 @@ VectorX<Scalar> EulerDerivative(const VehicleParameters& p, const VectorX<Scalar
   using std::sin;
   const int n = p.rotor_count();
   const bool motors = state.size() == I::kSizeWithoutRotors + n;
-  assert(motors || state.size() == I::kSizeWithoutRotors);
-  assert(rotor_speed_command.size() == n);
+  HOVERLAB_CHECK(motors || state.size() == I::kSizeWithoutRotors,
+                 "the Euler state holds 12 entries, or 12 + N with rotor speeds");
+  HOVERLAB_CHECK(rotor_speed_command.size() == n, "one rotor speed command per rotor");
 
   VectorX<Scalar> speed(n), acceleration(n), derivative(state.size());
   for (int i = 0; i < n; ++i) {
     const Scalar command = ClampedCommand(p, i, rotor_speed_command(i));
     if (motors) {
-      assert(p.time_constant_s(i) > 0);
+      HOVERLAB_CHECK(p.time_constant_s(i) > 0,
+                     "a state with rotor speeds has a positive time constant for every rotor");
       speed(i) = state(I::kRotorSpeed + i);
       acceleration(i) = (command - speed(i)) / p.time_constant_s(i);
       derivative(I::kRotorSpeed + i) = acceleration(i);
@@ -415,8 +420,8 @@ GroundContactStatus ProjectSimulationState(const SimulationConstants& c, const R
                                            SimulationState& state) {
   using I = SimulationIndex;
   const int n = c.rotor_count;
-  assert(state.size() == I::kSizeWithoutRotors + n);
-  assert(rotor_speed_command.size() == n);
+  HOVERLAB_CHECK(state.size() == I::kSizeWithoutRotors + n, "the simulation state holds 13 + N entries");
+  HOVERLAB_CHECK(rotor_speed_command.size() == n, "one rotor speed command per rotor");
   state.segment<4>(I::kQuaternion).normalize();
   for (int i = 0; i < n; ++i) {
     if (!c.lagged[i]) state(I::kRotorSpeed + i) = std::clamp(rotor_speed_command(i), 0.0, c.speed_max_rad_s[i]);

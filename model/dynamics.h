@@ -105,7 +105,8 @@ struct VehicleParameters {
 // Arms are measured from airframe.mass.center_of_mass_m.
 VehicleParameters ParametersFrom(const Airframe& airframe);
 
-// Sets inertia_kg_m2 and inertia_inverse together. Asserts symmetric input.
+// Sets inertia_kg_m2 and inertia_inverse together. Throws InternalError unless the input is
+// symmetric.
 void SetInertia(VehicleParameters& parameters, const Eigen::Matrix3d& inertia_kg_m2);
 
 // Layout of the simulation state, size 13 + N:
@@ -137,7 +138,8 @@ using RotorVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxSimulationRo
 // w_cmd (N, rad/s), an external force in the world frame (N; wind, gust,
 // payload) and an external torque about the CoM in the body frame (N*m).
 // Applies the ground contact when parameters.ground.enabled. The quaternion
-// need not be exactly unit (R uses q/|q|). Asserts state size 13 + N.
+// need not be exactly unit (R uses q/|q|). Throws InternalError unless the
+// state has 13 + N entries and the command N.
 template <typename Scalar>
 VectorX<Scalar> SimulationDerivative(const VehicleParameters& parameters,
                                      const VectorX<Scalar>& state,
@@ -152,8 +154,8 @@ VectorX<Scalar> SimulationDerivative(const VehicleParameters& parameters,
 // must then be > 0). No ground contact: this is the free-flight model that
 // linearize/ differentiates about hover.
 // The same derivative for double on the stack-allocated types (no heap
-// allocation). Bit-identical to SimulationDerivative<double>. Asserts N <=
-// kMaxSimulationRotors and state size 13 + N.
+// allocation). Bit-identical to SimulationDerivative<double>. Throws InternalError
+// unless N <= kMaxSimulationRotors and the state has 13 + N entries.
 SimulationState SimulationDerivative(const VehicleParameters& parameters, const SimulationState& state,
                                      const RotorVector& rotor_speed_command,
                                      const Eigen::Vector3d& external_force_world,
@@ -179,7 +181,7 @@ struct SimulationConstants {
   GroundContact ground;
 };
 
-// Asserts N <= kMaxSimulationRotors.
+// Throws InternalError unless N <= kMaxSimulationRotors.
 SimulationConstants SimulationConstantsFrom(const VehicleParameters& parameters);
 
 // d/dt of the simulation state from the folded constants: the equations of

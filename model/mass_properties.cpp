@@ -1,16 +1,17 @@
 #include "model/mass_properties.h"
 
-#include <cassert>
 #include <cmath>
 #include <numbers>
 #include <utility>
+
+#include "model/errors.h"
 
 namespace hoverlab::model {
 namespace {
 
 // I = axial a a^T + transverse (E - a a^T) for the unit vector along `axis`.
 Eigen::Matrix3d AxisymmetricInertia(double axial, double transverse, const Eigen::Vector3d& axis) {
-  assert(axis.norm() > 0);
+  HOVERLAB_CHECK(axis.norm() > 0, "an axisymmetric part has a nonzero axis");
   const Eigen::Vector3d a = axis.normalized();
   const Eigen::Matrix3d along = a * a.transpose();
   return axial * along + transverse * (Eigen::Matrix3d::Identity() - along);
@@ -79,7 +80,7 @@ CombinedMass CombineMasses(const std::vector<MassElement>& parts) {
     for (int a = 0; a < 3; ++a) moments[a].push_back(part.mass_kg * part.position_m(a));
   }
   out.mass_kg = ExactSum(masses);
-  assert(out.mass_kg > 0);
+  HOVERLAB_CHECK(out.mass_kg > 0, "the parts have a positive total mass (the loader rejects the rest)");
   for (int a = 0; a < 3; ++a) out.center_of_mass_m(a) = ExactSum(moments[a]) / out.mass_kg;
   for (const MassElement& part : parts) {
     const Eigen::Vector3d d = part.position_m - out.center_of_mass_m;
@@ -92,8 +93,9 @@ CombinedMass CombineMasses(const std::vector<MassElement>& parts) {
 
 double BifilarInertia(double mass_kg, double gravity_m_s2, double period_s, double wire_radius_m,
                       double wire_length_m) {
-  assert(mass_kg > 0 && gravity_m_s2 > 0 && period_s > 0 && wire_radius_m > 0 &&
-         wire_length_m > 0);
+  HOVERLAB_CHECK(mass_kg > 0 && gravity_m_s2 > 0 && period_s > 0 && wire_radius_m > 0 &&
+                     wire_length_m > 0,
+                 "the pendulum measurements are positive (the loader rejects the rest)");
   constexpr double kFourPiSquared = 4.0 * std::numbers::pi * std::numbers::pi;
   return mass_kg * gravity_m_s2 * period_s * period_s * wire_radius_m * wire_radius_m /
          (kFourPiSquared * wire_length_m);

@@ -24,7 +24,7 @@ MassElement PointMass(double mass_kg, const Eigen::Vector3d& position_m);
 
 // Solid cylinder of radius r and length h whose axis is the unit vector a:
 //   I = m r^2 / 2 * a a^T + m (3 r^2 + h^2) / 12 * (E - a a^T).
-// `axis` need not be normalised; it must be non-zero (asserted).
+// `axis` need not be normalised; it must be non-zero (InternalError).
 MassElement SolidCylinder(double mass_kg, double radius_m, double length_m,
                           const Eigen::Vector3d& axis, const Eigen::Vector3d& position_m);
 
@@ -48,13 +48,13 @@ struct CombinedMass {
 // (seed 003 eq. 13 done generally):
 //   m = sum m_k,  c = sum m_k p_k / m,
 //   I = sum [ I_k + m_k (|d_k|^2 E - d_k d_k^T) ],  d_k = p_k - c.
-// Requires a positive total mass (asserted).
+// Requires a positive total mass (InternalError).
 CombinedMass CombineMasses(const std::vector<MassElement>& parts);
 
 // Bifilar (two-wire) pendulum, seed 002 eq. 17: I = m g T^2 b^2 / (4 pi^2 L),
 // with m the suspended mass (kg), g (m/s^2), T the period of one swing
 // cycle (s), b the distance from the rotation axis to each wire (m), L the
-// wire length (m). Inputs must be positive (asserted).
+// wire length (m). Inputs must be positive (InternalError).
 double BifilarInertia(double mass_kg, double gravity_m_s2, double period_s, double wire_radius_m,
                       double wire_length_m);
 

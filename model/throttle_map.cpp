@@ -6,18 +6,18 @@
 //              (motor stopped), and never below dead_band for w > 0, since a
 //              command below the dead band gives no speed at all.
 // Both assume the invariants the loader checks (strictly increasing, >= 2
-// points); an empty table is a programmer error (asserted).
+// points); an empty table is a programmer error (InternalError).
 #include <algorithm>
-#include <cassert>
 
 #include "model/airframe.h"
+#include "model/errors.h"
 
 namespace hoverlab::model {
 namespace {
 
 // Interpolates y(x) through the increasing samples xs, ys; clamps at the ends.
 double Interpolate(const std::vector<double>& xs, const std::vector<double>& ys, double x) {
-  assert(xs.size() == ys.size() && xs.size() >= 2);
+  HOVERLAB_CHECK(xs.size() == ys.size() && xs.size() >= 2, "a table has two or more (x, y) pairs");
   if (x <= xs.front()) return ys.front();
   if (x >= xs.back()) return ys.back();
   const auto upper = std::upper_bound(xs.begin(), xs.end(), x);

@@ -1,6 +1,6 @@
 #include "validate/evaluate.h"
 
-#include <cassert>
+#include "model/errors.h"
 
 namespace hoverlab::validate {
 namespace {
@@ -15,7 +15,7 @@ OutputColumns ColumnsOf(const std::string& output) {
   if (output == "roll") return {6, 3, true};
   if (output == "pitch") return {7, 4, true};
   if (output == "yaw") return {8, 5, true};
-  assert(output == "z");
+  HOVERLAB_CHECK(output == "z", "the output is roll, pitch, yaw or z");
   return {2, 2, false};
 }
 

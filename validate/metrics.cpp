@@ -1,9 +1,10 @@
 #include "validate/metrics.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <numbers>
+
+#include "model/errors.h"
 
 namespace hoverlab::validate {
 namespace {
@@ -42,7 +43,8 @@ double UnwrapTowards(double angle, double target) {
 StepMetrics SegmentMetrics(const std::vector<double>& t, const std::vector<double>& y,
                            std::size_t begin, std::size_t end, double r,
                            const StepMetricOptions& options) {
-  assert(begin < end && end <= t.size() && t.size() == y.size());
+  HOVERLAB_CHECK(begin < end && end <= t.size() && t.size() == y.size(),
+                 "a non-empty segment of equally long time and output series");
   StepMetrics out;
   std::vector<double> e(y.size());
   for (std::size_t k = begin; k < end; ++k) e[k] = r - y[k];
@@ -89,7 +91,8 @@ StepMetrics SegmentMetrics(const std::vector<double>& t, const std::vector<doubl
 StepMetrics ComputeStepMetrics(const std::vector<double>& t, const std::vector<double>& y,
                                const std::vector<ReferenceChange>& reference,
                                const StepMetricOptions& options) {
-  assert(!reference.empty() && t.size() == y.size() && t.size() >= 2);
+  HOVERLAB_CHECK(!reference.empty() && t.size() == y.size() && t.size() >= 2,
+                 "a reference and two or more samples of equally long series");
   StepMetrics out;
   bool any_step = false, rise_defined = true, settle_defined = true;
   double rise = 0, settle = 0, overshoot = 0;
@@ -122,7 +125,7 @@ StepMetrics ComputeStepMetrics(const std::vector<double>& t, const std::vector<d
 MotorMetrics ComputeMotorMetrics(const std::vector<double>& commands, int per_tick,
                                  const std::vector<double>& trim, double sample_period_s,
                                  const MotorMetricOptions& options) {
-  assert(sample_period_s > 0);
+  HOVERLAB_CHECK(sample_period_s > 0, "a positive sample period");
   MotorMetrics out;
   if (per_tick <= 0) return out;
   const std::size_t motors = static_cast<std::size_t>(per_tick);

@@ -1,11 +1,11 @@
 #include "validate/simulation.h"
 
 #include <algorithm>
-#include <cassert>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
 
+#include "model/errors.h"
 #include "validate/random.h"
 #include "validate/rk4.h"
 
@@ -105,8 +105,9 @@ RunResult Simulate(const Scenario& scenario, const PlantSetup& plant, SilControl
 void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& controller,
               const SimulationOptions& options, RunResult& result) {
   const int n = plant.vehicle.rotor_count();
-  assert(controller.rotor_count() == n);
-  assert(n <= model::kMaxSimulationRotors);
+  HOVERLAB_CHECK(controller.rotor_count() == n, "the controller drives every rotor of the plant");
+  HOVERLAB_CHECK(n <= model::kMaxSimulationRotors,
+                 "SimulationState holds at most kMaxSimulationRotors rotors");
   const double period = 1.0 / controller.loop_rate_hz();
   const int substeps = options.substeps > 0
                            ? options.substeps

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "model/errors.h"
+
 namespace hoverlab::design {
 namespace {
 
@@ -220,6 +222,22 @@ TEST(AnalyzeClosedLoop, UnstableLoopIsReported) {
   const auto a = AnalyzeClosedLoop(plant, controller, {"u"});
   EXPECT_FALSE(a.stable);
   EXPECT_NEAR(a.stability_measure, 2, 1e-12);
+}
+
+// Plant and controller on different sample times: a caller's bug, an
+// InternalError in the Release build.
+TEST(AnalyzeClosedLoop, MismatchedSampleTimesThrowInternalError) {
+  StateSpace plant{Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Identity(1, 1),
+                   Eigen::MatrixXd::Zero(1, 1), 0.01};
+  StateSpace controller{Eigen::MatrixXd(0, 0), Eigen::MatrixXd(0, 1), Eigen::MatrixXd(1, 0),
+                        Eigen::MatrixXd::Constant(1, 1, -0.5), 0.02};
+  try {
+    AnalyzeClosedLoop(plant, controller, {"u"});
+    FAIL() << "no InternalError for dt 0.01 against 0.02";
+  } catch (const InternalError& e) {
+    EXPECT_EQ(e.file(), "design/state_space.cpp");
+    EXPECT_EQ(e.condition(), "plant.dt == controller.dt");
+  }
 }
 
 }  // namespace

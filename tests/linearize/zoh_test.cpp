@@ -114,5 +114,18 @@ TEST(InputDelay, RejectsZeroDelay) {
   EXPECT_THROW(AugmentInputDelay(plant, 0, {"x"}, {"u"}), NumericalError);
 }
 
+// A dimension mismatch is the caller's bug: InternalError in the Release
+// build, not a NumericalError (exit status 1, not 2).
+TEST(DiscretizeZoh, NonSquareAThrowsInternalError) {
+  try {
+    DiscretizeZoh(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1), 0.01);
+    FAIL() << "no InternalError for a 2 x 3 A";
+  } catch (const InternalError& e) {
+    EXPECT_EQ(e.file(), "linearize/linear_model.cpp");
+    EXPECT_EQ(e.condition(), "A.rows() == A.cols()");
+    EXPECT_EQ(e.message(), "A is square");
+  }
+}
+
 }  // namespace
 }  // namespace hoverlab::linearize

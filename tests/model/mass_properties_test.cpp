@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 
+#include "model/errors.h"
 #include "model/mass_properties.h"
 
 namespace hoverlab::model {
@@ -159,6 +161,17 @@ TEST(MassPropertiesTest, CompoundPendulumByHandAndForARodSwungAtItsEnd) {
   const double length = 0.6, g = 9.81, m = 0.2;
   const double period = 2 * std::numbers::pi * std::sqrt(2 * length / (3 * g));
   EXPECT_NEAR(CompoundPendulumInertia(m, g, period, length / 2), m * length * length / 12, 1e-15);
+}
+
+// A precondition the loader guarantees, checked in the Release build too.
+TEST(MassPropertiesTest, BifilarWithZeroMassThrowsInternalErrorNamingTheCondition) {
+  try {
+    BifilarInertia(0.0, 9.81, 1.40, 0.20, 1.50);
+    FAIL() << "no InternalError for a zero mass";
+  } catch (const InternalError& e) {
+    EXPECT_EQ(e.file(), "model/mass_properties.cpp");
+    EXPECT_NE(e.condition().find("mass_kg > 0"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <complex>
 #include <numbers>
 
+#include "model/errors.h"
 #include "validate/metrics.h"
 #include "validate/random.h"
 
@@ -222,6 +223,17 @@ TEST(MotorMetrics, WhiteNoiseAboutTrimKeepsTheHighPassShareOfItsPower) {
 TEST(UnwrapTowards, BringsAnAngleWithinPiOfTheTarget) {
   EXPECT_NEAR(UnwrapTowards(-3.0, 3.0), 2 * std::numbers::pi - 3.0, 1e-12);
   EXPECT_NEAR(UnwrapTowards(0.2, 0.0), 0.2, 1e-12);
+}
+
+TEST(MotorMetrics, ZeroSamplePeriodThrowsInternalError) {
+  const std::vector<double> u = {0.5, 0.5};
+  try {
+    ComputeMotorMetrics(u, 2, {0.5, 0.5}, 0.0);
+    FAIL() << "no InternalError for a zero sample period";
+  } catch (const InternalError& e) {
+    EXPECT_EQ(e.file(), "validate/metrics.cpp");
+    EXPECT_EQ(e.condition(), "sample_period_s > 0");
+  }
 }
 
 }  // namespace
