@@ -7,7 +7,9 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 # __FILE__ relative to the source tree: HOVERLAB_CHECK's messages name
-# "model/dynamics.cpp:173", not the build machine's checkout path.
+# "model/dynamics.cpp:173", not the build machine's checkout path. ccache with
+# a base_dir passes the compiler "../model/dynamics.cpp" instead, which this
+# map leaves as it is (still no checkout path).
 add_compile_options(-fmacro-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)

@@ -109,8 +109,8 @@ namespace detail {
 // file and line and the message (a string literal) when `condition` is false;
 // on success it evaluates `condition` once and builds no string. For
 // preconditions on hoverlab's own callers; user data gets InputError or
-// NumericalError instead. File names are relative to the source tree
-// (-fmacro-prefix-map in the top-level CMakeLists.txt).
+// NumericalError instead. File names are __FILE__, without the checkout path
+// (-fmacro-prefix-map, top-level CMakeLists.txt; see there for ccache).
 #define HOVERLAB_CHECK(condition, message)                                                \
   do {                                                                                    \
     if (!(condition)) [[unlikely]] {                                                      \

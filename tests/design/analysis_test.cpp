@@ -235,7 +235,7 @@ TEST(AnalyzeClosedLoop, MismatchedSampleTimesThrowInternalError) {
     AnalyzeClosedLoop(plant, controller, {"u"});
     FAIL() << "no InternalError for dt 0.01 against 0.02";
   } catch (const InternalError& e) {
-    EXPECT_EQ(e.file(), "design/state_space.cpp");
+    EXPECT_TRUE(e.file().ends_with("design/state_space.cpp"));
     EXPECT_EQ(e.condition(), "plant.dt == controller.dt");
   }
 }

@@ -121,7 +121,7 @@ TEST(DiscretizeZoh, NonSquareAThrowsInternalError) {
     DiscretizeZoh(Eigen::MatrixXd::Zero(2, 3), Eigen::MatrixXd::Zero(2, 1), 0.01);
     FAIL() << "no InternalError for a 2 x 3 A";
   } catch (const InternalError& e) {
-    EXPECT_EQ(e.file(), "linearize/linear_model.cpp");
+    EXPECT_TRUE(e.file().ends_with("linearize/linear_model.cpp"));
     EXPECT_EQ(e.condition(), "A.rows() == A.cols()");
     EXPECT_EQ(e.message(), "A is square");
   }

@@ -1,7 +1,7 @@
 // HOVERLAB_CHECK and InternalError: the check stays on in this build (the
 // tests are built like the product, Release with NDEBUG), throws an
-// InternalError that names the condition as written, the file relative to
-// the source tree, the line and the message, and costs one evaluation of the
+// InternalError that names the condition as written, the file (without the
+// checkout path), the line and the message, and costs one evaluation of the
 // condition when it holds. The product's own checks are exercised where their
 // functions are tested (mass_properties_test, linear_model_test, ...).
 #include <gtest/gtest.h>
@@ -54,11 +54,13 @@ TEST(CheckTest, BrokenConditionThrowsInternalError) {
 TEST(CheckTest, InternalErrorNamesConditionFileLineAndMessage) {
   const InternalError e = CaughtFrom(7);
   EXPECT_EQ(e.condition(), "(++evaluations, value % 2 == 0)");
-  EXPECT_EQ(e.file(), "tests/model/errors_test.cpp");  // relative to the source tree
+  EXPECT_EQ(e.file(), __FILE__);
+  EXPECT_TRUE(e.file().ends_with("tests/model/errors_test.cpp")) << e.file();
+  EXPECT_EQ(e.file().find(HOVERLAB_SOURCE_DIR), std::string::npos) << "names the checkout: " << e.file();
   EXPECT_EQ(e.line(), kCheckLine);
   EXPECT_EQ(e.message(), "the value is even");
   EXPECT_EQ(std::string(e.what()),
-            "tests/model/errors_test.cpp:" + std::to_string(kCheckLine) +
+            e.file() + ":" + std::to_string(kCheckLine) +
                 ": precondition '(++evaluations, value % 2 == 0)' failed: the value is even");
 }
 

@@ -169,7 +169,7 @@ TEST(MassPropertiesTest, BifilarWithZeroMassThrowsInternalErrorNamingTheConditio
     BifilarInertia(0.0, 9.81, 1.40, 0.20, 1.50);
     FAIL() << "no InternalError for a zero mass";
   } catch (const InternalError& e) {
-    EXPECT_EQ(e.file(), "model/mass_properties.cpp");
+    EXPECT_TRUE(e.file().ends_with("model/mass_properties.cpp"));
     EXPECT_NE(e.condition().find("mass_kg > 0"), std::string::npos) << e.what();
   }
 }

@@ -231,7 +231,7 @@ TEST(MotorMetrics, ZeroSamplePeriodThrowsInternalError) {
     ComputeMotorMetrics(u, 2, {0.5, 0.5}, 0.0);
     FAIL() << "no InternalError for a zero sample period";
   } catch (const InternalError& e) {
-    EXPECT_EQ(e.file(), "validate/metrics.cpp");
+    EXPECT_TRUE(e.file().ends_with("validate/metrics.cpp"));
     EXPECT_EQ(e.condition(), "sample_period_s > 0");
   }
 }
