@@ -1,3 +1,8 @@
+# How main() reports errors and picks the exit status; a library of its own so
+# that tests/cli/exit_status_test.cpp can call it without the whole command.
+add_library(hoverlab_cli_exit_status exit_status.cpp)
+target_link_libraries(hoverlab_cli_exit_status PUBLIC hoverlab_model PRIVATE hoverlab_warnings)
+
 add_executable(hoverlab
   main.cpp
   cmd_airframe.cpp
@@ -9,5 +14,5 @@ add_executable(hoverlab
   cmd_validate.cpp
   progress.cpp
 )
-target_link_libraries(hoverlab PRIVATE hoverlab_model hoverlab_linearize hoverlab_design
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_model hoverlab_linearize hoverlab_design
   hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

@@ -2,8 +2,9 @@
 //
 // Each function adds its subcommand(s) to `app`. The callback does the work
 // and leaves the exit status in `status`: 0 success, 2 bad input, 1 internal
-// failure. InputError and NumericalError thrown from a callback are caught by
-// main() and reported as exit status 2.
+// failure. Exceptions thrown from a callback are caught by main() and mapped
+// by ReportFailure (cli/exit_status.h): InputError and NumericalError exit 2,
+// InternalError (a broken HOVERLAB_CHECK) and anything else exit 1.
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -3,7 +3,7 @@
 #include <iostream>
 
 #include "cli/commands.h"
-#include "model/errors.h"
+#include "cli/exit_status.h"
 #include "model/file_io.h"
 #include "model/output_paths.h"
 
@@ -24,15 +24,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int code = app.exit(e);
     return code == 0 ? 0 : 2;  // a usage error is bad input
-  } catch (const hoverlab::InputError& e) {
-    std::cerr << "hoverlab: error: " << e.what() << "\n";
-    return 2;
-  } catch (const hoverlab::NumericalError& e) {
-    std::cerr << "hoverlab: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "hoverlab: internal error: " << e.what() << "\n";
-    return 1;
+  } catch (...) {
+    return hoverlab::cli::ReportFailure(std::current_exception(), std::cerr);  // 2 bad input, 1 internal
   }
   return status;
 }

@@ -20,7 +20,8 @@ add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
 # tests are registered with CTest one by one. Tests run from the repository
 # root, so they read airframes/ by relative path; HOVERLAB_CLI is the built
-# command for end-to-end tests (tests/cli/ only, which therefore depend on it).
+# command for end-to-end tests (tests/cli/ only, which therefore depend on it;
+# test_cli_exit_status calls main()'s error mapping and does not).
 function(hoverlab_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -28,7 +29,7 @@ function(hoverlab_add_test name)
   target_compile_definitions(${name} PRIVATE
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
-  if(name MATCHES "^test_cli_")
+  if(name MATCHES "^test_cli_" AND NOT name STREQUAL "test_cli_exit_status")
     add_dependencies(${name} hoverlab)
   endif()
   set(labels "")
@@ -124,6 +125,10 @@ foreach(folder model linearize design codegen firmware validate cli)
     set(library hoverlab_${folder})
     if(folder STREQUAL "cli")
       set(library hoverlab_validate hoverlab_codegen nlohmann_json::nlohmann_json)
+    endif()
+    if(stem STREQUAL "exit_status" AND folder STREQUAL "cli")
+      # Calls main()'s error mapping directly: needs neither the command nor the stages.
+      set(library hoverlab_cli_exit_status)
     endif()
     if(folder STREQUAL "firmware")
       set(library hoverlab_firmware_host)
