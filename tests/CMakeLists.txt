@@ -139,3 +139,6 @@ foreach(folder model linearize design codegen firmware validate cli)
     include(${CMAKE_CURRENT_SOURCE_DIR}/${folder}/extra.cmake)
   endif()
 endforeach()
+
+# Rules the product sources keep (no assert(): it vanishes in the Release build).
+hoverlab_add_test(test_source_rules SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/source_rules_test.cpp)
