@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <exception>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
@@ -72,7 +74,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   result.runs.resize(static_cast<std::size_t>(runs));
 
   std::atomic<int> next{0}, finished{0};
-  const auto worker = [&]() {
+  const auto fly_draws = [&]() {
     std::vector<SilController> own = controllers;  // each worker its own controller state
     RunResult flown;                                // trace buffers reused run after run
     for (int i = next++; i < runs; i = next++) {
@@ -94,10 +96,26 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
       if (progress) progress(done, runs);
     }
   };
+  // An exception must not leave a worker thread (std::terminate): the first one
+  // stops the others at their next draw and is rethrown here, so that a broken
+  // precondition (InternalError) or bad input reaches the caller as it would
+  // from one thread.
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  const auto worker = [&]() {
+    try {
+      fly_draws();
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(failure_mutex);
+      if (!failure) failure = std::current_exception();
+      next = runs;
+    }
+  };
   std::vector<std::thread> pool;
   for (int w = 1; w < threads; ++w) pool.emplace_back(worker);
   worker();
   for (std::thread& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }

@@ -21,6 +21,7 @@
 
 #include "linearize/linear_model.h"
 #include "linearize/trim.h"
+#include "model/errors.h"
 #include "model/file_io.h"
 #include "model/output_paths.h"
 
@@ -658,6 +659,8 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
     note = "eigenvalues of A of the " + std::to_string(lm.A.rows()) +
            "-state hover model with motor lag (linearize/, virtual inputs)";
     return poles;
+  } catch (const InternalError&) {
+    throw;  // a bug, not a property of this vehicle: not for the report to absorb
   } catch (const std::exception& e) {
     note = std::string("linear model not available: ") + e.what();
     return {};
@@ -1107,6 +1110,8 @@ void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std:
         md << "| hover speed | " << Fmt(trim.rotor_speed_rad_s.mean()) << " rad/s |\n| hover throttle | "
            << Fmt(100 * trim.throttle.mean(), 3) << " % |\n| thrust / weight | " << Fmt(trim.thrust_to_weight, 3)
            << " |\n";
+      } catch (const InternalError&) {
+        throw;  // a bug, not a property of this vehicle: not for the report to absorb
       } catch (const std::exception& e) {
         html << "<tr><td>hover trim</td><td>" << Escape(e.what()) << "</td></tr>";
       }

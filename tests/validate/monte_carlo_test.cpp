@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "model/airframe_loader.h"
+#include "model/errors.h"
 #include "tests/validate/test_gains.h"
 #include "validate/monte_carlo.h"
 
@@ -132,6 +133,26 @@ TEST(MonteCarlo, SummaryOfAKnownSample) {
   EXPECT_DOUBLE_EQ(d.median, 3);
   EXPECT_DOUBLE_EQ(d.q1, 2);
   EXPECT_DOUBLE_EQ(d.mean, 3);
+}
+
+// A broken precondition inside a worker thread (here: quad controllers on a
+// hexa plant, which Simulate checks) reaches the caller as the InternalError,
+// on one thread and on two, instead of terminating the process.
+TEST(MonteCarlo, InternalErrorInAWorkerReachesTheCaller) {
+  Fixture quad;
+  quad.scenario.duration_s = 0.1;
+  const model::Airframe hexa = model::LoadAirframe("tests/validate/airframes/test-hexa-x.toml");
+  const codegen::GainsFile hexa_gains = testing::ParseTestGains(hexa);
+  const PlantSetup plant = MakePlant(hexa, hexa_gains, quad.scenario);
+  for (int threads : {1, 2}) {
+    try {
+      RunMonteCarlo(quad.scenario, plant, quad.controllers, 8, 42, threads);
+      ADD_FAILURE() << "no InternalError on " << threads << " thread(s)";
+    } catch (const InternalError& e) {
+      EXPECT_EQ(e.condition(), "controller.rotor_count() == n") << threads;
+      EXPECT_TRUE(e.file().ends_with("validate/simulation.cpp")) << threads;
+    }
+  }
 }
 
 }  // namespace
