@@ -5,7 +5,12 @@
 //
 // Algorithm
 //  1. Checks before any arithmetic: shapes, finiteness, symmetry of Q and R,
-//     R positive definite (Cholesky), E nonsingular (LU rcond).
+//     R positive definite (Cholesky), E nonsingular (LU rcond). The DARE
+//     needs only R positive semidefinite: with a singular R the gain exists
+//     when R + B'XB > 0, and the extended pencil of step 4, which never
+//     inverts R, computes X (doubling is skipped; with a cross term S the
+//     detectability test, which needs R^-1, is replaced by the check of the
+//     returned closed loop).
 //  1b. Exact decoupling (SolveDecoupled): if exact zeros make A, B, Q, R, S
 //     block diagonal under a permutation, each block is solved on its own
 //     by steps 2 to 7 (a symmetric quadrotor at hover: four blocks).
@@ -23,9 +28,12 @@
 //  3. The PBH conditions by orthogonal staircase reduction (Van Dooren 1981,
 //     as in SLICOT AB01OD): the uncontrollable part of (E^-1 A, E^-1 B) must
 //     be stable (else "not_stabilizable") and the unobservable part of
-//     (A - B R^-1 S', C) with C'C = Q - S R^-1 S' must be stable (else
-//     "not_detectable"; skipped, with a diagnostic, when that matrix is
-//     indefinite).
+//     (A - B R^-1 S', C) with C'C = Q - S R^-1 S' must have no mode on the
+//     stability boundary (else "not_detectable": no stabilising solution
+//     exists). An unobservable mode strictly outside is allowed: the
+//     stabilising solution is computed and a diagnostic says it is not the
+//     unique positive semidefinite one. The test is skipped, with a
+//     diagnostic, when Q - S R^-1 S' is indefinite.
 //  4. CARE, E = I, R well conditioned: the Hamiltonian
 //        H = [F  -G; -Qf  -F'],  F = A - B R^-1 S', G = B R^-1 B', Qf = Q - S R^-1 S'
 //     (R^-1 applied through its Cholesky factor), after the scalar scaling
@@ -102,7 +110,7 @@
 #include <utility>
 #include <vector>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 extern "C" {
 using LapackSelect2 = int (*)(const double*, const double*);
@@ -166,8 +174,12 @@ struct Problem {
   MatrixXd A, B, Q, R, S, E;
   bool has_s = false;
   bool has_e = false;
-  Eigen::LLT<MatrixXd> r_chol;
-  double r_rcond = 0;
+  Eigen::LLT<MatrixXd> r_chol;  // not usable when r_singular
+  double r_rcond = 0;           // 0 when r_singular
+  // DARE only: R positive semidefinite and singular. The gain needs only
+  // R + B'XB > 0, so the extended pencil (which never inverts R) solves it;
+  // doubling and the explicit detectability test with a cross term need R^-1.
+  bool r_singular = false;
   Eigen::PartialPivLU<MatrixXd> e_lu;   // of E
   Eigen::PartialPivLU<MatrixXd> et_lu;  // of E'
 };
@@ -252,13 +264,20 @@ Problem Validate(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd
   p.r_chol.compute(p.R);
   const VectorXd r_diag = p.r_chol.matrixLLT().diagonal();
   if (p.r_chol.info() != Eigen::Success || r_diag.minCoeff() <= 0.0) {
-    const double min_eig = Eigen::SelfAdjointEigenSolver<MatrixXd>(p.R, Eigen::EigenvaluesOnly)
-                               .eigenvalues()
-                               .minCoeff();
-    throw NumericalError("r_not_positive_definite", "R",
-                         "Cholesky factorisation failed; smallest eigenvalue " + Num(min_eig));
+    const VectorXd r_eig =
+        Eigen::SelfAdjointEigenSolver<MatrixXd>(p.R, Eigen::EigenvaluesOnly).eigenvalues();
+    const double scale = std::max(std::abs(r_eig.minCoeff()), std::abs(r_eig.maxCoeff()));
+    const bool semidefinite = r_eig.minCoeff() >= -1e3 * kEps * p.m * scale;
+    if (kind == Kind::kContinuous || !semidefinite) {
+      throw NumericalError("r_not_positive_definite", "R",
+                           std::string(kind == Kind::kContinuous
+                                           ? "must be positive definite for the CARE (K = R^-1 (B'X E + S'))"
+                                           : "must be positive semidefinite for the DARE") +
+                               "; Cholesky factorisation failed, smallest eigenvalue " + Num(r_eig.minCoeff()));
+    }
+    p.r_singular = true;
   }
-  p.r_rcond = p.r_chol.rcond();
+  p.r_rcond = p.r_singular ? 0.0 : p.r_chol.rcond();
   if (p.has_e) {
     p.e_lu.compute(p.E);
     p.et_lu.compute(p.E.transpose());
@@ -330,6 +349,7 @@ void CheckStabilizable(const Problem& p, const RiccatiOptions& options,
 // Q - S R^-1 S' (E^-T (.) E^-1 for a descriptor system): the weight whose
 // square root C enters the detectability test.
 MatrixXd FreeStateWeight(const Problem& p) {
+  HOVERLAB_CHECK(!(p.has_s && p.r_singular), "Q - S R^-1 S' needs a nonsingular R");
   MatrixXd Qf = p.Q;
   if (p.has_s) {
     const MatrixXd V = p.r_chol.matrixL().solve(p.S.transpose());  // L^-1 S'
@@ -353,6 +373,11 @@ bool WeightPositiveDefinite(const Problem& p, const RiccatiOptions& options) {
 // form of the dual pair. Adds diagnostics; throws on failure.
 void CheckDetectable(const Problem& p, const RiccatiOptions& options,
                      std::vector<std::string>& diagnostics) {
+  if (p.has_s && p.r_singular) {
+    diagnostics.push_back("R is singular with a cross term S: the detectability test (which needs R^-1) is "
+                          "skipped; the closed loop of the returned X is checked instead");
+    return;
+  }
   const auto [A, B] = ExplicitPair(p);
   const double threshold = MarginalThreshold(p, options, A);
   MatrixXd F = A;
@@ -377,17 +402,35 @@ void CheckDetectable(const Problem& p, const RiccatiOptions& options,
         qe.eigenvectors().col(keep[j]) * std::sqrt(lam(keep[j]));
   }
   const MatrixXd unobservable = UncontrollablePart(F.transpose(), Ct, options.rank_tolerance);
-  if (auto mode = WorstMode(unobservable, p.kind, threshold)) {
+  if (unobservable.rows() == 0) return;
+  // A mode Q does not see on the stability boundary leaves the Hamiltonian
+  // (symplectic pencil) with eigenvalues on it: no stabilising solution. An
+  // unseen mode strictly outside does not: the stabilising solution exists
+  // (the pair is stabilisable, tested first), but it is then not the only
+  // positive semidefinite solution, since leaving that mode alone costs
+  // nothing (Lancaster and Rodman, "Algebraic Riccati Equations", 1995).
+  const double band = -threshold;
+  std::optional<std::complex<double>> on_boundary, unstable;
+  const VectorXcd modes = Eigen::EigenSolver<MatrixXd>(unobservable, false).eigenvalues();
+  for (Eigen::Index i = 0; i < modes.size(); ++i) {
+    const double v = p.kind == Kind::kContinuous ? modes(i).real() : std::abs(modes(i)) - 1.0;
+    if (std::abs(v) <= band) on_boundary = modes(i);
+    else if (v > band) unstable = modes(i);
+  }
+  if (on_boundary) {
     throw NumericalError(
         "not_detectable", "(Q, A)",
-        "mode " + ComplexText(*mode) + " is not weighted by Q - S R^-1 S' and is " +
-            (p.kind == Kind::kContinuous ? "not in the open left half plane"
-                                         : "not inside the unit circle") +
-            " (" + std::to_string(unobservable.rows()) + " unobservable modes)");
+        "mode " + ComplexText(*on_boundary) + " is not weighted by Q - S R^-1 S' and lies " +
+            (p.kind == Kind::kContinuous ? "on the imaginary axis" : "on the unit circle") +
+            ", so no stabilising solution exists (" + std::to_string(unobservable.rows()) +
+            " unobservable modes)");
   }
-  if (unobservable.rows() > 0) {
-    diagnostics.push_back(std::to_string(unobservable.rows()) +
-                          " modes not weighted by Q, all stable");
+  if (unstable) {
+    diagnostics.push_back("mode " + ComplexText(*unstable) + " is unstable and not weighted by Q - S R^-1 S': X is "
+                          "the stabilising solution, not the unique positive semidefinite one (" +
+                          std::to_string(unobservable.rows()) + " unobservable modes)");
+  } else {
+    diagnostics.push_back(std::to_string(unobservable.rows()) + " modes not weighted by Q, all stable");
   }
 }
 
@@ -416,6 +459,7 @@ struct Evaluation {
   MatrixXd K;
   MatrixXd residual_matrix;
   double residual = 0;
+  bool gain_defined = true;  // DARE: false when R + B'XB is not positive definite
 };
 
 Evaluation Evaluate(const Problem& p, const MatrixXd& X) {
@@ -431,12 +475,15 @@ Evaluation Evaluate(const Problem& p, const MatrixXd& X) {
     const MatrixXd XA = X * p.A;
     const MatrixXd BtXA_S = p.B.transpose() * XA + p.S.transpose();
     const MatrixXd RBXB = p.R + p.B.transpose() * XB;
-    e.K = Eigen::LLT<MatrixXd>(0.5 * (RBXB + RBXB.transpose())).solve(BtXA_S);
+    const Eigen::LLT<MatrixXd> rbxb(0.5 * (RBXB + RBXB.transpose()));
+    e.gain_defined = rbxb.info() == Eigen::Success && rbxb.matrixLLT().diagonal().minCoeff() > 0.0;
+    e.K = rbxb.solve(BtXA_S);
     const MatrixXd EXE = p.has_e ? MatrixXd(p.E.transpose() * X * p.E) : X;
     e.residual_matrix = p.A.transpose() * XA - EXE - BtXA_S.transpose() * e.K + p.Q;
   }
   e.residual_matrix = (0.5 * (e.residual_matrix + e.residual_matrix.transpose())).eval();
   e.residual = e.residual_matrix.norm() / std::max(1.0, X.norm());
+  if (!e.gain_defined || !e.K.allFinite()) e.residual = std::numeric_limits<double>::infinity();
   return e;
 }
 
@@ -1080,6 +1127,11 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
 void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& options) {
   if (!r.X.allFinite()) throw NumericalError("inaccurate_solution", "X", "the computed X is not finite");
   const Evaluation e = Evaluate(p, r.X);
+  if (!e.gain_defined) {
+    throw NumericalError("gain_not_defined", "R + B'XB",
+                         "is not positive definite for the computed X, so K = (R + B'XB)^-1 (B'XA + S') does not "
+                         "exist" + std::string(p.r_singular ? " (R is singular; B'XB must make up for it)" : ""));
+  }
   double terms = p.Q.norm();
   if (p.kind == Kind::kContinuous) {
     const MatrixXd XE = p.has_e ? MatrixXd(r.X * p.E) : r.X;

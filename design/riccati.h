@@ -11,14 +11,19 @@
 // Failures throw NumericalError with failure() one of:
 //   "too_large" (n or m above RiccatiOptions::max_states / max_inputs),
 //   "wrong_shape", "not_finite", "not_symmetric" (Q or R),
-//   "r_not_positive_definite", "e_singular", "not_stabilizable",
-//   "not_detectable", "eigenvalues_on_imaginary_axis" (CARE),
+//   "r_not_positive_definite" (CARE: R must be positive definite; DARE:
+//   positive semidefinite, a singular R is solved), "e_singular", "not_stabilizable",
+//   "not_detectable" (a mode Q does not weight lies on the stability
+//   boundary; one strictly unstable is solved, with a diagnostic that X is
+//   then not the unique positive semidefinite solution),
+//   "eigenvalues_on_imaginary_axis" (CARE),
 //   "eigenvalues_on_unit_circle" (DARE), "no_convergence",
 //   "solution_ill_conditioned" (the stable Schur vectors U1 are singular to
 //   working precision: X would be of order 1 / rcond(U1)),
 //   "inaccurate_solution" (the returned X fails its own residual check),
 //   "closed_loop_not_stable" (the returned K does not stabilise, checked on
-//   eig(A - B K) computed afresh), and, from the LQR wrappers only,
+//   eig(A - B K) computed afresh), "gain_not_defined" (DARE: R + B'XB is not
+//   positive definite for the computed X), and, from the LQR wrappers only,
 //   "cost_not_positive_semidefinite".
 // A returned result has passed those checks: X is stabilising, and
 // closed_loop_eigenvalues are the eigenvalues of (A - B K, E) for the K

@@ -22,10 +22,13 @@
 #include <random>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
+#include "tests/test_support.h"
 
 namespace hoverlab::design {
 namespace {
+
+using hoverlab::testing::FailureOf;
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
@@ -606,14 +609,6 @@ TEST(QuadrotorHoverRiccati, RankFourQOnPositionAndYawSolves) {
 
 // ---------------------------------------------------------------- named failures
 
-std::string FailureOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const NumericalError& e) {
-    return e.failure();
-  }
-  return "no error";
-}
 
 TEST(RiccatiFailures, WrongShape) {
   const MatrixXd I2 = MatrixXd::Identity(2, 2);
@@ -664,6 +659,75 @@ TEST(RiccatiFailures, RNotPositiveDefinite) {
             "r_not_positive_definite");
 }
 
+// ---------------------------------------------------------------- DARE with a singular R
+
+// R = 0, B square and invertible: the cheapest control is deadbeat,
+// K = B^-1 A, and then A'XA - A'XB (B'XB)^-1 B'XA = 0, so X = Q exactly.
+TEST(DareSingularR, ZeroRWithAnInvertibleBIsDeadbeatWithXEqualToQ) {
+  const MatrixXd A = Mat(2, 2, {1.2, 0.3, -0.4, 0.9});
+  const MatrixXd B = Mat(2, 2, {1.0, 0.5, 0.2, 2.0});
+  const MatrixXd Q = Mat(2, 2, {2.0, 0.3, 0.3, 1.0});
+  const RiccatiResult r = DiscreteRiccati(A, B, Q, MatrixXd::Zero(2, 2));
+  EXPECT_LE(RelativeError(r.X, Q), 1e-12);
+  EXPECT_LE(RelativeError(r.K, B.partialPivLu().solve(A)), 1e-12);
+  EXPECT_LE(r.closed_loop_eigenvalues.cwiseAbs().maxCoeff(), 1e-6);  // deadbeat, within rounding
+  // The scalar case: a = 2, b = 1, q = 3, r = 0 gives x = q, k = a / b.
+  const RiccatiResult s = DiscreteRiccati(Mat(1, 1, {2.0}), Mat(1, 1, {1.0}), Mat(1, 1, {3.0}), Mat(1, 1, {0.0}));
+  EXPECT_NEAR(s.X(0, 0), 3.0, 1e-12);
+  EXPECT_NEAR(s.K(0, 0), 2.0, 1e-12);
+}
+
+// R = diag(r1, 0) on two decoupled channels, then rotated so that nothing
+// decouples: channel 1 is the scalar DARE x = a^2 x r / (r + x) + q, channel
+// 2 has no control cost, so x2 = q2. The rotated answer is T X T'.
+TEST(DareSingularR, OneFreeInputMatchesTheClosedFormAfterARotation) {
+  const double a1 = 1.5, a2 = 0.7, q1 = 2.0, q2 = 0.5, r1 = 0.8;
+  // x = a^2 x r / (r + x) + q  <=>  x^2 + (r - a^2 r - q) x - q r = 0, the positive root.
+  const double c = r1 - a1 * a1 * r1 - q1;
+  const double x1 = 0.5 * (-c + std::sqrt(c * c + 4 * q1 * r1));
+  const double t = 0.6;
+  const MatrixXd T = Mat(2, 2, {std::cos(t), -std::sin(t), std::sin(t), std::cos(t)});
+  const MatrixXd A = T * Mat(2, 2, {a1, 0, 0, a2}) * T.transpose();
+  const MatrixXd B = T;  // inputs act on the rotated channels one each
+  const MatrixXd Q = T * Mat(2, 2, {q1, 0, 0, q2}) * T.transpose();
+  const MatrixXd R = Mat(2, 2, {r1, 0, 0, 0});
+  const RiccatiResult r = DiscreteRiccati(A, B, Q, R);
+  const MatrixXd X = T * Mat(2, 2, {x1, 0, 0, q2}) * T.transpose();
+  EXPECT_LE(RelativeError(r.X, X), 1e-12) << r.X;
+  EXPECT_LE(r.normalized_residual, 1e-13);
+  EXPECT_TRUE(ClosedLoopStable(r, true));
+}
+
+// A singular R with fewer inputs than states (the cheap-control limit): the
+// answer is the limit of the regular problems as R -> 0, and passes its own
+// checks (residual and stable closed loop from the returned K).
+TEST(DareSingularR, IsTheLimitOfVanishingControlCost) {
+  const MatrixXd A = Mat(3, 3, {1.0, 0.1, 0.0, 0.0, 1.0, 0.1, 0.2, -0.3, 0.95});
+  const MatrixXd B = Mat(3, 2, {0.0, 0.1, 0.1, 0.0, 0.05, 0.3});
+  const MatrixXd Q = MatrixXd::Identity(3, 3);
+  const RiccatiResult singular = DiscreteRiccati(A, B, Q, Mat(2, 2, {1.0, 0.0, 0.0, 0.0}));
+  const RiccatiResult nearly = DiscreteRiccati(A, B, Q, Mat(2, 2, {1.0, 0.0, 0.0, 1e-10}));
+  EXPECT_LE(RelativeError(singular.X, nearly.X), 1e-6);
+  EXPECT_LE(singular.normalized_residual, 1e-12);
+  EXPECT_TRUE(ClosedLoopStable(singular, true));
+  // The LQR wrapper accepts it too: [Q 0; 0 R] is positive semidefinite.
+  const RiccatiResult lqr = DiscreteLinearQuadraticRegulator(A, B, Q, Mat(2, 2, {1.0, 0.0, 0.0, 0.0}));
+  EXPECT_LE(RelativeError(lqr.K, singular.K), 1e-12);
+}
+
+// An input that moves nothing and costs nothing: R + B'XB is singular for
+// every X, so no gain exists. Refused with a named failure, never returned.
+TEST(DareSingularR, AnInputWithNeitherEffectNorCostIsRefused) {
+  const MatrixXd A = Mat(2, 2, {1.1, 0.2, 0.0, 0.8});
+  const MatrixXd B = Mat(2, 2, {1.0, 0.0, 0.5, 0.0});
+  const std::string failure =
+      FailureOf([&] { DiscreteRiccati(A, B, MatrixXd::Identity(2, 2), Mat(2, 2, {1.0, 0.0, 0.0, 0.0})); });
+  EXPECT_NE(failure, "no error");
+  EXPECT_TRUE(failure == "gain_not_defined" || failure == "solution_ill_conditioned" ||
+              failure == "no_convergence")
+      << failure;
+}
+
 TEST(RiccatiFailures, ESingular) {
   const MatrixXd E = Mat(2, 2, {1, 2, 2, 4});
   EXPECT_EQ(FailureOf([&] {
@@ -692,11 +756,12 @@ TEST(RiccatiFailures, NotStabilizable) {
   EXPECT_LE(r.residual, 1e-12);
 }
 
+// A mode Q does not weight on the stability boundary: no stabilising
+// solution exists.
 TEST(RiccatiFailures, NotDetectable) {
-  const MatrixXd A = Mat(2, 2, {1, 0, 0, -1});
-  const MatrixXd Q = Mat(2, 2, {0, 0, 0, 1});  // unstable mode 1 not weighted
+  const MatrixXd Q = Mat(2, 2, {0, 0, 0, 1});  // mode 1 not weighted
   EXPECT_EQ(FailureOf([&] {
-              ContinuousRiccati(A, MatrixXd::Identity(2, 2), Q, MatrixXd::Identity(2, 2));
+              ContinuousRiccati(Mat(2, 2, {0, 0, 0, -1}), MatrixXd::Identity(2, 2), Q, MatrixXd::Identity(2, 2));
             }),
             "not_detectable");
   EXPECT_EQ(FailureOf([&] {
@@ -704,6 +769,34 @@ TEST(RiccatiFailures, NotDetectable) {
                               MatrixXd::Identity(2, 2));
             }),
             "not_detectable");
+}
+
+// An unstable mode Q does not weight, off the boundary: the stabilising
+// solution exists and is returned, with a diagnostic that it is not the
+// unique positive semidefinite one. Channel 1: 2 a x - x^2 + q = 0 with a = 1,
+// q = 0 has the PSD roots 0 and 2; only x = 2 gives a - x < 0. Channel 2:
+// -2 x - x^2 + 1 = 0, x = sqrt(2) - 1. The DARE: a = 2, q = 0, r = b = 1,
+// x = a^2 x / (1 + x) has roots 0 and a^2 - 1 = 3, the second stabilising.
+TEST(RiccatiUndetectable, AnUnstableUnweightedModeGetsTheStabilisingSolution) {
+  const MatrixXd Q = Mat(2, 2, {0, 0, 0, 1});
+  for (const bool doubling : {true, false}) {
+    SCOPED_TRACE(doubling ? "doubling" : "Schur");
+    const RiccatiResult c = ContinuousRiccati(Mat(2, 2, {1, 0, 0, -1}), MatrixXd::Identity(2, 2), Q,
+                                              MatrixXd::Identity(2, 2), std::nullopt, std::nullopt, Method(doubling));
+    EXPECT_LE(RelativeError(c.X, Mat(2, 2, {2, 0, 0, std::sqrt(2.0) - 1})), 1e-13) << c.X;
+    EXPECT_TRUE(ClosedLoopStable(c, false));
+    const RiccatiResult d = DiscreteRiccati(Mat(2, 2, {2, 0, 0, 0.5}), MatrixXd::Identity(2, 2), Q,
+                                            MatrixXd::Identity(2, 2), std::nullopt, std::nullopt, Method(doubling));
+    // Channel 2: x = 0.25 x / (1 + x) + 1, x^2 - 0.25 x - 1 = 0.
+    const double x2 = 0.5 * (0.25 + std::sqrt(0.0625 + 4));
+    EXPECT_LE(RelativeError(d.X, Mat(2, 2, {3, 0, 0, x2})), 1e-13) << d.X;
+    EXPECT_TRUE(ClosedLoopStable(d, true));
+    for (const RiccatiResult* r : {&c, &d}) {
+      bool said = false;
+      for (const std::string& text : r->diagnostics) said = said || text.find("not the unique positive semidefinite") != std::string::npos;
+      EXPECT_TRUE(said);
+    }
+  }
 }
 
 TEST(RiccatiFailures, EigenvaluesOnImaginaryAxis) {
