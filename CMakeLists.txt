@@ -27,15 +27,23 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(LAPACK REQUIRED)
 find_package(OpenSSL REQUIRED)   # SHA-256 of input files (provenance)
+# Ipopt: the structured-gain tuner (design/tune_*.cpp) includes it unconditionally.
 pkg_check_modules(IPOPT IMPORTED_TARGET ipopt)
+if(NOT IPOPT_FOUND)
+  message(FATAL_ERROR "Ipopt not found by pkg-config: `hoverlab tune` needs it. "
+                      "On Debian: apt-get install coinor-libipopt-dev (scripts/install-deps does it)")
+endif()
 
 # Host warning set, applied per target through this interface library.
 add_library(hoverlab_warnings INTERFACE)
 target_compile_options(hoverlab_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
+include(cmake/sources.cmake)
+
 configure_file(${CMAKE_SOURCE_DIR}/cmake/version.h.in ${CMAKE_BINARY_DIR}/generated/hoverlab_version.h @ONLY)
 
 # Dependencies point one way, down this list (docs/architecture.md).
+add_subdirectory(common)
 add_subdirectory(model)
 add_subdirectory(linearize)
 add_subdirectory(design)

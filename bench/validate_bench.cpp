@@ -1,7 +1,7 @@
 // Validation speed (issue 5): run from the repository root,
 //   build/bench/validate_bench --benchmark_min_time=2
 // Targets: 10 s of flight at 1 kHz in <= 5 ms on one core (>= 2000x real
-// time); 1000 Monte Carlo runs of seed001-recovery, each flown by PD, PID and
+// time); 1000 Monte Carlo runs of recovery-45deg, each flown by PD, PID and
 // LQR, on two threads in <= 5 s including the report.
 // Gains: tests/validate/test_gains.h (independent of design/, same format).
 #include <benchmark/benchmark.h>
@@ -27,7 +27,7 @@ const model::Airframe& F450() {
   return airframe;
 }
 
-// 10 s of seed001-recovery at 1 kHz with controller range(0) of pd, pid, lqr.
+// 10 s of recovery-45deg at 1 kHz with controller range(0) of pd, pid, lqr.
 struct TenSecondFlight {
   explicit TenSecondFlight(int index)
       : name(kNames[index]),
@@ -36,7 +36,7 @@ struct TenSecondFlight {
         plant(MakePlant(F450(), gains, scenario)),
         controller(gains, codegen::FindController(gains, name), Numeric::kFloat) {}
   static Scenario TenSeconds() {
-    Scenario s = FindScenario("seed001-recovery");
+    Scenario s = FindScenario("recovery-45deg");
     s.duration_s = 10.0;
     return s;
   }
@@ -93,7 +93,7 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
     const double cpu_start = process_cpu_s();
     const auto start = std::chrono::steady_clock::now();
     ValidationOptions options;
-    options.scenarios = {"seed001-recovery"};
+    options.scenarios = {"recovery-45deg"};
     options.monte_carlo_runs = static_cast<int>(state.range(0));
     options.seed = 1;
     options.threads = 2;
@@ -122,7 +122,7 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
   state.counters["simulate_wall_s"] = simulate_s;
   state.counters["report_wall_s"] = report_s;
   state.counters["process_cpu_s"] = cpu_s;
-  state.SetLabel("seed001-recovery x {pd, pid, lqr}, 2 threads, report included");
+  state.SetLabel("recovery-45deg x {pd, pid, lqr}, 2 threads, report included");
 }
 BENCHMARK(BM_MonteCarlo1000WithReport)->Arg(1000)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 

@@ -15,7 +15,7 @@
 #include "cli/commands.h"
 #include "linearize/trim.h"
 #include "model/airframe_loader.h"
-#include "model/file_io.h"
+#include "common/file_io.h"
 #include "model/mixer.h"
 
 #include "cli/json_matrix.h"

@@ -12,7 +12,7 @@
 #include "codegen/airframe_match.h"
 #include "codegen/header_writer.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::cli {
 

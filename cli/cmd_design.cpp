@@ -20,7 +20,7 @@
 #include "design/tune.h"
 #include "design/tune_lqr.h"
 #include "model/airframe_loader.h"
-#include "model/output_paths.h"
+#include "common/output_paths.h"
 
 namespace hoverlab::cli {
 namespace {
@@ -77,7 +77,7 @@ void PrintSummary(std::ostream& out, const design::HoverDesign& d) {
     PrintAnalysis(out, c.analysis, true);
     if (!pid) {
       const auto& p = d.pd_attitude_placement;
-      out << "pd, seed 001 form (u = -K x on roll pitch yaw p q r by " << p.placement.method
+      out << "pd, state-feedback form of \"Four-Rotor Aerial Robot\" (u = -K x on roll pitch yaw p q r by " << p.placement.method
           << "; designed without lag or delay, analysed with them; comparison, not for the firmware):\n";
       out << "  K (N*m per rad | per rad/s):\n";
       for (Eigen::Index i = 0; i < p.placement.K.rows(); ++i) {

@@ -29,9 +29,9 @@
 #include "design/design_spec.h"
 #include "linearize/linear_model.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
-#include "model/file_io.h"
-#include "model/output_paths.h"
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "common/output_paths.h"
 
 #include "cli/json_matrix.h"
 

@@ -29,11 +29,12 @@
 #include <string>
 
 #include "cli/commands.h"
+#include "cli/json_matrix.h"
 #include "cli/matrix_problem.h"
 #include "design/place.h"
 #include "design/riccati.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::cli {
 namespace {
@@ -57,16 +58,6 @@ Source ReadSource(const std::string& path) {
     throw InputError(path, 0, "", "is a directory, not a JSON problem file");
   }
   return {path, ReadFile(path)};
-}
-
-json Rows(const MatrixXd& m) {
-  json rows = json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    json row = json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(std::move(row));
-  }
-  return rows;
 }
 
 json ComplexList(const Eigen::VectorXcd& v) {

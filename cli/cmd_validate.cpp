@@ -8,9 +8,9 @@
 // DIR/report.html, DIR/report.md (+ plots/), DIR/metrics.json and
 // DIR/traces/*.csv, whole or not at all. run is the pipeline with defaults:
 // linearize -> design (PD, PID, LQR) -> gains.json -> codegen -> validate on
-// every scenario plus a small Monte Carlo of seed001-recovery, and writes
+// every scenario plus a small Monte Carlo of recovery-45deg, and writes
 // the report, DIR/gains.json and DIR/codegen-{float,q15,q31}/ as one set.
-// DIR is replaced whole only when hoverlab made it (model/output_paths.h),
+// DIR is replaced whole only when hoverlab made it (common/output_paths.h),
 // checked before any work starts. The gains must belong to the airframe
 // (codegen/airframe_match.h). Progress goes to stderr, the summary to stdout.
 #include <chrono>
@@ -32,9 +32,9 @@
 #include "design/hover_design.h"
 #include "firmware/hl_controller.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
-#include "model/file_io.h"
-#include "model/output_paths.h"
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "common/output_paths.h"
 #include "validate/report.h"
 #include "validate/verdict.h"
 #include "validate/validation.h"
@@ -71,7 +71,7 @@ void PrintSummary(const validate::Validation& v, const std::string& gains_text, 
       validate::RankControllers(validate::GatherEvidence(v, nlohmann::json::parse(gains_text)));
   std::cout << "  verdict: " << ranking.sentence << "\n";
   for (const auto& [name, text] : validate::Verdicts(v)) std::cout << "  " << name << ": " << text << "\n";
-  const std::string claim = validate::Seed001Claim(v);
+  const std::string claim = validate::RecoveryClaim(v);
   if (!claim.empty()) std::cout << "  " << claim << "\n";
   for (const std::string& w : validate::WinnersByMetric(v)) std::cout << "  best " << w << "\n";
 }
@@ -112,125 +112,134 @@ validate::Validation ValidateInto(const model::Airframe& airframe, const codegen
   return v;
 }
 
+// hoverlab validate AIRFRAME --gains FILE --report DIR [options]
+void RegisterValidate(CLI::App& app, int& status) {
+  auto* command = app.add_subcommand(
+      "validate", "closed-loop nonlinear validation with the firmware in the loop; report.html, metrics.json");
+  struct Args {
+    std::string airframe, gains, report, numeric = "float";
+    std::vector<std::string> scenarios;
+    int monte_carlo = 0;
+    uint64_t seed = 1;
+    int threads = 2;
+    bool allow_airframe_mismatch = false;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  command->add_option("airframe", args->airframe, "airframe TOML file")->required();
+  command->add_option("--gains", args->gains, "gains.json written by hoverlab design")->required();
+  command->add_option("--scenario", args->scenarios,
+                      "scenario name (validate/scenarios/) or .toml path; repeatable; default all");
+  command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs per scenario (0: none)")
+      ->check(IntegerIn(0, kMaxMonteCarloRuns));
+  command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
+  command->add_option("--threads", args->threads, "Monte Carlo worker threads")
+      ->capture_default_str()->check(IntegerIn(1, 64));
+  command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
+  command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
+  command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
+                    "fly gains designed for another airframe file (same rotor count) deliberately; "
+                    "the report says so");
+  command->add_option("--report", args->report,
+                      "report directory: created, or replaced whole if an earlier hoverlab run made it")
+      ->required();
+  command->callback([args, &status] {
+    const Clock clock(args->quiet);
+    validate::ValidationOptions options;
+    options.numeric = validate::ParseNumeric(args->numeric);
+    for (const std::string& s : args->scenarios) {
+      if (const std::string w = validate::ScenarioAliasWarning(s); !w.empty()) std::cerr << "warning: " << w << "\n";
+      options.scenarios.push_back(validate::CurrentScenarioName(s));
+    }
+    options.monte_carlo_runs = args->monte_carlo;
+    options.seed = args->seed;
+    options.threads = args->threads;
+    // Everything the user can get wrong is checked before the first simulation.
+    for (const std::string& s : options.scenarios) validate::FindScenario(s);
+    OutputDirectory out(args->report, "--report", "report", {args->airframe, args->gains});
+    const model::Airframe airframe = model::LoadAirframe(args->airframe);
+    const std::string gains_text = ReadFile(args->gains);
+    const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
+    codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
+    clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
+    const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+    out.Commit();
+    clock.Log() << "done\n";
+    PrintSummary(v, gains_text, out.target());
+    status = 0;
+  });
+}
+
+// hoverlab run AIRFRAME --report DIR: every stage with defaults.
+void RegisterRun(CLI::App& app, int& status) {
+  auto* command = app.add_subcommand(
+      "run", "the whole pipeline with defaults: linearize, design, codegen, validate, report");
+  struct Args {
+    std::string airframe, report;
+    int monte_carlo = 100;
+    uint64_t seed = 1;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  command->add_option("airframe", args->airframe, "airframe TOML file")->required();
+  command->add_option("--report", args->report,
+                      "output directory (report, gains.json, codegen-*/): created, or replaced whole if an "
+                      "earlier hoverlab run made it")
+      ->required();
+  command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of recovery-45deg")
+      ->capture_default_str()->check(IntegerIn(0, kMaxMonteCarloRuns));
+  command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
+  command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
+  command->callback([args, &status] {
+    const Clock clock(args->quiet);
+    // Refuses a user's path (or one holding the airframe) before any work.
+    OutputDirectory out(args->report, "--report", "run", {args->airframe});
+    const model::Airframe airframe = model::LoadAirframe(args->airframe);
+    if (airframe.rotor_count() > HL_MAX_ROTORS) {  // before the design, not after it
+      throw InputError(airframe.source_path, 0, "rotors",
+                       std::to_string(airframe.rotor_count()) + " rotors: the firmware core drives at most " +
+                           std::to_string(HL_MAX_ROTORS) +
+                           ", and run flies the firmware; `hoverlab design` still analyses this airframe");
+    }
+    clock.Log() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
+              << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
+    for (const model::Warning& w : airframe.warnings) std::cerr << "           warning " << w.key << ": " << w.message << "\n";
+    std::string note;
+    const auto poles = validate::OpenLoopPoles(airframe, note);
+    clock.Log() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
+    const design::HoverDesign hover = design::DesignHoverControllers(airframe, design::DesignSpec{});
+    const std::string gains_text = design::GainsJson(hover, airframe).dump(2) + "\n";
+    clock.Log() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
+    for (const std::string& w : hover.warnings) std::cerr << "           design: " << w << "\n";
+    // gains.json and the headers live in the report's directory, so the set
+    // is replaced together and the report's provenance points at its gains.
+    WriteFileAtomic((out.staging() / "gains.json").string(), gains_text);
+    const codegen::GainsFile gains = codegen::ParseGains((out.target() / "gains.json").string(), gains_text);
+    for (const char* numeric : {"float", "q15", "q31"}) {
+      const fs::path dir = out.staging() / (std::string("codegen-") + numeric);
+      fs::create_directory(dir);
+      codegen::WriteCodegenInto(codegen::RenderCodegen(gains, codegen::ParseNumeric(numeric)), dir.string());
+    }
+    clock.Log() << "4/5 generated firmware headers (float, q15, q31) for "
+              << (out.target() / "codegen-*").string() << "\n";
+    validate::ValidationOptions options;
+    options.monte_carlo_runs = args->monte_carlo;
+    options.seed = args->seed;
+    options.monte_carlo_scenarios = {"recovery-45deg"};
+    clock.Log() << "5/5 validating on every scenario\n";
+    const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+    out.Commit();
+    clock.Log() << "done\n";
+    PrintSummary(v, gains_text, out.target());
+    status = 0;
+  });
+}
+
 }  // namespace
 
 void RegisterValidateCommands(CLI::App& app, int& status) {
-  {
-    auto* command = app.add_subcommand(
-        "validate", "closed-loop nonlinear validation with the firmware in the loop; report.html, metrics.json");
-    struct Args {
-      std::string airframe, gains, report, numeric = "float";
-      std::vector<std::string> scenarios;
-      int monte_carlo = 0;
-      uint64_t seed = 1;
-      int threads = 2;
-      bool allow_airframe_mismatch = false;
-      bool quiet = false;
-    };
-    auto args = std::make_shared<Args>();
-    command->add_option("airframe", args->airframe, "airframe TOML file")->required();
-    command->add_option("--gains", args->gains, "gains.json written by hoverlab design")->required();
-    command->add_option("--scenario", args->scenarios,
-                        "scenario name (validate/scenarios/) or .toml path; repeatable; default all");
-    command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs per scenario (0: none)")
-        ->check(IntegerIn(0, kMaxMonteCarloRuns));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
-    command->add_option("--threads", args->threads, "Monte Carlo worker threads")
-        ->capture_default_str()->check(IntegerIn(1, 64));
-    command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
-    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
-    command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
-                      "fly gains designed for another airframe file (same rotor count) deliberately; "
-                      "the report says so");
-    command->add_option("--report", args->report,
-                        "report directory: created, or replaced whole if an earlier hoverlab run made it")
-        ->required();
-    command->callback([args, &status] {
-      const Clock clock(args->quiet);
-      validate::ValidationOptions options;
-      options.numeric = validate::ParseNumeric(args->numeric);
-      options.scenarios = args->scenarios;
-      options.monte_carlo_runs = args->monte_carlo;
-      options.seed = args->seed;
-      options.threads = args->threads;
-      // Everything the user can get wrong is checked before the first simulation.
-      for (const std::string& s : options.scenarios) validate::FindScenario(s);
-      OutputDirectory out(args->report, "--report", "report", {args->airframe, args->gains});
-      const model::Airframe airframe = model::LoadAirframe(args->airframe);
-      const std::string gains_text = ReadFile(args->gains);
-      const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
-      codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
-      clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
-      const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
-      out.Commit();
-      clock.Log() << "done\n";
-      PrintSummary(v, gains_text, out.target());
-      status = 0;
-    });
-  }
-  {
-    auto* command = app.add_subcommand(
-        "run", "the whole pipeline with defaults: linearize, design, codegen, validate, report");
-    struct Args {
-      std::string airframe, report;
-      int monte_carlo = 100;
-      uint64_t seed = 1;
-      bool quiet = false;
-    };
-    auto args = std::make_shared<Args>();
-    command->add_option("airframe", args->airframe, "airframe TOML file")->required();
-    command->add_option("--report", args->report,
-                        "output directory (report, gains.json, codegen-*/): created, or replaced whole if an "
-                        "earlier hoverlab run made it")
-        ->required();
-    command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs of seed001-recovery")
-        ->capture_default_str()->check(IntegerIn(0, kMaxMonteCarloRuns));
-    command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
-    command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
-    command->callback([args, &status] {
-      const Clock clock(args->quiet);
-      // Refuses a user's path (or one holding the airframe) before any work.
-      OutputDirectory out(args->report, "--report", "run", {args->airframe});
-      const model::Airframe airframe = model::LoadAirframe(args->airframe);
-      if (airframe.rotor_count() > HL_MAX_ROTORS) {  // before the design, not after it
-        throw InputError(airframe.source_path, 0, "rotors",
-                         std::to_string(airframe.rotor_count()) + " rotors: the firmware core drives at most " +
-                             std::to_string(HL_MAX_ROTORS) +
-                             ", and run flies the firmware; `hoverlab design` still analyses this airframe");
-      }
-      clock.Log() << "1/5 airframe " << airframe.name << ": " << airframe.mass.mass_kg << " kg, "
-                << airframe.rotor_count() << " rotors, " << airframe.warnings.size() << " warning(s)\n";
-      for (const model::Warning& w : airframe.warnings) std::cerr << "           warning " << w.key << ": " << w.message << "\n";
-      std::string note;
-      const auto poles = validate::OpenLoopPoles(airframe, note);
-      clock.Log() << "2/5 linearized about hover: " << poles.size() << " poles (" << note << ")\n";
-      const design::HoverDesign hover = design::DesignHoverControllers(airframe, design::DesignSpec{});
-      const std::string gains_text = design::GainsJson(hover, airframe).dump(2) + "\n";
-      clock.Log() << "3/5 designed PD, PID, LQR at " << hover.loop_rate_hz << " Hz\n";
-      for (const std::string& w : hover.warnings) std::cerr << "           design: " << w << "\n";
-      // gains.json and the headers live in the report's directory, so the set
-      // is replaced together and the report's provenance points at its gains.
-      WriteFileAtomic((out.staging() / "gains.json").string(), gains_text);
-      const codegen::GainsFile gains = codegen::ParseGains((out.target() / "gains.json").string(), gains_text);
-      for (const char* numeric : {"float", "q15", "q31"}) {
-        const fs::path dir = out.staging() / (std::string("codegen-") + numeric);
-        fs::create_directory(dir);
-        codegen::WriteCodegenInto(codegen::RenderCodegen(gains, codegen::ParseNumeric(numeric)), dir.string());
-      }
-      clock.Log() << "4/5 generated firmware headers (float, q15, q31) for "
-                << (out.target() / "codegen-*").string() << "\n";
-      validate::ValidationOptions options;
-      options.monte_carlo_runs = args->monte_carlo;
-      options.seed = args->seed;
-      options.monte_carlo_scenarios = {"seed001-recovery"};
-      clock.Log() << "5/5 validating on every scenario\n";
-      const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
-      out.Commit();
-      clock.Log() << "done\n";
-      PrintSummary(v, gains_text, out.target());
-      status = 0;
-    });
-  }
+  RegisterValidate(app, status);
+  RegisterRun(app, status);
 }
 
 }  // namespace hoverlab::cli

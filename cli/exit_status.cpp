@@ -1,7 +1,7 @@
 #include "cli/exit_status.h"
 
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::cli {
 

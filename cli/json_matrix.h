@@ -12,7 +12,7 @@ inline nlohmann::json Rows(const Eigen::MatrixXd& m) {
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     nlohmann::json row = nlohmann::json::array();
     for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
+    rows.push_back(std::move(row));
   }
   return rows;
 }

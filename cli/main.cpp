@@ -4,8 +4,8 @@
 
 #include "cli/commands.h"
 #include "cli/exit_status.h"
-#include "model/file_io.h"
-#include "model/output_paths.h"
+#include "common/file_io.h"
+#include "common/output_paths.h"
 
 int main(int argc, char** argv) {
   hoverlab::InstallInterruptCleanup();  // Ctrl-C leaves the previous outputs and no staging files

@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::cli {
 namespace {

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
 
 namespace hoverlab::codegen {

@@ -11,9 +11,9 @@
 #include <stdexcept>
 
 #include "codegen/c_text.h"
-#include "model/errors.h"
-#include "model/file_io.h"
-#include "model/output_paths.h"
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "common/output_paths.h"
 
 namespace hoverlab::codegen {
 

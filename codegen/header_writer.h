@@ -45,7 +45,7 @@ std::map<std::string, std::string> RenderCodegen(const GainsFile& gains, Numeric
 // Writes every file into `dir`, an existing directory.
 void WriteCodegenInto(const std::map<std::string, std::string>& files, const std::string& dir);
 
-// Renders, then replaces `out_dir` whole with the files (model/output_paths.h:
+// Renders, then replaces `out_dir` whole with the files (common/output_paths.h:
 // only a directory that is absent, empty or made by hoverlab; InputError,
 // nothing touched, otherwise). On any failure `out_dir` is left as it was.
 void WriteCodegen(const std::string& gains_path, Numeric numeric, const std::string& out_dir,

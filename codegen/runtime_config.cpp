@@ -3,7 +3,7 @@
 #include <cmath>
 #include <functional>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::codegen {
 

@@ -1,4 +1,4 @@
-#include "model/file_io.h"
+#include "common/file_io.h"
 
 #include <openssl/evp.h>
 #include <unistd.h>
@@ -12,8 +12,8 @@
 #include <stdexcept>
 
 #include "hoverlab_version.h"
-#include "model/errors.h"
-#include "model/output_paths.h"
+#include "common/errors.h"
+#include "common/output_paths.h"
 
 namespace hoverlab {
 

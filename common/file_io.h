@@ -19,7 +19,7 @@ std::string Sha256Hex(const std::string& bytes);
 // it over `path`, so a reader never sees a partial file and a failure leaves
 // whatever was there before. Throws InputError (the user's to fix: exit 2)
 // when the file cannot be written. An interrupt (SIGINT, SIGTERM) while it
-// writes removes the temporary file (model/output_paths.h).
+// writes removes the temporary file (common/output_paths.h).
 void WriteFileAtomic(const std::string& path, const std::string& contents);
 
 }  // namespace hoverlab

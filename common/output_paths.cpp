@@ -1,4 +1,4 @@
-#include "model/output_paths.h"
+#include "common/output_paths.h"
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -15,8 +15,8 @@
 #include <sstream>
 #include <vector>
 
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab {
 

@@ -1,10 +1,10 @@
-#include "model/toml_text.h"
+#include "common/toml_text.h"
 
 #include <cctype>
 #include <cstdio>
 #include <string_view>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab {
 

@@ -1,9 +1,28 @@
-file(GLOB hoverlab_design_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+set(hoverlab_design_sources
+  analysis.cpp
+  balance.cpp
+  bryson.cpp
+  design_spec.cpp
+  gains_file.cpp
+  hover_design.cpp
+  lyapunov.cpp
+  pid_synthesis.cpp
+  place.cpp
+  riccati.cpp
+  staircase.cpp
+  state_space.cpp
+  tune_command.cpp
+  tune_ipopt.cpp
+  tune_json.cpp
+  tune_lqr.cpp
+  tune_model.cpp
+  tune_problem.cpp
+  tune_spec.cpp
+)
+hoverlab_check_listed(${hoverlab_design_sources})
 add_library(hoverlab_design ${hoverlab_design_sources} ${CMAKE_SOURCE_DIR}/cmake/empty.cpp)
-target_link_libraries(hoverlab_design PUBLIC hoverlab_linearize ${LAPACK_LIBRARIES} PRIVATE hoverlab_warnings)
-if(IPOPT_FOUND)
-  target_link_libraries(hoverlab_design PUBLIC PkgConfig::IPOPT)
-endif()
+target_link_libraries(hoverlab_design PUBLIC hoverlab_linearize ${LAPACK_LIBRARIES} PkgConfig::IPOPT
+  PRIVATE hoverlab_warnings)
 # SuiteSparse (KLU, UMFPACK, CHOLMOD through Eigen's support modules): the
 # sparse paths of the tuner (design/lyapunov.cpp, design/tune_*.cpp).
 find_path(SUITESPARSE_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse)
@@ -12,6 +31,12 @@ find_library(BTF_LIBRARY btf)
 find_library(AMD_LIBRARY amd)
 find_library(COLAMD_LIBRARY colamd)
 find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig)
+foreach(part SUITESPARSE_INCLUDE_DIR KLU_LIBRARY BTF_LIBRARY AMD_LIBRARY COLAMD_LIBRARY SUITESPARSECONFIG_LIBRARY)
+  if(NOT ${part})
+    message(FATAL_ERROR "SuiteSparse not found (${part}): the tuner's sparse Lyapunov solves need KLU. "
+                        "On Debian: apt-get install libsuitesparse-dev (scripts/install-deps does it)")
+  endif()
+endforeach()
 target_include_directories(hoverlab_design PUBLIC ${SUITESPARSE_INCLUDE_DIR})
 target_link_libraries(hoverlab_design PUBLIC ${KLU_LIBRARY} ${BTF_LIBRARY} ${AMD_LIBRARY}
   ${COLAMD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})

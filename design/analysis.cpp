@@ -5,7 +5,7 @@
 #include <limits>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

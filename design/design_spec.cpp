@@ -7,8 +7,8 @@
 #include <set>
 #include <sstream>
 
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 namespace {

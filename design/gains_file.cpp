@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "model/file_io.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 namespace {
@@ -161,7 +161,7 @@ json PidController(const PidAxesController& c, const HoverDesign& d, bool pid) {
   out["closed_loop_eigenvalues"] = Eigenvalues(c.analysis.eigenvalues, true);
   out["closed_loop_spectral_radius"] = c.analysis.stability_measure;
   out["margins"] = Margins(c.analysis, LoopDescription(d, false));
-  if (!pid) out["design"]["seed001_state_feedback"] = AttitudePlacementJson(d.pd_attitude_placement, d);
+  if (!pid) out["design"]["attitude_state_feedback"] = AttitudePlacementJson(d.pd_attitude_placement, d);
   return out;
 }
 

@@ -9,7 +9,7 @@
 
 #include "design/bryson.h"
 #include "linearize/trim.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -9,7 +9,7 @@
 #include <sstream>
 #include <vector>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

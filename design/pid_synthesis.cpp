@@ -6,7 +6,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -49,7 +49,7 @@
 #include <string>
 #include <vector>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

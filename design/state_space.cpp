@@ -1,6 +1,6 @@
 #include "design/state_space.h"
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 

@@ -12,8 +12,8 @@
 #include "design/tune.h"
 #include "design/tune_lqr.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 

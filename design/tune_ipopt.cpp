@@ -11,7 +11,7 @@
 #include "design/ipopt_setup.h"
 #include "design/tune.h"
 #include "design/tune_model.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -16,7 +16,7 @@
 #include "design/ipopt_setup.h"
 #include "design/lyapunov.h"
 #include "design/tune_model.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -7,7 +7,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "design/analysis.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
 
 namespace hoverlab::design {

@@ -8,7 +8,7 @@
 #include <limits>
 
 #include "design/riccati.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -7,8 +7,8 @@
 #include <toml++/toml.h>
 
 #include "design/design_spec.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 namespace {

@@ -8,8 +8,9 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "model/dynamics.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
+#include "model/state_names.h"
 
 namespace hoverlab::linearize {
 namespace {
@@ -128,7 +129,8 @@ ModelContext BuildContext(const model::Airframe& airframe, const LinearizeOption
   const int nx = model::EulerIndex::kSizeWithoutRotors + (options.motors ? n : 0);
   context.x_trim = Eigen::VectorXd::Zero(nx);
   if (options.motors) context.x_trim.tail(n) = trim.rotor_speed_rad_s;
-  context.state_names = {"x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r"};
+  static_assert(model::kRigidBodyStateCount == model::EulerIndex::kSizeWithoutRotors);
+  context.state_names = model::RigidBodyStateNames();
   if (options.motors) {
     for (const std::string& name : Numbered("w", n)) context.state_names.push_back(name);
   }

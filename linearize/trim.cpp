@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::linearize {
 namespace {

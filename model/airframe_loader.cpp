@@ -22,11 +22,11 @@
 #include <utility>
 #include <vector>
 
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 #include "model/mass_properties.h"
 #include "model/mixer.h"
-#include "model/toml_text.h"
+#include "common/toml_text.h"
 #include "model/units.h"
 
 namespace hoverlab::model {

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <unsupported/Eigen/AutoDiff>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::model {
 namespace {

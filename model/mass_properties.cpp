@@ -4,7 +4,7 @@
 #include <numbers>
 #include <utility>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::model {
 namespace {

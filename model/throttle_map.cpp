@@ -10,7 +10,7 @@
 #include <algorithm>
 
 #include "model/airframe.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::model {
 namespace {

@@ -13,7 +13,7 @@ include(GoogleTest)
 # `scripts/test-sanitize --all` runs the whole suite (docs/testing.md).
 set(HOVERLAB_SANITIZE_SUBSET
   test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
-  test_model_mass_properties test_model_file_io test_model_output_paths
+  test_model_mass_properties test_common_file_io test_common_output_paths
   test_firmware_controller)
 add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 
@@ -117,7 +117,7 @@ endfunction()
 # tests/<folder>/<name>_test.cpp becomes the executable test_<folder>_<name>,
 # linked with hoverlab_<folder> (and everything below it). A folder may add
 # its own CMakeLists.txt fragment named extra.cmake for special targets.
-foreach(folder model linearize design codegen firmware validate cli)
+foreach(folder common model linearize design codegen firmware validate cli)
   file(GLOB tests_in_folder CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   foreach(source ${tests_in_folder})
     get_filename_component(stem ${source} NAME_WE)

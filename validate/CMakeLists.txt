@@ -1,4 +1,15 @@
-file(GLOB hoverlab_validate_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+set(hoverlab_validate_sources
+  evaluate.cpp
+  metrics.cpp
+  monte_carlo.cpp
+  report.cpp
+  scenario.cpp
+  sil_controller.cpp
+  simulation.cpp
+  validation.cpp
+  verdict.cpp
+)
+hoverlab_check_listed(${hoverlab_validate_sources})
 
 # validate/scenarios/*.toml compiled in (builtin_scenarios.h). Re-run at
 # configure time whenever a scenario file changes.

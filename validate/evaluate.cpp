@@ -1,6 +1,6 @@
 #include "validate/evaluate.h"
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::validate {
 namespace {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::validate {
 namespace {

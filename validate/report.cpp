@@ -1,6 +1,6 @@
 #include "validate/report.h"
 
-#include "model/output_paths.h"
+#include "common/output_paths.h"
 #include "validate/verdict.h"
 
 #include <unistd.h>
@@ -21,9 +21,9 @@
 
 #include "linearize/linear_model.h"
 #include "linearize/trim.h"
-#include "model/errors.h"
-#include "model/file_io.h"
-#include "model/output_paths.h"
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "common/output_paths.h"
 
 namespace hoverlab::validate {
 namespace fs = std::filesystem;
@@ -232,7 +232,7 @@ const char* kGnuplotPreamble =
 // Roll, pitch, yaw, altitude and motor commands of every controller, overlaid.
 // Time plots draw every k-th sample, k = ceil(samples / kMaxPlottedSamples):
 // a 1100-pixel-wide plot cannot show more, and gnuplot's time grows with the
-// points (seed003-steps, 15000 samples per line: 3.5x faster at k = 5). The
+// points (attitude-altitude-steps, 15000 samples per line: 3.5x faster at k = 5). The
 // CSV traces and every metric keep all samples; the report's caption says k.
 constexpr std::size_t kMaxPlottedSamples = 3000;
 
@@ -755,8 +755,8 @@ json MetricsJson(const Validation& v, const json& gains) {
   return out;
 }
 
-std::string Seed001Claim(const Validation& v) {
-  const ScenarioOutcome* s = FindOutcome(v, "seed001-recovery");
+std::string RecoveryClaim(const Validation& v) {
+  const ScenarioOutcome* s = FindOutcome(v, "recovery-45deg");
   if (s == nullptr) return "";
   const ControllerRun* lqr = FindRun(*s, "lqr");
   const ControllerRun* pd = FindRun(*s, "pd");
@@ -764,7 +764,7 @@ std::string Seed001Claim(const Validation& v) {
   const auto settle = WorstAttitude(*lqr, "settling_time_s");
   const auto over_lqr = WorstAttitude(*lqr, "overshoot_pct");
   const auto over_pd = WorstAttitude(*pd, "overshoot_pct");
-  std::string out = "Seed 001 claims LQR settles in under 2 s from π/4 with less overshoot than PD. Here: ";
+  std::string out = "\"Four-Rotor Aerial Robot\" claims LQR settles in under 2 s from π/4 with less overshoot than PD. Here: ";
   if (lqr->run.diverged) return out + "LQR crashed (" + lqr->run.divergence_reason + "), so the claim does not hold.";
   if (!settle) return out + "LQR did not settle within the 5 s run on every axis, so the claim does not hold.";
   out += "LQR settles (2 % band, worst of roll/pitch/yaw) in " + Fmt(*settle, 3) + " s";
@@ -894,7 +894,7 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
               Fmt(100.0 * mc.recovered / std::max(1, mc.runs), 4) + " %), " + std::to_string(mc.settled) +
               " settled inside 2 % of the step.";
     }
-    if (const ScenarioOutcome* s = FindOutcome(v, "seed001-recovery")) {
+    if (const ScenarioOutcome* s = FindOutcome(v, "recovery-45deg")) {
       if (const ControllerRun* r = FindRun(*s, name); r && !r->run.diverged) {
         const auto settle = WorstAttitude(*r, "settling_time_s");
         const auto over = WorstAttitude(*r, "overshoot_pct");
@@ -1027,7 +1027,7 @@ void WriteReportInto(const ReportInputs& inputs, const Validation& v, const std:
     WriteText(temp / "metrics.json", MetricsJson(v, inputs.gains).dump(2) + "\n");
 
     const auto verdicts = Verdicts(v);
-    const std::string claim = Seed001Claim(v);
+    const std::string claim = RecoveryClaim(v);
     const auto winners = WinnersByMetric(v);
     const model::Airframe* af = inputs.airframe;
 

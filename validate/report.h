@@ -79,10 +79,10 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& vali
 // not a verdict: a controller that crashed may hold the best value of a row.
 std::vector<std::string> WinnersByMetric(const Validation& validation);
 
-// Whether seed 001's claim holds here: LQR settles within 2 s on every axis
+// Whether "Four-Rotor Aerial Robot"'s claim holds here: LQR settles within 2 s on every axis
 // from pi/4 and overshoots less than PD. Empty when the scenario or a
 // controller is missing.
-std::string Seed001Claim(const Validation& validation);
+std::string RecoveryClaim(const Validation& validation);
 
 // Writes the report files (report.html, report.md, metrics.json, plots/,
 // traces/) into the existing directory `dir`. Throws std::runtime_error on
@@ -90,7 +90,7 @@ std::string Seed001Claim(const Validation& validation);
 void WriteReportInto(const ReportInputs& inputs, const Validation& validation, const std::string& dir);
 
 // The report as a directory of its own: `dir` is replaced whole, only if
-// hoverlab made it (model/output_paths.h); InputError when it belongs to
+// hoverlab made it (common/output_paths.h); InputError when it belongs to
 // someone else. A failure leaves the previous report as it was.
 void WriteReport(const ReportInputs& inputs, const Validation& validation, const std::string& dir);
 

@@ -6,9 +6,9 @@
 #include <set>
 #include <toml++/toml.h>
 
-#include "model/errors.h"
-#include "model/file_io.h"
-#include "model/toml_text.h"
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "common/toml_text.h"
 #include "validate/builtin_scenarios.h"
 
 namespace hoverlab::validate {
@@ -437,8 +437,8 @@ std::string DescribeWiring(const MotorWiring& w) {
 Scenario LoadScenario(const std::string& path) { return ParseScenario(ReadFile(path), path); }
 
 std::vector<std::string> BuiltinScenarioNames() {
-  // The seeds' tests first, in seed order, then the rest alphabetically.
-  static const std::vector<std::string> kFirst = {"seed001-recovery", "seed002-takeoff", "seed003-steps",
+  // The papers' tests first, then the rest alphabetically.
+  static const std::vector<std::string> kFirst = {"recovery-45deg", "takeoff-1m", "attitude-altitude-steps",
                                                   "disturbance", "hover-noise"};
   std::vector<std::string> names;
   for (const auto& n : kFirst) {
@@ -452,9 +452,33 @@ std::vector<std::string> BuiltinScenarioNames() {
   return names;
 }
 
+const std::vector<ScenarioAlias>& ScenarioAliases() {
+  static const std::vector<ScenarioAlias> kAliases = {
+      {"seed001-recovery", "recovery-45deg"},
+      {"seed002-takeoff", "takeoff-1m"},
+      {"seed003-steps", "attitude-altitude-steps"},
+  };
+  return kAliases;
+}
+
+std::string CurrentScenarioName(const std::string& name) {
+  for (const ScenarioAlias& a : ScenarioAliases()) {
+    if (name == a.old_name) return a.name;
+  }
+  return name;
+}
+
+std::string ScenarioAliasWarning(const std::string& name) {
+  const std::string current = CurrentScenarioName(name);
+  if (current == name) return "";
+  return "scenario \"" + name + "\" is now called \"" + current +
+         "\"; the old name is accepted through hoverlab 0.2 and removed in 0.3";
+}
+
 Scenario FindScenario(const std::string& name_or_path) {
+  const std::string name = CurrentScenarioName(name_or_path);
   for (const BuiltinScenario& s : BuiltinScenarios()) {
-    if (name_or_path == s.name) return ParseScenario(s.text, s.file);
+    if (name == s.name) return ParseScenario(s.text, s.file);
   }
   const bool looks_like_path = name_or_path.find('/') != std::string::npos ||
                                (name_or_path.size() > 5 &&

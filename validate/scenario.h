@@ -184,7 +184,25 @@ std::vector<int> CommandToRotor(const MotorWiring& wiring, int rotor_count);
 // empty when the wiring is correct.
 std::string DescribeWiring(const MotorWiring& wiring);
 
-// A shipped scenario by name, or a path to a .toml file. Throws InputError
+// The names the shipped scenarios had in hoverlab 0.1, which named the paper
+// each one reproduces rather than what it does. They are accepted, with a
+// warning, through the 0.2 releases and removed in 0.3.
+struct ScenarioAlias {
+  const char* old_name;  // "seed001-recovery"
+  const char* name;      // "recovery-45deg"
+};
+const std::vector<ScenarioAlias>& ScenarioAliases();
+
+// The shipped scenario's current name when `name` is one of the old names
+// above, otherwise `name` unchanged (also for paths and unknown names).
+std::string CurrentScenarioName(const std::string& name);
+
+// The warning for an old name ("scenario \"seed001-recovery\" is now called
+// ..."), empty when `name` is not one.
+std::string ScenarioAliasWarning(const std::string& name);
+
+// A shipped scenario by name (an old name resolves to its scenario, whose
+// `name` is the current one), or a path to a .toml file. Throws InputError
 // listing the known names when neither matches.
 Scenario FindScenario(const std::string& name_or_path);
 

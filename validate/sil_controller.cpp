@@ -2,7 +2,7 @@
 
 #include <vector>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::validate {
 

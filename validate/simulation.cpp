@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "validate/random.h"
 #include "validate/rk4.h"
 

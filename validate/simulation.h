@@ -13,7 +13,7 @@
 // most by default: n = 2 at 500 Hz, 1 at 1 kHz); commands and disturbances
 // change only on step boundaries, so RK4 never integrates across a jump.
 // tests/validate/simulation_test.cpp shows that halving h changes the
-// seed001-recovery attitude by less than 1e-6 rad.
+// recovery-45deg attitude by less than 1e-6 rad.
 //
 // Command -> rotor speed: commands (quantised when the scenario says) go
 // through the wiring (swap or motor order, failed motor, reversed spin), then either through an

@@ -1,7 +1,7 @@
 #include "validate/validation.h"
 
 #include "codegen/airframe_match.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 #include <algorithm>
 #include <chrono>

@@ -26,7 +26,7 @@ std::string Shipped(const std::string& name) {
   return std::string(HOVERLAB_SOURCE_DIR) + "/airframes/" + name;
 }
 
-TEST(AirframeCliTest, JsonHasTheContractKeysAndSeed000Mixer) {
+TEST(AirframeCliTest, JsonHasTheContractKeysAndMyQuadcopterMixer) {
   const CliRun run = RunCli("airframe " + Shipped("carbon-h.toml") + " --json");
   ASSERT_EQ(run.exit_status, 0) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
@@ -41,9 +41,9 @@ TEST(AirframeCliTest, JsonHasTheContractKeysAndSeed000Mixer) {
   EXPECT_EQ(j["rotors"].size(), 4u);
   for (const char* key : {"rotor_speed_rad_s", "throttle", "thrust_to_weight"}) EXPECT_TRUE(j["hover"].contains(key)) << key;
   for (const char* key : {"effectiveness", "allocation", "normalized"}) EXPECT_TRUE(j["mixer"].contains(key)) << key;
-  const int seed000[4][4] = {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}};
+  const int write_up_mixer[4][4] = {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}};
   for (int i = 0; i < 4; ++i) {
-    for (int k = 0; k < 4; ++k) EXPECT_EQ(j["mixer"]["normalized"][i][k].get<double>(), seed000[i][k]);
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(j["mixer"]["normalized"][i][k].get<double>(), write_up_mixer[i][k]);
     const double throttle = j["hover"]["throttle"][i].get<double>();
     EXPECT_GT(throttle, 0.0);
     EXPECT_LT(throttle, 1.0);
@@ -51,8 +51,8 @@ TEST(AirframeCliTest, JsonHasTheContractKeysAndSeed000Mixer) {
   EXPECT_GT(j["hover"]["thrust_to_weight"].get<double>(), 1.5);
 }
 
-TEST(AirframeCliTest, Seed002HoverAndWarningsInJsonAndOnStderr) {
-  const CliRun run = RunCli("airframe " + Shipped("seed002-quad.toml") + " --json");
+TEST(AirframeCliTest, AltitudeDesignHoverAndWarningsInJsonAndOnStderr) {
+  const CliRun run = RunCli("airframe " + Shipped("plus-quad.toml") + " --json");
   ASSERT_EQ(run.exit_status, 0) << run.err;
   const nlohmann::json j = nlohmann::json::parse(run.out);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(j["hover"]["rotor_speed_rad_s"][i].get<double>(), 361.66, 0.005);

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/test_support.h"
+
 namespace hoverlab::testing {
 
 struct CliRun {
@@ -19,12 +21,6 @@ struct CliRun {
   std::string err;
 };
 
-inline std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
 
 // A scratch path unique to this test process.
 inline std::string TempPath(const std::string& stem) {

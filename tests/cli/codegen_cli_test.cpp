@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/test_support.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -32,12 +34,7 @@ Result Cli(const std::string& args) {
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, out};
 }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hoverlab::testing::Slurp;
 
 fs::path Temp(const std::string& tag) {
   fs::path p = fs::temp_directory_path() / ("hl_cli_codegen_" + tag + "_" + std::to_string(::getpid()));

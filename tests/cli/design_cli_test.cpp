@@ -43,7 +43,7 @@ std::string TempDir(const std::string& name) {
 }
 
 TEST(DesignCli, EveryShippedAirframeGivesStableGains) {
-  for (const char* name : {"dji-f450", "seed002-quad", "carbon-h", "crazyflie2"}) {
+  for (const char* name : {"dji-f450", "plus-quad", "carbon-h", "crazyflie2"}) {
     SCOPED_TRACE(name);
     const std::string dir = TempDir(name);
     const std::string out = dir + "/gains.json";

@@ -50,14 +50,14 @@ TEST(HonestReportCli, AMotorFarFasterThanTheStepIsFlownAsInstantaneousAndSaidSo)
   text.replace(at, lag.size(), "time_constant = { value = 1e-12, unit = \"s\" }");
   const std::string stiff_airframe = s.Write("stiff-f450.toml", text);
   const CliRun refused = RunCli("validate " + stiff_airframe + " --gains " + s.GainsFor("airframes/dji-f450.toml") +
-                                " --scenario seed001-recovery --report " + (s.dir / "refused").string());
+                                " --scenario recovery-45deg --report " + (s.dir / "refused").string());
   EXPECT_EQ(refused.exit_status, 2) << refused.err;
   EXPECT_NE(refused.err.find("time_constant"), std::string::npos) << refused.err;
   // ... and a scenario that scales the lag far below the integration step
   // (50 ms x 2e-11 = 1e-12 s) flies those motors as instantaneous and says so.
   const std::string scale = "\n[effects.parameter_error]\nmotor_time_constant_scale = 2e-11\n";
   const std::string recovery =
-      s.Write("seed001-recovery.toml", Slurp("validate/scenarios/seed001-recovery.toml") + scale);
+      s.Write("recovery-45deg.toml", Slurp("validate/scenarios/recovery-45deg.toml") + scale);
   const std::string disturbance = s.Write("disturbance.toml", Slurp("validate/scenarios/disturbance.toml") + scale);
   const std::string airframe = "airframes/dji-f450.toml";
   const std::string report = (s.dir / "report").string();
@@ -68,11 +68,11 @@ TEST(HonestReportCli, AMotorFarFasterThanTheStepIsFlownAsInstantaneousAndSaidSo)
   EXPECT_EQ(r.out.find("crashed;"), std::string::npos) << r.out;
   const std::string md = Slurp(report + "/report.md");
   EXPECT_NE(md.find("simulated as instantaneous (rotor speed = commanded speed)"), std::string::npos);
-  EXPECT_NE(md.find("seed001-recovery, disturbance."), std::string::npos);
+  EXPECT_NE(md.find("recovery-45deg, disturbance."), std::string::npos);
   const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
   for (const char* controller : {"pd", "pid", "lqr"}) {
     EXPECT_EQ(m["crashes"][controller]["scenario_crashes"], 0) << controller;
-    EXPECT_EQ(m["scenarios"]["seed001-recovery"][controller]["roll"]["diverged"], false) << controller;
+    EXPECT_EQ(m["scenarios"]["recovery-45deg"][controller]["roll"]["diverged"], false) << controller;
   }
 }
 
@@ -120,14 +120,14 @@ TEST(HonestReportCli, ProgressIsOneUpdatingLineOnATerminalAndNothingOtherwise) {
   const Scratch s("progress");
   const std::string gains = s.GainsFor("airframes/dji-f450.toml");
   const std::string args = "validate airframes/dji-f450.toml --gains " + gains +
-                           " --scenario seed001-recovery --monte-carlo 200 --seed 2 --report " +
+                           " --scenario recovery-45deg --monte-carlo 200 --seed 2 --report " +
                            (s.dir / "report").string();
   const TerminalRun live = RunOnTerminal(s, args);
   ASSERT_EQ(live.exit_status, 0) << live.terminal;
-  EXPECT_NE(live.terminal.find("\r\033[KMonte Carlo seed001-recovery: "), std::string::npos) << live.terminal;
+  EXPECT_NE(live.terminal.find("\r\033[KMonte Carlo recovery-45deg: "), std::string::npos) << live.terminal;
   EXPECT_NE(live.terminal.find(" runs ("), std::string::npos) << live.terminal;
   EXPECT_NE(live.terminal.find(" left"), std::string::npos) << live.terminal;
-  EXPECT_NE(live.terminal.find("simulated seed001-recovery"), std::string::npos);  // the lines stay
+  EXPECT_NE(live.terminal.find("simulated recovery-45deg"), std::string::npos);  // the lines stay
   EXPECT_EQ(live.out.find('\r'), std::string::npos);
   EXPECT_NE(live.out.find("report: "), std::string::npos) << live.out;
 
@@ -140,7 +140,7 @@ TEST(HonestReportCli, ProgressIsOneUpdatingLineOnATerminalAndNothingOtherwise) {
   const CliRun piped = RunCli(args);  // stderr to a file: the lines, no updating line
   ASSERT_EQ(piped.exit_status, 0) << piped.err;
   EXPECT_EQ(piped.err.find('\r'), std::string::npos) << piped.err;
-  EXPECT_NE(piped.err.find("simulated seed001-recovery"), std::string::npos) << piped.err;
+  EXPECT_NE(piped.err.find("simulated recovery-45deg"), std::string::npos) << piped.err;
   EXPECT_EQ(piped.out, live.out);
 }
 

@@ -10,6 +10,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "tests/test_support.h"
+
 namespace {
 
 using nlohmann::json;
@@ -20,10 +22,7 @@ struct CliRun {
   std::string err;
 };
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using hoverlab::testing::Slurp;
 
 CliRun RunCli(const std::string& args, const std::string& input) {
   static int counter = 0;
@@ -89,6 +88,22 @@ TEST(MatrixCli, DareAndDlqrSolveDarexExample1) {
       EXPECT_LT(std::hypot(z["re"].get<double>(), z["im"].get<double>()), 1.0);
     }
   }
+}
+
+// R = 0 with an invertible B: the DARE is solved (X = Q, deadbeat K = B^-1 A);
+// the CARE, whose gain is R^-1 (...), refuses it naming R.
+TEST(MatrixCli, DareSolvesASingularRAndCareRefusesIt) {
+  const char* problem = R"({"A": [[2]], "B": [[1]], "Q": [[3]], "R": [[0]]})";
+  for (const char* cmd : {"dare", "dlqr"}) {
+    const CliRun r = RunCli(cmd, problem);
+    ASSERT_EQ(r.status, 0) << cmd << ": " << r.err;
+    const json j = json::parse(r.out);
+    EXPECT_NEAR(j["X"][0][0].get<double>(), 3.0, 1e-12) << cmd;
+    EXPECT_NEAR(j["K"][0][0].get<double>(), 2.0, 1e-12) << cmd;
+  }
+  const CliRun care = RunCli("care", problem);
+  EXPECT_EQ(care.status, 2);
+  EXPECT_NE(care.err.find("r_not_positive_definite"), std::string::npos) << care.err;
 }
 
 TEST(MatrixCli, ArrayInArrayOutWithAFailedProblemInTheMiddle) {

@@ -22,7 +22,7 @@
 #include <thread>
 
 #include "model/airframe_loader.h"
-#include "model/file_io.h"
+#include "common/file_io.h"
 #include "tests/cli/cli_runner.h"
 #include "tests/validate/test_gains.h"
 
@@ -66,7 +66,7 @@ struct Scratch {
 };
 
 std::string Validate(const std::string& gains, const std::string& report, const std::string& extra = "") {
-  return "validate airframes/dji-f450.toml --gains " + gains + " --scenario seed001-recovery " + extra +
+  return "validate airframes/dji-f450.toml --gains " + gains + " --scenario recovery-45deg " + extra +
          " --report " + report;
 }
 
@@ -192,7 +192,7 @@ TEST(OutputSafety, AnOutputThatHoldsItsInputOrIsAnotherCommandsSetIsRefused) {
   EXPECT_NE(codegen.err.find("which this command reads"), std::string::npos) << codegen.err;
   // validate's report over the run's set (another kind of output).
   const CliRun validate = RunCli("validate airframes/dji-f450.toml --gains " + s.Path("out/gains.json") +
-                                 " --scenario seed001-recovery --report " + s.Path("out"));
+                                 " --scenario recovery-45deg --report " + s.Path("out"));
   EXPECT_EQ(validate.exit_status, 2) << validate.err;
   // codegen elsewhere into a run's set, reading another gains file: another kind, refused.
   const std::string gains = s.Gains("airframes/dji-f450.toml");
@@ -291,13 +291,13 @@ TEST(OutputSafety, GainsOfAnotherAirframeFileNeedTheFlagAndTheReportSaysSo) {
   const std::string same_vehicle =
       s.Write("f450-comment.toml", Slurp("airframes/dji-f450.toml") + "\n# edited after the design\n");
   const CliRun refused = RunCli("validate " + same_vehicle + " --gains " + gains +
-                                " --scenario seed001-recovery --report " + s.Path("report"));
+                                " --scenario recovery-45deg --report " + s.Path("report"));
   EXPECT_EQ(refused.exit_status, 2) << refused.err;
   EXPECT_NE(refused.err.find("key 'airframe_sha256'"), std::string::npos) << refused.err;
   EXPECT_NE(refused.err.find("--allow-airframe-mismatch"), std::string::npos) << refused.err;
   EXPECT_FALSE(fs::exists(s.dir / "report"));
   // The other quad: the message lists what differs.
-  const std::string other_gains = s.Gains("airframes/seed002-quad.toml", "seed002.json");
+  const std::string other_gains = s.Gains("airframes/plus-quad.toml", "plus-quad.json");
   const CliRun other = RunCli(Validate(other_gains, s.Path("report")));
   EXPECT_EQ(other.exit_status, 2) << other.err;
   EXPECT_NE(other.err.find("mass"), std::string::npos) << other.err;

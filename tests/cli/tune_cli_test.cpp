@@ -79,10 +79,10 @@ TEST(TuneCli, LqrTunedHasTheLayoutOfLqrAndValidateFliesIt) {
   }
 
   const CliRun v = RunCli("validate airframes/dji-f450.toml --gains " + out +
-                          " --scenario seed001-recovery --quiet --report " + dir + "/report");
+                          " --scenario recovery-45deg --quiet --report " + dir + "/report");
   ASSERT_EQ(v.exit_status, 0) << v.err;
   const nlohmann::json metrics = nlohmann::json::parse(Slurp(dir + "/report/metrics.json"));
-  ASSERT_TRUE(metrics.at("scenarios").at("seed001-recovery").contains("lqr_tuned"));
+  ASSERT_TRUE(metrics.at("scenarios").at("recovery-45deg").contains("lqr_tuned"));
   EXPECT_FALSE(metrics.at("crashes").at("lqr_tuned").at("crashed").get<bool>());
 }
 

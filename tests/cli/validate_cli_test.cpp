@@ -53,16 +53,16 @@ TEST(ValidateCli, WritesTheWholeReportAndExitsZero) {
   const Scratch s("ok");
   const std::string report = (s.dir / "report").string();
   const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
-                          " --scenario seed001-recovery --scenario disturbance --monte-carlo 6 --seed 3 --report " +
+                          " --scenario recovery-45deg --scenario disturbance --monte-carlo 6 --seed 3 --report " +
                           report);
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_NE(r.out.find("report: " + report + "/report.html"), std::string::npos) << r.out;
-  for (const char* file : {"report.html", "report.md", "metrics.json", "plots/seed001-recovery_time.png",
-                           "plots/disturbance_time.png", "plots/mc_seed001-recovery.png"}) {
+  for (const char* file : {"report.html", "report.md", "metrics.json", "plots/recovery-45deg_time.png",
+                           "plots/disturbance_time.png", "plots/mc_recovery-45deg.png"}) {
     EXPECT_TRUE(fs::is_regular_file(fs::path(report) / file)) << file;
     EXPECT_GT(fs::file_size(fs::path(report) / file), 0u) << file;
   }
-  for (const char* scenario : {"seed001-recovery", "disturbance"}) {
+  for (const char* scenario : {"recovery-45deg", "disturbance"}) {
     for (const char* controller : {"pd", "pid", "lqr"}) {
       const fs::path trace = fs::path(report) / "traces" / (std::string(scenario) + "_" + controller + ".csv");
       EXPECT_TRUE(fs::is_regular_file(trace)) << trace;
@@ -72,17 +72,32 @@ TEST(ValidateCli, WritesTheWholeReportAndExitsZero) {
   EXPECT_EQ(m.at("airframe_sha256").get<std::string>().size(), 64u);
   for (const char* controller : {"pd", "pid", "lqr"}) {
     EXPECT_TRUE(m["scenarios"]["disturbance"][controller]["roll"]["iae"].is_number()) << controller;
-    const nlohmann::json& mc = m["monte_carlo"]["seed001-recovery"][controller];
+    const nlohmann::json& mc = m["monte_carlo"]["recovery-45deg"][controller];
     EXPECT_TRUE(mc["success_rate"].is_number()) << controller;
     EXPECT_TRUE(mc["settled_rate"].is_number()) << controller;
   }
-  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["runs"], 6);
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["runs"], 6);
   // The summary's verdict line is metrics.json's sentence.
   const std::string sentence = m["verdict"]["sentence"];
   EXPECT_EQ(sentence.rfind("Fly ", 0), 0u) << sentence;
   EXPECT_NE(r.out.find("  verdict: " + sentence + "\n"), std::string::npos) << r.out;
   // The plot scripts run from the report directory (relative paths).
-  EXPECT_EQ(Slurp(report + "/plots/seed001-recovery_time.gp").find(s.dir.string()), std::string::npos);
+  EXPECT_EQ(Slurp(report + "/plots/recovery-45deg_time.gp").find(s.dir.string()), std::string::npos);
+}
+
+// An old scenario name still runs, warns on stderr, and the report and
+// metrics.json use the new name.
+TEST(ValidateCli, AnOldScenarioNameWarnsAndReportsUnderTheNewName) {
+  const Scratch s("alias");
+  const std::string report = (s.dir / "report").string();
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                          " --scenario seed001-recovery --quiet --report " + report);
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: scenario \"seed001-recovery\" is now called \"recovery-45deg\""), std::string::npos)
+      << r.err;
+  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+  EXPECT_TRUE(m["scenarios"].contains("recovery-45deg")) << m["scenarios"].dump();
+  EXPECT_FALSE(m["scenarios"].contains("seed001-recovery"));
 }
 
 TEST(ValidateCli, AnUnknownScenarioKeyExitsTwoNamingFileLineAndKeyWithoutOutput) {
@@ -99,7 +114,7 @@ TEST(ValidateCli, AnUnknownScenarioKeyExitsTwoNamingFileLineAndKeyWithoutOutput)
 TEST(ValidateCli, ABadGainsFileExitsTwoNamingItAndKeepsThePreviousReport) {
   const Scratch s("bad_gains");
   const std::string report = (s.dir / "report").string();
-  ASSERT_EQ(RunCli("validate airframes/dji-f450.toml --gains " + s.gains + " --scenario seed001-recovery --report " +
+  ASSERT_EQ(RunCli("validate airframes/dji-f450.toml --gains " + s.gains + " --scenario recovery-45deg --report " +
                    report).exit_status, 0);
   const std::string before = Slurp(report + "/metrics.json");
   const std::string gains = s.Write("broken.json", "{\"format\": \"hoverlab-gains-1\"}\n");
@@ -128,7 +143,7 @@ TEST(ValidateCli, AMissingPlottingToolIsAnInternalFailureWithoutAPartialReport) 
   const Scratch s("no_gnuplot");
   // std::system's /bin/sh is found by its absolute path; gnuplot is not on this PATH.
   const std::string command = std::string("env PATH=/nonexistent ") + HOVERLAB_CLI + " validate airframes/dji-f450.toml --gains " +
-                              s.gains + " --scenario seed001-recovery --report " + (s.dir / "report").string() +
+                              s.gains + " --scenario recovery-45deg --report " + (s.dir / "report").string() +
                               " >/dev/null 2>" + (s.dir / "err.txt").string();
   const int raw = std::system(command.c_str());
   ASSERT_TRUE(WIFEXITED(raw));
@@ -137,13 +152,13 @@ TEST(ValidateCli, AMissingPlottingToolIsAnInternalFailureWithoutAPartialReport) 
   EXPECT_TRUE(s.NoTraceOf("report"));
 }
 
-// Issue 5's "done when": on dji-f450 and seed002-quad the report of the whole
+// Issue 5's "done when": on dji-f450 and plus-quad the report of the whole
 // pipeline (design's own gains) shows PD, PID and LQR on every scenario:
 // traces, metrics and a table row for each.
 TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes) {
-  const char* scenarios[] = {"seed001-recovery", "seed002-takeoff", "seed003-steps",
+  const char* scenarios[] = {"recovery-45deg", "takeoff-1m", "attitude-altitude-steps",
                              "disturbance",      "hover-noise",     "fault-motor-order"};
-  for (const char* airframe : {"dji-f450", "seed002-quad"}) {
+  for (const char* airframe : {"dji-f450", "plus-quad"}) {
     SCOPED_TRACE(airframe);
     const Scratch s(std::string("run_") + airframe);
     const std::string report = (s.dir / "report").string();
@@ -168,7 +183,7 @@ TEST(ValidateCli, RunShowsAllThreeControllersOnEveryScenarioForBothSeedAirframes
             << controller;
       }
     }
-    EXPECT_NE(r.out.find("Seed 001 claims LQR settles"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("\"Four-Rotor Aerial Robot\" claims LQR settles"), std::string::npos) << r.out;
   }
 }
 
@@ -178,7 +193,7 @@ namespace {
 
 // The fixed-point cores run the flight-loop LQR's rotor-thrust predictor: a q15 and a q31
 // validation of design's gains fly the LQR (no note that leaves it out), and it recovers and
-// settles from seed 001's upset in every axis, as the float core does.
+// settles from "Four-Rotor Aerial Robot"'s upset in every axis, as the float core does.
 TEST(ValidateCli, AFixedPointValidationFliesThePredictorLqr) {
   const Scratch s("q15_predictor");
   const std::string gains = (s.dir / "design.json").string();
@@ -186,10 +201,10 @@ TEST(ValidateCli, AFixedPointValidationFliesThePredictorLqr) {
   for (const char* numeric : {"q15", "q31"}) {
     const std::string report = (s.dir / (std::string("report_") + numeric)).string();
     const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + gains + " --numeric " + numeric +
-                            " --scenario seed001-recovery --report " + report);
+                            " --scenario recovery-45deg --report " + report);
     ASSERT_EQ(r.exit_status, 0) << r.err;
     const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
-    const nlohmann::json& scenario = m["scenarios"]["seed001-recovery"];
+    const nlohmann::json& scenario = m["scenarios"]["recovery-45deg"];
     ASSERT_TRUE(scenario.contains("lqr")) << numeric;
     for (const char* axis : {"roll", "pitch", "yaw"}) {
       EXPECT_FALSE(scenario["lqr"][axis]["diverged"].get<bool>()) << numeric << " " << axis;

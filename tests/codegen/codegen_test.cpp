@@ -13,8 +13,8 @@
 
 #include "codegen/header_writer.h"
 #include "codegen/runtime_config.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 #include "tests/codegen/predictor_fixture.h"
 
 namespace {

@@ -11,8 +11,8 @@ hoverlab_add_fuzzer(codegen_gains_fuzz
     ${CMAKE_SOURCE_DIR}/codegen/header_writer.cpp
     ${CMAKE_SOURCE_DIR}/codegen/runtime_config.cpp
     ${CMAKE_SOURCE_DIR}/codegen/c_text.cpp
-    ${CMAKE_SOURCE_DIR}/model/file_io.cpp
-    ${CMAKE_SOURCE_DIR}/model/output_paths.cpp
+    ${CMAKE_SOURCE_DIR}/common/file_io.cpp
+    ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
     ${HOVERLAB_FIRMWARE_CORE_SOURCES}
     ${CMAKE_SOURCE_DIR}/firmware/fixed_input.cpp
   LIBS -lcrypto

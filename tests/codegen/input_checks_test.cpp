@@ -19,8 +19,8 @@
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace {
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "model/file_io.h"
+#include "common/file_io.h"
 
 namespace hl_test {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <type_traits>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab {
 namespace {

@@ -1,11 +1,11 @@
-#include "model/file_io.h"
+#include "common/file_io.h"
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <filesystem>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab {
 namespace {

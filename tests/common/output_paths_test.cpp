@@ -1,5 +1,5 @@
 // OutputDirectory and CheckReplaceableFile: hoverlab replaces only what it made.
-#include "model/output_paths.h"
+#include "common/output_paths.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -8,7 +8,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab {
 namespace {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "model/airframe_loader.h"
-#include "model/file_io.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 namespace {

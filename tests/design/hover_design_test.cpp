@@ -3,12 +3,12 @@
 #include <gtest/gtest.h>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {
 
-const char* const kAirframes[] = {"airframes/dji-f450.toml", "airframes/seed002-quad.toml",
+const char* const kAirframes[] = {"airframes/dji-f450.toml", "airframes/plus-quad.toml",
                                   "airframes/carbon-h.toml", "airframes/crazyflie2.toml"};
 
 int IndexOf(const std::vector<std::string>& names, const std::string& name) {
@@ -53,13 +53,13 @@ TEST(DesignHoverControllers, EveryShippedAirframeGivesStableLoops) {
   }
 }
 
-// Seed 001's state-feedback PD by pole placement on the 6-state attitude
+// "Four-Rotor Aerial Robot"'s state-feedback PD by pole placement on the 6-state attitude
 // subsystem: the placement hits the requested poles; where the attitude axes
-// decouple at hover (diagonal inertia: dji-f450, seed002-quad, carbon-h) K is
+// decouple at hover (diagonal inertia: dji-f450, plus-quad, carbon-h) K is
 // block diagonal with the closed form of a PD on J s^2, kp = J omega_n^2,
 // kd = 2 zeta omega_n J; the Crazyflie's identified inertia has products of
 // inertia (Foerster 2015), so its axes couple and the robust MIMO method runs.
-TEST(DesignHoverControllers, Seed001AttitudePdByPolePlacementHasTheClosedForm) {
+TEST(DesignHoverControllers, FourRotorRobotAttitudePdByPolePlacementHasTheClosedForm) {
   for (const char* path : kAirframes) {
     SCOPED_TRACE(path);
     const model::Airframe airframe = model::LoadAirframe(path);

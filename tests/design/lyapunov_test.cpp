@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

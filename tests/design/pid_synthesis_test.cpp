@@ -4,7 +4,7 @@
 
 #include <cmath>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -12,10 +12,13 @@
 #include <random>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
+#include "tests/test_support.h"
 
 namespace hoverlab::design {
 namespace {
+
+using hoverlab::testing::FailureOf;
 
 using Eigen::MatrixXd;
 using Eigen::VectorXcd;
@@ -58,14 +61,6 @@ void QuadrotorHover(MatrixXd& A, MatrixXd& B) {
   B(11, 3) = 1 / Izz;
 }
 
-std::string FailureOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const NumericalError& e) {
-    return e.failure();
-  }
-  return "no error";
-}
 
 TEST(PlacePolesAckermann, DoubleIntegratorGainIsAnalytic) {
   // Poles -1, -2: s^2 + 3 s + 2, so K = [2, 3].

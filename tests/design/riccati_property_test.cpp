@@ -28,7 +28,7 @@
 
 #include "design/balance.h"
 #include "design/riccati.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

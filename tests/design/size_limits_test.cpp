@@ -9,7 +9,7 @@
 
 #include "design/place.h"
 #include "design/riccati.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

@@ -19,7 +19,7 @@
 #include "design/tune_problem.h"
 #include "design/tune_spec.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::design {
 namespace {

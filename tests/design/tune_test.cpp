@@ -16,8 +16,8 @@
 #include "design/tune_problem.h"
 #include "design/tune_spec.h"
 #include "model/airframe_loader.h"
-#include "model/errors.h"
-#include "model/file_io.h"
+#include "common/errors.h"
+#include "common/file_io.h"
 
 namespace hoverlab::design {
 namespace {

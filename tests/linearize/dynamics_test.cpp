@@ -96,7 +96,7 @@ TEST(Dynamics, StateConversionsRoundTrip) {
 
 // A level, still vehicle with rotor speeds w and diagonal inertia.
 VehicleParameters SymmetricParameters() {
-  VehicleParameters p = ParametersFrom(testing::Seed002Quad());
+  VehicleParameters p = ParametersFrom(testing::PlusQuad());
   p.ground.enabled = false;
   return p;
 }
@@ -216,9 +216,9 @@ Eigen::VectorXd OnTheGround(const Eigen::VectorXd& speed) {
 }
 
 TEST(GroundContact, BelowHoverThrustTheVehicleRestsAtZero) {
-  const VehicleParameters p = ParametersFrom(testing::Seed002Quad());
+  const VehicleParameters p = ParametersFrom(testing::PlusQuad());
   ASSERT_TRUE(p.ground.enabled);
-  const double hover = linearize::SolveHoverTrim(testing::Seed002Quad()).rotor_speed_rad_s(0);
+  const double hover = linearize::SolveHoverTrim(testing::PlusQuad()).rotor_speed_rad_s(0);
   const Eigen::VectorXd command = Eigen::Vector4d::Constant(0.95 * hover);
   const Eigen::VectorXd x0 = OnTheGround(command);
   // Resting: no motion at all, in particular no downward acceleration.
@@ -231,8 +231,8 @@ TEST(GroundContact, BelowHoverThrustTheVehicleRestsAtZero) {
 }
 
 TEST(GroundContact, AboveHoverThrustTheVehicleLiftsOff) {
-  const VehicleParameters p = ParametersFrom(testing::Seed002Quad());
-  const double hover = linearize::SolveHoverTrim(testing::Seed002Quad()).rotor_speed_rad_s(0);
+  const VehicleParameters p = ParametersFrom(testing::PlusQuad());
+  const double hover = linearize::SolveHoverTrim(testing::PlusQuad()).rotor_speed_rad_s(0);
   const Eigen::VectorXd command = Eigen::Vector4d::Constant(1.1 * hover);
   // Rotors already at the command: a_z = g (1.21 - 1), z(1 s) = a_z / 2.
   const Flight flight = Fly(p, OnTheGround(command), command, 1.0, 0.002);
@@ -242,7 +242,7 @@ TEST(GroundContact, AboveHoverThrustTheVehicleLiftsOff) {
 }
 
 TEST(GroundContact, FreeFallReportsTheImpactSpeed) {
-  const VehicleParameters p = ParametersFrom(testing::Seed002Quad());
+  const VehicleParameters p = ParametersFrom(testing::PlusQuad());
   const Eigen::VectorXd command = Eigen::Vector4d::Zero();
   Eigen::VectorXd x0 = OnTheGround(command);
   x0(I::kPosition + 2) = 1.0;

@@ -9,7 +9,7 @@
 #include <string>
 
 #include "model/dynamics.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
 #include "tests/linearize/test_airframes.h"
 
@@ -60,7 +60,7 @@ Eigen::MatrixXd ClosedFormVirtualB(const model::Airframe& airframe) {
 }
 
 TEST(Linearize, HoverJacobianMatchesClosedFormDiagonalInertia) {
-  const model::Airframe airframe = testing::Seed002Quad();
+  const model::Airframe airframe = testing::PlusQuad();
   const LinearModel model = Linearize(airframe);
   EXPECT_LE(MaxRelativeError(model.A, ClosedFormA(airframe, 12)), 1e-10) << model.A;
   EXPECT_LE(MaxRelativeError(model.B, ClosedFormVirtualB(airframe)), 1e-10) << model.B;
@@ -85,7 +85,7 @@ TEST(Linearize, MotorModelClosedForm) {
   // 16 states, rotor-thrust input: w_i' = (sqrt(T_i / k_T) - w_i) / tau,
   // so dw'/dw = -1/tau, dw'/dT = 1 / (2 k_T w tau); vz' = sum 2 k_T w dw / m;
   // roll/pitch torques via the arms; yaw via -spin k_Q 2 w dw - J_r spin w'.
-  const model::Airframe airframe = testing::Seed002Quad();
+  const model::Airframe airframe = testing::PlusQuad();
   LinearizeOptions options;
   options.motors = true;
   options.input = InputKind::kRotor;
@@ -220,10 +220,10 @@ TEST(Linearize, NamesFollowTheArchitecture) {
                                            "yaw", "p", "q", "r", "w1", "w2", "w3", "w4", "w5", "w6"};
   EXPECT_EQ(model.state_names, states);
   EXPECT_EQ(model.input_names, (std::vector<std::string>{"T1", "T2", "T3", "T4", "T5", "T6"}));
-  EXPECT_EQ(Linearize(testing::Seed002Quad()).input_names,
+  EXPECT_EQ(Linearize(testing::PlusQuad()).input_names,
             (std::vector<std::string>{"thrust", "tau_x", "tau_y", "tau_z"}));
   options.input = InputKind::kCommand;
-  EXPECT_EQ(Linearize(testing::Seed002Quad(), options).input_names,
+  EXPECT_EQ(Linearize(testing::PlusQuad(), options).input_names,
             (std::vector<std::string>{"cmd1", "cmd2", "cmd3", "cmd4"}));
 }
 
@@ -238,7 +238,7 @@ TEST(Linearize, CommandInputWithoutMotorsIsAnInputError) {
   LinearizeOptions options;
   options.input = InputKind::kCommand;
   try {
-    Linearize(testing::Seed002Quad(), options);
+    Linearize(testing::PlusQuad(), options);
     FAIL() << "expected InputError";
   } catch (const InputError& error) {
     EXPECT_EQ(error.key(), "--input");
@@ -246,7 +246,7 @@ TEST(Linearize, CommandInputWithoutMotorsIsAnInputError) {
 }
 
 TEST(Linearize, MotorsWithoutTimeConstantIsAnInputErrorNamingTheRotor) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.rotors[1].time_constant_s = 0;
   LinearizeOptions options;
   options.motors = true;
@@ -260,7 +260,7 @@ TEST(Linearize, MotorsWithoutTimeConstantIsAnInputErrorNamingTheRotor) {
 }
 
 TEST(Linearize, InfeasibleHoverPropagatesTheTrimError) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.rotors[0].speed_max_rad_s = 100;
   EXPECT_THROW(Linearize(airframe), NumericalError);
 }

@@ -26,18 +26,18 @@ inline model::Rotor MakeRotor(const std::string& name, double x, double y, int s
   return rotor;
 }
 
-// Seed 002: m = 0.8 kg, b = 1.5e-5 N/(rad/s)^2, d = 4.02e-6 N*m/(rad/s)^2,
+// "Altitude Controller Design": m = 0.8 kg, b = 1.5e-5 N/(rad/s)^2, d = 4.02e-6 N*m/(rad/s)^2,
 // Ix = Iy = 0.0398, Iz = 0.0421 kg*m^2 (Table 3), g = 9.81 m/s^2 as the
 // paper uses (not the project default 9.80665). Arm 0.2 m, x layout, is our
 // assumption (the paper gives none). Throttle map: linear, 0..1 -> 0..1000.
-inline model::Airframe Seed002Quad() {
+inline model::Airframe PlusQuad() {
   model::Airframe airframe;
-  airframe.name = "seed002";
+  airframe.name = "plus-quad";
   airframe.mass.mass_kg = 0.8;
   airframe.mass.inertia_kg_m2 = Eigen::Vector3d(0.0398, 0.0398, 0.0421).asDiagonal();
   airframe.gravity_m_s2 = 9.81;
   const double a = 0.2 / std::sqrt(2.0);
-  // Front-right CCW, rear-right CW, rear-left CCW, front-left CW (seed 000).
+  // Front-right CCW, rear-right CW, rear-left CCW, front-left CW ("My Quadcopter").
   airframe.rotors = {MakeRotor("m1", a, -a, 1), MakeRotor("m2", -a, -a, -1),
                      MakeRotor("m3", -a, a, 1), MakeRotor("m4", a, a, -1)};
   airframe.throttle_map.command = {0.0, 1.0};
@@ -45,9 +45,9 @@ inline model::Airframe Seed002Quad() {
   return airframe;
 }
 
-// Seed 002's quad with a non-diagonal (symmetric positive definite) inertia.
+// "Altitude Controller Design"'s quad with a non-diagonal (symmetric positive definite) inertia.
 inline model::Airframe NonDiagonalInertiaQuad() {
-  model::Airframe airframe = Seed002Quad();
+  model::Airframe airframe = PlusQuad();
   airframe.mass.inertia_kg_m2 << 0.0398, 0.0021, -0.0013,  //
       0.0021, 0.0412, 0.0017,                              //
       -0.0013, 0.0017, 0.0421;

@@ -1,4 +1,4 @@
-// Hover trim: analytic hover speed (seed 002), torque balance with an
+// Hover trim: analytic hover speed ("Altitude Controller Design"), torque balance with an
 // off-centre centre of mass and unequal rotors, N = 6, and each failure.
 #include "linearize/trim.h"
 
@@ -8,8 +8,9 @@
 #include <string>
 
 #include "model/dynamics.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "tests/linearize/test_airframes.h"
+#include "tests/test_support.h"
 
 namespace hoverlab::linearize {
 namespace {
@@ -33,19 +34,13 @@ Eigen::Vector4d HoverResidual(const model::Airframe& airframe, const Eigen::Vect
 
 std::string FailureOf(const model::Airframe& airframe, const TrimOptions& options,
                       std::string* message) {
-  try {
-    SolveHoverTrim(airframe, options);
-  } catch (const NumericalError& error) {
-    *message = error.what();
-    return error.failure();
-  }
-  return "no error";
+  return hoverlab::testing::FailureOf([&] { SolveHoverTrim(airframe, options); }, message);
 }
 
-TEST(HoverTrim, Seed002HoverSpeedIs361_66RadPerSecondWithGravity9_81) {
-  // Seed 002 uses g = 9.81 m/s^2; the fixture sets it (the project default
+TEST(HoverTrim, AltitudeDesignHoverSpeedIs361_66RadPerSecondWithGravity9_81) {
+  // "Altitude Controller Design" uses g = 9.81 m/s^2; the fixture sets it (the project default
   // is 9.80665): w = sqrt(m g / (4 b)) = sqrt(0.8 * 9.81 / 6e-5) = 361.66.
-  const model::Airframe airframe = testing::Seed002Quad();
+  const model::Airframe airframe = testing::PlusQuad();
   ASSERT_DOUBLE_EQ(airframe.gravity_m_s2, 9.81);
   const HoverTrim trim = SolveHoverTrim(airframe);
   const double expected = std::sqrt(0.8 * 9.81 / (4 * 1.5e-5));
@@ -88,7 +83,7 @@ TEST(HoverTrim, HexaWithOffCentreComUsesLeastNormStepsAndBalances) {
 }
 
 TEST(HoverTrim, RotorWithTooLowSpeedLimitIsNamedWithRequiredAndAvailableSpeed) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.rotors[2].name = "rear_left";
   airframe.rotors[2].speed_max_rad_s = 300;
   std::string message;
@@ -100,7 +95,7 @@ TEST(HoverTrim, RotorWithTooLowSpeedLimitIsNamedWithRequiredAndAvailableSpeed) {
 }
 
 TEST(HoverTrim, ThrottleMapTopBelowHoverSpeedIsInfeasible) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.throttle_map.speed_rad_s = {0.0, 350.0};
   std::string message;
   EXPECT_EQ(FailureOf(airframe, {}, &message), "hover_infeasible");
@@ -108,7 +103,7 @@ TEST(HoverTrim, ThrottleMapTopBelowHoverSpeedIsInfeasible) {
 }
 
 TEST(HoverTrim, CentreOfMassOutsideTheRotorsNeedsNegativeThrustAndNamesTheRotor) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.mass.center_of_mass_m = Eigen::Vector3d(0.3, 0.0, 0.0);  // far ahead of the front rotors
   std::string message;
   EXPECT_EQ(FailureOf(airframe, {}, &message), "hover_infeasible");
@@ -126,7 +121,7 @@ TEST(HoverTrim, TooFewIterationsReportsNotConverged) {
 }
 
 TEST(HoverTrim, AirframeWithoutThrottleMapHasNoThrottle) {
-  model::Airframe airframe = testing::Seed002Quad();
+  model::Airframe airframe = testing::PlusQuad();
   airframe.throttle_map = {};
   const HoverTrim trim = SolveHoverTrim(airframe);
   EXPECT_EQ(trim.throttle.size(), 0);

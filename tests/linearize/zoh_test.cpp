@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "linearize/linear_model.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::linearize {
 namespace {

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mass_properties.h"
 #include "model/mixer.h"
 
@@ -116,7 +116,7 @@ Rejection Reject(const std::string& text) {
 // --- shipped airframes -----------------------------------------------------
 
 TEST(AirframeLoaderTest, AllShippedAirframesLoadWithFeasibleHoverAndAMixer) {
-  for (const char* name : {"carbon-h.toml", "seed002-quad.toml", "dji-f450.toml", "crazyflie2.toml"}) {
+  for (const char* name : {"carbon-h.toml", "plus-quad.toml", "dji-f450.toml", "crazyflie2.toml"}) {
     SCOPED_TRACE(name);
     const Airframe airframe = LoadAirframe(Shipped(name));
     EXPECT_EQ(airframe.rotor_count(), 4);
@@ -135,8 +135,8 @@ TEST(AirframeLoaderTest, AllShippedAirframesLoadWithFeasibleHoverAndAMixer) {
   }
 }
 
-TEST(AirframeLoaderTest, Seed002BifilarMeasurementBeatsItsTable3AndWarns) {
-  const Airframe airframe = LoadAirframe(Shipped("seed002-quad.toml"));
+TEST(AirframeLoaderTest, AltitudeDesignBifilarMeasurementBeatsItsTable3AndWarns) {
+  const Airframe airframe = LoadAirframe(Shipped("plus-quad.toml"));
   EXPECT_EQ(airframe.mass.inertia_source, "bifilar");
   EXPECT_NEAR(airframe.mass.inertia_kg_m2(0, 0), 0.01039, 0.000005);
   EXPECT_NEAR(airframe.mass.inertia_kg_m2(1, 1), 0.01039, 0.000005);
@@ -145,8 +145,8 @@ TEST(AirframeLoaderTest, Seed002BifilarMeasurementBeatsItsTable3AndWarns) {
   EXPECT_TRUE(HasWarning(airframe, "rotor_defaults.drag_coefficient", "0.268"));
 }
 
-TEST(AirframeLoaderTest, Seed002HoverIs361Point66RadPerSecond) {
-  const Airframe airframe = LoadAirframe(Shipped("seed002-quad.toml"));
+TEST(AirframeLoaderTest, AltitudeDesignHoverIs361Point66RadPerSecond) {
+  const Airframe airframe = LoadAirframe(Shipped("plus-quad.toml"));
   EXPECT_DOUBLE_EQ(airframe.gravity_m_s2, 9.81);
   const Eigen::VectorXd speed = HoverSpeeds(airframe);
   for (int i = 0; i < 4; ++i) EXPECT_NEAR(speed(i), 361.66, 0.005);

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::model {
 namespace {

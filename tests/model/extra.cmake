@@ -7,13 +7,13 @@ hoverlab_add_fuzzer(model_airframe_fuzz
   SOURCES
     ${CMAKE_SOURCE_DIR}/tests/model/fuzz/airframe_fuzz.cpp
     ${CMAKE_SOURCE_DIR}/model/airframe_loader.cpp
-    ${CMAKE_SOURCE_DIR}/model/toml_text.cpp
+    ${CMAKE_SOURCE_DIR}/common/toml_text.cpp
     ${CMAKE_SOURCE_DIR}/model/mass_properties.cpp
     ${CMAKE_SOURCE_DIR}/model/mixer.cpp
     ${CMAKE_SOURCE_DIR}/model/throttle_map.cpp
     ${CMAKE_SOURCE_DIR}/model/units.cpp
-    ${CMAKE_SOURCE_DIR}/model/file_io.cpp
-    ${CMAKE_SOURCE_DIR}/model/output_paths.cpp
+    ${CMAKE_SOURCE_DIR}/common/file_io.cpp
+    ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
   LIBS -lcrypto
   SEEDS ${CMAKE_SOURCE_DIR}/airframes
   MAX_LEN 8192)

@@ -1,13 +1,13 @@
 // Mass properties: each primitive against its textbook formula, the
 // parallel-axis combination against hand-computed numbers and an invariance
-// property, the pendulum formulas against seed 002 and a physical pendulum.
+// property, the pendulum formulas against "Altitude Controller Design" and a physical pendulum.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mass_properties.h"
 
 namespace hoverlab::model {
@@ -143,8 +143,8 @@ TEST(MassPropertiesTest, MirroredPartsGiveAnExactlyZeroCentreOfMass) {
   EXPECT_EQ(combined.center_of_mass_m, Eigen::Vector3d::Zero());
 }
 
-TEST(MassPropertiesTest, BifilarReproducesSeed002) {
-  // Seed 002 Table 2 (m 0.80 kg, g 9.81, b 0.20 m, L 1.50 m) with eq. 17:
+TEST(MassPropertiesTest, BifilarReproducesAltitudeDesign) {
+  // "Altitude Controller Design" Table 2 (m 0.80 kg, g 9.81, b 0.20 m, L 1.50 m) with eq. 17:
   // T = 1.40 s -> 0.01039 kg*m^2, T = 1.85 s -> 0.01814 kg*m^2 (docs/references.md).
   const double roll = BifilarInertia(0.80, 9.81, 1.40, 0.20, 1.50);
   const double yaw = BifilarInertia(0.80, 9.81, 1.85, 0.20, 1.50);

@@ -1,4 +1,4 @@
-// MixerFromGeometry: seed 000's matrix exactly, the allocation of eq. 26,
+// MixerFromGeometry: "My Quadcopter"'s matrix exactly, the allocation of eq. 26,
 // asymmetric and off-centre layouts, a hexarotor, and singular layouts.
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <string>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
 
 namespace hoverlab::model {
@@ -17,8 +17,8 @@ std::string Shipped(const std::string& name) {
   return std::string(HOVERLAB_SOURCE_DIR) + "/airframes/" + name;
 }
 
-// Seed 000 eq. 29, rows motors 1..4, columns thrust, roll, pitch, yaw.
-const double kSeed000[4][4] = {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}};
+// "My Quadcopter" eq. 29, rows motors 1..4, columns thrust, roll, pitch, yaw.
+const double kMyQuadcopterMixer[4][4] = {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}};
 
 Rotor MakeRotor(double x, double y, int spin, double k_thrust = 1e-5, double k_drag = 2e-7) {
   Rotor rotor;
@@ -38,25 +38,25 @@ Airframe WithRotors(std::vector<Rotor> rotors, const Eigen::Vector3d& com = Eige
   return airframe;
 }
 
-TEST(MixerTest, CarbonHNormalizedEqualsSeed000Exactly) {
+TEST(MixerTest, CarbonHNormalizedEqualsMyQuadcopterExactly) {
   const Mixer mixer = MixerFromGeometry(LoadAirframe(Shipped("carbon-h.toml")));
   ASSERT_EQ(mixer.normalized.rows(), 4);
   ASSERT_EQ(mixer.normalized.cols(), 4);
   for (int i = 0; i < 4; ++i) {
     for (int k = 0; k < 4; ++k) {
-      EXPECT_EQ(mixer.normalized(i, k), kSeed000[i][k]) << "motor " << i + 1 << ", column " << k;
+      EXPECT_EQ(mixer.normalized(i, k), kMyQuadcopterMixer[i][k]) << "motor " << i + 1 << ", column " << k;
     }
   }
 }
 
-TEST(MixerTest, CarbonHAllocationIsSeed000Eq26) {
+TEST(MixerTest, CarbonHAllocationIsMyQuadcopterEq26) {
   // T_i = 1/4 T -+ tau_x / (4 L_y) -+ tau_y / (4 L_x) -+ tau_z / (4 gamma)
   // with L_x = 0.075 m, L_y = 0.095 m, gamma = 0.016 m (carbon-h.toml).
   const Mixer mixer = MixerFromGeometry(LoadAirframe(Shipped("carbon-h.toml")));
   const double scale[4] = {0.25, 1 / (4 * 0.095), 1 / (4 * 0.075), 1 / (4 * 0.016)};
   for (int i = 0; i < 4; ++i) {
     for (int k = 0; k < 4; ++k) {
-      EXPECT_NEAR(mixer.allocation(i, k), kSeed000[i][k] * scale[k], 1e-12 * scale[k]);
+      EXPECT_NEAR(mixer.allocation(i, k), kMyQuadcopterMixer[i][k] * scale[k], 1e-12 * scale[k]);
     }
   }
   // Eq. 25 rows: [1 1 1 1], [-L_y -L_y L_y L_y], [-L_x L_x L_x -L_x], [-g g -g g].
@@ -66,10 +66,10 @@ TEST(MixerTest, CarbonHAllocationIsSeed000Eq26) {
   EXPECT_NEAR(mixer.effectiveness(3, 1), 0.016, 1e-15);
 }
 
-TEST(MixerTest, CrazyflieMatchesTheFirmwareMixerWhichIsSeed000) {
+TEST(MixerTest, CrazyflieMatchesTheFirmwareMixerWhichIsMyQuadcopters) {
   const Mixer mixer = MixerFromGeometry(LoadAirframe(Shipped("crazyflie2.toml")));
   for (int i = 0; i < 4; ++i) {
-    for (int k = 0; k < 4; ++k) EXPECT_EQ(mixer.normalized(i, k), kSeed000[i][k]);
+    for (int k = 0; k < 4; ++k) EXPECT_EQ(mixer.normalized(i, k), kMyQuadcopterMixer[i][k]);
   }
 }
 

@@ -18,7 +18,7 @@ TEST(UnitsTest, RpmIsTwoPiOverSixtyRadPerSecond) {
 }
 
 TEST(UnitsTest, CoefficientPerRpmSquaredScalesBySixtyOverTwoPiSquared) {
-  // Seed 003: C_T = 2.0e-6 N/rpm^2 is 2.0e-6 * (60 / 2 pi)^2 = 1.8238e-4 N/(rad/s)^2.
+  // "DJIF450 Attitude Stabilization": C_T = 2.0e-6 N/rpm^2 is 2.0e-6 * (60 / 2 pi)^2 = 1.8238e-4 N/(rad/s)^2.
   const UnitLookup thrust = LookUpUnit(Quantity::kThrustCoefficient, "N/rpm^2");
   ASSERT_TRUE(thrust.ok);
   EXPECT_NEAR(2.0e-6 * thrust.factor_to_si, 2.0e-6 * 3600.0 / (4.0 * std::numbers::pi * std::numbers::pi),
@@ -47,7 +47,7 @@ TEST(UnitsTest, SmallUnitsConvertToSi) {
 }
 
 TEST(UnitsTest, ThrottleSlopePerPercentIsPerUnitCommandTimesHundred) {
-  // Seed 003 eq. 15: C_r = 46.48 rpm per throttle percent -> 4648 rpm per unit command.
+  // "DJIF450 Attitude Stabilization" eq. 15: C_r = 46.48 rpm per throttle percent -> 4648 rpm per unit command.
   const UnitLookup slope = LookUpUnit(Quantity::kSpeedPerCommand, "rpm/%");
   ASSERT_TRUE(slope.ok);
   EXPECT_NEAR(46.48 * slope.factor_to_si, 4648.0 * kRpm, 1e-9);

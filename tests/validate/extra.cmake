@@ -4,10 +4,10 @@ hoverlab_add_fuzzer(validate_scenario_fuzz
   SOURCES
     ${CMAKE_SOURCE_DIR}/tests/validate/fuzz/scenario_fuzz.cpp
     ${CMAKE_SOURCE_DIR}/validate/scenario.cpp
-    ${CMAKE_SOURCE_DIR}/model/toml_text.cpp
+    ${CMAKE_SOURCE_DIR}/common/toml_text.cpp
     ${CMAKE_BINARY_DIR}/generated/validate_builtin_scenarios.cpp
-    ${CMAKE_SOURCE_DIR}/model/file_io.cpp
-    ${CMAKE_SOURCE_DIR}/model/output_paths.cpp
+    ${CMAKE_SOURCE_DIR}/common/file_io.cpp
+    ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
   LIBS -lcrypto
   SEEDS ${CMAKE_SOURCE_DIR}/validate/scenarios
   MAX_LEN 4096)

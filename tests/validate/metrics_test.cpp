@@ -6,7 +6,7 @@
 #include <complex>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "validate/metrics.h"
 #include "validate/random.h"
 
@@ -50,7 +50,7 @@ TEST(StepMetrics, FirstOrderUpStepHasTheClosedFormValues) {
 }
 
 TEST(StepMetrics, DownStepFromAnOffsetIsMeasuredFromItsOwnStart) {
-  // Seed 001's shape: from pi/4 back to 0.
+  // "Four-Rotor Aerial Robot"'s shape: from pi/4 back to 0.
   const double y0 = std::numbers::pi / 4;
   const FirstOrder r = Response(y0, -y0);
   const StepMetrics m = ComputeStepMetrics(r.t, r.y, {{0.0, 0.0}});

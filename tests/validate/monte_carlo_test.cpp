@@ -7,7 +7,7 @@
 #include <cstring>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "tests/validate/test_gains.h"
 #include "validate/monte_carlo.h"
 
@@ -17,7 +17,7 @@ namespace {
 struct Fixture {
   model::Airframe airframe = model::LoadAirframe("airframes/dji-f450.toml");
   codegen::GainsFile gains = testing::ParseTestGains(airframe);
-  Scenario scenario = FindScenario("seed001-recovery");
+  Scenario scenario = FindScenario("recovery-45deg");
   std::vector<SilController> controllers;
   Fixture() {
     scenario.duration_s = 1.5;  // keep the test short; the determinism argument does not depend on it
@@ -108,7 +108,7 @@ RunResult RecoveryEndingAt(double offset_fraction) {
 }
 
 TEST(MonteCarlo, ASteadyOffsetInsideTheSuccessBandRecoversButDoesNotSettle) {
-  Scenario s = FindScenario("seed001-recovery");
+  Scenario s = FindScenario("recovery-45deg");
   s.outputs = {"roll"};
   ASSERT_DOUBLE_EQ(s.monte_carlo.success_band_fraction, 0.10);
   const auto exact = EvaluateRun(s, RecoveryEndingAt(0.0));

@@ -16,18 +16,14 @@
 #include "tests/validate/test_gains.h"
 #include "validate/report.h"
 #include "validate/validation.h"
+#include "tests/test_support.h"
 
 namespace hoverlab::validate {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using hoverlab::testing::Slurp;
 
 struct Fixture {
   model::Airframe airframe = model::LoadAirframe("airframes/dji-f450.toml");
@@ -37,7 +33,7 @@ struct Fixture {
 
   Validation Run() const {
     ValidationOptions options;
-    options.scenarios = {"seed001-recovery", "hover-noise", "fault-motor-order"};
+    options.scenarios = {"recovery-45deg", "hover-noise", "fault-motor-order"};
     options.monte_carlo_runs = 16;
     options.seed = 5;
     return RunValidation(airframe, gains, options);
@@ -57,8 +53,8 @@ TEST(Report, WritesEveryFileAndTheMetricsLayout) {
   const Validation v = f.Run();
   WriteReport(f.Inputs(), v, (f.dir / "report").string());
   const fs::path r = f.dir / "report";
-  for (const char* file : {"report.html", "report.md", "metrics.json", "plots/seed001-recovery_time.png",
-                           "plots/mc_seed001-recovery.png", "traces/seed001-recovery_lqr.csv"}) {
+  for (const char* file : {"report.html", "report.md", "metrics.json", "plots/recovery-45deg_time.png",
+                           "plots/mc_recovery-45deg.png", "traces/recovery-45deg_lqr.csv"}) {
     EXPECT_TRUE(fs::exists(r / file)) << file;
   }
   const nlohmann::json m = nlohmann::json::parse(Slurp(r / "metrics.json"));
@@ -66,14 +62,14 @@ TEST(Report, WritesEveryFileAndTheMetricsLayout) {
     EXPECT_TRUE(m.contains(key)) << key;
   }
   EXPECT_EQ(m["airframe_sha256"], f.airframe.sha256);
-  const auto& roll = m["scenarios"]["seed001-recovery"]["lqr"]["roll"];
+  const auto& roll = m["scenarios"]["recovery-45deg"]["lqr"]["roll"];
   for (const std::string& metric : MetricNames()) EXPECT_TRUE(roll.contains(metric)) << metric;
   EXPECT_TRUE(roll["settling_time_s"].is_number());
   EXPECT_EQ(roll["diverged"], false);
   EXPECT_EQ(m["scenarios"]["fault-motor-order"]["pd"]["roll"]["diverged"], true);
   EXPECT_TRUE(m["scenarios"]["hover-noise"]["pid"]["z"]["rise_time_s"].is_null());  // no step there
-  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["runs"], 16);
-  EXPECT_TRUE(m["monte_carlo"]["seed001-recovery"]["lqr"]["success_rate"].is_number());
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["runs"], 16);
+  EXPECT_TRUE(m["monte_carlo"]["recovery-45deg"]["lqr"]["success_rate"].is_number());
   // report.md links its images; the files exist.
   const std::string md = Slurp(r / "report.md");
   const std::regex image(R"(\]\((plots/[^)]+\.png)\))");
@@ -108,7 +104,7 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   const ControllerVerdict& pd = counts[0];
   EXPECT_TRUE(pd.crashed());
   EXPECT_EQ(pd.scenario_crashes, 0);
-  EXPECT_EQ(pd.scenario_runs, 2);  // seed001-recovery, hover-noise
+  EXPECT_EQ(pd.scenario_runs, 2);  // recovery-45deg, hover-noise
   EXPECT_EQ(pd.fault_runs, 1);
   EXPECT_EQ(pd.fault_crashes, 1);  // fault-motor-order, expected
   ASSERT_EQ(pd.monte_carlo.size(), 2u);
@@ -119,7 +115,7 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   EXPECT_FALSE(counts[2].crashed());
   EXPECT_EQ(counts[2].Badge(), "crashed only in the fault demonstration");
   const auto verdicts = Verdicts(v);
-  EXPECT_NE(verdicts[0].second.find("Monte Carlo seed001-recovery: 3 of 16 perturbed vehicles crashed"),
+  EXPECT_NE(verdicts[0].second.find("Monte Carlo recovery-45deg: 3 of 16 perturbed vehicles crashed"),
             std::string::npos) << verdicts[0].second;
   EXPECT_NE(verdicts[2].second.find("0 of 16 perturbed vehicles crashed"), std::string::npos) << verdicts[2].second;
 
@@ -131,14 +127,14 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   EXPECT_NE(md.find("**pd** (crashed: 3 of 16 Monte Carlo runs)"), std::string::npos);
   EXPECT_NE(md.find("| pd | 3 / 16 |"), std::string::npos);  // the Monte Carlo table's crash column
   const nlohmann::json m = nlohmann::json::parse(Slurp(f.dir / "report" / "metrics.json"));
-  EXPECT_EQ(m["crashes"]["pd"]["monte_carlo"]["seed001-recovery"]["crashes"], 3);
+  EXPECT_EQ(m["crashes"]["pd"]["monte_carlo"]["recovery-45deg"]["crashes"], 3);
   EXPECT_EQ(m["crashes"]["pd"]["crashed"], true);
   EXPECT_EQ(m["crashes"]["lqr"]["crashed"], false);
   EXPECT_EQ(m["crashes"]["lqr"]["fault_demonstration_crashes"], 1);
-  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["pd"]["crashes"], 3);
-  EXPECT_DOUBLE_EQ(m["monte_carlo"]["seed001-recovery"]["pd"]["crash_rate"].get<double>(), 3.0 / 16);
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crashes"], 3);
+  EXPECT_DOUBLE_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crash_rate"].get<double>(), 3.0 / 16);
   // Box plots state n per controller, from the runs where the metric is defined.
-  const std::string script = Slurp(f.dir / "report" / "plots" / "mc_seed001-recovery.gp");
+  const std::string script = Slurp(f.dir / "report" / "plots" / "mc_recovery-45deg.gp");
   EXPECT_NE(script.find("\"pd\\nn = 16\" 1"), std::string::npos) << script.substr(0, 2000);
 }
 
@@ -226,14 +222,14 @@ TEST(Report, TheVerdictNamesASafeControllerNeverOneThatCrashed) {
   ASSERT_TRUE(noise["rms_motor_deviation"].is_number());
   EXPECT_GT(noise["rms_motor_deviation_hf"].get<double>(), 0.0);
   EXPECT_LT(noise["rms_motor_deviation_hf"].get<double>(), noise["rms_motor_deviation"].get<double>());
-  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["lqr"]["roll"]["rms_motor_deviation_hf"]["count"], 16);
-  EXPECT_EQ(m["monte_carlo"]["seed001-recovery"]["lqr"]["roll"]["rms_motor_deviation"]["count"], 16);
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["lqr"]["roll"]["rms_motor_deviation_hf"]["count"], 16);
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["lqr"]["roll"]["rms_motor_deviation"]["count"], 16);
 }
 
 TEST(Report, NoCrashOnlyWhenNothingCrashed) {
   const Fixture f;
   ValidationOptions options;
-  options.scenarios = {"seed001-recovery"};
+  options.scenarios = {"recovery-45deg"};
   options.monte_carlo_runs = 4;
   const Validation v = RunValidation(f.airframe, f.gains, options);
   for (const ControllerVerdict& c : ControllerVerdicts(v)) {

@@ -2,10 +2,11 @@
 // and the key.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "validate/scenario.h"
 
 namespace hoverlab::validate {
@@ -13,7 +14,7 @@ namespace {
 
 TEST(Scenario, EveryShippedScenarioParses) {
   const auto names = BuiltinScenarioNames();
-  for (const char* required : {"seed001-recovery", "seed002-takeoff", "seed003-steps", "disturbance", "hover-noise"}) {
+  for (const char* required : {"recovery-45deg", "takeoff-1m", "attitude-altitude-steps", "disturbance", "hover-noise"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), required), names.end()) << required;
   }
   for (const auto& name : names) {
@@ -21,11 +22,11 @@ TEST(Scenario, EveryShippedScenarioParses) {
     EXPECT_EQ(s.name, name);
     EXPECT_FALSE(s.setpoints.empty()) << name;
   }
-  EXPECT_EQ(names.front(), "seed001-recovery");
+  EXPECT_EQ(names.front(), "recovery-45deg");
 }
 
-TEST(Scenario, Seed001StartsAtPiOverFourOnAllThreeAxes) {
-  const Scenario s = FindScenario("seed001-recovery");
+TEST(Scenario, FourRotorRobotStartsAtPiOverFourOnAllThreeAxes) {
+  const Scenario s = FindScenario("recovery-45deg");
   EXPECT_DOUBLE_EQ(s.duration_s, 5.0);
   for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(s.initial.euler_rad(i), std::numbers::pi / 4);
   EXPECT_TRUE(s.initial.motors_at_hover);
@@ -182,12 +183,30 @@ TEST(Scenario, MotorNumbersBeyondIntRangeAreRejectedNotCast) {
   EXPECT_EQ(s.effects.motor_wiring.reversed_spin, (std::vector<int>{63}));
 }
 
+// The 0.1 names still find their scenarios, which carry the new names; every
+// alias points at a shipped scenario and no alias shadows a current name.
+TEST(Scenario, OldNamesResolveToTheRenamedScenarios) {
+  EXPECT_EQ(FindScenario("seed001-recovery").name, "recovery-45deg");
+  EXPECT_EQ(FindScenario("seed002-takeoff").name, "takeoff-1m");
+  EXPECT_EQ(FindScenario("seed003-steps").name, "attitude-altitude-steps");
+  const auto names = BuiltinScenarioNames();
+  for (const ScenarioAlias& a : ScenarioAliases()) {
+    EXPECT_NE(std::find(names.begin(), names.end(), a.name), names.end()) << a.name;
+    EXPECT_EQ(std::find(names.begin(), names.end(), a.old_name), names.end()) << a.old_name;
+    EXPECT_NE(ScenarioAliasWarning(a.old_name).find(std::string("now called \"") + a.name + "\""),
+              std::string::npos);
+  }
+  EXPECT_EQ(CurrentScenarioName("recovery-45deg"), "recovery-45deg");
+  EXPECT_EQ(CurrentScenarioName("my/seed001-recovery.toml"), "my/seed001-recovery.toml");
+  EXPECT_EQ(ScenarioAliasWarning("hover-noise"), "");
+}
+
 TEST(Scenario, UnknownNameListsTheKnownOnes) {
   try {
     FindScenario("no-such-scenario");
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("seed001-recovery"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("recovery-45deg"), std::string::npos);
   }
 }
 

@@ -1,6 +1,6 @@
 // Closed-loop simulation with the firmware core in the loop, on the shipped
 // F450: step halving, crash detection on a wrong motor order, the recovery
-// that seed 001 describes, and linear-versus-nonlinear agreement.
+// that "Four-Rotor Aerial Robot" describes, and linear-versus-nonlinear agreement.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -29,7 +29,7 @@ struct Fixture {
 
 TEST(Simulation, HalvingTheStepChangesTheRecoveryByLessThanAMicroradian) {
   const Fixture f;
-  const Scenario s = FindScenario("seed001-recovery");
+  const Scenario s = FindScenario("recovery-45deg");
   const PlantSetup plant = MakePlant(f.airframe, f.gains, s);
   for (const char* name : {"pd", "lqr"}) {
     SilController c = f.Controller(name);
@@ -50,7 +50,7 @@ TEST(Simulation, HalvingTheStepChangesTheRecoveryByLessThanAMicroradian) {
 
 TEST(Simulation, EveryControllerRecoversFromPiOverFour) {
   const Fixture f;
-  const Scenario s = FindScenario("seed001-recovery");
+  const Scenario s = FindScenario("recovery-45deg");
   const PlantSetup plant = MakePlant(f.airframe, f.gains, s);
   for (const char* name : {"pd", "pid", "lqr"}) {
     SilController c = f.Controller(name);
@@ -116,7 +116,7 @@ TEST(Simulation, AWrongMotorOrderIsDetectedAsACrash) {
   }
 }
 
-// seed002-quad is a + frame (1 front CCW, 2 right CW, 3 rear CCW, 4 left
+// plus-quad is a + frame (1 front CCW, 2 right CW, 3 rear CCW, 4 left
 // CW). The fault scenario's swap of motors 1 and 2 is an axis reversal on the
 // F450's X frame (both right-hand rotors: pitch and yaw commands trade
 // places with opposite sign), but on the + frame it swaps two adjacent arms:
@@ -127,7 +127,7 @@ TEST(Simulation, AWrongMotorOrderIsDetectedAsACrash) {
 // necessarily passing 90 deg. Swapping front and rear (1 and 3, same spin)
 // reverses pitch outright: every controller flips on take-off.
 TEST(Simulation, OnAPlusFrameSwappingFrontAndRearFlipsAndSwappingAdjacentArmsLosesControl) {
-  const model::Airframe airframe = model::LoadAirframe("airframes/seed002-quad.toml");
+  const model::Airframe airframe = model::LoadAirframe("airframes/plus-quad.toml");
   const codegen::GainsFile gains = testing::ParseTestGains(airframe);
   Scenario s = FindScenario("fault-motor-order");
   for (const char* name : {"pd", "pid", "lqr"}) {
@@ -231,7 +231,7 @@ TEST(Simulation, AStiffMotorIsFlownAsInstantaneousNotBlamedOnTheController) {
   model::Airframe airframe = model::LoadAirframe("airframes/dji-f450.toml");
   for (model::Rotor& r : airframe.rotors) r.time_constant_s = 1e-12;
   const codegen::GainsFile gains = testing::ParseTestGains(airframe);
-  const Scenario s = FindScenario("seed001-recovery");
+  const Scenario s = FindScenario("recovery-45deg");
   const PlantSetup plant = MakePlant(airframe, gains, s);
   for (const char* name : {"pd", "pid", "lqr"}) {
     SilController c(gains, codegen::FindController(gains, name), Numeric::kFloat);
@@ -268,7 +268,7 @@ TEST(Simulation, AReversedPropellerInFlightIsDetectedAsACrash) {
 
 TEST(Simulation, TakeOffClimbsToOneMetreAndHolds) {
   const Fixture f;
-  const Scenario s = FindScenario("seed002-takeoff");
+  const Scenario s = FindScenario("takeoff-1m");
   const PlantSetup plant = MakePlant(f.airframe, f.gains, s);
   for (const char* name : {"pd", "pid", "lqr"}) {
     SilController c = f.Controller(name);
@@ -327,7 +327,7 @@ TEST(Simulation, ClosedLoopLqrAgreesWithTheLinearPredictionForASmallRollOffset) 
     for (int i = 0; i < 12; ++i) K(j, i) = lqr["K"][j][i];
     for (int m = 0; m < 2; ++m) Ki(j, m) = lqr["Ki"][j][m];
   }
-  Scenario s = FindScenario("seed001-recovery");
+  Scenario s = FindScenario("recovery-45deg");
   s.initial.euler_rad = Eigen::Vector3d(0.01, 0, 0);
   s.duration_s = 2.0;
   SilController c = f.Controller("lqr");
@@ -367,7 +367,7 @@ TEST(Simulation, ClosedLoopLqrAgreesWithTheLinearPredictionForASmallRollOffset) 
 // ~1 rad), reported to the firmware/codegen side. Q15 LQR and PD track float.
 TEST(Simulation, FixedPointCoresFlyTheRecoveryLikeTheFloatCore) {
   const Fixture f;
-  const Scenario s = FindScenario("seed001-recovery");
+  const Scenario s = FindScenario("recovery-45deg");
   const PlantSetup plant = MakePlant(f.airframe, f.gains, s);
   const std::pair<const char*, Numeric> cases[] = {{"lqr", Numeric::kQ15}, {"pd", Numeric::kQ15}};
   for (const auto& [name, numeric] : cases) {

@@ -15,7 +15,7 @@ ControllerEvidence Flown(const std::string& name, int recovered = 1000) {
   ControllerEvidence e;
   e.controller = name;
   e.scenario_runs = 6;
-  e.monte_carlo_scenario = "seed001-recovery";
+  e.monte_carlo_scenario = "recovery-45deg";
   e.monte_carlo_runs = 1000;
   e.monte_carlo_recovered = recovered;
   e.monte_carlo_crashes = 0;
@@ -61,7 +61,7 @@ TEST(Ranking, AControllerThatWinsEveryPerformanceCriterionButCrashedIsNotRecomme
   EXPECT_EQ(r.deciding_key, RankingKey::kMonteCarloRecovered);  // lqr against pid, the runner-up
   EXPECT_FALSE(Contains(r.sentence, "Fly pd"));
   EXPECT_TRUE(Contains(r.sentence, "Fly lqr: no crash in 6 scenarios, 99.5 % of 1000 Monte Carlo vehicles "
-                                   "recovered (seed001-recovery) against 99.0 % for pid"))
+                                   "recovered (recovery-45deg) against 99.0 % for pid"))
       << r.sentence;
   EXPECT_TRUE(Contains(r.reason, "pid brought back 5 fewer of the same 1000 vehicles")) << r.reason;
 }
@@ -69,11 +69,11 @@ TEST(Ranking, AControllerThatWinsEveryPerformanceCriterionButCrashedIsNotRecomme
 TEST(Ranking, ACrashDecidesBeforeTheMonteCarloAndTheSentenceNamesIt) {
   ControllerEvidence pid = Flown("pid", 1000);
   pid.scenario_crashes = 2;
-  pid.crashed_scenarios = {"seed002-takeoff", "disturbance"};
+  pid.crashed_scenarios = {"takeoff-1m", "disturbance"};
   const Ranking r = RankControllers({pid, Flown("lqr", 400)});
   EXPECT_EQ(Order(r), (std::vector<std::string>{"lqr", "pid"}));
   EXPECT_EQ(r.deciding_key, RankingKey::kScenarioCrashes);
-  EXPECT_EQ(r.reason, "pid crashed in 2 of 6 scenarios (seed002-takeoff, disturbance)");
+  EXPECT_EQ(r.reason, "pid crashed in 2 of 6 scenarios (takeoff-1m, disturbance)");
   EXPECT_TRUE(Contains(r.sentence, "40.0 % of 1000 Monte Carlo vehicles recovered")) << r.sentence;
 }
 
@@ -87,7 +87,7 @@ TEST(Ranking, MonteCarloRecoveryDecidesBeforeMarginsAndPerformance) {
   EXPECT_EQ(*r.fly, "lqr");
   EXPECT_EQ(r.deciding_key, RankingKey::kMonteCarloRecovered);
   EXPECT_TRUE(Contains(r.sentence, "Fly lqr: no crash in 6 scenarios, 100.0 % of 1000 Monte Carlo vehicles "
-                                   "recovered (seed001-recovery) against 99.8 % for pid, disk margin 0.9 loop at "
+                                   "recovered (recovery-45deg) against 99.8 % for pid, disk margin 0.9 loop at "
                                    "a time (tau_x), 0.8 simultaneous; pid brought back 2 fewer"))
       << r.sentence;
   // The runner-up with its Monte Carlo crashes stated in its own row.
@@ -158,7 +158,7 @@ TEST(Ranking, EqualEvidenceTiesAndTheSentenceSaysSo) {
   EXPECT_EQ(r.order[0].place, 1);
   EXPECT_EQ(r.order[1].place, 1);
   EXPECT_TRUE(Contains(r.sentence, "Fly pid or lqr: they tie on every key (no crash in 6 scenarios, 100.0 % of 1000 "
-                                   "Monte Carlo vehicles recovered (seed001-recovery)"))
+                                   "Monte Carlo vehicles recovered (recovery-45deg)"))
       << r.sentence;
   EXPECT_TRUE(Contains(r.sentence, "performance places summed 4 each")) << r.sentence;
 }
@@ -166,7 +166,7 @@ TEST(Ranking, EqualEvidenceTiesAndTheSentenceSaysSo) {
 TEST(Ranking, WhenEveryControllerCrashedNoneIsRecommended) {
   ControllerEvidence pd = Fast(Flown("pd")), pid = Flown("pid"), lqr = Flown("lqr");
   pd.scenario_crashes = 1;
-  pd.crashed_scenarios = {"seed001-recovery"};
+  pd.crashed_scenarios = {"recovery-45deg"};
   pid.scenario_crashes = 1;
   pid.crashed_scenarios = {"hover-noise"};
   lqr.scenario_crashes = 2;
@@ -177,7 +177,7 @@ TEST(Ranking, WhenEveryControllerCrashedNoneIsRecommended) {
   EXPECT_EQ(r.deciding_key, RankingKey::kNoneSafe);
   EXPECT_EQ(r.order.back().evidence.controller, "lqr");  // the most crashes last
   EXPECT_EQ(r.sentence,
-            "Fly none: every controller crashed in a nominal scenario (pd: seed001-recovery; pid: hover-noise; "
+            "Fly none: every controller crashed in a nominal scenario (pd: recovery-45deg; pid: hover-noise; "
             "lqr: hover-noise, disturbance).");
   for (const RankedController& c : r.order) EXPECT_FALSE(c.eligible) << c.evidence.controller;
 }
@@ -205,7 +205,7 @@ TEST(Ranking, ARateBelowOneHundredNeverReadsOneHundred) {
   a.monte_carlo_recovered = 3000;
   b.monte_carlo_recovered = 2999;
   const Ranking r = RankControllers({b, a});
-  EXPECT_TRUE(Contains(r.sentence, "100.0 % of 3000 Monte Carlo vehicles recovered (seed001-recovery) against "
+  EXPECT_TRUE(Contains(r.sentence, "100.0 % of 3000 Monte Carlo vehicles recovered (recovery-45deg) against "
                                    "99.97 % for pid"))
       << r.sentence;
 }

@@ -12,7 +12,7 @@
 #include "cli/matrix_problem.h"
 #include "design/place.h"
 #include "design/riccati.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace {
 

@@ -15,7 +15,7 @@
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "firmware/hl_controller_fixed.h"
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace {
 

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "model/airframe_loader.h"
-#include "model/errors.h"
+#include "common/errors.h"
 #include "model/mixer.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

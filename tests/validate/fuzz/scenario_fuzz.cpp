@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
 #include "validate/scenario.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

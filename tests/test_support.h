@@ -1,0 +1,35 @@
+// Small helpers the tests share: one definition each.
+#pragma once
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+
+#include "model/errors.h"
+
+namespace hoverlab::testing {
+
+// The whole file, byte for byte ("" when it cannot be opened).
+inline std::string Slurp(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+// The failure name of the NumericalError that `f` throws, or "no error" when
+// it returns; the error's message goes to *message when one is given. Any
+// other exception propagates, so the test fails on it.
+inline std::string FailureOf(const std::function<void()>& f, std::string* message = nullptr) {
+  try {
+    f();
+  } catch (const NumericalError& e) {
+    if (message != nullptr) *message = e.what();
+    return e.failure();
+  }
+  return "no error";
+}
+
+}  // namespace hoverlab::testing
