@@ -6,7 +6,8 @@
 // Matrices are arrays of rows. Output (stdout): the same shape, one result
 // per problem in order, each carrying "hoverlab_version":
 //   {"X", "K", "closed_loop_eigenvalues": [{"re", "im"}], "residual", "rcond",
-//    "iterations", "diagnostics": [...]}
+//    "iterations", "method", "balanced", "unique_positive_semidefinite",
+//    "diagnostics": [...]}   (design/riccati.h, RiccatiResult)
 //   {"K", "achieved_poles", "method", "conditioning", "diagnostics"}   (place)
 // A single bad object is an error (exit 2, the message names the matrix and
 // the property). In an array, a failed problem becomes
@@ -102,6 +103,9 @@ json SolveOne(MatrixCommand command, const json& problem, const std::string& fil
   out["residual"] = r.residual;
   out["rcond"] = r.rcond;
   out["iterations"] = r.iterations;
+  out["method"] = design::ToString(r.method);
+  out["balanced"] = r.balanced;
+  out["unique_positive_semidefinite"] = r.unique_positive_semidefinite;
   out["diagnostics"] = r.diagnostics;
   return out;
 }

@@ -276,6 +276,19 @@ Problem Validate(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd
                                "; Cholesky factorisation failed, smallest eigenvalue " + Num(r_eig.minCoeff()));
     }
     p.r_singular = true;
+    // R + B'XB > 0 needs every direction of u that R does not cost to act
+    // on the state or be costed through S: [B; S; R] of full column rank
+    // (otherwise the pencil is singular and has no eigenvalues to order).
+    MatrixXd stacked(2 * p.n + p.m, p.m);
+    stacked << p.B, (S ? *S : MatrixXd::Zero(p.n, p.m)), p.R;
+    Eigen::ColPivHouseholderQR<MatrixXd> qr(stacked);
+    qr.setThreshold(1e3 * kEps * static_cast<double>(2 * p.n + p.m));
+    if (qr.rank() < p.m) {
+      throw NumericalError("gain_not_defined", "R + B'XB",
+                           "R is singular and " + std::to_string(p.m - qr.rank()) +
+                               " direction(s) of the input neither act on the state (B) nor cost anything (R, S): "
+                               "R + B'XB is singular for every X, so no gain K exists");
+    }
   }
   p.r_rcond = p.r_singular ? 0.0 : p.r_chol.rcond();
   if (p.has_e) {
@@ -370,13 +383,15 @@ bool WeightPositiveDefinite(const Problem& p, const RiccatiOptions& options) {
 }
 
 // PBH detectability of (A - B R^-1 S', C), C'C = Qf, through the staircase
-// form of the dual pair. Adds diagnostics; throws on failure.
-void CheckDetectable(const Problem& p, const RiccatiOptions& options,
+// form of the dual pair. Adds diagnostics; throws on failure. Returns false
+// when an unstable mode is not weighted (the stabilising X is then not the
+// unique positive semidefinite solution).
+bool CheckDetectable(const Problem& p, const RiccatiOptions& options,
                      std::vector<std::string>& diagnostics) {
   if (p.has_s && p.r_singular) {
     diagnostics.push_back("R is singular with a cross term S: the detectability test (which needs R^-1) is "
                           "skipped; the closed loop of the returned X is checked instead");
-    return;
+    return true;
   }
   const auto [A, B] = ExplicitPair(p);
   const double threshold = MarginalThreshold(p, options, A);
@@ -390,7 +405,7 @@ void CheckDetectable(const Problem& p, const RiccatiOptions& options,
   if (lam_max > 0.0 && lam.minCoeff() < -1e3 * kEps * p.n * lam_max) {
     diagnostics.push_back("Q - S R^-1 S' is indefinite (smallest eigenvalue " +
                           Num(lam.minCoeff()) + "); detectability test skipped");
-    return;
+    return true;
   }
   std::vector<Eigen::Index> keep;
   for (Eigen::Index i = 0; i < lam.size(); ++i) {
@@ -402,7 +417,7 @@ void CheckDetectable(const Problem& p, const RiccatiOptions& options,
         qe.eigenvectors().col(keep[j]) * std::sqrt(lam(keep[j]));
   }
   const MatrixXd unobservable = UncontrollablePart(F.transpose(), Ct, options.rank_tolerance);
-  if (unobservable.rows() == 0) return;
+  if (unobservable.rows() == 0) return true;
   // A mode Q does not see on the stability boundary leaves the Hamiltonian
   // (symplectic pencil) with eigenvalues on it: no stabilising solution. An
   // unseen mode strictly outside does not: the stabilising solution exists
@@ -429,9 +444,10 @@ void CheckDetectable(const Problem& p, const RiccatiOptions& options,
     diagnostics.push_back("mode " + ComplexText(*unstable) + " is unstable and not weighted by Q - S R^-1 S': X is "
                           "the stabilising solution, not the unique positive semidefinite one (" +
                           std::to_string(unobservable.rows()) + " unobservable modes)");
-  } else {
-    diagnostics.push_back(std::to_string(unobservable.rows()) + " modes not weighted by Q, all stable");
+    return false;
   }
+  diagnostics.push_back(std::to_string(unobservable.rows()) + " modes not weighted by Q, all stable");
+  return true;
 }
 
 // X = U2 (E U1)^-1 by LU of (E U1); returns rcond of that factorisation.
@@ -1059,6 +1075,7 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
   RiccatiOptions sub_options = options;
   sub_options.decouple = false;
   RiccatiResult r;
+  r.method = RiccatiMethod::kDecoupled;
   r.X = MatrixXd::Zero(n, n);
   r.K = MatrixXd::Zero(m, n);
   r.closed_loop_eigenvalues.resize(n);
@@ -1104,6 +1121,8 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
     const double x_scale = std::max(1.0, sub.X.norm());
     residual2 += (sub.residual * x_scale) * (sub.residual * x_scale);
     r.iterations = std::max(r.iterations, sub.iterations);
+    r.balanced = r.balanced || sub.balanced;
+    r.unique_positive_semidefinite = r.unique_positive_semidefinite && sub.unique_positive_semidefinite;
     sizes += (sizes.empty() ? "" : ", ") + std::to_string(ns) + "x" + std::to_string(ni);
     for (const std::string& d : sub.diagnostics) {
       if (std::find(notes.begin(), notes.end(), d) == notes.end()) notes.push_back(d);
@@ -1226,6 +1245,7 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
       Symmetrize(r.X);
       r.diagnostics.push_back("descriptor E eliminated (E^-1 A, E^-1 B; X = E^-T Y E^-1) after the pencil failed (" +
                               first_failure->failure() + ")");
+      r.descriptor_eliminated = true;
       CheckAnswer(p, r, options);  // on the problem as given
       return r;
     } catch (const NumericalError&) {
@@ -1249,6 +1269,7 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
                             "): diagonal state scaling (powers of two, design/balance.h) from " + Num(d.minCoeff()) +
                             " to " + Num(d.maxCoeff()));
     r.balancing_scale = d;
+    r.balanced = true;
     CheckAnswer(p, r, options);  // on the problem as given
     return r;
   } catch (const NumericalError&) {
@@ -1269,7 +1290,7 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
   std::optional<DoublingAttempt> fast;
   if (options.use_doubling && standard) {
     if (!WeightPositiveDefinite(p, options)) {
-      CheckDetectable(p, options, result.diagnostics);
+      result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
       detectability_checked = true;
     }
     fast = TryDoubling(p, options, result.diagnostics);
@@ -1279,19 +1300,21 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
   VectorXcd eigenvalues;
   if (fast) {
     // A stabilising K exists, so (A, B) is stabilisable: no staircase needed.
+    result.method = RiccatiMethod::kDoubling;
     result.rcond = fast->solution.rcond;
     X = std::move(fast->solution.X);
     eval = std::move(fast->evaluation);
     eigenvalues = std::move(fast->closed_loop_eigenvalues);
   } else {
     CheckStabilizable(p, options, result.diagnostics);
-    if (!detectability_checked) CheckDetectable(p, options, result.diagnostics);
+    if (!detectability_checked) result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
     const bool hamiltonian = kind == Kind::kContinuous && !p.has_e &&
                              p.r_rcond >= options.hamiltonian_min_rcond_r;
     if (kind == Kind::kContinuous && !p.has_e && !hamiltonian) {
       result.diagnostics.push_back("R is ill conditioned (rcond " + Num(p.r_rcond) +
                                    "): extended pencil used");
     }
+    result.method = hamiltonian ? RiccatiMethod::kHamiltonianSchur : RiccatiMethod::kExtendedPencil;
     SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
                                     : SolvePencil(p, options, result.diagnostics);
     if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
@@ -1364,6 +1387,16 @@ void CheckCostPositiveSemidefinite(const Problem& p) {
 }
 
 }  // namespace
+
+const char* ToString(RiccatiMethod method) {
+  switch (method) {
+    case RiccatiMethod::kDoubling: return "doubling";
+    case RiccatiMethod::kHamiltonianSchur: return "hamiltonian_schur";
+    case RiccatiMethod::kExtendedPencil: return "extended_pencil";
+    case RiccatiMethod::kDecoupled: return "decoupled";
+  }
+  return "unknown";
+}
 
 RiccatiResult ContinuousRiccati(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q,
                                 const MatrixXd& R, const std::optional<MatrixXd>& S,

@@ -92,6 +92,17 @@ struct RiccatiOptions {
   int max_inputs = kRiccatiMaxStates;
 };
 
+// How X was computed (riccati.cpp, "Algorithm").
+enum class RiccatiMethod {
+  kDoubling,         // structure-preserving doubling (E = I, R well conditioned)
+  kHamiltonianSchur, // ordered real Schur form of the 2n x 2n Hamiltonian (CARE)
+  kExtendedPencil,   // ordered QZ of the extended pencil (E, ill-conditioned or singular R, DARE)
+  kDecoupled,        // split into independent problems, each solved by one of the above
+};
+
+// "doubling", "hamiltonian_schur", "extended_pencil", "decoupled".
+const char* ToString(RiccatiMethod method);
+
 struct RiccatiResult {
   Eigen::MatrixXd X;                    // stabilising solution, symmetric
   Eigen::MatrixXd K;                    // m x n gain, u = -K x
@@ -104,6 +115,15 @@ struct RiccatiResult {
   // in X = U2 U1^-1; doubling, the smallest over its linear systems.
   double rcond = 0;
   int iterations = 0;                   // refinement iterations taken
+  RiccatiMethod method = RiccatiMethod::kDoubling;
+  // Retries after the problem as given failed (the answer is still checked
+  // on the problem as given): the solve in balanced state units, the
+  // descriptor E eliminated (E^-1 A, E^-1 B).
+  bool balanced = false;
+  bool descriptor_eliminated = false;
+  // False when X is known not to be the only positive semidefinite solution:
+  // an unstable mode that Q does not weight (X is the stabilising one).
+  bool unique_positive_semidefinite = true;
   // The diagonal state scaling x = D z used (empty: none); see RiccatiOptions.
   Eigen::VectorXd balancing_scale;
   std::vector<std::string> diagnostics; // human-readable notes on the solve

@@ -694,6 +694,8 @@ TEST(DareSingularR, OneFreeInputMatchesTheClosedFormAfterARotation) {
   const RiccatiResult r = DiscreteRiccati(A, B, Q, R);
   const MatrixXd X = T * Mat(2, 2, {x1, 0, 0, q2}) * T.transpose();
   EXPECT_LE(RelativeError(r.X, X), 1e-12) << r.X;
+  EXPECT_EQ(r.method, RiccatiMethod::kExtendedPencil);  // doubling needs R^-1
+  EXPECT_TRUE(r.unique_positive_semidefinite);
   EXPECT_LE(r.normalized_residual, 1e-13);
   EXPECT_TRUE(ClosedLoopStable(r, true));
 }
@@ -722,10 +724,7 @@ TEST(DareSingularR, AnInputWithNeitherEffectNorCostIsRefused) {
   const MatrixXd B = Mat(2, 2, {1.0, 0.0, 0.5, 0.0});
   const std::string failure =
       FailureOf([&] { DiscreteRiccati(A, B, MatrixXd::Identity(2, 2), Mat(2, 2, {1.0, 0.0, 0.0, 0.0})); });
-  EXPECT_NE(failure, "no error");
-  EXPECT_TRUE(failure == "gain_not_defined" || failure == "solution_ill_conditioned" ||
-              failure == "no_convergence")
-      << failure;
+  EXPECT_EQ(failure, "gain_not_defined");
 }
 
 TEST(RiccatiFailures, ESingular) {
@@ -792,6 +791,7 @@ TEST(RiccatiUndetectable, AnUnstableUnweightedModeGetsTheStabilisingSolution) {
     EXPECT_LE(RelativeError(d.X, Mat(2, 2, {3, 0, 0, x2})), 1e-13) << d.X;
     EXPECT_TRUE(ClosedLoopStable(d, true));
     for (const RiccatiResult* r : {&c, &d}) {
+      EXPECT_FALSE(r->unique_positive_semidefinite);
       bool said = false;
       for (const std::string& text : r->diagnostics) said = said || text.find("not the unique positive semidefinite") != std::string::npos;
       EXPECT_TRUE(said);
@@ -891,7 +891,7 @@ TEST(ContinuousRiccati, AgreesWithScipyWhenAvailable) {
   const MatrixXd B = Mat(3, 2, {0, 0, 1, 0, 0, 1});
   const MatrixXd Q = Mat(3, 3, {2, 0.1, 0, 0.1, 1, 0, 0, 0, 3});
   const MatrixXd R = Mat(2, 2, {1, 0.2, 0.2, 2});
-  const std::string out = testing::TempDir() + "hoverlab_scipy_care.txt";
+  const std::string out = ::testing::TempDir() + "hoverlab_scipy_care.txt";
   const std::string cmd =
       "/usr/bin/python3 -c \"import numpy as np, scipy.linalg as s; "
       "A=np.array([[0,1,0],[0,0,1],[-1,-2,0.5]]); B=np.array([[0,0],[1,0],[0,1]]); "
