@@ -3,7 +3,12 @@
 add_library(hoverlab_cli_exit_status exit_status.cpp)
 target_link_libraries(hoverlab_cli_exit_status PUBLIC hoverlab_model PRIVATE hoverlab_warnings)
 
-add_executable(hoverlab
+# The `hoverlab tune` pipeline (load, design, tune, write), a library so that
+# tests/cli/tune_command_test.cpp calls it without the command line.
+add_library(hoverlab_cli_tune tune_command.cpp)
+target_link_libraries(hoverlab_cli_tune PUBLIC hoverlab_design PRIVATE hoverlab_warnings)
+
+set(hoverlab_command_sources
   main.cpp
   cmd_airframe.cpp
   cmd_linearize.cpp
@@ -14,5 +19,7 @@ add_executable(hoverlab
   cmd_validate.cpp
   progress.cpp
 )
-target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_model hoverlab_linearize hoverlab_design
-  hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)
+hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp)
+add_executable(hoverlab ${hoverlab_command_sources})
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_model hoverlab_linearize
+  hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

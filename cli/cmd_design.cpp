@@ -14,6 +14,7 @@
 
 #include "cli/commands.h"
 #include "cli/progress.h"
+#include "cli/tune_command.h"
 #include "design/design_spec.h"
 #include "design/gains_file.h"
 #include "design/hover_design.h"
@@ -176,9 +177,9 @@ void RegisterDesignCommands(CLI::App& app, int& status) {
     };
     std::ostringstream summary;  // after the progress line is gone
     if (tune_controller == "lqr") {
-      design::TuneLqrGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+      TuneLqrGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
     } else {
-      design::TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
+      TuneGainsFile(tune_airframe_path, tune_spec_path, tune_output_path, summary, progress);
     }
     line.Clear();
     std::cout << summary.str();  // results on stdout

@@ -1,5 +1,7 @@
-// The `hoverlab tune` pipeline (tune.h, TuneGainsFile): pole-placement design
+// The `hoverlab tune` pipeline (cli/tune_command.h): pole-placement design
 // for the vehicle block and the warm start, Ipopt tuning, one atomic write.
+#include "cli/tune_command.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -9,13 +11,14 @@
 #include "design/design_spec.h"
 #include "design/gains_file.h"
 #include "design/hover_design.h"
-#include "design/tune.h"
-#include "design/tune_lqr.h"
 #include "model/airframe_loader.h"
 #include "common/errors.h"
 #include "common/file_io.h"
 
-namespace hoverlab::design {
+namespace hoverlab::cli {
+
+// The tuner's vocabulary, used throughout this file.
+using namespace hoverlab::design;
 
 namespace {
 
@@ -187,4 +190,4 @@ LqrTuneResult TuneLqrGainsFile(const std::string& airframe_path, const std::stri
   return result;
 }
 
-}  // namespace hoverlab::design
+}  // namespace hoverlab::cli

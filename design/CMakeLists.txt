@@ -11,7 +11,6 @@ set(hoverlab_design_sources
   riccati.cpp
   staircase.cpp
   state_space.cpp
-  tune_command.cpp
   tune_ipopt.cpp
   tune_json.cpp
   tune_lqr.cpp

@@ -148,19 +148,6 @@ double CostRatioToLqr(const model::Airframe& airframe, const TuneSpec& spec,
 // active constraints. Leaves every other key alone.
 void AddTunedController(nlohmann::json& gains, const TuneResult& result, const TuneSpec& spec);
 
-// `hoverlab tune`: loads the airframe and the spec (defaults when spec_path is
-// empty), runs the pole-placement design (design/hover_design.h) for the
-// gains document and the warm start (its "pid", or "pd" for a PD spec),
-// tunes, adds pid_tuned (with the pole-placement PID's cost ratio and its
-// margins on the nominal flight loop, analysed as gains.json's pid) and writes
-// output_path atomically; prints a summary to `summary`. With margin floors
-// the flight-loop margins must meet them too (within verify_tolerance), else
-// NumericalError "tune_infeasible", subject "margins.flight_loop". Throws
-// InputError or NumericalError before anything is written.
-TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
-                         const std::string& output_path, std::ostream& summary,
-                         const TuneProgress& progress = {});
-
 // Reads roll, pitch, yaw, z gains from controllers.<name> of a gains.json
 // object (the warm start); nullopt when that controller is absent.
 std::optional<std::vector<PidAxisGains>> PidGainsFromJson(const nlohmann::json& gains,

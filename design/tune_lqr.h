@@ -80,12 +80,4 @@ LqrTuneResult TuneLqrWeights(const model::Airframe& airframe, const HoverDesign&
 void AddTunedLqr(nlohmann::json& gains, const LqrTuneResult& result, const HoverDesign& design,
                  const TuneSpec& spec);
 
-// `hoverlab tune --controller lqr`: as TuneGainsFile (tune.h) for the LQR:
-// loads, designs, tunes the weights, adds lqr_tuned to the gains document (an
-// existing gains.json of the same airframe and loop rate is added to) and
-// writes it atomically; prints a summary. Throws before anything is written.
-LqrTuneResult TuneLqrGainsFile(const std::string& airframe_path, const std::string& spec_path,
-                               const std::string& output_path, std::ostream& summary,
-                               const TuneProgress& progress = {});
-
 }  // namespace hoverlab::design

@@ -21,7 +21,7 @@ add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 # tests are registered with CTest one by one. Tests run from the repository
 # root, so they read airframes/ by relative path; HOVERLAB_CLI is the built
 # command for end-to-end tests (tests/cli/ only, which therefore depend on it;
-# test_cli_exit_status calls main()'s error mapping and does not).
+# test_cli_exit_status and test_cli_tune_command call libraries of cli/ and do not).
 function(hoverlab_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -29,7 +29,7 @@ function(hoverlab_add_test name)
   target_compile_definitions(${name} PRIVATE
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
-  if(name MATCHES "^test_cli_" AND NOT name STREQUAL "test_cli_exit_status")
+  if(name MATCHES "^test_cli_" AND NOT name MATCHES "^test_cli_(exit_status|tune_command)$")
     add_dependencies(${name} hoverlab)
   endif()
   set(labels "")
@@ -124,7 +124,7 @@ foreach(folder common model linearize design codegen firmware validate cli)
     string(REGEX REPLACE "_test$" "" stem ${stem})
     set(library hoverlab_${folder})
     if(folder STREQUAL "cli")
-      set(library hoverlab_validate hoverlab_codegen nlohmann_json::nlohmann_json)
+      set(library hoverlab_validate hoverlab_codegen hoverlab_cli_tune nlohmann_json::nlohmann_json)
     endif()
     if(stem STREQUAL "exit_status" AND folder STREQUAL "cli")
       # Calls main()'s error mapping directly: needs neither the command nor the stages.

@@ -7,7 +7,7 @@
 #include <sstream>
 #include <string>
 
-#include "model/errors.h"
+#include "common/errors.h"
 
 namespace hoverlab::testing {
 
