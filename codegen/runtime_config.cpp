@@ -572,30 +572,33 @@ void FixedPredictorStructure(const GainsFile& g, const ControllerGains& c, const
   }
 }
 
-}  // namespace
+// The scales every table of one fixed-point build is expressed in (hl_qconfig): word_bits B,
+// full = 2^B, kmax = 2^B - 1, the accumulator bits of a B-bit product sum, the loop period, the
+// error scales es_i (of the working errors), the virtual input scales sv_j and the thrust scale st.
+struct FixedScales {
+  int bits = 15;
+  double full = 0, kmax = 0;
+  int acc_bits = 31;
+  double dt = 0;
+  std::string where;  // "controllers.NAME"
+  size_t N = 0, M = 0;  // rotors, thrust curve points
+  double sv[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  double st = 0;
+  double es[HL_NUM_STATES] = {};
+};
 
-FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bits, const CodegenOptions& o) {
-  if (bits != 15 && bits != 31) throw std::invalid_argument("word_bits must be 15 or 31");
-  CheckCodegenOptions(o);
-  FixedBuild out;
-  out.word_bits = bits;
-  hl_qconfig& q = out.config;
-  Quantiser quant(g, bits);
-  const double full = std::ldexp(1.0, bits);
-  const double kmax = full - 1;
-  const int acc_bits = bits == 15 ? 31 : 63;
-  const double dt = 1.0 / g.loop_rate_hz;
-  const std::string where = "controllers." + c.name;
-  const size_t N = static_cast<size_t>(g.rotor_count);
-  const size_t M = g.curve_thrust_n[0].size();
-
-  q.word_bits = static_cast<uint8_t>(bits);
+// The config's header fields: word bits, stale timeout, and the failsafe and disarmed commands as
+// q / (2^B - 1), so that 1.0 is exact.
+void SetFixedHeader(const CodegenOptions& o, const FixedScales& f, hl_qconfig& q) {
+  q.word_bits = static_cast<uint8_t>(f.bits);
   q.stale_timeout_us = static_cast<uint32_t>(std::lround(o.stale_timeout_s * 1e6));
-  // Commands are q / (2^B - 1) so that 1.0 is exact.
-  q.failsafe_command = static_cast<int32_t>(std::nearbyint(o.failsafe_command * kmax));
-  q.disarmed_command = static_cast<int32_t>(std::nearbyint(o.disarmed_command * kmax));
+  q.failsafe_command = static_cast<int32_t>(std::nearbyint(o.failsafe_command * f.kmax));
+  q.disarmed_command = static_cast<int32_t>(std::nearbyint(o.disarmed_command * f.kmax));
+}
 
-  // Working error scales from the declared ranges.
+// Working error scales from the declared ranges: error_scale_i = input scale_i / 2^shift_i, the
+// largest shift (0..15) whose scale still covers the declared range; yaw keeps the binary angle.
+void SetErrorScales(const CodegenOptions& o, hl_qconfig& q, FixedScales* f) {
   for (int i = 0; i < HL_NUM_STATES; ++i) {
     double declared = o.rate_range_rad_s;
     if (i <= HL_Z) declared = o.position_error_range_m;
@@ -608,15 +611,20 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
     q.error_shift[i] = static_cast<int8_t>(shift);
     q.error_scale[i] = static_cast<float>(InputScale(i) / std::ldexp(1.0, shift));
   }
-  // Virtual input and thrust scales.
-  // An allocation entry within kNumericalZero of its column's largest is a zero the
-  // pseudo-inverse left as rounding (1e-16 for a rotor on the x axis of a 5- or 7-rotor
-  // ring): counting it would make the scale tmax / 1e-16 and nothing else representable.
+  for (int i = 0; i < HL_NUM_STATES; ++i) f->es[i] = q.error_scale[i];
+}
+
+// Virtual input scales sv_j = headroom * max_i(rotor thrust max_i / |A[i][j]|) and the thrust scale
+// st = headroom * max_i thrust max_i. An allocation entry within kNumericalZero of its column's
+// largest is a zero the pseudo-inverse left as rounding (1e-16 for a rotor on the x axis of a 5- or
+// 7-rotor ring): counting it would make the scale tmax / 1e-16 and nothing else representable.
+void SetVirtualScales(const GainsFile& g, const CodegenOptions& o, hl_qconfig& q, FixedScales* f) {
   constexpr double kNumericalZero = 1e-9;
+  const size_t N = f->N;
   double column_max[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
   for (size_t i = 0; i < N; ++i)
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) column_max[j] = std::max(column_max[j], std::fabs(g.allocation[i][j]));
-  double sv[HL_NUM_VIRTUAL] = {0, 0, 0, 0};
+  double* sv = f->sv;
   double tmax = 0;
   for (size_t i = 0; i < N; ++i) {
     sv[0] = std::max(sv[0], g.rotor_thrust_max_n[i] / g.allocation[i][0]);
@@ -630,295 +638,381 @@ FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bi
     sv[j] *= o.scale_headroom;
     q.virtual_scale[j] = static_cast<float>(sv[j]);
   }
-  const double st = tmax * o.scale_headroom;
-  q.thrust_scale = static_cast<float>(st);
-  const double es[HL_NUM_STATES] = {q.error_scale[0], q.error_scale[1], q.error_scale[2],  q.error_scale[3],
-                                    q.error_scale[4], q.error_scale[5], q.error_scale[6],  q.error_scale[7],
-                                    q.error_scale[8], q.error_scale[9], q.error_scale[10], q.error_scale[11]};
+  f->st = tmax * o.scale_headroom;
+  q.thrust_scale = static_cast<float>(f->st);
+}
 
-  // ---- mixer ----
-  {
-    std::vector<std::string> names;
-    std::vector<double> values, phys;
-    std::vector<Group> groups;
-    for (size_t i = 0; i < N; ++i) {
-      Group rp{{}, kmax};
-      for (int j = 1; j < HL_NUM_VIRTUAL; ++j) {
-        names.push_back("vehicle.allocation" + Idx(i) + Idx(j));
-        const double per = sv[j] / (g.allocation[i][0] * sv[0]);
-        values.push_back(g.allocation[i][j] * per);
-        phys.push_back(1.0 / per);
-        if (j < 3) rp.entries.push_back(values.size() - 1);
-        else groups.push_back(Group{{values.size() - 1}, kmax});
-      }
-      groups.push_back(rp);
+// The mixer's allocation tables: mixer.W (rotor i's roll, pitch and yaw shares in collective
+// units, A[i][j] v_j / A[i][0]; roll and pitch accumulate together), the collective limits (rotor
+// thrust limits / A[i][0]) and mixer.to_thrust (collective to rotor thrust).
+void AddFixedAllocation(const GainsFile& g, const CodegenOptions& o, const FixedScales& f, Quantiser& quant,
+                        FixedBuild* out) {
+  hl_qconfig& q = out->config;
+  const size_t N = f.N;
+  const double* sv = f.sv;
+  const double st = f.st, kmax = f.kmax;
+  std::vector<std::string> names;
+  std::vector<double> values, phys;
+  std::vector<Group> groups;
+  for (size_t i = 0; i < N; ++i) {
+    Group rp{{}, kmax};
+    for (int j = 1; j < HL_NUM_VIRTUAL; ++j) {
+      names.push_back("vehicle.allocation" + Idx(i) + Idx(j));
+      const double per = sv[j] / (g.allocation[i][0] * sv[0]);
+      values.push_back(g.allocation[i][j] * per);
+      phys.push_back(1.0 / per);
+      if (j < 3) rp.entries.push_back(values.size() - 1);
+      else groups.push_back(Group{{values.size() - 1}, kmax});
     }
-    QuantizedTable t = quant.Table("mixer.W", "rotor attitude share in collective units: A[i][j] v_j / A[i][0]", names,
-                                   values, phys, groups, acc_bits, o.min_significant);
-    q.mixer.W_frac = static_cast<int8_t>(t.frac);
-    for (size_t i = 0; i < N; ++i)
-      for (int j = 0; j < 3; ++j) q.mixer.rotor[i].W[j] = Q(t, 3 * i + j);
-    out.tables.push_back(t);
-
-    names.clear(); values.clear(); phys.clear(); groups.clear();
-    std::vector<double> scales;
-    for (size_t i = 0; i < N; ++i) {
-      names.push_back("vehicle.rotor_thrust_min_n" + Idx(i));
-      values.push_back(g.rotor_thrust_min_n[i] / g.allocation[i][0]);
-      scales.push_back(sv[0]);
-    }
-    for (size_t i = 0; i < N; ++i) {
-      names.push_back("vehicle.rotor_thrust_max_n" + Idx(i));
-      values.push_back(g.rotor_thrust_max_n[i] / g.allocation[i][0]);
-      scales.push_back(sv[0]);
-    }
-    t = quant.Signals("mixer.collective_limits", "rotor thrust limits / A[i][0], Q_B of virtual_scale[0]", names, values,
-                      scales, full);
-    for (size_t i = 0; i < N; ++i) {
-      q.mixer.rotor[i].collective_lo = Q(t, i);
-      q.mixer.rotor[i].collective_hi = Q(t, N + i);
-    }
-    out.tables.push_back(t);
-
-    names.clear(); values.clear(); phys.clear(); groups.clear();
-    for (size_t i = 0; i < N; ++i) {
-      names.push_back("vehicle.allocation" + Idx(i) + "[0]");
-      values.push_back(g.allocation[i][0] * sv[0] / st);
-      phys.push_back(st / sv[0]);
-      groups.push_back(Group{{i}, kmax});
-    }
-    t = quant.Table("mixer.to_thrust", "A[i][0] * virtual_scale[0] / thrust_scale", names, values, phys, groups,
-                    acc_bits, o.min_significant);
-    q.mixer.to_thrust_frac = static_cast<int8_t>(t.frac);
-    for (size_t i = 0; i < N; ++i) q.mixer.rotor[i].to_thrust = Q(t, i);
-    out.tables.push_back(t);
-
-    // thrust curve: breakpoints (Q_B of thrust_scale), commands (q / (2^B - 1)), slopes
-    names.clear(); values.clear(); scales.clear();
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k < M; ++k) {
-        names.push_back("vehicle.thrust_curve.thrust_n" + Idx(i) + Idx(k));
-        values.push_back(g.curve_thrust_n[i][k]);
-        scales.push_back(st);
-      }
-    t = quant.Signals("mixer.curve_thrust", "thrust curve breakpoints, Q_B of thrust_scale", names, values, scales, full);
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k < M; ++k) q.mixer.rotor[i].curve[k].thrust = Q(t, i * M + k);
-    const QuantizedTable breakpoints = t;
-    out.tables.push_back(t);
-
-    names.clear(); values.clear(); scales.clear();
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k < M; ++k) {
-        names.push_back("vehicle.thrust_curve.command" + Idx(i) + Idx(k));
-        values.push_back(g.curve_command[i][k]);
-        scales.push_back(1.0);
-      }
-    t = quant.Signals("mixer.curve_command", "motor command * (2^B - 1)", names, values, scales, kmax);
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k < M; ++k) q.mixer.rotor[i].curve[k].command = Q(t, i * M + k);
-    out.tables.push_back(t);
-
-    names.clear(); values.clear(); phys.clear(); groups.clear();
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k + 1 < M; ++k) {
-        names.push_back("vehicle.thrust_curve.slope" + Idx(i) + Idx(k));
-        const double slope =
-            (g.curve_command[i][k + 1] - g.curve_command[i][k]) / (g.curve_thrust_n[i][k + 1] - g.curve_thrust_n[i][k]);
-        const double per = st * kmax / full;  // command LSB per thrust LSB, per unit slope
-        values.push_back(slope * per);
-        phys.push_back(1.0 / per);
-        const double width = static_cast<double>(breakpoints.entries[i * M + k + 1].quantised -
-                                                 breakpoints.entries[i * M + k].quantised);
-        if (width <= 0)
-          throw InputError(g.path, 0, "vehicle.thrust_curve.thrust_n" + Idx(i) + Idx(k + 1),
-                           "breakpoints coincide in Q" + std::to_string(bits));
-        groups.push_back(Group{{values.size() - 1}, width});
-      }
-    t = quant.Table("mixer.curve_slope", "d command / d thrust, command LSB per thrust LSB", names, values, phys,
-                    groups, acc_bits, o.min_significant);
-    q.mixer.curve_slope_frac = static_cast<int8_t>(t.frac);
-    for (size_t i = 0; i < N; ++i)
-      for (size_t k = 0; k + 1 < M; ++k) q.mixer.rotor[i].curve[k].slope = Q(t, i * (M - 1) + k);
-    out.tables.push_back(t);
-    q.mixer.rotor_count = static_cast<uint8_t>(N);
-    q.mixer.curve_points = static_cast<uint8_t>(M);
-    hl_qmixer_derive(&q.mixer);  // the segment lookup
+    groups.push_back(rp);
   }
+  QuantizedTable t = quant.Table("mixer.W", "rotor attitude share in collective units: A[i][j] v_j / A[i][0]", names,
+                                 values, phys, groups, f.acc_bits, o.min_significant);
+  q.mixer.W_frac = static_cast<int8_t>(t.frac);
+  for (size_t i = 0; i < N; ++i)
+    for (int j = 0; j < 3; ++j) q.mixer.rotor[i].W[j] = Q(t, 3 * i + j);
+  out->tables.push_back(t);
 
+  names.clear(); values.clear(); phys.clear(); groups.clear();
+  std::vector<double> scales;
+  for (size_t i = 0; i < N; ++i) {
+    names.push_back("vehicle.rotor_thrust_min_n" + Idx(i));
+    values.push_back(g.rotor_thrust_min_n[i] / g.allocation[i][0]);
+    scales.push_back(sv[0]);
+  }
+  for (size_t i = 0; i < N; ++i) {
+    names.push_back("vehicle.rotor_thrust_max_n" + Idx(i));
+    values.push_back(g.rotor_thrust_max_n[i] / g.allocation[i][0]);
+    scales.push_back(sv[0]);
+  }
+  t = quant.Signals("mixer.collective_limits", "rotor thrust limits / A[i][0], Q_B of virtual_scale[0]", names, values,
+                    scales, f.full);
+  for (size_t i = 0; i < N; ++i) {
+    q.mixer.rotor[i].collective_lo = Q(t, i);
+    q.mixer.rotor[i].collective_hi = Q(t, N + i);
+  }
+  out->tables.push_back(t);
+
+  names.clear(); values.clear(); phys.clear(); groups.clear();
+  for (size_t i = 0; i < N; ++i) {
+    names.push_back("vehicle.allocation" + Idx(i) + "[0]");
+    values.push_back(g.allocation[i][0] * sv[0] / st);
+    phys.push_back(st / sv[0]);
+    groups.push_back(Group{{i}, kmax});
+  }
+  t = quant.Table("mixer.to_thrust", "A[i][0] * virtual_scale[0] / thrust_scale", names, values, phys, groups,
+                  f.acc_bits, o.min_significant);
+  q.mixer.to_thrust_frac = static_cast<int8_t>(t.frac);
+  for (size_t i = 0; i < N; ++i) q.mixer.rotor[i].to_thrust = Q(t, i);
+  out->tables.push_back(t);
+}
+
+// The rotor curves: breakpoints (Q_B of thrust_scale), commands (q / (2^B - 1)) and the slopes
+// between them (command LSB per thrust LSB; refused where two breakpoints quantise to one), then
+// the segment lookup (hl_qmixer_derive).
+void AddFixedThrustCurves(const GainsFile& g, const CodegenOptions& o, const FixedScales& f, Quantiser& quant,
+                          FixedBuild* out) {
+  hl_qconfig& q = out->config;
+  const size_t N = f.N, M = f.M;
+  const double st = f.st, kmax = f.kmax, full = f.full;
+  std::vector<std::string> names;
+  std::vector<double> values, phys, scales;
+  std::vector<Group> groups;
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k < M; ++k) {
+      names.push_back("vehicle.thrust_curve.thrust_n" + Idx(i) + Idx(k));
+      values.push_back(g.curve_thrust_n[i][k]);
+      scales.push_back(st);
+    }
+  QuantizedTable t =
+      quant.Signals("mixer.curve_thrust", "thrust curve breakpoints, Q_B of thrust_scale", names, values, scales, full);
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k < M; ++k) q.mixer.rotor[i].curve[k].thrust = Q(t, i * M + k);
+  const QuantizedTable breakpoints = t;
+  out->tables.push_back(t);
+
+  names.clear(); values.clear(); scales.clear();
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k < M; ++k) {
+      names.push_back("vehicle.thrust_curve.command" + Idx(i) + Idx(k));
+      values.push_back(g.curve_command[i][k]);
+      scales.push_back(1.0);
+    }
+  t = quant.Signals("mixer.curve_command", "motor command * (2^B - 1)", names, values, scales, kmax);
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k < M; ++k) q.mixer.rotor[i].curve[k].command = Q(t, i * M + k);
+  out->tables.push_back(t);
+
+  names.clear(); values.clear(); phys.clear(); groups.clear();
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k + 1 < M; ++k) {
+      names.push_back("vehicle.thrust_curve.slope" + Idx(i) + Idx(k));
+      const double slope =
+          (g.curve_command[i][k + 1] - g.curve_command[i][k]) / (g.curve_thrust_n[i][k + 1] - g.curve_thrust_n[i][k]);
+      const double per = st * kmax / full;  // command LSB per thrust LSB, per unit slope
+      values.push_back(slope * per);
+      phys.push_back(1.0 / per);
+      const double width = static_cast<double>(breakpoints.entries[i * M + k + 1].quantised -
+                                               breakpoints.entries[i * M + k].quantised);
+      if (width <= 0)
+        throw InputError(g.path, 0, "vehicle.thrust_curve.thrust_n" + Idx(i) + Idx(k + 1),
+                         "breakpoints coincide in Q" + std::to_string(f.bits));
+      groups.push_back(Group{{values.size() - 1}, width});
+    }
+  t = quant.Table("mixer.curve_slope", "d command / d thrust, command LSB per thrust LSB", names, values, phys, groups,
+                  f.acc_bits, o.min_significant);
+  q.mixer.curve_slope_frac = static_cast<int8_t>(t.frac);
+  for (size_t i = 0; i < N; ++i)
+    for (size_t k = 0; k + 1 < M; ++k) q.mixer.rotor[i].curve[k].slope = Q(t, i * (M - 1) + k);
+  out->tables.push_back(t);
+  q.mixer.rotor_count = static_cast<uint8_t>(N);
+  q.mixer.curve_points = static_cast<uint8_t>(M);
+  hl_qmixer_derive(&q.mixer);  // the segment lookup
+}
+
+// A pid_axes controller (hl_qpid_config): per axis kp, kd and ki dt in virtual_scale per error
+// scale (ki dt into a Q31 integrator), the derivative filter's 1 - exp(-w dt), the output and
+// integrator limits.
+void AddFixedPid(const ControllerGains& c, const CodegenOptions& o, const FixedScales& f, Quantiser& quant,
+                 FixedBuild* out) {
+  hl_qconfig& q = out->config;
+  const double* sv = f.sv;
+  const double* es = f.es;
+  const double dt = f.dt, kmax = f.kmax, full = f.full;
+  const std::string& where = f.where;
+  q.kind = HL_CONTROLLER_PID_AXES;
+  hl_qpid_config& p = q.pid;
+  p.axis_count = static_cast<uint8_t>(c.axes.size());
+  p.tilt_compensation = c.tilt_compensation ? 1 : 0;
+  p.tilt_cos_min = static_cast<int32_t>(std::nearbyint(o.tilt_cos_min * kmax));
+  std::vector<std::string> nkp, nki, nkd, nalpha, nlim, nint;
+  std::vector<double> vkp, vki, vkd, pkp, pki, pkd, valpha, vlim, slim, vint, sint;
+  std::vector<Group> gkp, gki, gkd;
+  for (size_t a = 0; a < c.axes.size(); ++a) {
+    const PidAxisGains& s = c.axes[a];
+    const std::string w = where + ".axes." + s.name;
+    const int meas = StateIndex(s.measured), rate = StateIndex(s.rate), outj = VirtualIndex(s.output);
+    const double per_p = es[meas] / sv[outj], per_d = es[rate] / sv[outj], per_i = dt * es[meas] / sv[outj];
+    nkp.push_back(w + ".kp"); vkp.push_back(s.kp * per_p); pkp.push_back(1.0 / per_p); gkp.push_back({{a}, kmax});
+    nkd.push_back(w + ".kd"); vkd.push_back(s.kd * per_d); pkd.push_back(1.0 / per_d); gkd.push_back({{a}, kmax});
+    nki.push_back(w + ".ki"); vki.push_back(s.ki * per_i); pki.push_back(1.0 / per_i); gki.push_back({{a}, kmax});
+    nalpha.push_back(w + ".derivative_filter_rad_s");
+    valpha.push_back(1.0 - std::exp(-s.derivative_filter_rad_s * dt));
+    nlim.push_back(w + ".output_limit"); vlim.push_back(s.output_limit); slim.push_back(sv[outj]);
+    nint.push_back(w + ".integrator_limit"); vint.push_back(s.integrator_limit); sint.push_back(sv[outj]);
+    hl_qaxis_config& ax = p.axes[a];
+    ax.measured_index = static_cast<uint8_t>(meas);
+    ax.rate_index = static_cast<uint8_t>(rate);
+    ax.setpoint_index = static_cast<uint8_t>(SetpointOf(meas));
+    ax.output_index = static_cast<uint8_t>(outj);
+    q.integral_scale[a] = static_cast<float>(sv[outj]);
+  }
+  QuantizedTable tkp = quant.Table(where + ".kp", "kp * error_scale / virtual_scale", nkp, vkp, pkp, gkp, f.acc_bits,
+                                   o.min_significant);
+  QuantizedTable tkd = quant.Table(where + ".kd", "kd * error_scale(rate) / virtual_scale", nkd, vkd, pkd, gkd,
+                                   f.acc_bits, o.min_significant);
+  QuantizedTable tki = quant.Table(where + ".ki_dt", "ki * dt * error_scale / virtual_scale (into a Q31 integrator)",
+                                   nki, vki, pki, gki, 63, o.min_significant);
+  QuantizedTable talpha = quant.Signals(where + ".derivative_alpha", "1 - exp(-w dt), Q_B of 1", nalpha, valpha,
+                                        std::vector<double>(valpha.size(), 1.0), full);
+  QuantizedTable tlim = quant.Signals(where + ".output_limit", "Q_B of virtual_scale", nlim, vlim, slim, full);
+  QuantizedTable tint = quant.Signals(where + ".integrator_limit", "Q31 of virtual_scale", nint, vint, sint, 2147483648.0,
+                                      2147483647.0);
+  p.kp_frac = static_cast<int8_t>(tkp.frac);
+  p.kd_frac = static_cast<int8_t>(tkd.frac);
+  p.ki_dt_frac = static_cast<int8_t>(tki.frac);
+  for (size_t a = 0; a < c.axes.size(); ++a) {
+    p.axes[a].kp = Q(tkp, a);
+    p.axes[a].kd = Q(tkd, a);
+    p.axes[a].ki_dt = Q(tki, a);
+    p.axes[a].derivative_alpha = Q(talpha, a);
+    p.axes[a].output_limit = Q(tlim, a);
+    p.axes[a].integrator_limit = Q(tint, a);
+  }
+  for (auto* t : {&tkp, &tkd, &tki, &talpha, &tlim, &tint}) out->tables.push_back(*t);
+}
+
+// The LQR's K: K[j][i] * error_scale[i] / virtual_scale[j], one accumulation per row.
+void AddFixedK(const ControllerGains& c, const CodegenOptions& o, const FixedScales& f, Quantiser& quant,
+               FixedBuild* out) {
+  hl_qlqr_config& l = out->config.lqr;
+  const double* sv = f.sv;
+  const double* es = f.es;
+  std::vector<std::string> names;
+  std::vector<double> values, phys;
+  std::vector<Group> groups;
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    Group row{{}, f.kmax};
+    for (int i = 0; i < HL_NUM_STATES; ++i) {
+      names.push_back(f.where + ".K" + Idx(j) + Idx(i));
+      values.push_back(c.K[j][i] * es[i] / sv[j]);
+      phys.push_back(sv[j] / es[i]);
+      row.entries.push_back(values.size() - 1);
+    }
+    groups.push_back(row);
+  }
+  QuantizedTable tK = quant.Table(f.where + ".K", "K[j][i] * error_scale[i] / virtual_scale[j]", names, values, phys,
+                                  groups, f.acc_bits, o.min_significant);
+  l.K_frac = static_cast<int8_t>(tK.frac);
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    for (int i = 0; i < HL_NUM_STATES; ++i) l.K[j][i] = Q(tK, static_cast<size_t>(j * HL_NUM_STATES + i));
+  out->tables.push_back(tK);
+}
+
+// The LQR's integral part, integral_scale[m] (sxi) = headroom * integrator_limit[m]: Ki[j][m] *
+// sxi[m] / virtual_scale[j] (per row), the integrator gain dt * error_scale / sxi into a Q31
+// integrator, and the integrator limits (Q31 of sxi).
+void AddFixedIntegrals(const ControllerGains& c, const CodegenOptions& o, const FixedScales& f, Quantiser& quant,
+                       const double* sxi, FixedBuild* out) {
+  hl_qlqr_config& l = out->config.lqr;
+  const double* sv = f.sv;
+  const double* es = f.es;
+  const double dt = f.dt, kmax = f.kmax;
+  const std::string& where = f.where;
+  const size_t ni = c.integral_outputs.size();
+  std::vector<std::string> names;
+  std::vector<double> values, phys;
+  std::vector<Group> groups;
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+    Group row{{}, kmax};
+    for (size_t m = 0; m < ni; ++m) {
+      names.push_back(where + ".Ki" + Idx(j) + Idx(m));
+      values.push_back(c.Ki[j][m] * sxi[m] / sv[j]);
+      phys.push_back(sv[j] / sxi[m]);
+      row.entries.push_back(values.size() - 1);
+    }
+    groups.push_back(row);
+  }
+  QuantizedTable tKi = quant.Table(where + ".Ki", "Ki[j][m] * integral_scale[m] / virtual_scale[j]", names, values,
+                                   phys, groups, f.acc_bits, o.min_significant);
+  l.Ki_frac = static_cast<int8_t>(tKi.frac);
+  for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+    for (size_t m = 0; m < ni; ++m) l.Ki[j][m] = Q(tKi, j * ni + m);
+  out->tables.push_back(tKi);
+
+  names.clear(); values.clear(); phys.clear(); groups.clear();
+  std::vector<std::string> nlim;
+  std::vector<double> vlim, slim;
+  for (size_t m = 0; m < ni; ++m) {
+    const int idx = l.integral_state_index[m];
+    names.push_back(where + ".integral_outputs" + Idx(m) + ".dt");
+    values.push_back(dt * es[idx] / sxi[m]);
+    phys.push_back(sxi[m] / es[idx]);
+    groups.push_back(Group{{m}, kmax});
+    nlim.push_back(where + ".integrator_limit" + Idx(m));
+    vlim.push_back(c.integrator_limit[m]);
+    slim.push_back(sxi[m]);
+  }
+  QuantizedTable tg = quant.Table(where + ".integral_gain", "dt * error_scale / integral_scale (into Q31)", names,
+                                  values, phys, groups, 63, o.min_significant);
+  l.integral_gain_frac = static_cast<int8_t>(tg.frac);
+  for (size_t m = 0; m < ni; ++m) l.integral_gain[m] = Q(tg, m);
+  out->tables.push_back(tg);
+  QuantizedTable tl = quant.Signals(where + ".integrator_limit", "Q31 of integral_scale", nlim, vlim, slim,
+                                    2147483648.0, 2147483647.0);
+  for (size_t m = 0; m < ni; ++m) l.integrator_limit[m] = Q(tl, m);
+  out->tables.push_back(tl);
+}
+
+// A state-feedback controller (hl_qlqr_config): the integral states and scales, K, the integral
+// tables, u_trim (Q_B of virtual_scale) and the predictor's tables.
+void AddFixedStateFeedback(const GainsFile& g, const ControllerGains& c, const CodegenOptions& o, const FixedScales& f,
+                           Quantiser& quant, FixedBuild* out) {
+  hl_qconfig& q = out->config;
+  q.kind = HL_CONTROLLER_STATE_FEEDBACK;
+  hl_qlqr_config& l = q.lqr;
+  const size_t ni = c.integral_outputs.size();
+  l.integral_count = static_cast<uint8_t>(ni);
+  double sxi[HL_MAX_INTEGRAL] = {1, 1, 1, 1};
+  for (size_t m = 0; m < ni; ++m) {
+    sxi[m] = c.integrator_limit[m] * o.scale_headroom;
+    q.integral_scale[m] = static_cast<float>(sxi[m]);
+    l.integral_state_index[m] = static_cast<uint8_t>(StateIndex(c.integral_outputs[m]));
+  }
+  AddFixedK(c, o, f, quant, out);
+  if (ni > 0) AddFixedIntegrals(c, o, f, quant, sxi, out);
+  {
+    std::vector<std::string> nu;
+    std::vector<double> vu, su;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
+      nu.push_back(f.where + ".u_trim" + Idx(j));
+      vu.push_back(c.u_trim[j]);
+      su.push_back(f.sv[j]);
+    }
+    QuantizedTable tu = quant.Signals(f.where + ".u_trim", "Q_B of virtual_scale", nu, vu, su, f.full);
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.u_trim[j] = Q(tu, j);
+    out->tables.push_back(tu);
+  }
+  if (c.predictor) AddFixedPredictor(g, c, quant, f.sv, f.st, f.kmax, f.acc_bits, o, out);
+}
+
+// The fixed-point GainStructure of a state_feedback controller: K and Ki masks (quantised entries
+// not 0), the entries that quantise to 0 (half an LSB in physical units, the signal's range), the
+// integral states, the predictor's part and the output-change bounds.
+void FixedStateFeedbackStructure(const GainsFile& g, const ControllerGains& c, const CodegenOptions& o,
+                                 const FixedScales& f, FixedBuild* out) {
+  GainStructure& s = out->structure;
+  const hl_qlqr_config& l = out->config.lqr;
+  for (const QuantizedTable& t : out->tables) {
+    const bool is_k = t.name == f.where + ".K", is_ki = t.name == f.where + ".Ki";
+    if (!is_k && !is_ki) continue;
+    const size_t cols = is_k ? HL_NUM_STATES : c.integral_outputs.size();
+    for (size_t n = 0; n < t.entries.size(); ++n) {
+      const QuantizedEntry& e = t.entries[n];
+      const int j = static_cast<int>(n / cols), i = static_cast<int>(n % cols);
+      if (e.quantised != 0) {
+        if (is_k) s.k_nonzero[j] = static_cast<uint16_t>(s.k_nonzero[j] | (1u << i));
+        else s.ki_nonzero[j] = static_cast<uint8_t>(s.ki_nonzero[j] | (1u << i));
+      } else if (e.value != 0) {
+        // half an LSB of this entry in physical units
+        const double half_lsb = std::ldexp(0.5, -t.frac) * std::fabs(e.value / e.normalised);
+        s.dropped.push_back({e.name, j, i, is_ki, e.value, half_lsb,
+                             is_k ? ErrorRange(o, i) : c.integrator_limit[static_cast<size_t>(i)]});
+      }
+    }
+  }
+  for (size_t m = 0; m < c.integral_outputs.size(); ++m)
+    s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
+  if (c.predictor) FixedPredictorStructure(g, c, out->tables, f.sv, f.st, &s);
+  AddBounds(&s);
+}
+
+}  // namespace
+
+FixedBuild BuildFixedConfig(const GainsFile& g, const ControllerGains& c, int bits, const CodegenOptions& o) {
+  if (bits != 15 && bits != 31) throw std::invalid_argument("word_bits must be 15 or 31");
+  CheckCodegenOptions(o);
+  FixedBuild out;
+  out.word_bits = bits;
+  hl_qconfig& q = out.config;
+  Quantiser quant(g, bits);
+  FixedScales f;
+  f.bits = bits;
+  f.full = std::ldexp(1.0, bits);
+  f.kmax = f.full - 1;
+  f.acc_bits = bits == 15 ? 31 : 63;
+  f.dt = 1.0 / g.loop_rate_hz;
+  f.where = "controllers." + c.name;
+  f.N = static_cast<size_t>(g.rotor_count);
+  f.M = g.curve_thrust_n[0].size();
+
+  SetFixedHeader(o, f, q);
+  SetErrorScales(o, q, &f);
+  SetVirtualScales(g, o, q, &f);
+  AddFixedAllocation(g, o, f, quant, &out);
+  AddFixedThrustCurves(g, o, f, quant, &out);
   {
     QuantizedTable t = quant.Signals("hover_thrust", "Q_B of virtual_scale[0]", {"vehicle.hover_thrust_n"},
-                                     {g.hover_thrust_n}, {sv[0]}, full);
+                                     {g.hover_thrust_n}, {f.sv[0]}, f.full);
     q.hover_thrust = Q(t, 0);
     out.tables.push_back(t);
   }
-
-  if (c.type == "pid_axes") {
-    q.kind = HL_CONTROLLER_PID_AXES;
-    hl_qpid_config& p = q.pid;
-    p.axis_count = static_cast<uint8_t>(c.axes.size());
-    p.tilt_compensation = c.tilt_compensation ? 1 : 0;
-    p.tilt_cos_min = static_cast<int32_t>(std::nearbyint(o.tilt_cos_min * kmax));
-    std::vector<std::string> nkp, nki, nkd, nalpha, nlim, nint;
-    std::vector<double> vkp, vki, vkd, pkp, pki, pkd, valpha, vlim, slim, vint, sint;
-    std::vector<Group> gkp, gki, gkd;
-    for (size_t a = 0; a < c.axes.size(); ++a) {
-      const PidAxisGains& s = c.axes[a];
-      const std::string w = where + ".axes." + s.name;
-      const int meas = StateIndex(s.measured), rate = StateIndex(s.rate), outj = VirtualIndex(s.output);
-      const double per_p = es[meas] / sv[outj], per_d = es[rate] / sv[outj], per_i = dt * es[meas] / sv[outj];
-      nkp.push_back(w + ".kp"); vkp.push_back(s.kp * per_p); pkp.push_back(1.0 / per_p); gkp.push_back({{a}, kmax});
-      nkd.push_back(w + ".kd"); vkd.push_back(s.kd * per_d); pkd.push_back(1.0 / per_d); gkd.push_back({{a}, kmax});
-      nki.push_back(w + ".ki"); vki.push_back(s.ki * per_i); pki.push_back(1.0 / per_i); gki.push_back({{a}, kmax});
-      nalpha.push_back(w + ".derivative_filter_rad_s");
-      valpha.push_back(1.0 - std::exp(-s.derivative_filter_rad_s * dt));
-      nlim.push_back(w + ".output_limit"); vlim.push_back(s.output_limit); slim.push_back(sv[outj]);
-      nint.push_back(w + ".integrator_limit"); vint.push_back(s.integrator_limit); sint.push_back(sv[outj]);
-      hl_qaxis_config& ax = p.axes[a];
-      ax.measured_index = static_cast<uint8_t>(meas);
-      ax.rate_index = static_cast<uint8_t>(rate);
-      ax.setpoint_index = static_cast<uint8_t>(SetpointOf(meas));
-      ax.output_index = static_cast<uint8_t>(outj);
-      q.integral_scale[a] = static_cast<float>(sv[outj]);
-    }
-    QuantizedTable tkp = quant.Table(where + ".kp", "kp * error_scale / virtual_scale", nkp, vkp, pkp, gkp, acc_bits,
-                                     o.min_significant);
-    QuantizedTable tkd = quant.Table(where + ".kd", "kd * error_scale(rate) / virtual_scale", nkd, vkd, pkd, gkd,
-                                     acc_bits, o.min_significant);
-    QuantizedTable tki = quant.Table(where + ".ki_dt", "ki * dt * error_scale / virtual_scale (into a Q31 integrator)",
-                                     nki, vki, pki, gki, 63, o.min_significant);
-    QuantizedTable talpha = quant.Signals(where + ".derivative_alpha", "1 - exp(-w dt), Q_B of 1", nalpha, valpha,
-                                          std::vector<double>(valpha.size(), 1.0), full);
-    QuantizedTable tlim = quant.Signals(where + ".output_limit", "Q_B of virtual_scale", nlim, vlim, slim, full);
-    QuantizedTable tint = quant.Signals(where + ".integrator_limit", "Q31 of virtual_scale", nint, vint, sint, 2147483648.0,
-                                          2147483647.0);
-    p.kp_frac = static_cast<int8_t>(tkp.frac);
-    p.kd_frac = static_cast<int8_t>(tkd.frac);
-    p.ki_dt_frac = static_cast<int8_t>(tki.frac);
-    for (size_t a = 0; a < c.axes.size(); ++a) {
-      p.axes[a].kp = Q(tkp, a);
-      p.axes[a].kd = Q(tkd, a);
-      p.axes[a].ki_dt = Q(tki, a);
-      p.axes[a].derivative_alpha = Q(talpha, a);
-      p.axes[a].output_limit = Q(tlim, a);
-      p.axes[a].integrator_limit = Q(tint, a);
-    }
-    for (auto* t : {&tkp, &tkd, &tki, &talpha, &tlim, &tint}) out.tables.push_back(*t);
-  } else {
-    q.kind = HL_CONTROLLER_STATE_FEEDBACK;
-    hl_qlqr_config& l = q.lqr;
-    const size_t ni = c.integral_outputs.size();
-    l.integral_count = static_cast<uint8_t>(ni);
-    double sxi[HL_MAX_INTEGRAL] = {1, 1, 1, 1};
-    for (size_t m = 0; m < ni; ++m) {
-      sxi[m] = c.integrator_limit[m] * o.scale_headroom;
-      q.integral_scale[m] = static_cast<float>(sxi[m]);
-      l.integral_state_index[m] = static_cast<uint8_t>(StateIndex(c.integral_outputs[m]));
-    }
-    std::vector<std::string> names;
-    std::vector<double> values, phys;
-    std::vector<Group> groups;
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-      Group row{{}, kmax};
-      for (int i = 0; i < HL_NUM_STATES; ++i) {
-        names.push_back(where + ".K" + Idx(j) + Idx(i));
-        values.push_back(c.K[j][i] * es[i] / sv[j]);
-        phys.push_back(sv[j] / es[i]);
-        row.entries.push_back(values.size() - 1);
-      }
-      groups.push_back(row);
-    }
-    QuantizedTable tK = quant.Table(where + ".K", "K[j][i] * error_scale[i] / virtual_scale[j]", names, values, phys,
-                                    groups, acc_bits, o.min_significant);
-    l.K_frac = static_cast<int8_t>(tK.frac);
-    for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
-      for (int i = 0; i < HL_NUM_STATES; ++i) l.K[j][i] = Q(tK, static_cast<size_t>(j * HL_NUM_STATES + i));
-    out.tables.push_back(tK);
-    if (ni > 0) {
-      names.clear(); values.clear(); phys.clear(); groups.clear();
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-        Group row{{}, kmax};
-        for (size_t m = 0; m < ni; ++m) {
-          names.push_back(where + ".Ki" + Idx(j) + Idx(m));
-          values.push_back(c.Ki[j][m] * sxi[m] / sv[j]);
-          phys.push_back(sv[j] / sxi[m]);
-          row.entries.push_back(values.size() - 1);
-        }
-        groups.push_back(row);
-      }
-      QuantizedTable tKi = quant.Table(where + ".Ki", "Ki[j][m] * integral_scale[m] / virtual_scale[j]", names, values,
-                                       phys, groups, acc_bits, o.min_significant);
-      l.Ki_frac = static_cast<int8_t>(tKi.frac);
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
-        for (size_t m = 0; m < ni; ++m) l.Ki[j][m] = Q(tKi, j * ni + m);
-      out.tables.push_back(tKi);
-
-      names.clear(); values.clear(); phys.clear(); groups.clear();
-      std::vector<std::string> nlim;
-      std::vector<double> vlim, slim;
-      for (size_t m = 0; m < ni; ++m) {
-        const int idx = l.integral_state_index[m];
-        names.push_back(where + ".integral_outputs" + Idx(m) + ".dt");
-        values.push_back(dt * es[idx] / sxi[m]);
-        phys.push_back(sxi[m] / es[idx]);
-        groups.push_back(Group{{m}, kmax});
-        nlim.push_back(where + ".integrator_limit" + Idx(m));
-        vlim.push_back(c.integrator_limit[m]);
-        slim.push_back(sxi[m]);
-      }
-      QuantizedTable tg = quant.Table(where + ".integral_gain", "dt * error_scale / integral_scale (into Q31)", names,
-                                      values, phys, groups, 63, o.min_significant);
-      l.integral_gain_frac = static_cast<int8_t>(tg.frac);
-      for (size_t m = 0; m < ni; ++m) l.integral_gain[m] = Q(tg, m);
-      out.tables.push_back(tg);
-      QuantizedTable tl = quant.Signals(where + ".integrator_limit", "Q31 of integral_scale", nlim, vlim, slim,
-                                        2147483648.0, 2147483647.0);
-      for (size_t m = 0; m < ni; ++m) l.integrator_limit[m] = Q(tl, m);
-      out.tables.push_back(tl);
-    }
-    {
-      std::vector<std::string> nu;
-      std::vector<double> vu, su;
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
-        nu.push_back(where + ".u_trim" + Idx(j));
-        vu.push_back(c.u_trim[j]);
-        su.push_back(sv[j]);
-      }
-      QuantizedTable tu = quant.Signals(where + ".u_trim", "Q_B of virtual_scale", nu, vu, su, full);
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j) l.u_trim[j] = Q(tu, j);
-      out.tables.push_back(tu);
-    }
-    if (c.predictor) AddFixedPredictor(g, c, quant, sv, st, kmax, acc_bits, o, &out);
-  }
-  if (c.type == "state_feedback") {
-    GainStructure& s = out.structure;
-    const hl_qlqr_config& l = q.lqr;
-    for (const QuantizedTable& t : out.tables) {
-      const bool is_k = t.name == where + ".K", is_ki = t.name == where + ".Ki";
-      if (!is_k && !is_ki) continue;
-      const size_t cols = is_k ? HL_NUM_STATES : c.integral_outputs.size();
-      for (size_t n = 0; n < t.entries.size(); ++n) {
-        const QuantizedEntry& e = t.entries[n];
-        const int j = static_cast<int>(n / cols), i = static_cast<int>(n % cols);
-        if (e.quantised != 0) {
-          if (is_k) s.k_nonzero[j] = static_cast<uint16_t>(s.k_nonzero[j] | (1u << i));
-          else s.ki_nonzero[j] = static_cast<uint8_t>(s.ki_nonzero[j] | (1u << i));
-        } else if (e.value != 0) {
-          // half an LSB of this entry in physical units
-          const double half_lsb = std::ldexp(0.5, -t.frac) * std::fabs(e.value / e.normalised);
-          s.dropped.push_back({e.name, j, i, is_ki, e.value, half_lsb,
-                               is_k ? ErrorRange(o, i) : c.integrator_limit[static_cast<size_t>(i)]});
-        }
-      }
-    }
-    for (size_t m = 0; m < c.integral_outputs.size(); ++m)
-      s.integral_states = static_cast<uint16_t>(s.integral_states | (1u << l.integral_state_index[m]));
-    if (c.predictor) FixedPredictorStructure(g, c, out.tables, sv, st, &s);
-    AddBounds(&s);
-  }
+  if (c.type == "pid_axes") AddFixedPid(c, o, f, quant, &out);
+  else AddFixedStateFeedback(g, c, o, f, quant, &out);
+  if (c.type == "state_feedback") FixedStateFeedbackStructure(g, c, o, f, &out);
   hl_qstate probe;
   const hl_status st_init = bits == 15 ? hl_q15_init(&probe, &q) : hl_q31_init(&probe, &q);
-  RequireConfigOk(st_init, g, where);
+  RequireConfigOk(st_init, g, f.where);
   return out;
 }
 
