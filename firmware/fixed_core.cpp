@@ -970,10 +970,125 @@ __attribute__((noinline, cold)) bool OutsideControlCall(hl_qstate* state, const 
   return OutsideControl(state, c, valid, stale, out);
 }
 
+// The LQR step's loop bodies as named closures (Step): each holds references to the step's locals
+// it reads, as the lambda it replaces captured them, so that GCC 12 sees the same code (the object
+// code of every image is unchanged, instruction for instruction). A local initialised by a constant
+// (max, two) is computed in the body instead: bound by reference it would be kept in memory.
+//
+// Row j of the demand: v_j = u_trim_j - (K e)_j - (Ki xi)_j - the predictor's term, each rounded
+// from its accumulator, saturated unless HL_QG_LQR_UNSATURATED proves that no clamp acts.
 template <int B, int R, int P>
-void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
+struct LqrRow {
   using T = Q<B>;
   using Acc = typename T::Acc;
+  const TableBases& tables;
+  int32_t (&errors)[HL_NUM_STATES];
+  const int& integral_count;
+  hl_qstate*& state;
+  const hl_qlqr_config& l;
+  const int& k_frac;
+  const int& ki_frac;
+  const int& predictor_mode;
+  const int& lags;
+  const int& lag_gain_frac;
+  const int& previous_frac;
+  int32_t*& v;
+  inline __attribute__((always_inline)) void operator()(int j) const {
+    const int32_t max = T::kMax;
+    const Acc two = static_cast<Acc>(2) * max + 1;
+    Acc acc = 0;
+    Acc acc_i = 0;
+    if constexpr (B == 15) {
+      const int count = kCoreKRows.count[j];
+#pragma GCC unroll 12
+      for (int t = 0; t < count; ++t) {
+        const int i = kCoreKRows.columns[j][t];
+        acc += T::Mul(tables.Word(OffsetK(j, i)), errors[i]);
+      }
+#pragma GCC unroll 4
+      for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
+        if (m >= integral_count) break;
+        if (KiUses(j, m)) acc_i += T::Mul(tables.Word(OffsetKi(j, m)), state->integrator[m] >> (31 - B));
+      }
+    } else {
+      acc = SparseDot<B>(l.K[j], errors, j);
+#pragma GCC unroll 1
+      for (int m = 0; m < integral_count; ++m)
+        if (KiUses(j, m)) acc_i += T::Mul(l.Ki[j][m], state->integrator[m] >> (31 - B));
+    }
+    const Acc k_term = T::ShiftRound(acc, k_frac);
+    const Acc i_term = T::ShiftRound(acc_i, ki_frac);
+    // The predictor's term (0 without one): K_lag s and K_previous dv, each rounded like K e.
+    Acc predictor_term = 0;
+    if (predictor_mode != kPredictorNone) {
+      Acc acc_lag = 0, acc_previous = 0;
+      ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
+        if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
+      });
+      if (PreviousCommandOf(l.previous_command)) {
+        ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+          if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
+        });
+      }
+      // One term, saturated once: each rounded sum is at most 2^(W-2) + 1 in magnitude (fracs >= 2,
+      // hl_q*_init), so their sum fits the accumulator word W.
+      predictor_term = T::ShiftRound(acc_lag, lag_gain_frac) + T::ShiftRound(acc_previous, previous_frac);
+    }
+    if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
+      v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - predictor_term);
+    } else {
+      v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) -
+                                               T::Clamp(i_term, two) - T::Clamp(predictor_term, two),
+                                           max));
+    }
+  }
+};
+
+// Whether an increment of integrator m with sign `direction` winds up: v_j moves by
+// -Ki[j][m] * increment, in a saturated direction when -sign(Ki[j][m]) * direction is the sign
+// v_j saturated with (0 for a Ki entry that is 0).
+template <int B>
+struct LqrWinds {
+  int8_t (&saturation)[HL_NUM_VIRTUAL];
+  const hl_qlqr_config& l;
+  inline __attribute__((always_inline)) bool operator()(int m, int direction) const {
+    bool w = false;
+    for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
+      w = w || (KiUses(j, m) && saturation[j] != 0 && -SignOf32(l.Ki[j][m]) * direction == saturation[j]);
+    return w;
+  }
+};
+
+// Integrator m after the mixer: + gain_m * e (the Q31 increment), left as it is when `saturated`
+// (some v_j saturated) and the increment winds (anti-windup), clamped to the integrator limit.
+template <int B, int R, int P>
+struct LqrIntegratorCommit {
+  int32_t (&errors)[HL_NUM_STATES];
+  const hl_qlqr_config& l;
+  const int& gain_frac;
+  const TableBases& tables;
+  const LqrWinds<B>& winds;
+  hl_qstate*& state;
+  inline __attribute__((always_inline)) void operator()(int m, bool saturated) const {
+    const int32_t error = errors[IntegralState(l.integral_state_index, m)];
+    const int shift = B + gain_frac - 31;
+    if (B == 15 && shift >= 0) {
+      // |gain|, |error| <= 2^15 - 1: |increment| <= 2^30, so the sum is exact in 32 bits (AddClamp32).
+      const int32_t increment = RoundShiftRight32(tables.Word(OffsetGain(m)) * error, shift);
+      if (saturated && winds(m, SignOf32(increment))) return;
+      state->integrator[m] = AddClamp32(state->integrator[m], increment, tables.Word(OffsetLimit(m)));
+    } else {
+      const int64_t increment = IntegralIncrement<B>(l.integral_gain[m], gain_frac, error);
+      if (saturated && winds(m, SignOf(increment))) return;
+      state->integrator[m] = Saturate32(static_cast<int64_t>(state->integrator[m]) + increment, l.integrator_limit[m]);
+    }
+  }
+};
+
+// One control step: the input checks, the disarmed, failsafe and bad-input cases (OutsideControl),
+// the controller's demand, the mixer, the controller's commit and the last stores.
+template <int B, int R, int P>
+void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput* out) {
   if (out == nullptr) return;
   if (c == nullptr || in == nullptr || state == nullptr || state->magic != kStateMagic || c->word_bits != B) {
     for (int i = 0; i < HL_MAX_ROTORS; ++i) out->motor[i] = 0;
@@ -988,8 +1103,6 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     if (!run) return;
   }
   uint32_t flags = 0;
-  const int32_t max = T::kMax;
-  const Acc two = static_cast<Acc>(2) * max + 1;
   int32_t* v = out->virtual_input;  // the demand, in place of the realised inputs (Mixer::Run)
   if constexpr (Pid<B, R, P>::kOwnStep) {
     if (c->kind == HL_CONTROLLER_PID_AXES) {
@@ -1032,53 +1145,8 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     // Q15: rows unrolled, so the masks are constants. Q31: rolled (each row's 64-bit shifts and
     // clamps are long on a Cortex-M0; unrolled they would not fit 8 KiB), masks read from a table.
     const TableBases tables(c);
-    auto row = [&](int j) __attribute__((always_inline)) {
-      Acc acc = 0;
-      Acc acc_i = 0;
-      if constexpr (B == 15) {
-        const int count = kCoreKRows.count[j];
-#pragma GCC unroll 12
-        for (int t = 0; t < count; ++t) {
-          const int i = kCoreKRows.columns[j][t];
-          acc += T::Mul(tables.Word(OffsetK(j, i)), errors[i]);
-        }
-#pragma GCC unroll 4
-        for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
-          if (m >= integral_count) break;
-          if (KiUses(j, m)) acc_i += T::Mul(tables.Word(OffsetKi(j, m)), state->integrator[m] >> (31 - B));
-        }
-      } else {
-        acc = SparseDot<B>(l.K[j], errors, j);
-#pragma GCC unroll 1
-        for (int m = 0; m < integral_count; ++m)
-          if (KiUses(j, m)) acc_i += T::Mul(l.Ki[j][m], state->integrator[m] >> (31 - B));
-      }
-      const Acc k_term = T::ShiftRound(acc, k_frac);
-      const Acc i_term = T::ShiftRound(acc_i, ki_frac);
-      // The predictor's term (0 without one): K_lag s and K_previous dv, each rounded like K e.
-      Acc predictor_term = 0;
-      if (predictor_mode != kPredictorNone) {
-        Acc acc_lag = 0, acc_previous = 0;
-        ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
-          if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
-        });
-        if (PreviousCommandOf(l.previous_command)) {
-          ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
-            if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
-          });
-        }
-        // One term, saturated once: each rounded sum is at most 2^(W-2) + 1 in magnitude (fracs >= 2,
-        // hl_q*_init), so their sum fits the accumulator word W.
-        predictor_term = T::ShiftRound(acc_lag, lag_gain_frac) + T::ShiftRound(acc_previous, previous_frac);
-      }
-      if (Relies<B>(HL_QG_LQR_UNSATURATED)) {  // |u_trim_j| + the terms' bounds <= max: no clamp acts
-        v[j] = static_cast<int32_t>(static_cast<Acc>(UTrim(l.u_trim, j)) - k_term - i_term - predictor_term);
-      } else {
-        v[j] = static_cast<int32_t>(T::Clamp(static_cast<Acc>(UTrim(l.u_trim, j)) - T::Clamp(k_term, two) -
-                                                 T::Clamp(i_term, two) - T::Clamp(predictor_term, two),
-                                             max));
-      }
-    };
+    const LqrRow<B, R, P> row{tables, errors, integral_count, state, l, k_frac, ki_frac, predictor_mode,
+                              lags, lag_gain_frac, previous_frac, v};
     ForEach<B>(HL_NUM_VIRTUAL, row);
   }
 
@@ -1093,30 +1161,10 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     const hl_qlqr_config& l = c->lqr;
     const int integral_count = IntegralCount(l.integral_count);
     const int gain_frac = QFixed(kCoreQIntegralGainFrac, l.integral_gain_frac);
-    // Winds when v_j moves by -Ki[j][m] * increment in a saturated direction: the sign of
-    // that move is -sign(Ki[j][m]) * sign(increment), 0 for a Ki entry that is 0.
-    auto winds = [&](int m, int direction) __attribute__((always_inline)) {
-      bool w = false;
-      for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
-        w = w || (KiUses(j, m) && saturation[j] != 0 && -SignOf32(l.Ki[j][m]) * direction == saturation[j]);
-      return w;
-    };
+    const LqrWinds<B> winds{saturation, l};
     const TableBases tables(c);
     // saturated: any_saturation, a constant in each copy of the Q15 loop below.
-    auto commit = [&](int m, bool saturated) __attribute__((always_inline)) {
-      const int32_t error = errors[IntegralState(l.integral_state_index, m)];
-      const int shift = B + gain_frac - 31;
-      if (B == 15 && shift >= 0) {
-        // |gain|, |error| <= 2^15 - 1: |increment| <= 2^30, so the sum is exact in 32 bits (AddClamp32).
-        const int32_t increment = RoundShiftRight32(tables.Word(OffsetGain(m)) * error, shift);
-        if (saturated && winds(m, SignOf32(increment))) return;
-        state->integrator[m] = AddClamp32(state->integrator[m], increment, tables.Word(OffsetLimit(m)));
-      } else {
-        const int64_t increment = IntegralIncrement<B>(l.integral_gain[m], gain_frac, error);
-        if (saturated && winds(m, SignOf(increment))) return;
-        state->integrator[m] = Saturate32(static_cast<int64_t>(state->integrator[m]) + increment, l.integrator_limit[m]);
-      }
-    };
+    const LqrIntegratorCommit<B, R, P> commit{errors, l, gain_frac, tables, winds, state};
     if constexpr (B == 15) {
       auto commit_all = [&](bool saturated) __attribute__((always_inline)) {
 #pragma GCC unroll 4
