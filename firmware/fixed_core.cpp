@@ -23,6 +23,7 @@
 // kept when some collective fits it; else roll/pitch, then yaw, then the collective.
 #include <stddef.h>
 
+#include "firmware/compiler_tricks.h"
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller_fixed.h"
@@ -90,7 +91,7 @@ struct Q<31> {
   static int64_t ShiftFloor(Acc x, int s) { return x >> s; }
   static Acc Clamp(Acc x, Acc limit) { return x > limit ? limit : (x < -limit ? -limit : x); }
   // Out of line: the 31-pass 64-bit loop keeps its registers wherever it is called from.
-  static __attribute__((noinline)) uint32_t Fraction(int64_t num, int64_t den) {
+  static HL_NOINLINE uint32_t Fraction(int64_t num, int64_t den) {
     return FractionBits(static_cast<uint64_t>(num), static_cast<uint64_t>(den), 31);
   }
 };
@@ -122,8 +123,8 @@ inline int32_t SaturateQ15(int32_t x, SaturationBounds k) {
 
 // Working error (x_i - ref_i) as Q_B of error_scale_i; yaw wraps (binary angle).
 template <int B>
-inline __attribute__((always_inline)) int32_t Error(const hl_qconfig* c, int i, int32_t x, int32_t ref,
-                                                    SaturationBounds k = kSaturationQ15) {
+inline HL_ALWAYS_INLINE int32_t Error(const hl_qconfig* c, int i, int32_t x, int32_t ref,
+                                      SaturationBounds k = kSaturationQ15) {
   const int shift = kCoreErrorShiftsFixed ? kCoreErrorShift[i] : c->error_shift[i];
   // Q15: the rounding shift as two shifts (RoundShiftTwice). For yaw (|d >> 1| <= 2^30) and the
   // states without a reference (|x >> 1| <= 2^30) that is RoundShiftRight32's value; for x - ref
@@ -147,7 +148,7 @@ template <int B>
 int64_t IntegralIncrement(int32_t gain, int frac, int32_t error);
 // The same, one copy (the Q15 PID step computes the common case inline).
 template <int B>
-__attribute__((noinline)) int64_t IntegralIncrementOutline(int32_t gain, int frac, int32_t error) {
+HL_NOINLINE int64_t IntegralIncrementOutline(int32_t gain, int frac, int32_t error) {
   return IntegralIncrement<B>(gain, frac, error);
 }
 template <int B>
@@ -191,7 +192,7 @@ template <int P>
 int SearchSegment(const hl_qmixer_config& m, const hl_qrotor& r, int32_t t) {
   const int last = (P > 0 ? P : m.curve_points) - 1;
   int k = 0;
-#pragma GCC unroll 4
+  HL_UNROLL(4)
   for (int step = FloorPow2(last); step > 0; step >>= 1) {
     if (k + step <= last && t > r.curve[k + step].thrust) k += step;
   }
@@ -237,43 +238,37 @@ bool CurveCellsHold(const hl_qmixer_config& m) {
   return holds;
 }
 
-#if defined(__thumb__) && !defined(__thumb2__)
-constexpr bool kThumb1 = true;  // Cortex-M0: 8 low registers, 5-bit load offsets
-#else
-constexpr bool kThumb1 = false;
-#endif
+constexpr bool kThumb1 = HL_TARGET_THUMB1 != 0;  // Cortex-M0: 8 low registers, 5-bit load offsets
 
-// The pointer itself, hidden from the optimiser: on a Cortex-M0 (Thumb-1: 5-bit load offsets) GCC
-// otherwise re-derives every field of rotor i from the config's base, 3 extra instructions a load.
+// The pointer itself, hidden from the optimiser (HL_IN_LOW_REGISTER): on a Cortex-M0 GCC otherwise
+// re-derives every field of rotor i from the config's base, 3 extra instructions a load.
 template <typename T>
-inline __attribute__((always_inline)) const T* OpaqueBase(const T* p) {
-#if defined(__thumb__) && !defined(__thumb2__)
-  __asm__("" : "+l"(p));
-#endif
+inline HL_ALWAYS_INLINE const T* OpaqueBase(const T* p) {
+  HL_IN_LOW_REGISTER(p);
   return p;
 }
 
 template <bool Unrolled, typename F>
-inline __attribute__((always_inline)) void Loop(int n, F&& f) {
+inline HL_ALWAYS_INLINE void Loop(int n, F&& f) {
   if constexpr (Unrolled) {
-#pragma GCC unroll 8
+    HL_UNROLL(8)
     for (int i = 0; i < n; ++i) f(i);
   } else {
-#pragma GCC unroll 1
+    HL_UNROLL(1)
     for (int i = 0; i < n; ++i) f(i);
   }
 }
 // Loops over rotors or rows: unrolled for Q15 (a few 32-bit instructions a pass), rolled for Q31
 // (64-bit arithmetic is long on a Cortex-M0; unrolled it would cost flash, not time).
 template <int B, typename F>
-inline __attribute__((always_inline)) void ForEach(int n, F&& f) {
+inline HL_ALWAYS_INLINE void ForEach(int n, F&& f) {
   Loop<B == 15>(n, f);
 }
 // Loops over PID axes: unrolled only for Q15 on a Cortex-M0, where the constant indices and shifts
 // (HLG_PID_AXES, HLG_ERROR_SHIFTS) save most (5-bit load offsets, 8 low registers); elsewhere the
 // unrolled copies would cost more flash than the time they save is worth.
 template <int B, typename F>
-inline __attribute__((always_inline)) void ForEachAxis(int n, F&& f) {
+inline HL_ALWAYS_INLINE void ForEachAxis(int n, F&& f) {
   Loop<B == 15 && kThumb1>(n, f);
 }
 
@@ -328,7 +323,7 @@ struct Mixer {
 
   // Largest s (Q_B of 1, s = 2^B meaning 1) with a feasible collective when
   // s = 1 does not fit (the pairwise condition; see mixer_float.cpp).
-  static __attribute__((noinline)) Acc PairwiseScale(const hl_qmixer_config& m, const Acc* base, const Acc* add) {
+  static HL_NOINLINE Acc PairwiseScale(const hl_qmixer_config& m, const Acc* base, const Acc* add) {
     Acc s = static_cast<Acc>(T::kMax) + 1;
     const int n = Rotors(m);
     for (int k = 0; k < n; ++k) {
@@ -354,11 +349,11 @@ struct Mixer {
     if constexpr (B == 15) return CommandInline(m, r, u);
     else return CommandOutline(m, r, u);  // one copy of the 64-bit sequence for both paths
   }
-  static __attribute__((noinline)) int32_t CommandOutline(const hl_qmixer_config& m, const hl_qrotor& r, int32_t u) {
+  static HL_NOINLINE int32_t CommandOutline(const hl_qmixer_config& m, const hl_qrotor& r, int32_t u) {
     return CommandInline(m, r, u);
   }
-  static inline __attribute__((always_inline)) int32_t CommandInline(const hl_qmixer_config& m, const hl_qrotor& r,
-                                                                      int32_t u) {
+  static inline HL_ALWAYS_INLINE int32_t CommandInline(const hl_qmixer_config& m, const hl_qrotor& r,
+                                                       int32_t u) {
     const Acc y = T::ShiftFloor(T::Mul(r.to_thrust, u), QFixed(kCoreQToThrustFrac, m.to_thrust_frac));
     const int last = (P > 0 ? P : m.curve_points) - 1;
     const int32_t x0 = r.curve[0].thrust;
@@ -382,7 +377,7 @@ struct Mixer {
   // Cases 2 and 3 (some rotor outside its limits with the demand as it is): out of line, the
   // fast path keeps its registers. Writes every output of Run.
   // Takes the config and the output whole: the fast path then prepares no pointer for it.
-  static __attribute__((noinline)) uint32_t Desaturate(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
+  static HL_NOINLINE uint32_t Desaturate(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
     const hl_qmixer_config& m = c->mixer;
     int32_t* motor = out->motor;
     int32_t* realised = out->virtual_input;
@@ -454,10 +449,10 @@ struct Mixer {
     if constexpr (B == 15 && kThumb1) return RunOutline(c, out, saturation);
     else return RunInline(c, out, saturation);
   }
-  static __attribute__((noinline)) uint32_t RunOutline(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
+  static HL_NOINLINE uint32_t RunOutline(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
     return RunInline(c, out, saturation);
   }
-  static inline __attribute__((always_inline)) uint32_t RunInline(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
+  static inline HL_ALWAYS_INLINE uint32_t RunInline(const hl_qconfig* c, hl_qoutput* out, int8_t* saturation) {
     const hl_qmixer_config& m = c->mixer;
     int32_t* motor = out->motor;
     const int32_t* v = out->virtual_input;
@@ -466,7 +461,7 @@ struct Mixer {
     // Case 1, the nominal fast path: the commands of the unscaled demand, abandoned (and
     // overwritten by Desaturate) at the first rotor outside its limits.
     const hl_qrotor* rotor = OpaqueBase(&m.rotor[0]);  // advanced by one record a rotor
-    ForEach<B>(n, [&](int i) __attribute__((always_inline)) {
+    ForEach<B>(n, [&](int i) HL_ALWAYS_INLINE {
       if (!inside) return;
       const hl_qrotor& r = *rotor;
       const Acc u = v[0] + RollPitchShare(m, r, v) + YawShare(m, r, v);
@@ -477,7 +472,7 @@ struct Mixer {
       motor[i] = Command(m, r, static_cast<int32_t>(u));
       rotor = OpaqueBase(rotor + 1);
       // M0: v is reloaded for the next rotor rather than held in 4 of the 8 low registers.
-      if constexpr (kThumb1) __asm__("" : : : "memory");
+      HL_RELOAD_FROM_MEMORY();
     });
     if (!inside) return Desaturate(c, out, saturation);
     for (int i = n; i < HL_MAX_ROTORS; ++i) motor[i] = 0;
@@ -501,7 +496,7 @@ inline uint64_t RoundedBound(uint64_t sum, int frac) { return (sum >> frac) + 1;
 // hl_qconfig_guarantees for a config Init<B> has validated (indices and counts in range).
 // Runs once per init: optimised for size (cold), like Init.
 template <int B>
-__attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
+HL_COLD uint32_t Guarantees(const hl_qconfig* c) {
   using T = Q<B>;
   using Acc = typename T::Acc;
   const uint64_t max = static_cast<uint64_t>(T::kMax);
@@ -565,7 +560,7 @@ __attribute__((cold)) uint32_t Guarantees(const hl_qconfig* c) {
 // has one decay and one input gain, on the diagonal of lag_input; every table of a config without a
 // predictor, and K_previous without previous_command, is 0 (nothing unread may be nonzero).
 template <int B>
-__attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
+HL_COLD bool PredictorValid(const hl_qlqr_config& l, int rotors) {
   const int32_t max = Q<B>::kMax;
   auto in_range = [max](int32_t x) { return x >= -max && x <= max; };
   auto frac_ok = [](int f) { return f >= 0 && f <= 2 * B; };
@@ -594,7 +589,7 @@ __attribute__((cold)) bool PredictorValid(const hl_qlqr_config& l, int rotors) {
 }
 
 template <int B>
-__attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
+HL_COLD hl_status Init(hl_qstate* state, const hl_qconfig* c) {
   if (state == nullptr || c == nullptr) return HL_ERR_CONFIG;
   *state = hl_qstate{};
   const int32_t max = Q<B>::kMax;
@@ -666,7 +661,7 @@ __attribute__((cold)) hl_status Init(hl_qstate* state, const hl_qconfig* c) {
 // hl_qconfig. They are read from the config base where it reaches, else from at most two more
 // bases at compile-time offsets (kTableAnchors: each the first entry the previous base misses),
 // one register each instead of an address computed per row.
-constexpr int kLoadReach = 124;
+constexpr int kLoadReach = HL_THUMB1_LOAD_REACH;
 constexpr int kLqrOffset = static_cast<int>(offsetof(hl_qconfig, lqr));
 constexpr int OffsetK(int j, int i) {
   return kLqrOffset + static_cast<int>(offsetof(hl_qlqr_config, K)) + 4 * (HL_NUM_STATES * j + i);
@@ -711,7 +706,7 @@ struct TableBases {
       if (kTableAnchors.at[k] >= 0) anchor[k] = OpaqueBase(config + kTableAnchors.at[k]);
   }
   // The int32 field at byte offset off of the config (a constant once the loops are unrolled).
-  inline __attribute__((always_inline)) int32_t Word(int off) const {
+  inline HL_ALWAYS_INLINE int32_t Word(int off) const {
     for (int k = 1; k >= 0; --k) {
       const int at = kTableAnchors.at[k];
       if (at >= 0 && off >= at && off - at <= kLoadReach) return *reinterpret_cast<const int32_t*>(anchor[k] + (off - at));
@@ -729,15 +724,15 @@ inline typename Q<B>::Acc SparseDot(const int32_t* k, const int32_t* e, int j) {
   typename Q<B>::Acc acc = 0;
   const int count = kCoreKRows.count[j];
   const uint8_t* columns = kCoreKRows.columns[j];
-#pragma GCC unroll 1
+  HL_UNROLL(1)
   for (int t = 0; t < count; ++t) acc += Q<B>::Mul(k[columns[t]], e[columns[t]]);
   return acc;
 }
 
 // The step's last stores: the saturation signs, the flags.
-inline __attribute__((always_inline)) void Finish(hl_qstate* state, hl_qoutput* out, uint32_t flags, uint32_t saturation_word) {
+inline HL_ALWAYS_INLINE void Finish(hl_qstate* state, hl_qoutput* out, uint32_t flags, uint32_t saturation_word) {
   // Byte by byte from the word (GCC merges the four into one store: the field is word aligned).
-  static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "saturation_word holds saturation[0] in its low byte");
+  static_assert(HL_LITTLE_ENDIAN, "saturation_word holds saturation[0] in its low byte");
   state->saturation_sign[0] = static_cast<int8_t>(saturation_word);
   state->saturation_sign[1] = static_cast<int8_t>(saturation_word >> 8);
   state->saturation_sign[2] = static_cast<int8_t>(saturation_word >> 16);
@@ -755,8 +750,8 @@ struct Pid {
   using Acc = typename T::Acc;
   static constexpr bool kOwnStep = B == 15 && kThumb1;
   // The step after the input checks (Step): demand, mixer, integrators and filters, last stores.
-  static __attribute__((noinline)) void Own(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in,
-                                            hl_qoutput* out, uint32_t flags) {
+  static HL_NOINLINE void Own(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in,
+                              hl_qoutput* out, uint32_t flags) {
     // Entries [0, axis_count) are written (Demand) before they are read (Commit); an initialiser
     // would cost a memset a step.
 #pragma GCC diagnostic push
@@ -769,14 +764,14 @@ struct Pid {
     Commit(c, state, saturation, increments, next_filter);
 #pragma GCC diagnostic pop
     uint32_t saturation_word;
-    __builtin_memcpy(&saturation_word, saturation, sizeof saturation_word);
+    HL_COPY_BYTES(&saturation_word, saturation, sizeof saturation_word);
     Finish(state, out, flags, saturation_word);
   }
   // The demand v, the output-limit saturation signs, the integrator increments and the next filter
   // states; returns the flags.
-  static inline __attribute__((always_inline)) uint32_t Demand(const hl_qconfig* c, const hl_qstate* state,
-                                                               const hl_qinput* in, int32_t* v, int8_t* saturation,
-                                                               int64_t* increments, int32_t* next_filter) {
+  static inline HL_ALWAYS_INLINE uint32_t Demand(const hl_qconfig* c, const hl_qstate* state,
+                                                 const hl_qinput* in, int32_t* v, int8_t* saturation,
+                                                 int64_t* increments, int32_t* next_filter) {
     const int32_t max = T::kMax;
     const Acc two = static_cast<Acc>(2) * max + 1;
     uint32_t flags = 0;
@@ -791,16 +786,14 @@ struct Pid {
     const bool filter_valid = state->rate_filter_valid != 0;
     // Saturations to +-(2^B - 1); Q15: SaturateQ15, its two constants in registers.
     SaturationBounds bounds = kSaturationQ15;
-#if defined(__thumb__) && !defined(__thumb2__)
-    __asm__("" : "+l"(bounds.bias), "+l"(bounds.span));
-#endif
-    auto saturate = [&](Acc x) __attribute__((always_inline)) {
+    HL_IN_LOW_REGISTERS(bounds.bias, bounds.span);
+    auto saturate = [&](Acc x) HL_ALWAYS_INLINE {
       if constexpr (B == 15) return SaturateQ15(x, bounds);
       else return static_cast<int32_t>(T::Clamp(x, max));
     };
     // Q15 in a Cortex-M0 image: unrolled over the header's axes (HLG_PID_AXES, ForEachAxis), so
     // indices and error shifts are constants.
-    ForEachAxis<B>(PidAxisCount(p.axis_count), [&](int a) __attribute__((always_inline)) {
+    ForEachAxis<B>(PidAxisCount(p.axis_count), [&](int a) HL_ALWAYS_INLINE {
       const hl_qaxis_config& ax = p.axes[a];
       const PidAxisIndices ix = PidIndices(ax, a);
       const int32_t e = Error<B>(c, ix.measured, in->setpoint[ix.setpoint], in->state[ix.measured], bounds);
@@ -853,13 +846,13 @@ struct Pid {
     return flags;
   }
   // The filter states and the integrators after the mixer (anti-windup: the saturation signs).
-  static inline __attribute__((always_inline)) void Commit(const hl_qconfig* c, hl_qstate* state,
-                                                           const int8_t* saturation, const int64_t* increments,
-                                                           const int32_t* next_filter) {
+  static inline HL_ALWAYS_INLINE void Commit(const hl_qconfig* c, hl_qstate* state,
+                                             const int8_t* saturation, const int64_t* increments,
+                                             const int32_t* next_filter) {
     // Q15 with ki_dt_frac >= 16: |increment| < 2^30 (Demand), the sum in 32 bits (AddClamp32).
     const bool small_increments =
         B == 15 && (Relies<B>(HL_QG_PID_INCREMENTS_SMALL) || B + c->pid.ki_dt_frac - 31 >= 0);
-    ForEachAxis<B>(PidAxisCount(c->pid.axis_count), [&](int a) __attribute__((always_inline)) {
+    ForEachAxis<B>(PidAxisCount(c->pid.axis_count), [&](int a) HL_ALWAYS_INLINE {
       const hl_qaxis_config& ax = c->pid.axes[a];
       state->rate_filter[a] = next_filter[a];
       if (Winds(saturation, PidIndices(ax, a).output, increments[a])) return;
@@ -874,15 +867,15 @@ struct Pid {
 // Loops over the predictor's columns (lag states, previous-command entries): unrolled for Q15 (the
 // masks become constants), rolled for Q31, as ForEach.
 template <int B, typename F>
-inline __attribute__((always_inline)) void ForEachColumn(int n, F&& f) {
+inline HL_ALWAYS_INLINE void ForEachColumn(int n, F&& f) {
   if constexpr (B == 15) {
-#pragma GCC unroll 8
+    HL_UNROLL(8)
     for (int i = 0; i < HL_MAX_ROTORS; ++i) {
       if (i >= n) break;
       f(i);
     }
   } else {
-#pragma GCC unroll 1
+    HL_UNROLL(1)
     for (int i = 0; i < n; ++i) f(i);
   }
 }
@@ -892,7 +885,7 @@ inline __attribute__((always_inline)) void ForEachColumn(int n, F&& f) {
 // s_l <- Saturate(ShiftRound(lag_decay_l s_l + sum_j lag_input[l][j] c_j, lag_frac)) (shared lag:
 // only lag_input[l][l], the others are 0), then the stored dv. Integers: always committed.
 template <int B, int R>
-inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, hl_qstate* state, const int32_t* realised) {
+inline HL_ALWAYS_INLINE void PredictorCommit(const hl_qconfig* c, hl_qstate* state, const int32_t* realised) {
   using T = Q<B>;
   using Acc = typename T::Acc;
   const hl_qlqr_config& l = c->lqr;
@@ -900,31 +893,31 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
   int32_t dv[HL_NUM_VIRTUAL];
   // A trim that is the constant 0 (HLG_U_TRIM_NONZERO) leaves dv_j = realised v_j, within +-max already
   // (the demand is, and the mixer only scales or clips it): its saturation is the identity, left out.
-#pragma GCC unroll 4
+  HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
     dv[j] = UTrimUses(j) ? static_cast<int32_t>(T::Clamp(static_cast<Acc>(realised[j]) - l.u_trim[j], max)) : realised[j];
   const int32_t* command = PreviousCommandOf(l.previous_command) ? state->previous_command : dv;
   const int frac = QFixed(kCoreQLagFrac, l.lag_frac);
-  auto bounded = [&](Acc a) __attribute__((always_inline)) {
+  auto bounded = [&](Acc a) HL_ALWAYS_INLINE {
     return static_cast<int32_t>(Relies<B>(HL_QG_PREDICTOR_LAG_BOUNDED) ? a : T::Clamp(a, max));
   };
   if (PredictorModeOf(l.predictor, l.shared_lag) == kPredictorSharedLag) {
     // One decay and one input gain for every w_m (hl_q*_init checks the copies are equal): two loads.
     const int32_t decay = l.lag_decay[0], gain = l.lag_input[0][0];
-    ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+    ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) HL_ALWAYS_INLINE {
       const Acc a = T::Mul(decay, state->lag_state[m]) + T::Mul(gain, command[m]);
       state->lag_state[m] = bounded(T::ShiftRound(a, frac));
     });
   } else {
     const int n = R > 0 ? R : (c->mixer.rotor_count <= HL_MAX_ROTORS ? c->mixer.rotor_count : HL_MAX_ROTORS);
-    ForEachColumn<B>(n, [&](int i) __attribute__((always_inline)) {
+    ForEachColumn<B>(n, [&](int i) HL_ALWAYS_INLINE {
       Acc a = T::Mul(l.lag_decay[i], state->lag_state[i]);
-#pragma GCC unroll 4
+      HL_UNROLL(4)
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) a += T::Mul(l.lag_input[i][j], command[j]);
       state->lag_state[i] = bounded(T::ShiftRound(a, frac));
     });
   }
-#pragma GCC unroll 4
+  HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
@@ -933,14 +926,14 @@ inline __attribute__((always_inline)) void PredictorCommit(const hl_qconfig* c, 
 static_assert(offsetof(hl_qstate, failsafe) == offsetof(hl_qstate, armed) + 1, "armed, failsafe adjacent");
 inline bool ArmedWithoutFailsafe(const hl_qstate* state) {
   uint16_t bytes;
-  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
+  HL_COPY_BYTES(&bytes, &state->armed, sizeof bytes);
   return bytes == 1u;
 }
 
 // A step that is disarmed, or has failsafe active, or bad input: the float core's OutsideControl
 // (hl_controller.h, "Failsafe"), byte for byte. True when the controller runs this step after all.
-inline __attribute__((always_inline)) bool OutsideControl(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
-                                                    hl_qoutput* out) {
+inline HL_ALWAYS_INLINE bool OutsideControl(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                            hl_qoutput* out) {
   uint32_t flags = 0;
   if (!valid) flags |= HL_FLAG_INPUT_INVALID;
   if (stale) flags |= HL_FLAG_INPUT_STALE;
@@ -965,8 +958,8 @@ inline __attribute__((always_inline)) bool OutsideControl(hl_qstate* state, cons
 }
 // The same out of line, for the Q31 step: its 64-bit arithmetic keeps more registers when the
 // rare path is a call (the M0 LQR step 4992 -> 4949 instructions; Q15 is shorter inline).
-__attribute__((noinline, cold)) bool OutsideControlCall(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
-                                                        hl_qoutput* out) {
+HL_NOINLINE HL_COLD bool OutsideControlCall(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
+                                            hl_qoutput* out) {
   return OutsideControl(state, c, valid, stale, out);
 }
 
@@ -993,26 +986,26 @@ struct LqrRow {
   const int& lag_gain_frac;
   const int& previous_frac;
   int32_t*& v;
-  inline __attribute__((always_inline)) void operator()(int j) const {
+  inline HL_ALWAYS_INLINE void operator()(int j) const {
     const int32_t max = T::kMax;
     const Acc two = static_cast<Acc>(2) * max + 1;
     Acc acc = 0;
     Acc acc_i = 0;
     if constexpr (B == 15) {
       const int count = kCoreKRows.count[j];
-#pragma GCC unroll 12
+      HL_UNROLL(12)
       for (int t = 0; t < count; ++t) {
         const int i = kCoreKRows.columns[j][t];
         acc += T::Mul(tables.Word(OffsetK(j, i)), errors[i]);
       }
-#pragma GCC unroll 4
+      HL_UNROLL(4)
       for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
         if (m >= integral_count) break;
         if (KiUses(j, m)) acc_i += T::Mul(tables.Word(OffsetKi(j, m)), state->integrator[m] >> (31 - B));
       }
     } else {
       acc = SparseDot<B>(l.K[j], errors, j);
-#pragma GCC unroll 1
+      HL_UNROLL(1)
       for (int m = 0; m < integral_count; ++m)
         if (KiUses(j, m)) acc_i += T::Mul(l.Ki[j][m], state->integrator[m] >> (31 - B));
     }
@@ -1022,11 +1015,11 @@ struct LqrRow {
     Acc predictor_term = 0;
     if (predictor_mode != kPredictorNone) {
       Acc acc_lag = 0, acc_previous = 0;
-      ForEachColumn<B>(lags, [&](int t) __attribute__((always_inline)) {
+      ForEachColumn<B>(lags, [&](int t) HL_ALWAYS_INLINE {
         if (LagUses(j, t)) acc_lag += T::Mul(l.K_lag[j][t], state->lag_state[t]);
       });
       if (PreviousCommandOf(l.previous_command)) {
-        ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) __attribute__((always_inline)) {
+        ForEachColumn<B>(HL_NUM_VIRTUAL, [&](int m) HL_ALWAYS_INLINE {
           if (PreviousUses(j, m)) acc_previous += T::Mul(l.K_previous[j][m], state->previous_command[m]);
         });
       }
@@ -1051,7 +1044,7 @@ template <int B>
 struct LqrWinds {
   int8_t (&saturation)[HL_NUM_VIRTUAL];
   const hl_qlqr_config& l;
-  inline __attribute__((always_inline)) bool operator()(int m, int direction) const {
+  inline HL_ALWAYS_INLINE bool operator()(int m, int direction) const {
     bool w = false;
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
       w = w || (KiUses(j, m) && saturation[j] != 0 && -SignOf32(l.Ki[j][m]) * direction == saturation[j]);
@@ -1069,7 +1062,7 @@ struct LqrIntegratorCommit {
   const TableBases& tables;
   const LqrWinds<B>& winds;
   hl_qstate*& state;
-  inline __attribute__((always_inline)) void operator()(int m, bool saturated) const {
+  inline HL_ALWAYS_INLINE void operator()(int m, bool saturated) const {
     const int32_t error = errors[IntegralState(l.integral_state_index, m)];
     const int shift = B + gain_frac - 31;
     if (B == 15 && shift >= 0) {
@@ -1127,13 +1120,11 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     // Only the errors K and the integrators use (kCoreErrorColumns); the rest are 0, never read.
     if constexpr (B == 15) {
       SaturationBounds bounds = kSaturationQ15;
-#if defined(__thumb__) && !defined(__thumb2__)
-      __asm__("" : "+l"(bounds.bias), "+l"(bounds.span));  // two registers, not literal loads (SaturateQ15)
-#endif
-#pragma GCC unroll 12
+      HL_IN_LOW_REGISTERS(bounds.bias, bounds.span);  // two registers, not literal loads (SaturateQ15)
+      HL_UNROLL(12)
       for (int i = 0; i < HL_NUM_STATES; ++i) errors[i] = ErrorNeeded(i) ? Error<B>(c, i, in->state[i], Reference(in, i), bounds) : 0;
     } else {  // rolled: the 64-bit shift and saturation are long on a Cortex-M0
-#pragma GCC unroll 1
+      HL_UNROLL(1)
       for (int i = 0; i < HL_NUM_STATES; ++i) errors[i] = ErrorNeeded(i) ? Error<B>(c, i, in->state[i], Reference(in, i)) : 0;
     }
     const int integral_count = IntegralCount(l.integral_count);
@@ -1152,7 +1143,7 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
 
   flags |= Mixer<B, R, P>::Run(c, out, saturation);
   uint32_t saturation_word;
-  __builtin_memcpy(&saturation_word, saturation, sizeof saturation_word);
+  HL_COPY_BYTES(&saturation_word, saturation, sizeof saturation_word);
   const bool any_saturation = saturation_word != 0;
 
   if (is_pid) {
@@ -1166,17 +1157,17 @@ void Step(hl_qstate* state, const hl_qconfig* c, const hl_qinput* in, hl_qoutput
     // saturated: any_saturation, a constant in each copy of the Q15 loop below.
     const LqrIntegratorCommit<B, R, P> commit{errors, l, gain_frac, tables, winds, state};
     if constexpr (B == 15) {
-      auto commit_all = [&](bool saturated) __attribute__((always_inline)) {
-#pragma GCC unroll 4
+      auto commit_all = [&](bool saturated) HL_ALWAYS_INLINE {
+        HL_UNROLL(4)
         for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
           if (m >= integral_count) break;
           commit(m, saturated);
         }
       };
-      if (__builtin_expect(any_saturation, 0)) commit_all(true);
+      if (HL_UNLIKELY(any_saturation)) commit_all(true);
       else commit_all(false);
     } else {
-#pragma GCC unroll 1
+      HL_UNROLL(1)
       for (int m = 0; m < integral_count; ++m) commit(m, any_saturation);
     }
     if (PredictorModeOf(l.predictor, l.shared_lag) != kPredictorNone) PredictorCommit<B, R>(c, state, out->virtual_input);

@@ -117,7 +117,7 @@ function(hoverlab_cross_image name)
               -fstack-usage -c ${src} -o ${obj}
       DEPENDS ${src} hoverlab_firmware_gains ${CMAKE_SOURCE_DIR}/firmware/hl_controller.h ${CMAKE_SOURCE_DIR}/firmware/core_dimensions.h
               ${CMAKE_SOURCE_DIR}/firmware/hl_controller_fixed.h ${CMAKE_SOURCE_DIR}/firmware/core_math.h
-              ${CMAKE_SOURCE_DIR}/firmware/mixer_core.h
+              ${CMAKE_SOURCE_DIR}/firmware/mixer_core.h ${CMAKE_SOURCE_DIR}/firmware/compiler_tricks.h
       IMPLICIT_DEPENDS CXX ${src}
       WORKING_DIRECTORY ${dir}
       COMMENT "arm-none-eabi ${ARG_CPU} ${stem}"
