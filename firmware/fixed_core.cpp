@@ -21,6 +21,10 @@
 //
 // Mixer order (Mixer below): every rotor inside its limits -> nothing scaled; else the whole demand
 // kept when some collective fits it; else roll/pitch, then yaw, then the collective.
+//
+// Tuned for instruction counts with GCC 12 on the Cortex-M0 and M4F: the attributes, unroll pragmas
+// and Thumb-1 register barriers it uses are the macros of firmware/compiler_tricks.h, each documented
+// there with what it is worth.
 #include <stddef.h>
 
 #include "firmware/compiler_tricks.h"
