@@ -16,13 +16,13 @@
 // Start: equal thrust m g / N on every rotor.
 #include "linearize/trim.h"
 
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "model/errors.h"
+#include "model/rotor_authority.h"
 
 namespace hoverlab::linearize {
 namespace {
@@ -47,16 +47,6 @@ Eigen::MatrixXd Effectiveness(const model::Airframe& airframe) {
     effectiveness(3, i) = -rotor.spin * rotor.drag_coefficient / rotor.thrust_coefficient;
   }
   return effectiveness;
-}
-
-// Fastest usable speed: the rotor's limit, and the top of the throttle map
-// when the airframe has one.
-double AvailableSpeed(const model::Airframe& airframe, const model::Rotor& rotor) {
-  double available = rotor.speed_max_rad_s;
-  if (!airframe.throttle_map.speed_rad_s.empty()) {
-    available = std::min(available, airframe.throttle_map.speed_rad_s.back());
-  }
-  return available;
 }
 
 [[noreturn]] void ThrowInfeasible(const model::Rotor& rotor, int index, const std::string& detail) {
@@ -143,7 +133,7 @@ HoverTrim SolveHoverTrim(const model::Airframe& airframe, const TrimOptions& opt
 
   for (int i = 0; i < n; ++i) {
     const model::Rotor& rotor = airframe.rotors[static_cast<size_t>(i)];
-    const double available = AvailableSpeed(airframe, rotor);
+    const double available = model::FullCommandSpeed(airframe, rotor);
     if (speed(i) > available) {
       ThrowInfeasible(rotor, i,
                       "hover needs " + FormatNumber(speed(i)) + " rad/s, available " +
@@ -173,12 +163,7 @@ HoverTrim SolveHoverTrim(const model::Airframe& airframe, const TrimOptions& opt
     trim.throttle.resize(n);
     for (int i = 0; i < n; ++i) trim.throttle(i) = airframe.throttle_map.CommandFor(speed(i));
   }
-  double full_thrust = 0;
-  for (int i = 0; i < n; ++i) {
-    const double available = AvailableSpeed(airframe, airframe.rotors[static_cast<size_t>(i)]);
-    full_thrust += k_thrust(i) * available * available;
-  }
-  trim.thrust_to_weight = full_thrust / weight;
+  trim.thrust_to_weight = model::ThrustToWeight(airframe);
   trim.residual_n = f.norm();
   trim.iterations = iterations;
   return trim;

@@ -28,6 +28,7 @@ struct HoverTrim {
   Eigen::Vector4d virtual_input;      // [m g, 0, 0, 0] up to the residual
   double thrust_to_weight = 0;        // all rotors at full speed / weight; full speed is
                                       // min(speed_max, top of the throttle map)
+                                      // (model/rotor_authority.h)
   double residual_n = 0;              // final ||f||
   int iterations = 0;
 };
