@@ -26,6 +26,7 @@
 #include "model/file_io.h"
 #include "model/mass_properties.h"
 #include "model/mixer.h"
+#include "model/rotor_authority.h"
 #include "model/toml_text.h"
 #include "model/units.h"
 
@@ -748,17 +749,302 @@ ThrottleMap ReadThrottleMap(const Loader& loader, const toml::node& node, const 
   return map;
 }
 
-}  // namespace
-
-Airframe Loader::Parse(const std::string& text) {
-  CheckTomlText(text, file_, "airframe");  // toml++ 3.3 has undefined behaviour on some text
-  toml::table document;
+toml::table ParseToml(const std::string& text, const std::string& file) {
+  CheckTomlText(text, file, "airframe");  // toml++ 3.3 has undefined behaviour on some text
   try {
-    document = toml::parse(text, file_);
+    return toml::parse(text, file);
   } catch (const toml::parse_error& error) {
-    throw InputError(file_, std::max(1, static_cast<int>(error.source().begin.line)), "",
+    throw InputError(file, std::max(1, static_cast<int>(error.source().begin.line)), "",
                      "TOML syntax error: " + std::string(error.description()));
   }
+}
+
+// The coefficients and speed range of one rotor: its own value of each field,
+// else the one of [rotor_defaults] (the two drag fields count as one).
+void ResolveRotorFields(const Loader& loader, const RotorFields& own, const RotorFields& defaults,
+                        Rotor& rotor, RotorSources& where) {
+  const Source& rotor_where = where.rotor;
+  auto pick = [&](const std::optional<Sourced<double>>& mine,
+                  const std::optional<Sourced<double>>& shared) {
+    return mine ? mine : shared;
+  };
+  const auto thrust = pick(own.thrust_coefficient, defaults.thrust_coefficient);
+  if (!thrust) {
+    loader.Fail({rotor_where.key + ".thrust_coefficient", rotor_where.line},
+                "missing key 'thrust_coefficient' (here or in [rotor_defaults])");
+  }
+  if (!(thrust->value > 0)) {
+    loader.Fail(thrust->source, "thrust coefficient must be positive, is " + Num(thrust->value));
+  }
+  rotor.thrust_coefficient = thrust->value;
+  where.thrust_coefficient = thrust->source;
+
+  const bool own_drag = own.drag_coefficient || own.drag_to_thrust;
+  const RotorFields& drag_fields = own_drag ? own : defaults;
+  if (drag_fields.drag_coefficient) {
+    rotor.drag_coefficient = drag_fields.drag_coefficient->value;
+    where.drag = drag_fields.drag_coefficient->source;
+  } else if (drag_fields.drag_to_thrust) {
+    rotor.drag_coefficient = drag_fields.drag_to_thrust->value * rotor.thrust_coefficient;
+    where.drag = drag_fields.drag_to_thrust->source;
+  } else {
+    loader.Fail({rotor_where.key + ".drag_coefficient", rotor_where.line},
+                "missing key 'drag_coefficient' or 'drag_to_thrust' (here or in [rotor_defaults])");
+  }
+  if (!(rotor.drag_coefficient > 0) || !std::isfinite(rotor.drag_coefficient)) {
+    loader.Fail(where.drag, "drag coefficient must be positive, is " + Num(rotor.drag_coefficient));
+  }
+
+  auto optional_non_negative = [&](const std::optional<Sourced<double>>& value, const char* what) {
+    if (!value) return 0.0;
+    if (!(value->value >= 0)) {
+      loader.Fail(value->source, std::string(what) + " must not be negative, is " + Num(value->value));
+    }
+    return value->value;
+  };
+  rotor.inertia_kg_m2 = optional_non_negative(pick(own.inertia, defaults.inertia), "rotor inertia");
+  rotor.time_constant_s = optional_non_negative(pick(own.time_constant, defaults.time_constant), "time constant");
+  const auto speed_min = pick(own.speed_min, defaults.speed_min);
+  rotor.speed_min_rad_s = optional_non_negative(speed_min, "speed_min");
+  where.speed_min = speed_min ? speed_min->source : Source{rotor_where.key + ".speed_min", rotor_where.line};
+  const auto speed_max = pick(own.speed_max, defaults.speed_max);
+  if (!speed_max) {
+    loader.Fail({rotor_where.key + ".speed_max", rotor_where.line},
+                "missing key 'speed_max' (here or in [rotor_defaults])");
+  }
+  if (!(speed_max->value > rotor.speed_min_rad_s)) {
+    loader.Fail(speed_max->source, "speed_max (" + Num(speed_max->value) +
+                                       " rad/s) must exceed speed_min (" + Num(rotor.speed_min_rad_s) +
+                                       " rad/s)");
+  }
+  rotor.speed_max_rad_s = speed_max->value;
+  where.speed_max = speed_max->source;
+}
+
+// Element `index` of [[rotors]]; `earlier` are the rotors before it (their
+// names must differ from this one's).
+std::pair<Rotor, RotorSources> ReadRotor(const Loader& loader, const toml::node& element, size_t index,
+                                         int rotors_line, const RotorFields& defaults,
+                                         const std::vector<Rotor>& earlier) {
+  const Source rotor_where{"rotors[" + std::to_string(index) + "]", LineOf(element, rotors_line)};
+  TableReader table(loader, loader.ReadTable(element, rotor_where), rotor_where.key, rotor_where.line);
+  Rotor rotor;
+  rotor.name = "m" + std::to_string(index + 1);
+  if (const toml::node* name = table.Get("name")) {
+    rotor.name = loader.ReadString(*name, table.SourceOf("name", *name));
+    for (const Rotor& other : earlier) {
+      if (other.name == rotor.name) {
+        loader.Fail(table.SourceOf("name", *name), "duplicate rotor name \"" + rotor.name + "\"");
+      }
+    }
+  }
+  const toml::node& position = table.Require("position", "[x, y, z] in the FLU body frame");
+  rotor.position_m = loader.ReadVector3InRange(position, table.SourceOf("position", position),
+                                               Quantity::kLength, loader.ranges().position_m,
+                                               Loader::Sign::kSigned);
+  const toml::node& spin = table.Require("spin", "\"ccw\" or \"cw\" seen from above");
+  rotor.spin = ReadSpin(loader, spin, table.SourceOf("spin", spin));
+  const RotorFields own = ReadRotorFields(loader, table);
+  table.Finish();
+
+  RotorSources where{rotor_where, {}, {}, {}, {}};
+  ResolveRotorFields(loader, own, defaults, rotor, where);
+  return {rotor, where};
+}
+
+// [rotor_defaults] and [[rotors]], and where each value came from.
+struct RotorsRead {
+  std::vector<Rotor> rotors;
+  std::vector<RotorSources> sources;
+  Source where;  // of the rotors array
+};
+
+RotorsRead ReadRotors(const Loader& loader, TableReader& root) {
+  RotorFields defaults;
+  if (const toml::node* node = root.Get("rotor_defaults")) {
+    const Source where = root.SourceOf("rotor_defaults", *node);
+    TableReader table(loader, loader.ReadTable(*node, where), "rotor_defaults", where.line);
+    defaults = ReadRotorFields(loader, table);
+    table.Finish();
+  }
+
+  RotorsRead read;
+  const toml::node& rotors_node = root.Require("rotors", "one [[rotors]] table per rotor");
+  read.where = root.SourceOf("rotors", rotors_node);
+  const auto* rotor_array = rotors_node.as_array();
+  if (rotor_array == nullptr || rotor_array->empty()) {
+    loader.Fail(read.where, "rotors must be a non-empty array of tables ([[rotors]])");
+  }
+  const int max_rotors = loader.ranges().max_rotors;
+  if (rotor_array->size() > static_cast<size_t>(max_rotors)) {
+    loader.Fail(read.where, "at most " + std::to_string(max_rotors) + " rotors, found " +
+                                std::to_string(rotor_array->size()));
+  }
+  for (size_t i = 0; i < rotor_array->size(); ++i) {
+    auto [rotor, where] = ReadRotor(loader, *rotor_array->get(i), i, read.where.line, defaults, read.rotors);
+    read.rotors.push_back(std::move(rotor));
+    read.sources.push_back(std::move(where));
+  }
+  return read;
+}
+
+struct ThrottleMapRead {
+  ThrottleMap map;
+  Source where;
+};
+
+// The throttle map; without one, command 0..1 maps linearly onto 0..speed_max
+// of the slowest rotor.
+ThrottleMapRead ReadAirframeThrottleMap(const Loader& loader, TableReader& root,
+                                        const std::vector<Rotor>& rotors, int rotors_line) {
+  ThrottleMapRead read{{}, {"throttle_map", rotors_line}};
+  if (const toml::node* node = root.Get("throttle_map")) {
+    read.where = root.SourceOf("throttle_map", *node);
+    read.map = ReadThrottleMap(loader, *node, read.where);
+  } else {
+    double slowest_top = rotors.front().speed_max_rad_s;
+    for (const Rotor& rotor : rotors) slowest_top = std::min(slowest_top, rotor.speed_max_rad_s);
+    read.map.command = {0.0, 1.0};
+    read.map.speed_rad_s = {0.0, slowest_top};
+  }
+  return read;
+}
+
+// The mixer, with a geometry error reported at the rotors array.
+Mixer MixerOfRotors(const Loader& loader, const Airframe& airframe, const Source& rotors_where) {
+  try {
+    return MixerFromGeometry(airframe);
+  } catch (const InputError& error) {
+    const std::string what = error.what();
+    const std::string prefix = "<input>: key 'rotors': ";
+    loader.Fail(rotors_where, what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
+  }
+}
+
+// Lowest and highest hover command over the rotors.
+struct HoverCommandRange {
+  double low = 1.0;
+  double high = 0.0;
+};
+
+// Hover estimate T = A [m g, 0, 0, 0] (least-norm thrusts for N > 4), each
+// thrust turned into a speed w = sqrt(T / k_T). Fails where a rotor cannot
+// give its hover speed (outside its speed range or the throttle map).
+HoverCommandRange CheckHoverSpeeds(const Loader& loader, const Airframe& airframe, const Mixer& mixer,
+                                   const std::vector<RotorSources>& sources, const Source& map_where) {
+  const double weight = airframe.mass.mass_kg * airframe.gravity_m_s2;
+  const Eigen::VectorXd hover_thrust = mixer.allocation * Eigen::Vector4d(weight, 0, 0, 0);
+  const double map_top = airframe.throttle_map.speed_rad_s.back();
+  HoverCommandRange commands;
+  for (int i = 0; i < airframe.rotor_count(); ++i) {
+    const Rotor& rotor = airframe.rotors[static_cast<size_t>(i)];
+    const RotorSources& where = sources[static_cast<size_t>(i)];
+    if (!(hover_thrust(i) > 0)) {
+      loader.Fail(where.rotor, "hover needs a thrust of " + Num(hover_thrust(i)) + " N from rotor \"" +
+                                   rotor.name + "\", which no speed gives: the centre of mass (" +
+                                   Num(airframe.mass.center_of_mass_m.x()) + ", " +
+                                   Num(airframe.mass.center_of_mass_m.y()) +
+                                   " m) lies outside what the rotors can balance");
+    }
+    const double speed = std::sqrt(hover_thrust(i) / rotor.thrust_coefficient);
+    if (speed > rotor.speed_max_rad_s) {
+      loader.Fail(where.speed_max, "hover needs " + Num(speed) + " rad/s (" + Num(speed * kRpmPerRadS) +
+                                       " rpm) from rotor \"" + rotor.name + "\", above its speed_max of " +
+                                       Num(rotor.speed_max_rad_s) + " rad/s");
+    }
+    if (speed > map_top) {
+      loader.Fail(map_where, "hover needs " + Num(speed) + " rad/s (" + Num(speed * kRpmPerRadS) +
+                                 " rpm) from rotor \"" + rotor.name +
+                                 "\", above the throttle map's top speed of " + Num(map_top) + " rad/s (" +
+                                 Num(map_top * kRpmPerRadS) + " rpm)");
+    }
+    if (speed < rotor.speed_min_rad_s) {
+      loader.Fail(where.speed_min, "hover needs " + Num(speed) + " rad/s from rotor \"" + rotor.name +
+                                       "\", below its speed_min of " + Num(rotor.speed_min_rad_s) +
+                                       " rad/s: the vehicle cannot idle down to hover");
+    }
+    if (speed < airframe.throttle_map.speed_rad_s.front()) {
+      loader.Fail(map_where, "hover needs " + Num(speed) + " rad/s from rotor \"" + rotor.name +
+                                 "\", below the throttle map's lowest speed of " +
+                                 Num(airframe.throttle_map.speed_rad_s.front()) + " rad/s");
+    }
+    const double command = airframe.throttle_map.CommandFor(speed);
+    commands.low = std::min(commands.low, command);
+    commands.high = std::max(commands.high, command);
+  }
+  return commands;
+}
+
+// Per rotor: a drag-to-thrust ratio unlike real propellers', a throttle map
+// whose top is far below the motor's speed_max.
+void WarnAboutRotors(const Loader& loader, const std::vector<RotorSources>& sources, Airframe& airframe) {
+  const PlausibilityLimits& limits = loader.limits();
+  const double map_top = airframe.throttle_map.speed_rad_s.back();
+  for (int i = 0; i < airframe.rotor_count(); ++i) {
+    const Rotor& rotor = airframe.rotors[static_cast<size_t>(i)];
+    const RotorSources& where = sources[static_cast<size_t>(i)];
+    const double ratio = rotor.drag_coefficient / rotor.thrust_coefficient;
+    if (ratio < limits.drag_to_thrust_min_m || ratio > limits.drag_to_thrust_max_m) {
+      AddWarning(airframe.warnings, where.drag.key,
+                 "drag-to-thrust ratio k_Q/k_T = " + Num(ratio) + " m is outside the plausible " +
+                     Num(limits.drag_to_thrust_min_m) + "-" + Num(limits.drag_to_thrust_max_m) +
+                     " m of real propellers");
+    }
+    if (map_top < limits.map_top_vs_speed_max * rotor.speed_max_rad_s) {
+      AddWarning(airframe.warnings, "throttle_map",
+                 "full command gives " + Num(map_top) + " rad/s (" + Num(map_top * kRpmPerRadS) +
+                     " rpm), far below speed_max " + Num(rotor.speed_max_rad_s) + " rad/s (" +
+                     Num(rotor.speed_max_rad_s * kRpmPerRadS) +
+                     " rpm): the map and the motor disagree");
+    }
+  }
+}
+
+// The vehicle as a whole: hover throttle, more rotors than the flight core
+// runs, thrust-to-weight (model/rotor_authority.h).
+void WarnAboutVehicle(const Loader& loader, const HoverCommandRange& hover, Airframe& airframe) {
+  const PlausibilityLimits& limits = loader.limits();
+  if (hover.low < limits.hover_throttle_min || hover.high > limits.hover_throttle_max) {
+    AddWarning(airframe.warnings, "throttle_map",
+               "hover throttle " + Num(100 * hover.low) + "-" + Num(100 * hover.high) +
+                   " % is outside the plausible " + Num(100 * limits.hover_throttle_min) + "-" +
+                   Num(100 * limits.hover_throttle_max) + " %");
+  }
+  if (airframe.rotor_count() > kFlightCoreMaxRotors) {
+    AddWarning(airframe.warnings, "rotors",
+               std::to_string(airframe.rotor_count()) + " rotors: the flight-control core runs at most " +
+                   std::to_string(kFlightCoreMaxRotors) +
+                   " (HL_MAX_ROTORS), so codegen, validate and run will refuse the gains");
+  }
+  const double thrust_to_weight = ThrustToWeight(airframe);
+  if (thrust_to_weight < limits.thrust_to_weight_min) {
+    AddWarning(airframe.warnings, "rotors",
+               "thrust-to-weight " + Num(thrust_to_weight) + " is below " +
+                   Num(limits.thrust_to_weight_min) + ": little authority left at hover");
+  } else if (thrust_to_weight > limits.thrust_to_weight_max) {
+    AddWarning(airframe.warnings, "rotors",
+               "thrust-to-weight " + Num(thrust_to_weight) + " is above " +
+                   Num(limits.thrust_to_weight_max) +
+                   ": the thrust coefficient or the speed range is probably wrong");
+  }
+}
+
+// What a parsed airframe must satisfy to fly: a mixer, a hover every rotor
+// can give (errors), and plausible numbers (warnings).
+void CheckPlausibility(const Loader& loader, const std::vector<RotorSources>& sources,
+                       const Source& rotors_where, const Source& map_where, Airframe& airframe) {
+  const Mixer mixer = MixerOfRotors(loader, airframe, rotors_where);
+  const HoverCommandRange hover = CheckHoverSpeeds(loader, airframe, mixer, sources, map_where);
+  WarnAboutRotors(loader, sources, airframe);
+  WarnAboutVehicle(loader, hover, airframe);
+}
+
+}  // namespace
+
+// Parse first (every key read, typed and range-checked), then check what the
+// values imply together (CheckPlausibility).
+Airframe Loader::Parse(const std::string& text) {
+  const toml::table document = ParseToml(text, file_);
   Airframe airframe;
   airframe.sha256 = Sha256Hex(text);
   TableReader root(*this, document, "", 1);
@@ -777,208 +1063,13 @@ Airframe Loader::Parse(const std::string& text) {
   airframe.linear_drag_n_s_m = body.linear_drag;
   airframe.warnings = body.warnings;
 
-  RotorFields defaults;
-  if (const toml::node* node = root.Get("rotor_defaults")) {
-    const Source where = root.SourceOf("rotor_defaults", *node);
-    TableReader table(*this, ReadTable(*node, where), "rotor_defaults", where.line);
-    defaults = ReadRotorFields(*this, table);
-    table.Finish();
-  }
-
-  const toml::node& rotors_node = root.Require("rotors", "one [[rotors]] table per rotor");
-  const Source rotors_where = root.SourceOf("rotors", rotors_node);
-  const auto* rotor_array = rotors_node.as_array();
-  if (rotor_array == nullptr || rotor_array->empty()) {
-    Fail(rotors_where, "rotors must be a non-empty array of tables ([[rotors]])");
-  }
-  if (rotor_array->size() > static_cast<size_t>(options_.ranges.max_rotors)) {
-    Fail(rotors_where, "at most " + std::to_string(options_.ranges.max_rotors) + " rotors, found " +
-                           std::to_string(rotor_array->size()));
-  }
-  std::vector<RotorSources> sources;
-  for (size_t i = 0; i < rotor_array->size(); ++i) {
-    const toml::node& element = *rotor_array->get(i);
-    const Source rotor_where{"rotors[" + std::to_string(i) + "]", LineOf(element, rotors_where.line)};
-    TableReader table(*this, ReadTable(element, rotor_where), rotor_where.key, rotor_where.line);
-    Rotor rotor;
-    rotor.name = "m" + std::to_string(i + 1);
-    if (const toml::node* name = table.Get("name")) {
-      rotor.name = ReadString(*name, table.SourceOf("name", *name));
-      for (const Rotor& other : airframe.rotors) {
-        if (other.name == rotor.name) Fail(table.SourceOf("name", *name), "duplicate rotor name \"" + rotor.name + "\"");
-      }
-    }
-    const toml::node& position = table.Require("position", "[x, y, z] in the FLU body frame");
-    rotor.position_m = ReadVector3InRange(position, table.SourceOf("position", position), Quantity::kLength,
-                                          options_.ranges.position_m, Sign::kSigned);
-    const toml::node& spin = table.Require("spin", "\"ccw\" or \"cw\" seen from above");
-    rotor.spin = ReadSpin(*this, spin, table.SourceOf("spin", spin));
-    const RotorFields own = ReadRotorFields(*this, table);
-    table.Finish();
-
-    auto pick = [&](const std::optional<Sourced<double>>& mine,
-                    const std::optional<Sourced<double>>& shared) {
-      return mine ? mine : shared;
-    };
-    RotorSources where{rotor_where, {}, {}, {}, {}};
-    const auto thrust = pick(own.thrust_coefficient, defaults.thrust_coefficient);
-    if (!thrust) {
-      Fail({rotor_where.key + ".thrust_coefficient", rotor_where.line},
-           "missing key 'thrust_coefficient' (here or in [rotor_defaults])");
-    }
-    if (!(thrust->value > 0)) Fail(thrust->source, "thrust coefficient must be positive, is " + Num(thrust->value));
-    rotor.thrust_coefficient = thrust->value;
-    where.thrust_coefficient = thrust->source;
-
-    const bool own_drag = own.drag_coefficient || own.drag_to_thrust;
-    const RotorFields& drag_fields = own_drag ? own : defaults;
-    if (drag_fields.drag_coefficient) {
-      rotor.drag_coefficient = drag_fields.drag_coefficient->value;
-      where.drag = drag_fields.drag_coefficient->source;
-    } else if (drag_fields.drag_to_thrust) {
-      rotor.drag_coefficient = drag_fields.drag_to_thrust->value * rotor.thrust_coefficient;
-      where.drag = drag_fields.drag_to_thrust->source;
-    } else {
-      Fail({rotor_where.key + ".drag_coefficient", rotor_where.line},
-           "missing key 'drag_coefficient' or 'drag_to_thrust' (here or in [rotor_defaults])");
-    }
-    if (!(rotor.drag_coefficient > 0) || !std::isfinite(rotor.drag_coefficient)) {
-      Fail(where.drag, "drag coefficient must be positive, is " + Num(rotor.drag_coefficient));
-    }
-
-    auto optional_non_negative = [&](const std::optional<Sourced<double>>& value, const char* what) {
-      if (!value) return 0.0;
-      if (!(value->value >= 0)) Fail(value->source, std::string(what) + " must not be negative, is " + Num(value->value));
-      return value->value;
-    };
-    rotor.inertia_kg_m2 = optional_non_negative(pick(own.inertia, defaults.inertia), "rotor inertia");
-    rotor.time_constant_s = optional_non_negative(pick(own.time_constant, defaults.time_constant), "time constant");
-    const auto speed_min = pick(own.speed_min, defaults.speed_min);
-    rotor.speed_min_rad_s = optional_non_negative(speed_min, "speed_min");
-    where.speed_min = speed_min ? speed_min->source : Source{rotor_where.key + ".speed_min", rotor_where.line};
-    const auto speed_max = pick(own.speed_max, defaults.speed_max);
-    if (!speed_max) {
-      Fail({rotor_where.key + ".speed_max", rotor_where.line},
-           "missing key 'speed_max' (here or in [rotor_defaults])");
-    }
-    if (!(speed_max->value > rotor.speed_min_rad_s)) {
-      Fail(speed_max->source, "speed_max (" + Num(speed_max->value) +
-                                  " rad/s) must exceed speed_min (" + Num(rotor.speed_min_rad_s) + " rad/s)");
-    }
-    rotor.speed_max_rad_s = speed_max->value;
-    where.speed_max = speed_max->source;
-    airframe.rotors.push_back(rotor);
-    sources.push_back(where);
-  }
-
-  // Throttle map; without one, command 0..1 maps linearly onto 0..speed_max.
-  Source map_where{"throttle_map", rotors_where.line};
-  const bool has_map = root.Get("throttle_map") != nullptr;
-  if (has_map) {
-    const toml::node& node = *root.Get("throttle_map");
-    map_where = root.SourceOf("throttle_map", node);
-    airframe.throttle_map = ReadThrottleMap(*this, node, map_where);
-  } else {
-    double slowest_top = airframe.rotors.front().speed_max_rad_s;
-    for (const Rotor& rotor : airframe.rotors) slowest_top = std::min(slowest_top, rotor.speed_max_rad_s);
-    airframe.throttle_map.command = {0.0, 1.0};
-    airframe.throttle_map.speed_rad_s = {0.0, slowest_top};
-  }
+  RotorsRead rotors = ReadRotors(*this, root);
+  airframe.rotors = std::move(rotors.rotors);
+  ThrottleMapRead map = ReadAirframeThrottleMap(*this, root, airframe.rotors, rotors.where.line);
+  airframe.throttle_map = std::move(map.map);
   root.Finish();
 
-  Mixer mixer;
-  try {
-    mixer = MixerFromGeometry(airframe);
-  } catch (const InputError& error) {
-    const std::string what = error.what();
-    const std::string prefix = "<input>: key 'rotors': ";
-    Fail(rotors_where, what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
-  }
-
-  // Hover estimate: T = A [m g, 0, 0, 0] (least-norm thrusts for N > 4).
-  const PlausibilityLimits& limits = options_.limits;
-  const double weight = airframe.mass.mass_kg * airframe.gravity_m_s2;
-  const Eigen::VectorXd hover_thrust = mixer.allocation * Eigen::Vector4d(weight, 0, 0, 0);
-  const double map_top = airframe.throttle_map.speed_rad_s.back();
-  double full_thrust = 0;
-  double command_low = 1.0;
-  double command_high = 0.0;
-  for (int i = 0; i < airframe.rotor_count(); ++i) {
-    const Rotor& rotor = airframe.rotors[static_cast<size_t>(i)];
-    const RotorSources& where = sources[static_cast<size_t>(i)];
-    if (!(hover_thrust(i) > 0)) {
-      Fail(where.rotor, "hover needs a thrust of " + Num(hover_thrust(i)) + " N from rotor \"" +
-                            rotor.name + "\", which no speed gives: the centre of mass (" +
-                            Num(airframe.mass.center_of_mass_m.x()) + ", " +
-                            Num(airframe.mass.center_of_mass_m.y()) +
-                            " m) lies outside what the rotors can balance");
-    }
-    const double speed = std::sqrt(hover_thrust(i) / rotor.thrust_coefficient);
-    if (speed > rotor.speed_max_rad_s) {
-      Fail(where.speed_max, "hover needs " + Num(speed) + " rad/s (" + Num(speed * kRpmPerRadS) +
-                                " rpm) from rotor \"" + rotor.name + "\", above its speed_max of " +
-                                Num(rotor.speed_max_rad_s) + " rad/s");
-    }
-    if (speed > map_top) {
-      Fail(map_where, "hover needs " + Num(speed) + " rad/s (" + Num(speed * kRpmPerRadS) +
-                          " rpm) from rotor \"" + rotor.name +
-                          "\", above the throttle map's top speed of " + Num(map_top) + " rad/s (" +
-                          Num(map_top * kRpmPerRadS) + " rpm)");
-    }
-    if (speed < rotor.speed_min_rad_s) {
-      Fail(where.speed_min, "hover needs " + Num(speed) + " rad/s from rotor \"" + rotor.name +
-                                "\", below its speed_min of " + Num(rotor.speed_min_rad_s) +
-                                " rad/s: the vehicle cannot idle down to hover");
-    }
-    if (speed < airframe.throttle_map.speed_rad_s.front()) {
-      Fail(map_where, "hover needs " + Num(speed) + " rad/s from rotor \"" + rotor.name +
-                          "\", below the throttle map's lowest speed of " +
-                          Num(airframe.throttle_map.speed_rad_s.front()) + " rad/s");
-    }
-    const double command = airframe.throttle_map.CommandFor(speed);
-    command_low = std::min(command_low, command);
-    command_high = std::max(command_high, command);
-    const double available = std::min(rotor.speed_max_rad_s, map_top);
-    full_thrust += rotor.thrust_coefficient * available * available;
-
-    const double ratio = rotor.drag_coefficient / rotor.thrust_coefficient;
-    if (ratio < limits.drag_to_thrust_min_m || ratio > limits.drag_to_thrust_max_m) {
-      AddWarning(airframe.warnings, where.drag.key,
-                 "drag-to-thrust ratio k_Q/k_T = " + Num(ratio) + " m is outside the plausible " +
-                     Num(limits.drag_to_thrust_min_m) + "-" + Num(limits.drag_to_thrust_max_m) +
-                     " m of real propellers");
-    }
-    if (map_top < limits.map_top_vs_speed_max * rotor.speed_max_rad_s) {
-      AddWarning(airframe.warnings, "throttle_map",
-                 "full command gives " + Num(map_top) + " rad/s (" + Num(map_top * kRpmPerRadS) +
-                     " rpm), far below speed_max " + Num(rotor.speed_max_rad_s) + " rad/s (" +
-                     Num(rotor.speed_max_rad_s * kRpmPerRadS) +
-                     " rpm): the map and the motor disagree");
-    }
-  }
-  if (command_low < limits.hover_throttle_min || command_high > limits.hover_throttle_max) {
-    AddWarning(airframe.warnings, "throttle_map",
-               "hover throttle " + Num(100 * command_low) + "-" + Num(100 * command_high) +
-                   " % is outside the plausible " + Num(100 * limits.hover_throttle_min) + "-" +
-                   Num(100 * limits.hover_throttle_max) + " %");
-  }
-  if (airframe.rotor_count() > kFlightCoreMaxRotors) {
-    AddWarning(airframe.warnings, "rotors",
-               std::to_string(airframe.rotor_count()) + " rotors: the flight-control core runs at most " +
-                   std::to_string(kFlightCoreMaxRotors) +
-                   " (HL_MAX_ROTORS), so codegen, validate and run will refuse the gains");
-  }
-  const double thrust_to_weight = full_thrust / weight;
-  if (thrust_to_weight < limits.thrust_to_weight_min) {
-    AddWarning(airframe.warnings, "rotors",
-               "thrust-to-weight " + Num(thrust_to_weight) + " is below " +
-                   Num(limits.thrust_to_weight_min) + ": little authority left at hover");
-  } else if (thrust_to_weight > limits.thrust_to_weight_max) {
-    AddWarning(airframe.warnings, "rotors",
-               "thrust-to-weight " + Num(thrust_to_weight) + " is above " +
-                   Num(limits.thrust_to_weight_max) +
-                   ": the thrust coefficient or the speed range is probably wrong");
-  }
+  CheckPlausibility(*this, rotors.sources, rotors.where, map.where, airframe);
   return airframe;
 }
 
