@@ -25,11 +25,11 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 
 // The NLP in Ipopt's scaled variables x = theta / scale (and t for "worst").
-class TuneTnlp : public Ipopt::TNLP {
+class TuneTnlp : public TrackedTnlp {
  public:
   TuneTnlp(const TuneProblem& problem, Eigen::VectorXd theta0, bool worst, TuneProgress progress = {},
            int max_iterations = 0)
-      : problem_(problem), worst_(worst), progress_(std::move(progress)), max_iterations_(max_iterations) {
+      : TrackedTnlp(std::move(progress), max_iterations), problem_(problem), worst_(worst) {
     const int nv = problem.variable_count();
     scale_ = theta0.cwiseAbs().cwiseMax(1e-6);
     x0_ = theta0.cwiseQuotient(scale_);
@@ -123,11 +123,7 @@ class TuneTnlp : public Ipopt::TNLP {
   bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index,
                   Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
     if (values == nullptr) {
-      for (int i = 0, k = 0; i < m; ++i)
-        for (int j = 0; j < n; ++j, ++k) {
-          rows[k] = i;
-          cols[k] = j;
-        }
+      DenseJacobianStructure(m, n, rows, cols);
       return true;
     }
     const TuneEvaluation& ev = At(x);
@@ -148,30 +144,16 @@ class TuneTnlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Index,
-                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    iterations_ = iter;
-    if (progress_) progress_(iter, max_iterations_);
-    return true;
-  }
-
   void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index, const Ipopt::Number* x,
                          const Ipopt::Number*, const Ipopt::Number*, Ipopt::Index m,
                          const Ipopt::Number*, const Ipopt::Number* lambda, Ipopt::Number,
                          const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
-    status_ = status;
     theta_ = Eigen::VectorXd(problem_.variable_count());
     for (int i = 0; i < problem_.variable_count(); ++i) theta_(i) = x[i] * scale_(i);
-    multipliers_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    RecordFinish(status, lambda, m);
   }
 
-  Ipopt::SolverReturn status() const { return status_; }
   const Eigen::VectorXd& theta() const { return theta_; }
-  const Eigen::VectorXd& multipliers() const { return multipliers_; }
-  int iterations() const { return iterations_; }
-  double evaluation_seconds() const { return evaluation_seconds_; }
 
  private:
   const TuneEvaluation& At(const Ipopt::Number* x) {
@@ -181,7 +163,7 @@ class TuneTnlp : public Ipopt::TNLP {
     if (!cached_ || theta != cached_theta_) {
       const auto start = Clock::now();
       cache_ = problem_.Evaluate(theta, true);
-      evaluation_seconds_ += Seconds(start, Clock::now());
+      AddEvaluationTime(start);
       cached_theta_ = theta;
       cached_ = true;
     }
@@ -190,18 +172,13 @@ class TuneTnlp : public Ipopt::TNLP {
 
   const TuneProblem& problem_;
   bool worst_;
-  TuneProgress progress_;
-  int max_iterations_ = 0;
   int n_ = 0, m_ = 0;
   Eigen::VectorXd scale_, x0_, lqr_;
   double t0_ = 1;
   bool cached_ = false;
   Eigen::VectorXd cached_theta_;
   TuneEvaluation cache_;
-  Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
-  Eigen::VectorXd theta_, multipliers_;
-  int iterations_ = 0;
-  double evaluation_seconds_ = 0;
+  Eigen::VectorXd theta_;
 };
 
 bool AllStable(const TuneProblem& problem, const Eigen::VectorXd& theta, int axis, double radius) {
@@ -359,6 +336,67 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> MakeIpoptApplication(const IpoptSetting
   return app;
 }
 
+IpoptRun RunIpoptTimed(const IpoptSettings& settings, TrackedTnlp& nlp, Clock::time_point started) {
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(settings);
+  IpoptRun run;
+  const auto t_ipopt = Clock::now();
+  run.timing.setup_s = Seconds(started, t_ipopt);
+  app->OptimizeTNLP(&nlp);
+  run.finished = Clock::now();
+  run.timing.inside_ipopt_s = Seconds(t_ipopt, run.finished);
+  run.timing.evaluations_s = nlp.evaluation_seconds();
+  run.status = IpoptStatusInWords(nlp.status());
+  run.iterations = nlp.iterations();
+  if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
+    run.iterations = stats->IterationCount();
+  }
+  return run;
+}
+
+namespace {
+
+// The most violated constraint (none: violation 0, empty name).
+struct WorstConstraint {
+  double violation = 0;
+  std::string name;
+};
+
+// Fills result.constraints (value, bounds, multiplier, activity within
+// `activity_tolerance`, the unaggregated quantity) and
+// result.active_constraints from the final evaluation `ev`.
+WorstConstraint ReportConstraints(const TuneProblem& problem, const TuneEvaluation& ev,
+                                  const Eigen::VectorXd& multipliers, double activity_tolerance,
+                                  TuneResult& result) {
+  const auto& info = problem.constraint_info();
+  WorstConstraint worst;
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    TuneConstraintValue c;
+    c.name = info[i].name;
+    c.value = ev.constraints(static_cast<Eigen::Index>(i));
+    c.lower = info[i].lower;
+    c.upper = info[i].upper;
+    if (multipliers.size() > static_cast<Eigen::Index>(i))
+      c.multiplier = multipliers(static_cast<Eigen::Index>(i));
+    const double tol_u = activity_tolerance * std::max(1.0, std::abs(c.upper));
+    const double tol_l = activity_tolerance * std::max(1.0, std::abs(c.lower));
+    c.active = (std::isfinite(c.upper) && c.value >= c.upper - tol_u) ||
+               (std::isfinite(c.lower) && c.value <= c.lower + tol_l);
+    if (std::isfinite(ev.unaggregated(static_cast<Eigen::Index>(i))))
+      c.unaggregated = ev.unaggregated(static_cast<Eigen::Index>(i));
+    const double violation = std::max(std::isfinite(c.upper) ? c.value - c.upper : 0.0,
+                                      std::isfinite(c.lower) ? c.lower - c.value : 0.0);
+    if (violation > worst.violation) {
+      worst.violation = violation;
+      worst.name = c.name;
+    }
+    if (c.active) result.active_constraints.push_back(c.name);
+    result.constraints.push_back(c);
+  }
+  return worst;
+}
+
+}  // namespace
+
 TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& options) {
   const auto t_start = Clock::now();
   const TuneProblemData& data = problem.data();
@@ -380,18 +418,11 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
 
   Ipopt::SmartPtr<TuneTnlp> nlp =
       new TuneTnlp(problem, theta0, options.aggregate == "worst", options.progress, options.ipopt.max_iter);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(options.ipopt);
-  const auto t_ipopt = Clock::now();
-  result.timing.setup_s = Seconds(t_start, t_ipopt);
-  app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
-  const auto t_after = Clock::now();
-  result.timing.inside_ipopt_s = Seconds(t_ipopt, t_after);
-  result.timing.evaluations_s = nlp->evaluation_seconds();
-  result.ipopt_status = IpoptStatusInWords(nlp->status());
-  result.iterations = nlp->iterations();
-  if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
-    result.iterations = stats->IterationCount();
-  }
+  const IpoptRun run = RunIpoptTimed(options.ipopt, *nlp, t_start);
+  const auto t_after = run.finished;
+  result.timing = run.timing;
+  result.ipopt_status = run.status;
+  result.iterations = run.iterations;
 
   Eigen::VectorXd theta = nlp->theta().size() ? nlp->theta() : theta0;
   // Fixed point: round to the grid the firmware will hold, then re-score.
@@ -413,33 +444,10 @@ TuneResult TuneProblemWithIpopt(const TuneProblem& problem, const TuneOptions& o
   result.cost_ratio_to_lqr = ev.sample_cost.mean() / result.lqr_sample_cost.mean();
   result.worst_sample_ratio = ev.sample_cost.cwiseQuotient(result.lqr_sample_cost).maxCoeff();
 
-  // Constraint report and the most violated one.
-  const auto& info = problem.constraint_info();
-  double worst_violation = 0;
-  std::string worst_name;
-  for (std::size_t i = 0; i < info.size(); ++i) {
-    TuneConstraintValue c;
-    c.name = info[i].name;
-    c.value = ev.constraints(static_cast<Eigen::Index>(i));
-    c.lower = info[i].lower;
-    c.upper = info[i].upper;
-    if (nlp->multipliers().size() > static_cast<Eigen::Index>(i))
-      c.multiplier = nlp->multipliers()(static_cast<Eigen::Index>(i));
-    const double tol_u = options.activity_tolerance * std::max(1.0, std::abs(c.upper));
-    const double tol_l = options.activity_tolerance * std::max(1.0, std::abs(c.lower));
-    c.active = (std::isfinite(c.upper) && c.value >= c.upper - tol_u) ||
-               (std::isfinite(c.lower) && c.value <= c.lower + tol_l);
-    if (std::isfinite(ev.unaggregated(static_cast<Eigen::Index>(i))))
-      c.unaggregated = ev.unaggregated(static_cast<Eigen::Index>(i));
-    const double violation = std::max(std::isfinite(c.upper) ? c.value - c.upper : 0.0,
-                                      std::isfinite(c.lower) ? c.lower - c.value : 0.0);
-    if (violation > worst_violation) {
-      worst_violation = violation;
-      worst_name = c.name;
-    }
-    if (c.active) result.active_constraints.push_back(c.name);
-    result.constraints.push_back(c);
-  }
+  const WorstConstraint worst =
+      ReportConstraints(problem, ev, nlp->multipliers(), options.activity_tolerance, result);
+  const double worst_violation = worst.violation;
+  const std::string& worst_name = worst.name;
   for (std::size_t a = 0; a < data.axes.size(); ++a) {
     result.nominal_closed_loop_eigenvalues.push_back(
         Eigen::EigenSolver<Eigen::MatrixXd>(problem.ClosedLoop(theta, static_cast<int>(a), 0), false)

@@ -2,7 +2,6 @@
 #include "design/tune_lqr.h"
 
 #include <coin/IpIpoptApplication.hpp>
-#include <coin/IpSolveStatistics.hpp>
 #include <coin/IpTNLP.hpp>
 
 #include <chrono>
@@ -218,12 +217,12 @@ class LqrWeightProblem {
 
 // Ipopt's view: x = s, f = mean J / mean J(0), g = disk margin bounds; the
 // derivatives by central differences, computed together for f and g.
-class LqrWeightTnlp : public Ipopt::TNLP {
+class LqrWeightTnlp : public TrackedTnlp {
  public:
   LqrWeightTnlp(const LqrWeightProblem& problem, double reference_cost, double bound, double step,
                 TuneProgress progress, int max_iterations)
-      : problem_(problem), reference_(reference_cost), bound_(bound), step_(step),
-        progress_(std::move(progress)), max_iterations_(max_iterations) {}
+      : TrackedTnlp(std::move(progress), max_iterations), problem_(problem), reference_(reference_cost),
+        bound_(bound), step_(step) {}
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac, Ipopt::Index& nnz_h,
                     IndexStyleEnum& style) override {
@@ -278,11 +277,7 @@ class LqrWeightTnlp : public Ipopt::TNLP {
   bool eval_jac_g(Ipopt::Index n, const Ipopt::Number* x, bool, Ipopt::Index m, Ipopt::Index,
                   Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
     if (values == nullptr) {
-      for (int i = 0, k = 0; i < m; ++i)
-        for (int j = 0; j < n; ++j, ++k) {
-          rows[k] = i;
-          cols[k] = j;
-        }
+      DenseJacobianStructure(m, n, rows, cols);
       return true;
     }
     if (!Gradient(x)) return false;
@@ -291,29 +286,15 @@ class LqrWeightTnlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Ipopt::Index iter, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number, Ipopt::Number,
-                             Ipopt::Number, Ipopt::Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
-    iterations_ = iter;
-    if (progress_) progress_(iter, max_iterations_);
-    return true;
-  }
-
   void finalize_solution(Ipopt::SolverReturn status, Ipopt::Index n, const Ipopt::Number* x,
                          const Ipopt::Number*, const Ipopt::Number*, Ipopt::Index m, const Ipopt::Number*,
                          const Ipopt::Number* lambda, Ipopt::Number, const Ipopt::IpoptData*,
                          Ipopt::IpoptCalculatedQuantities*) override {
-    status_ = status;
     solution_ = Eigen::Map<const Eigen::VectorXd>(x, n);
-    multipliers_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    RecordFinish(status, lambda, m);
   }
 
-  Ipopt::SolverReturn status() const { return status_; }
   const Eigen::VectorXd& solution() const { return solution_; }
-  const Eigen::VectorXd& multipliers() const { return multipliers_; }
-  int iterations() const { return iterations_; }
-  double evaluation_seconds() const { return evaluation_seconds_; }
 
  private:
   Eigen::VectorXd ToVector(const Ipopt::Number* x) const {
@@ -325,7 +306,7 @@ class LqrWeightTnlp : public Ipopt::TNLP {
     if (!value_cached_ || s != value_at_) {
       const auto start = Clock::now();
       value_ = problem_.Evaluate(s);
-      evaluation_seconds_ += Seconds(start, Clock::now());
+      AddEvaluationTime(start);
       value_at_ = s;
       value_cached_ = true;
     }
@@ -357,7 +338,7 @@ class LqrWeightTnlp : public Ipopt::TNLP {
       grad_f_(i) = (hi.sample_cost.mean() - lo.sample_cost.mean()) / reference_ / width;
       jac_g_.col(i) = (hi.constraints - lo.constraints) / width;
     }
-    evaluation_seconds_ += Seconds(start, Clock::now());
+    AddEvaluationTime(start);
     gradient_at_ = s;
     gradient_cached_ = true;
     return true;
@@ -365,17 +346,12 @@ class LqrWeightTnlp : public Ipopt::TNLP {
 
   const LqrWeightProblem& problem_;
   double reference_, bound_, step_;
-  TuneProgress progress_;
-  int max_iterations_;
   bool value_cached_ = false, gradient_cached_ = false;
   Eigen::VectorXd value_at_, gradient_at_;
   LqrEvaluation value_;
   Eigen::VectorXd grad_f_;
   Eigen::MatrixXd jac_g_;
-  Ipopt::SolverReturn status_ = Ipopt::UNASSIGNED;
-  Eigen::VectorXd solution_, multipliers_;
-  int iterations_ = 0;
-  double evaluation_seconds_ = 0;
+  Eigen::VectorXd solution_;
 };
 
 }  // namespace
@@ -407,18 +383,11 @@ LqrTuneResult TuneLqrWeights(const model::Airframe& airframe, const HoverDesign&
   Ipopt::SmartPtr<LqrWeightTnlp> nlp =
       new LqrWeightTnlp(problem, reference, spec.lqr_weights.log_scale_bound,
                         spec.lqr_weights.finite_difference_step, progress, spec.ipopt.max_iter);
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = MakeIpoptApplication(spec.ipopt);
-  const auto t_ipopt = Clock::now();
-  result.timing.setup_s = Seconds(t_start, t_ipopt);
-  app->OptimizeTNLP(Ipopt::GetRawPtr(nlp));
-  const auto t_after = Clock::now();
-  result.timing.inside_ipopt_s = Seconds(t_ipopt, t_after);
-  result.timing.evaluations_s = nlp->evaluation_seconds();
-  result.ipopt_status = IpoptStatusInWords(nlp->status());
-  result.iterations = nlp->iterations();
-  if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
-    result.iterations = stats->IterationCount();
-  }
+  const IpoptRun run = RunIpoptTimed(spec.ipopt, *nlp, t_start);
+  const auto t_after = run.finished;
+  result.timing = run.timing;
+  result.ipopt_status = run.status;
+  result.iterations = run.iterations;
 
   result.log_scale = nlp->solution().size() ? nlp->solution() : Eigen::VectorXd::Zero(problem.variable_count());
   const LqrEvaluation ev = problem.Evaluate(result.log_scale, true);
