@@ -321,19 +321,34 @@ TuneEvaluation TuneProblem::Evaluate(const Eigen::VectorXd& theta, bool gradient
   ev.constraints = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(constraints_.size()));
   ev.constraint_jacobian = Eigen::MatrixXd::Zero(ev.constraints.size(), nv);
   ev.unaggregated = Eigen::VectorXd::Constant(ev.constraints.size(), std::nan(""));
-  LyapunovOptions lyap;
-  lyap.method = data_.lyapunov_method;
 
   std::vector<Loop> loops;
   loops.reserve(static_cast<std::size_t>(S * A));
   for (int s = 0; s < S; ++s)
     for (int a = 0; a < A; ++a) loops.push_back(BuildLoop(theta, a, s));
-  auto loop_at = [&](int a, int s) -> const Loop& { return loops[static_cast<std::size_t>(s * A + a)]; };
 
-  // Cost and its adjoint gradient.
+  AddCost(loops, gradients, ev);
+  int row = 0;
+  if (data_.decay_enabled) row = AddDecayRows(loops, gradients, row, ev);
+  if (data_.peak_enabled) row = AddPeakCommandRows(loops, gradients, row, ev);
+  if (data_.margins_enabled) row = AddMarginRows(theta, gradients, row, ev);
+  HOVERLAB_CHECK(row == ev.constraints.size(), "every constraint row was filled");
+  return ev;
+}
+
+const TuneProblem::Loop& TuneProblem::LoopOf(const std::vector<Loop>& loops, int axis, int sample) const {
+  const int A = static_cast<int>(data_.axes.size());
+  return loops[static_cast<std::size_t>(sample * A + axis)];
+}
+
+void TuneProblem::AddCost(const std::vector<Loop>& loops, bool gradients, TuneEvaluation& ev) const {
+  const int S = static_cast<int>(data_.samples.size());
+  const int A = static_cast<int>(data_.axes.size());
+  LyapunovOptions lyap;
+  lyap.method = data_.lyapunov_method;
   for (int s = 0; s < S; ++s) {
     for (int a = 0; a < A; ++a) {
-      const Loop& loop = loop_at(a, s);
+      const Loop& loop = LoopOf(loops, a, s);
       const Eigen::MatrixXd Qcl = loop.Qz + loop.F.transpose() * loop.R * loop.F;
       LyapunovResult P;
       try {
@@ -355,141 +370,165 @@ TuneEvaluation TuneProblem::Evaluate(const Eigen::VectorXd& theta, bool gradient
       }
     }
   }
+}
 
-  int row = 0;
-  if (data_.decay_enabled) {
-    const double log_bound = std::log(data_.decay_trace_bound);
-    for (int s = 0; s < S; ++s) {
-      for (int a = 0; a < A; ++a, ++row) {
-        const Loop& loop = loop_at(a, s);
-        ev.unaggregated(row) =
-            Eigen::EigenSolver<Eigen::MatrixXd>(loop.Acl, false).eigenvalues().cwiseAbs().maxCoeff();
-        const Eigen::MatrixXd As = loop.Acl / data_.decay_radius;
-        const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(loop.n, loop.n);
-        LyapunovResult X;
-        try {
-          X = DiscreteLyapunov(As, I, lyap);
-        } catch (const NumericalError&) {
-          ev.constraints(row) = kInf;  // rho(A_cl) >= radius: outside the surrogate's domain
-          continue;
+int TuneProblem::AddDecayRows(const std::vector<Loop>& loops, bool gradients, int row,
+                              TuneEvaluation& ev) const {
+  const int S = static_cast<int>(data_.samples.size());
+  const int A = static_cast<int>(data_.axes.size());
+  LyapunovOptions lyap;
+  lyap.method = data_.lyapunov_method;
+  const double log_bound = std::log(data_.decay_trace_bound);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a, ++row) {
+      const Loop& loop = LoopOf(loops, a, s);
+      ev.unaggregated(row) =
+          Eigen::EigenSolver<Eigen::MatrixXd>(loop.Acl, false).eigenvalues().cwiseAbs().maxCoeff();
+      const Eigen::MatrixXd As = loop.Acl / data_.decay_radius;
+      const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(loop.n, loop.n);
+      LyapunovResult X;
+      try {
+        X = DiscreteLyapunov(As, I, lyap);
+      } catch (const NumericalError&) {
+        ev.constraints(row) = kInf;  // rho(A_cl) >= radius: outside the surrogate's domain
+        continue;
+      }
+      const double trace = X.P.trace();
+      ev.constraints(row) = std::log(trace) - log_bound;
+      if (!gradients) continue;
+      const LyapunovResult L = DiscreteLyapunov(As.transpose(), I, lyap);
+      const Eigen::MatrixXd G = (2.0 / (trace * data_.decay_radius)) * X.P * As * L.P;
+      for (std::size_t i = 0; i < loop.vars.size(); ++i) {
+        const Eigen::MatrixXd dA = loop.dA0[i] + loop.B0 * loop.dF[i];
+        ev.constraint_jacobian(row, loop.vars[i]) = Inner(G, dA);
+      }
+    }
+  }
+  return row;
+}
+
+TuneProblem::CommandTrajectory TuneProblem::SimulateCommands(const Loop& loop, const TuneManeuver& m,
+                                                             int s, bool gradients) const {
+  const int N = static_cast<int>(data_.command_maps.size());
+  const int out = data_.axes[m.axis].output_index;
+  const int P = static_cast<int>(loop.vars.size());
+  const int H = m.horizon_steps;
+  CommandTrajectory t;
+  Eigen::VectorXd& c = t.command;
+  Eigen::MatrixXd& dc = t.gradient;
+  c.resize(H * N);
+  dc = Eigen::MatrixXd::Zero(H * N, gradients ? P : 0);
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(loop.n), z_next(loop.n);
+  Eigen::MatrixXd dz = Eigen::MatrixXd::Zero(loop.n, gradients ? P : 0), dz_next = dz;
+  std::vector<Eigen::MatrixXd> dAcl;
+  if (gradients) {
+    for (int i = 0; i < P; ++i) dAcl.push_back(loop.dA0[i] + loop.B0 * loop.dF[i]);
+  }
+  const double r = m.step;
+  Eigen::RowVectorXd du(gradients ? P : 0);
+  for (int k = 0; k < H; ++k) {
+    const double u = loop.F.dot(z) + loop.kp * r;
+    if (gradients) {
+      du = loop.F * dz;
+      for (int i = 0; i < P; ++i) du(i) += loop.dF[i].dot(z) + loop.dkp[i] * r;
+    }
+    for (int j = 0; j < N; ++j) {
+      const double alloc = data_.allocation(j, out);
+      double slope = 0;
+      c(k * N + j) = data_.command_maps[j].Eval(
+          data_.samples[s].trim_thrust_n(j) + alloc * u, gradients ? &slope : nullptr);
+      if (gradients) dc.row(k * N + j) = (slope * alloc) * du;
+    }
+    z_next.noalias() = loop.Acl * z;
+    z_next += loop.Br * r;
+    if (gradients) {
+      dz_next.noalias() = loop.Acl * dz;
+      for (int i = 0; i < P; ++i) {
+        dz_next.col(i) += dAcl[i] * z + loop.B0 * (loop.dkp[i] * r);
+      }
+      dz.swap(dz_next);
+    }
+    z.swap(z_next);
+  }
+  return t;
+}
+
+int TuneProblem::AddPeakCommandRows(const std::vector<Loop>& loops, bool gradients, int row,
+                                    TuneEvaluation& ev) const {
+  const int S = static_cast<int>(data_.samples.size());
+  for (const TuneManeuver& m : data_.maneuvers) {
+    for (int s = 0; s < S; ++s, row += 2) {
+      const Loop& loop = LoopOf(loops, m.axis, s);
+      const int P = static_cast<int>(loop.vars.size());
+      const CommandTrajectory trajectory = SimulateCommands(loop, m, s, gradients);
+      const Eigen::VectorXd& c = trajectory.command;
+      const Eigen::MatrixXd& dc = trajectory.gradient;
+      const double rho = data_.ks_sharpness;
+      // KS upper bound of max c.
+      const double cmax = c.maxCoeff();
+      const Eigen::ArrayXd wmax = (rho * (c.array() - cmax)).exp();
+      ev.constraints(row) = cmax + std::log(wmax.sum()) / rho;
+      // -KS(-c): lower bound of min c.
+      const double cmin = c.minCoeff();
+      const Eigen::ArrayXd wmin = (-rho * (c.array() - cmin)).exp();
+      ev.constraints(row + 1) = cmin - std::log(wmin.sum()) / rho;
+      ev.unaggregated(row) = cmax;
+      ev.unaggregated(row + 1) = cmin;
+      if (gradients) {
+        const Eigen::RowVectorXd gmax = (wmax.matrix().transpose() * dc) / wmax.sum();
+        const Eigen::RowVectorXd gmin = (wmin.matrix().transpose() * dc) / wmin.sum();
+        for (int i = 0; i < P; ++i) {
+          ev.constraint_jacobian(row, loop.vars[i]) = gmax(i);
+          ev.constraint_jacobian(row + 1, loop.vars[i]) = gmin(i);
         }
-        const double trace = X.P.trace();
-        ev.constraints(row) = std::log(trace) - log_bound;
+      }
+    }
+  }
+  return row;
+}
+
+int TuneProblem::AddMarginRows(const Eigen::VectorXd& theta, bool gradients, int row,
+                               TuneEvaluation& ev) const {
+  const int S = static_cast<int>(data_.samples.size());
+  const int A = static_cast<int>(data_.axes.size());
+  const int nv = variable_count();
+  const std::vector<double>& grid = data_.margin_grid_rad_s;
+  const int G = static_cast<int>(grid.size());
+  const double rho = data_.margin_ks_sharpness;
+  const std::vector<PidAxisGains> gains = Unpack(theta);
+  for (int s = 0; s < S; ++s) {
+    for (int a = 0; a < A; ++a, ++row) {
+      const AxisLayout& l = layout_[a];
+      const PidAxisGains& g = gains[a];
+      const double alpha = data_.filter ? 1.0 - std::exp(-g.derivative_filter_rad_s * data_.dt) : 1.0;
+      const double dalpha = data_.filter ? data_.dt * std::exp(-g.derivative_filter_rad_s * data_.dt) : 0.0;
+      const double ki = data_.integral ? g.ki : 0.0;
+      const Eigen::MatrixXcd& P = margin_plant_[a][s];
+      Eigen::VectorXd f(G);
+      Eigen::MatrixXd df = Eigen::MatrixXd::Zero(G, gradients ? nv : 0);
+      for (int k = 0; k < G; ++k) {
+        const PidResponse c = PidResponseAt(std::polar(1.0, grid[k] * data_.dt), alpha, data_.dt);
+        const std::complex<double> L = (g.kp + ki * c.integral) * P(0, k) + g.kd * c.derivative * P(1, k);
+        f(k) = std::log(std::abs(1.0 - L)) - std::log(std::abs(1.0 + L));
         if (!gradients) continue;
-        const LyapunovResult L = DiscreteLyapunov(As.transpose(), I, lyap);
-        const Eigen::MatrixXd G = (2.0 / (trace * data_.decay_radius)) * X.P * As * L.P;
-        for (std::size_t i = 0; i < loop.vars.size(); ++i) {
-          const Eigen::MatrixXd dA = loop.dA0[i] + loop.B0 * loop.dF[i];
-          ev.constraint_jacobian(row, loop.vars[i]) = Inner(G, dA);
-        }
+        const std::complex<double> w = -2.0 / (1.0 - L * L);  // df = Re(dL w)
+        df(k, l.kp) = (P(0, k) * w).real();
+        if (l.ki >= 0) df(k, l.ki) = (c.integral * P(0, k) * w).real();
+        df(k, l.kd) = (c.derivative * P(1, k) * w).real();
+        if (l.wf >= 0) df(k, l.wf) = (g.kd * c.d_derivative_d_alpha * dalpha * P(1, k) * w).real();
+      }
+      const double fmax = f.maxCoeff();
+      const Eigen::ArrayXd weight = (rho * (f.array() - fmax)).exp();
+      const double ks = fmax + std::log(weight.sum()) / rho;
+      ev.constraints(row) = std::isfinite(ks) ? 2 * std::exp(-ks) : 0.0;
+      ev.unaggregated(row) = 2 * std::exp(-fmax);
+      if (gradients && std::isfinite(ks)) {
+        const Eigen::RowVectorXd dks = (weight.matrix().transpose() * df) / weight.sum();
+        ev.constraint_jacobian.row(row) = -ev.constraints(row) * dks;
       }
     }
   }
-
-  if (data_.peak_enabled) {
-    const int N = static_cast<int>(data_.command_maps.size());
-    for (const TuneManeuver& m : data_.maneuvers) {
-      const int out = data_.axes[m.axis].output_index;
-      for (int s = 0; s < S; ++s, row += 2) {
-        const Loop& loop = loop_at(m.axis, s);
-        const int P = static_cast<int>(loop.vars.size());
-        const int H = m.horizon_steps;
-        Eigen::VectorXd c(H * N);
-        Eigen::MatrixXd dc = Eigen::MatrixXd::Zero(H * N, gradients ? P : 0);
-        Eigen::VectorXd z = Eigen::VectorXd::Zero(loop.n), z_next(loop.n);
-        Eigen::MatrixXd dz = Eigen::MatrixXd::Zero(loop.n, gradients ? P : 0), dz_next = dz;
-        std::vector<Eigen::MatrixXd> dAcl;
-        if (gradients) {
-          for (int i = 0; i < P; ++i) dAcl.push_back(loop.dA0[i] + loop.B0 * loop.dF[i]);
-        }
-        const double r = m.step;
-        Eigen::RowVectorXd du(gradients ? P : 0);
-        for (int k = 0; k < H; ++k) {
-          const double u = loop.F.dot(z) + loop.kp * r;
-          if (gradients) {
-            du = loop.F * dz;
-            for (int i = 0; i < P; ++i) du(i) += loop.dF[i].dot(z) + loop.dkp[i] * r;
-          }
-          for (int j = 0; j < N; ++j) {
-            const double alloc = data_.allocation(j, out);
-            double slope = 0;
-            c(k * N + j) = data_.command_maps[j].Eval(
-                data_.samples[s].trim_thrust_n(j) + alloc * u, gradients ? &slope : nullptr);
-            if (gradients) dc.row(k * N + j) = (slope * alloc) * du;
-          }
-          z_next.noalias() = loop.Acl * z;
-          z_next += loop.Br * r;
-          if (gradients) {
-            dz_next.noalias() = loop.Acl * dz;
-            for (int i = 0; i < P; ++i) {
-              dz_next.col(i) += dAcl[i] * z + loop.B0 * (loop.dkp[i] * r);
-            }
-            dz.swap(dz_next);
-          }
-          z.swap(z_next);
-        }
-        const double rho = data_.ks_sharpness;
-        // KS upper bound of max c.
-        const double cmax = c.maxCoeff();
-        const Eigen::ArrayXd wmax = (rho * (c.array() - cmax)).exp();
-        ev.constraints(row) = cmax + std::log(wmax.sum()) / rho;
-        // -KS(-c): lower bound of min c.
-        const double cmin = c.minCoeff();
-        const Eigen::ArrayXd wmin = (-rho * (c.array() - cmin)).exp();
-        ev.constraints(row + 1) = cmin - std::log(wmin.sum()) / rho;
-        ev.unaggregated(row) = cmax;
-        ev.unaggregated(row + 1) = cmin;
-        if (gradients) {
-          const Eigen::RowVectorXd gmax = (wmax.matrix().transpose() * dc) / wmax.sum();
-          const Eigen::RowVectorXd gmin = (wmin.matrix().transpose() * dc) / wmin.sum();
-          for (int i = 0; i < P; ++i) {
-            ev.constraint_jacobian(row, loop.vars[i]) = gmax(i);
-            ev.constraint_jacobian(row + 1, loop.vars[i]) = gmin(i);
-          }
-        }
-      }
-    }
-  }
-  if (data_.margins_enabled) {
-    const std::vector<double>& grid = data_.margin_grid_rad_s;
-    const int G = static_cast<int>(grid.size());
-    const double rho = data_.margin_ks_sharpness;
-    const std::vector<PidAxisGains> gains = Unpack(theta);
-    for (int s = 0; s < S; ++s) {
-      for (int a = 0; a < A; ++a, ++row) {
-        const AxisLayout& l = layout_[a];
-        const PidAxisGains& g = gains[a];
-        const double alpha = data_.filter ? 1.0 - std::exp(-g.derivative_filter_rad_s * data_.dt) : 1.0;
-        const double dalpha = data_.filter ? data_.dt * std::exp(-g.derivative_filter_rad_s * data_.dt) : 0.0;
-        const double ki = data_.integral ? g.ki : 0.0;
-        const Eigen::MatrixXcd& P = margin_plant_[a][s];
-        Eigen::VectorXd f(G);
-        Eigen::MatrixXd df = Eigen::MatrixXd::Zero(G, gradients ? nv : 0);
-        for (int k = 0; k < G; ++k) {
-          const PidResponse c = PidResponseAt(std::polar(1.0, grid[k] * data_.dt), alpha, data_.dt);
-          const std::complex<double> L = (g.kp + ki * c.integral) * P(0, k) + g.kd * c.derivative * P(1, k);
-          f(k) = std::log(std::abs(1.0 - L)) - std::log(std::abs(1.0 + L));
-          if (!gradients) continue;
-          const std::complex<double> w = -2.0 / (1.0 - L * L);  // df = Re(dL w)
-          df(k, l.kp) = (P(0, k) * w).real();
-          if (l.ki >= 0) df(k, l.ki) = (c.integral * P(0, k) * w).real();
-          df(k, l.kd) = (c.derivative * P(1, k) * w).real();
-          if (l.wf >= 0) df(k, l.wf) = (g.kd * c.d_derivative_d_alpha * dalpha * P(1, k) * w).real();
-        }
-        const double fmax = f.maxCoeff();
-        const Eigen::ArrayXd weight = (rho * (f.array() - fmax)).exp();
-        const double ks = fmax + std::log(weight.sum()) / rho;
-        ev.constraints(row) = std::isfinite(ks) ? 2 * std::exp(-ks) : 0.0;
-        ev.unaggregated(row) = 2 * std::exp(-fmax);
-        if (gradients && std::isfinite(ks)) {
-          const Eigen::RowVectorXd dks = (weight.matrix().transpose() * df) / weight.sum();
-          ev.constraint_jacobian.row(row) = -ev.constraints(row) * dks;
-        }
-      }
-    }
-  }
-  HOVERLAB_CHECK(row == ev.constraints.size(), "every constraint row was filled");
-  return ev;
+  return row;
 }
 
 }  // namespace hoverlab::design

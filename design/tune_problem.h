@@ -207,6 +207,24 @@ class TuneProblem {
   // [P_y; P_w] of one axis and sample at omega (2 x 1).
   Eigen::Vector2cd PlantResponse(int axis, int sample, double omega_rad_s) const;
 
+  // The parts of Evaluate, over the loops of every sample and axis (sample
+  // major): the cost and its adjoint gradient, then one constraint family
+  // each, filling rows from `row` on and returning the next free row.
+  const Loop& LoopOf(const std::vector<Loop>& loops, int axis, int sample) const;
+  void AddCost(const std::vector<Loop>& loops, bool gradients, TuneEvaluation& ev) const;
+  int AddDecayRows(const std::vector<Loop>& loops, bool gradients, int row, TuneEvaluation& ev) const;
+  int AddPeakCommandRows(const std::vector<Loop>& loops, bool gradients, int row, TuneEvaluation& ev) const;
+  int AddMarginRows(const Eigen::VectorXd& theta, bool gradients, int row, TuneEvaluation& ev) const;
+  // Rotor commands of one maneuver on one loop, step by step over its
+  // horizon (H N entries, rotor fastest), and their gradient (H N x the
+  // loop's variables, empty without gradients).
+  struct CommandTrajectory {
+    Eigen::VectorXd command;
+    Eigen::MatrixXd gradient;
+  };
+  CommandTrajectory SimulateCommands(const Loop& loop, const TuneManeuver& maneuver, int sample,
+                                     bool gradients) const;
+
   TuneProblemData data_;
   std::vector<std::string> names_;
   std::vector<AxisLayout> layout_;
