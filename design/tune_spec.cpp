@@ -146,6 +146,88 @@ void ReadAxis(const Reader& r, const toml::table& t, const std::string& prefix,
   if (t.get("filter_max_rad_s")) check_order(b.filter_min_rad_s, b.filter_max_rad_s, "filter_max_rad_s");
 }
 
+// [samples]: how many plant samples and their relative half-ranges.
+void ReadSamples(const Reader& r, const toml::table& t, SampleSpread& samples) {
+  r.OnlyKeys(t, "samples",
+             {"count", "mass", "inertia", "thrust_coefficient", "motor_time_constant"});
+  r.Integer(t, "samples", "count", samples.count, 1, 256);
+  r.Number(t, "samples", "mass", samples.mass, 0, 0.9);
+  r.Number(t, "samples", "inertia", samples.inertia, 0, 0.9);
+  r.Number(t, "samples", "thrust_coefficient", samples.thrust_coefficient, 0, 0.9);
+  r.Number(t, "samples", "motor_time_constant", samples.motor_time_constant, 0, 0.9);
+}
+
+// [decay]: the decay-radius constraint.
+void ReadDecay(const Reader& r, const toml::table& t, DecayConstraint& decay) {
+  r.OnlyKeys(t, "decay", {"enabled", "radius", "trace_bound"});
+  r.Number(t, "decay", "trace_bound", decay.trace_bound, 1, 1e12, true);
+  r.Bool(t, "decay", "enabled", decay.enabled);
+  r.Number(t, "decay", "radius", decay.radius, 0, 1, true);
+}
+
+// peak_command.maneuvers: an array of { name, axis, step } tables, which
+// replaces the default manoeuvres.
+void ReadManeuvers(const Reader& r, const toml::node& node, PeakCommandConstraint& p) {
+  const toml::array* list = node.as_array();
+  if (!list) throw InputError(r.file(), Reader::Line(node), "peak_command.maneuvers",
+                              "expected an array of tables");
+  p.maneuvers.clear();
+  for (std::size_t i = 0; i < list->size(); ++i) {
+    const std::string prefix = "peak_command.maneuvers[" + std::to_string(i) + "]";
+    const toml::table* m = list->get(i)->as_table();
+    if (!m) throw InputError(r.file(), Reader::Line(*list->get(i)), prefix, "expected a table");
+    r.OnlyKeys(*m, prefix, {"name", "axis", "step"});
+    Maneuver maneuver;
+    maneuver.name = "maneuver_" + std::to_string(i);
+    if (const toml::node* name = m->get("name"); name && name->is_string())
+      maneuver.name = *name->value<std::string>();
+    maneuver.axis = "";
+    r.Choice(*m, prefix, "axis", maneuver.axis, {"roll", "pitch", "yaw", "z"});
+    if (maneuver.axis.empty()) {
+      throw InputError(r.file(), Reader::Line(*m), prefix + ".axis", "missing");
+    }
+    maneuver.step = std::nan("");
+    r.Number(*m, prefix, "step", maneuver.step, -100, 100);
+    if (!std::isfinite(maneuver.step)) {
+      throw InputError(r.file(), Reader::Line(*m), prefix + ".step", "missing");
+    }
+    p.maneuvers.push_back(maneuver);
+  }
+}
+
+// [peak_command]: the command bounds of the manoeuvres and their KS aggregate.
+void ReadPeakCommand(const Reader& r, const toml::table& t, PeakCommandConstraint& p) {
+  r.OnlyKeys(t, "peak_command",
+             {"enabled", "command_min", "command_max", "horizon_s", "ks_sharpness",
+              "maneuvers"});
+  r.Bool(t, "peak_command", "enabled", p.enabled);
+  r.Number(t, "peak_command", "command_min", p.command_min, 0, 1);
+  r.Number(t, "peak_command", "command_max", p.command_max, 0, 1);
+  r.Number(t, "peak_command", "horizon_s", p.horizon_s, 0, 60, true);
+  r.Number(t, "peak_command", "ks_sharpness", p.ks_sharpness, 1, 1e6);
+  if (p.command_min >= p.command_max) {
+    throw InputError(r.file(), Reader::Line(t), "peak_command.command_max",
+                     "command_max must exceed command_min");
+  }
+  if (const toml::node* node = t.get("maneuvers")) ReadManeuvers(r, *node, p);
+}
+
+// [margins]: the disk, gain and phase margin floors and their frequency grid.
+void ReadMargins(const Reader& r, const toml::table& t, MarginConstraint& m) {
+  r.OnlyKeys(t, "margins",
+             {"enabled", "min_disk_margin", "min_gain_margin_db", "min_phase_margin_deg",
+              "grid_points", "omega_min_rad_s", "ks_sharpness", "verify_tolerance"});
+  r.Bool(t, "margins", "enabled", m.enabled);
+  // A balanced disk margin is below 2; 2 dB of gain margin needs 0.23, 89 deg of phase 1.97.
+  r.Number(t, "margins", "min_disk_margin", m.min_disk_margin, 0, 1.99);
+  r.Number(t, "margins", "min_gain_margin_db", m.min_gain_margin_db, 0, 40);
+  r.Number(t, "margins", "min_phase_margin_deg", m.min_phase_margin_deg, 0, 89);
+  r.Integer(t, "margins", "grid_points", m.grid_points, 20, 100000);
+  r.Number(t, "margins", "omega_min_rad_s", m.omega_min_rad_s, 0, 1e4, true);
+  r.Number(t, "margins", "ks_sharpness", m.ks_sharpness, 1, 1e6);
+  r.Number(t, "margins", "verify_tolerance", m.verify_tolerance, 0, 0.5);
+}
+
 }  // namespace
 
 TuneSpec DefaultTuneSpec() {
@@ -197,78 +279,10 @@ TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_mess
       }
     }
   }
-  if (const toml::table* t = r.Table(root, "", "samples")) {
-    r.OnlyKeys(*t, "samples",
-               {"count", "mass", "inertia", "thrust_coefficient", "motor_time_constant"});
-    r.Integer(*t, "samples", "count", spec.samples.count, 1, 256);
-    r.Number(*t, "samples", "mass", spec.samples.mass, 0, 0.9);
-    r.Number(*t, "samples", "inertia", spec.samples.inertia, 0, 0.9);
-    r.Number(*t, "samples", "thrust_coefficient", spec.samples.thrust_coefficient, 0, 0.9);
-    r.Number(*t, "samples", "motor_time_constant", spec.samples.motor_time_constant, 0, 0.9);
-  }
-  if (const toml::table* t = r.Table(root, "", "decay")) {
-    r.OnlyKeys(*t, "decay", {"enabled", "radius", "trace_bound"});
-    r.Number(*t, "decay", "trace_bound", spec.decay.trace_bound, 1, 1e12, true);
-    r.Bool(*t, "decay", "enabled", spec.decay.enabled);
-    r.Number(*t, "decay", "radius", spec.decay.radius, 0, 1, true);
-  }
-  if (const toml::table* t = r.Table(root, "", "peak_command")) {
-    PeakCommandConstraint& p = spec.peak_command;
-    r.OnlyKeys(*t, "peak_command",
-               {"enabled", "command_min", "command_max", "horizon_s", "ks_sharpness",
-                "maneuvers"});
-    r.Bool(*t, "peak_command", "enabled", p.enabled);
-    r.Number(*t, "peak_command", "command_min", p.command_min, 0, 1);
-    r.Number(*t, "peak_command", "command_max", p.command_max, 0, 1);
-    r.Number(*t, "peak_command", "horizon_s", p.horizon_s, 0, 60, true);
-    r.Number(*t, "peak_command", "ks_sharpness", p.ks_sharpness, 1, 1e6);
-    if (p.command_min >= p.command_max) {
-      throw InputError(r.file(), Reader::Line(*t), "peak_command.command_max",
-                       "command_max must exceed command_min");
-    }
-    if (const toml::node* node = t->get("maneuvers")) {
-      const toml::array* list = node->as_array();
-      if (!list) throw InputError(r.file(), Reader::Line(*node), "peak_command.maneuvers",
-                                  "expected an array of tables");
-      p.maneuvers.clear();
-      for (std::size_t i = 0; i < list->size(); ++i) {
-        const std::string prefix = "peak_command.maneuvers[" + std::to_string(i) + "]";
-        const toml::table* m = list->get(i)->as_table();
-        if (!m) throw InputError(r.file(), Reader::Line(*list->get(i)), prefix, "expected a table");
-        r.OnlyKeys(*m, prefix, {"name", "axis", "step"});
-        Maneuver maneuver;
-        maneuver.name = "maneuver_" + std::to_string(i);
-        if (const toml::node* name = m->get("name"); name && name->is_string())
-          maneuver.name = *name->value<std::string>();
-        maneuver.axis = "";
-        r.Choice(*m, prefix, "axis", maneuver.axis, {"roll", "pitch", "yaw", "z"});
-        if (maneuver.axis.empty()) {
-          throw InputError(r.file(), Reader::Line(*m), prefix + ".axis", "missing");
-        }
-        maneuver.step = std::nan("");
-        r.Number(*m, prefix, "step", maneuver.step, -100, 100);
-        if (!std::isfinite(maneuver.step)) {
-          throw InputError(r.file(), Reader::Line(*m), prefix + ".step", "missing");
-        }
-        p.maneuvers.push_back(maneuver);
-      }
-    }
-  }
-  if (const toml::table* t = r.Table(root, "", "margins")) {
-    MarginConstraint& m = spec.margins;
-    r.OnlyKeys(*t, "margins",
-               {"enabled", "min_disk_margin", "min_gain_margin_db", "min_phase_margin_deg",
-                "grid_points", "omega_min_rad_s", "ks_sharpness", "verify_tolerance"});
-    r.Bool(*t, "margins", "enabled", m.enabled);
-    // A balanced disk margin is below 2; 2 dB of gain margin needs 0.23, 89 deg of phase 1.97.
-    r.Number(*t, "margins", "min_disk_margin", m.min_disk_margin, 0, 1.99);
-    r.Number(*t, "margins", "min_gain_margin_db", m.min_gain_margin_db, 0, 40);
-    r.Number(*t, "margins", "min_phase_margin_deg", m.min_phase_margin_deg, 0, 89);
-    r.Integer(*t, "margins", "grid_points", m.grid_points, 20, 100000);
-    r.Number(*t, "margins", "omega_min_rad_s", m.omega_min_rad_s, 0, 1e4, true);
-    r.Number(*t, "margins", "ks_sharpness", m.ks_sharpness, 1, 1e6);
-    r.Number(*t, "margins", "verify_tolerance", m.verify_tolerance, 0, 0.5);
-  }
+  if (const toml::table* t = r.Table(root, "", "samples")) ReadSamples(r, *t, spec.samples);
+  if (const toml::table* t = r.Table(root, "", "decay")) ReadDecay(r, *t, spec.decay);
+  if (const toml::table* t = r.Table(root, "", "peak_command")) ReadPeakCommand(r, *t, spec.peak_command);
+  if (const toml::table* t = r.Table(root, "", "margins")) ReadMargins(r, *t, spec.margins);
   if (const toml::table* t = r.Table(root, "", "lqr_weights")) {
     r.OnlyKeys(*t, "lqr_weights", {"log_scale_bound", "finite_difference_step"});
     r.Number(*t, "lqr_weights", "log_scale_bound", spec.lqr_weights.log_scale_bound, 0, 10, true);
