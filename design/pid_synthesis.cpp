@@ -97,73 +97,87 @@ StateSpace AxisController(const AxisGains& gains, double dt) {
   return c;
 }
 
-AxisDesign SynthesizeAxis(const AxisPlant& plant, const AxisTargets& targets) {
-  const double dt = plant.dt;
-  const StateSpace P = AxisPlantModel(plant);
-  const double nyquist = std::numbers::pi / dt;
+namespace {
+
+// Refuses targets no discrete PD/PID can reach: zeta outside (0, 1), a
+// damped frequency at or above Nyquist, a non-positive filter or extra pole.
+void CheckAxisTargets(const AxisPlant& plant, const AxisTargets& targets) {
+  const double nyquist = std::numbers::pi / plant.dt;
   const bool pid = targets.extra_pole_rad_s.has_value();
-  {
-    std::ostringstream os;
-    bool bad = !(targets.damping_ratio > 0 && targets.damping_ratio < 1) ||
-               !(targets.natural_frequency_rad_s > 0) ||
-               !(targets.natural_frequency_rad_s * std::sqrt(1 - std::pow(targets.damping_ratio, 2)) < nyquist) ||
-               !(targets.derivative_filter_rad_s > 0) || !std::isfinite(targets.derivative_filter_rad_s) ||
-               (pid && !(*targets.extra_pole_rad_s > 0));
-    if (bad) {
-      os << "axis " << plant.name << ": zeta = " << targets.damping_ratio
-         << ", omega_n = " << targets.natural_frequency_rad_s
-         << " rad/s, derivative filter = " << targets.derivative_filter_rad_s << " rad/s";
-      if (pid) os << ", extra pole = " << *targets.extra_pole_rad_s << " rad/s";
-      os << " (need 0 < zeta < 1, positive frequencies, damped frequency below Nyquist "
-         << nyquist << " rad/s)";
-      throw NumericalError("invalid_axis_target", plant.name, os.str());
-    }
+  std::ostringstream os;
+  bool bad = !(targets.damping_ratio > 0 && targets.damping_ratio < 1) ||
+             !(targets.natural_frequency_rad_s > 0) ||
+             !(targets.natural_frequency_rad_s * std::sqrt(1 - std::pow(targets.damping_ratio, 2)) < nyquist) ||
+             !(targets.derivative_filter_rad_s > 0) || !std::isfinite(targets.derivative_filter_rad_s) ||
+             (pid && !(*targets.extra_pole_rad_s > 0));
+  if (bad) {
+    os << "axis " << plant.name << ": zeta = " << targets.damping_ratio
+       << ", omega_n = " << targets.natural_frequency_rad_s
+       << " rad/s, derivative filter = " << targets.derivative_filter_rad_s << " rad/s";
+    if (pid) os << ", extra pole = " << *targets.extra_pole_rad_s << " rad/s";
+    os << " (need 0 < zeta < 1, positive frequencies, damped frequency below Nyquist "
+       << nyquist << " rad/s)";
+    throw NumericalError("invalid_axis_target", plant.name, os.str());
   }
+}
 
-  // Loop state [plant states, xi (PID), d_prev]; A0 is the loop with u = 0.
-  const int np = P.states();
-  const int xi = np;
-  const int dprev = pid ? np + 1 : np;
-  const int n = dprev + 1;
-  const double alpha = FilterAlpha(targets.derivative_filter_rad_s, dt);
-  Eigen::MatrixXd A0 = Eigen::MatrixXd::Zero(n, n);
-  A0.topLeftCorner(np, np) = P.A;
-  if (pid) {
-    A0(xi, xi) = 1;
-    A0(xi, 0) = -dt;
-  }
-  A0(dprev, dprev) = 1 - alpha;
-  A0(dprev, 1) = alpha;
-  Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
-  b.head(np) = P.B.col(0);
-  // u = g' M x with g = (kp, kd[, ki]).
-  const int ng = pid ? 3 : 2;
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(ng, n);
-  M(0, 0) = -1;                   // kp: e = -theta
-  M(1, 1) = -alpha;               // kd: -d[k] = -((1-alpha) d_prev + alpha omega)
-  M(1, dprev) = -(1 - alpha);
-  if (pid) M(2, xi) = 1;          // ki: +xi
+// The loop with the gains as unknowns: state [plant states, xi (PID),
+// d_prev], x+ = A0 x + b u with u = g' M x and g = (kp, kd[, ki]).
+struct PlacementLoop {
+  Eigen::MatrixXd A0;
+  Eigen::VectorXd b;
+  Eigen::MatrixXd M;  // ng x n
+  int ng = 0;
 
-  auto m_of = [&](Complex z) -> Eigen::VectorXcd {
+  // M (z I - A0)^-1 b: where the closed-loop characteristic equation
+  // 1 = g' m(z) puts a pole at z.
+  Eigen::VectorXcd At(Complex z) const {
     Eigen::MatrixXcd pencil = -A0.cast<Complex>();
     pencil.diagonal().array() += z;
     const Eigen::VectorXcd v = pencil.partialPivLu().solve(b.cast<Complex>());
     return M.cast<Complex>() * v;
-  };
-  AxisDesign out;
-  const double zeta = targets.damping_ratio, wn = targets.natural_frequency_rad_s;
-  const Complex s_d(-zeta * wn, wn * std::sqrt(1 - zeta * zeta));
-  out.target_pole_z = std::exp(s_d * dt);
+  }
+};
+
+PlacementLoop BuildPlacementLoop(const StateSpace& P, bool pid, double alpha, double dt) {
+  const int np = P.states();
+  const int xi = np;
+  const int dprev = pid ? np + 1 : np;
+  const int n = dprev + 1;
+  PlacementLoop loop;
+  loop.A0 = Eigen::MatrixXd::Zero(n, n);
+  loop.A0.topLeftCorner(np, np) = P.A;
+  if (pid) {
+    loop.A0(xi, xi) = 1;
+    loop.A0(xi, 0) = -dt;
+  }
+  loop.A0(dprev, dprev) = 1 - alpha;
+  loop.A0(dprev, 1) = alpha;
+  loop.b = Eigen::VectorXd::Zero(n);
+  loop.b.head(np) = P.B.col(0);
+  loop.ng = pid ? 3 : 2;
+  loop.M = Eigen::MatrixXd::Zero(loop.ng, n);
+  loop.M(0, 0) = -1;                   // kp: e = -theta
+  loop.M(1, 1) = -alpha;               // kd: -d[k] = -((1-alpha) d_prev + alpha omega)
+  loop.M(1, dprev) = -(1 - alpha);
+  if (pid) loop.M(2, xi) = 1;          // ki: +xi
+  return loop;
+}
+
+// The gains g = (kp, kd[, ki]) that put poles at out.target_pole_z (and its
+// conjugate) and, for a PID, at out.target_extra_pole_z: g' m(z) = 1 at
+// each, solved with equilibrated columns. Throws "placement_singular".
+Eigen::VectorXd SolvePlacementGains(const PlacementLoop& loop, const AxisDesign& out, const std::string& name) {
+  const int ng = loop.ng;
   Eigen::MatrixXd E(ng, ng);
   Eigen::VectorXd rhs(ng);
-  const Eigen::VectorXcd md = m_of(out.target_pole_z);
+  const Eigen::VectorXcd md = loop.At(out.target_pole_z);
   E.row(0) = md.real().transpose();
   E.row(1) = md.imag().transpose();
   rhs(0) = 1;
   rhs(1) = 0;
-  if (pid) {
-    out.target_extra_pole_z = std::exp(-*targets.extra_pole_rad_s * dt);
-    const Eigen::VectorXcd me = m_of(*out.target_extra_pole_z);
+  if (out.target_extra_pole_z) {
+    const Eigen::VectorXcd me = loop.At(*out.target_extra_pole_z);
     E.row(2) = me.real().transpose();
     rhs(2) = 1;
   }
@@ -175,18 +189,19 @@ AxisDesign SynthesizeAxis(const AxisPlant& plant, const AxisTargets& targets) {
   const double rcond_estimate = lu.rcond();
   if (!Es.allFinite() || lu.rank() < ng || rcond_estimate < 1e-13) {
     std::ostringstream os;
-    os << "axis " << plant.name << ": the requested poles cannot be moved by the gains "
+    os << "axis " << name << ": the requested poles cannot be moved by the gains "
        << "(placement equations rank " << lu.rank() << " of " << ng
        << "; a target coincides with an open-loop pole of the plant or filter)";
-    throw NumericalError("placement_singular", plant.name, os.str());
+    throw NumericalError("placement_singular", name, os.str());
   }
-  const Eigen::VectorXd g = scale.asDiagonal() * lu.solve(rhs);
-  out.gains.kp = g(0);
-  out.gains.kd = g(1);
-  out.gains.ki = pid ? g(2) : 0;
-  out.gains.derivative_filter_rad_s = targets.derivative_filter_rad_s;
+  return scale.asDiagonal() * lu.solve(rhs);
+}
 
-  // Verify on the assembled loop (independently of the equations above).
+// Checks out.gains on the assembled loop, independently of the placement
+// equations: closed-loop poles, placement error, spectral radius, and
+// whether the requested poles dominate (diagnostics say what does not).
+void VerifyPlacement(const StateSpace& P, double dt, const std::string& name, AxisDesign& out) {
+  const bool pid = out.target_extra_pole_z.has_value();
   const StateSpace C = AxisController(out.gains, dt);
   const Eigen::MatrixXd A_cl = ClosedLoopMatrix(P, C);
   out.closed_loop_poles = A_cl.eigenvalues();
@@ -215,16 +230,39 @@ AxisDesign SynthesizeAxis(const AxisPlant& plant, const AxisTargets& targets) {
     if (!requested && std::abs(p) >= pair_magnitude) {
       out.dominant = false;
       std::ostringstream os;
-      os << "axis " << plant.name << ": pole " << p << " (|z| = " << std::abs(p)
+      os << "axis " << name << ": pole " << p << " (|z| = " << std::abs(p)
          << ") is slower than the requested pair (|z| = " << pair_magnitude << ")";
       out.diagnostics.push_back(os.str());
     }
   }
   if (!out.stable) {
     std::ostringstream os;
-    os << "axis " << plant.name << ": closed loop unstable, spectral radius " << out.spectral_radius;
+    os << "axis " << name << ": closed loop unstable, spectral radius " << out.spectral_radius;
     out.diagnostics.push_back(os.str());
   }
+}
+
+}  // namespace
+
+AxisDesign SynthesizeAxis(const AxisPlant& plant, const AxisTargets& targets) {
+  const double dt = plant.dt;
+  const StateSpace P = AxisPlantModel(plant);
+  const bool pid = targets.extra_pole_rad_s.has_value();
+  CheckAxisTargets(plant, targets);
+
+  const double alpha = FilterAlpha(targets.derivative_filter_rad_s, dt);
+  const PlacementLoop loop = BuildPlacementLoop(P, pid, alpha, dt);
+  AxisDesign out;
+  const double zeta = targets.damping_ratio, wn = targets.natural_frequency_rad_s;
+  const Complex s_d(-zeta * wn, wn * std::sqrt(1 - zeta * zeta));
+  out.target_pole_z = std::exp(s_d * dt);
+  if (pid) out.target_extra_pole_z = std::exp(-*targets.extra_pole_rad_s * dt);
+  const Eigen::VectorXd g = SolvePlacementGains(loop, out, plant.name);
+  out.gains.kp = g(0);
+  out.gains.kd = g(1);
+  out.gains.ki = pid ? g(2) : 0;
+  out.gains.derivative_filter_rad_s = targets.derivative_filter_rad_s;
+  VerifyPlacement(P, dt, plant.name, out);
   return out;
 }
 
