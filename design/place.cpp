@@ -183,18 +183,10 @@ struct KnvOutcome {
   int sweeps = 0;
 };
 
-KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const VectorXcd& poles,
-                                   const PlacementOptions& options) {
-  const Eigen::Index n = A.rows();
-  const Eigen::Index r = B.cols();  // full column rank here
-  Eigen::HouseholderQR<MatrixXd> qr(B);
-  const MatrixXd Uf = qr.householderQ();
-  const MatrixXd U0 = Uf.leftCols(r);
-  const MatrixXd U1 = Uf.rightCols(n - r);
-  const MatrixXd Z = qr.matrixQR().topRows(r).triangularView<Eigen::Upper>();
-
-  // Conjugate partner of each complex pole (the first of a pair is the one
-  // with positive imaginary part; the second follows it).
+// Conjugate partner of each complex pole, -1 for a real one (the first of a
+// pair is the one with positive imaginary part; the second follows it).
+std::vector<Eigen::Index> ConjugatePartners(const VectorXcd& poles) {
+  const Eigen::Index n = poles.size();
   std::vector<Eigen::Index> partner(static_cast<std::size_t>(n), -1);
   std::vector<bool> taken(static_cast<std::size_t>(n), false);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -209,10 +201,23 @@ KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const V
       }
     }
   }
-  std::vector<MatrixXcd> subspace(static_cast<std::size_t>(n));
-  MatrixXcd X(n, n);
+  return partner;
+}
+
+// The admissible subspace S_i of each pole and a first eigenvector x_i in it
+// (unit norm, real for a real pole, conjugate within a pair).
+struct KnvStart {
+  std::vector<MatrixXcd> subspace;
+  MatrixXcd X;
+};
+
+KnvStart InitialEigenvectors(const MatrixXd& A, const MatrixXd& U1, const VectorXcd& poles, Eigen::Index r,
+                             const std::vector<Eigen::Index>& partner) {
+  const Eigen::Index n = A.rows();
+  KnvStart start_set{std::vector<MatrixXcd>(static_cast<std::size_t>(n)), MatrixXcd(n, n)};
+  MatrixXcd& X = start_set.X;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const MatrixXcd& S = subspace[static_cast<std::size_t>(i)] =
+    const MatrixXcd& S = start_set.subspace[static_cast<std::size_t>(i)] =
         AdmissibleSubspace(A, U1, poles(i), r);
     // Start from the projection of e_i on S_i (distinct starts for repeated
     // poles); fall back to a basis vector when the projection is small.
@@ -230,56 +235,59 @@ KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const V
   for (Eigen::Index i = 0; i < n; ++i) {
     if (poles(i).imag() < 0.0) X.col(i) = X.col(partner[static_cast<std::size_t>(i)]).conjugate();
   }
+  return start_set;
+}
 
-  KnvOutcome out;
-  double det = AbsDet(X);
-  for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
-    for (Eigen::Index j = 0; j < n; ++j) {
-      if (poles(j).imag() < 0.0) continue;  // set from its partner
-      const Eigen::Index p = partner[static_cast<std::size_t>(j)];
-      Eigen::VectorXcd y;
-      if (p < 0) {
-        // Unit vector orthogonal to all other columns.
-        MatrixXcd others(n, n - 1);
-        others << X.leftCols(j), X.rightCols(n - 1 - j);
-        Eigen::HouseholderQR<MatrixXcd> qr_others(others);
-        y = MatrixXcd(qr_others.householderQ()).col(n - 1);
-      } else {
-        // Complex pair: the columns other than x_j and its conjugate span a
-        // conjugation-closed space whose complement has a real orthonormal
-        // basis y1, y2; y1 + i y2 keeps x_j and conj(x_j) independent.
-        MatrixXd others(n, 2 * (n - 2));
-        Eigen::Index c = 0;
-        for (Eigen::Index k = 0; k < n; ++k) {
-          if (k == j || k == p) continue;
-          others.col(c) = X.col(k).real();
-          others.col(n - 2 + c) = X.col(k).imag();
-          ++c;
-        }
-        MatrixXd complement;
-        if (n == 2) {
-          complement = MatrixXd::Identity(2, 2);
-        } else {
-          Eigen::JacobiSVD<MatrixXd> svd(others, Eigen::ComputeFullU);
-          complement = svd.matrixU().rightCols(2);
-        }
-        y = complement.col(0).cast<Complex>() + Complex(0.0, 1.0) * complement.col(1).cast<Complex>();
-        y /= std::sqrt(2.0);
+// One KNV sweep: each x_j in turn (a pair together) is replaced by the
+// projection on S_j of the direction orthogonal to the other columns.
+void KnvSweep(const VectorXcd& poles, const std::vector<Eigen::Index>& partner,
+              const std::vector<MatrixXcd>& subspace, MatrixXcd& X) {
+  const Eigen::Index n = X.rows();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (poles(j).imag() < 0.0) continue;  // set from its partner
+    const Eigen::Index p = partner[static_cast<std::size_t>(j)];
+    Eigen::VectorXcd y;
+    if (p < 0) {
+      // Unit vector orthogonal to all other columns.
+      MatrixXcd others(n, n - 1);
+      others << X.leftCols(j), X.rightCols(n - 1 - j);
+      Eigen::HouseholderQR<MatrixXcd> qr_others(others);
+      y = MatrixXcd(qr_others.householderQ()).col(n - 1);
+    } else {
+      // Complex pair: the columns other than x_j and its conjugate span a
+      // conjugation-closed space whose complement has a real orthonormal
+      // basis y1, y2; y1 + i y2 keeps x_j and conj(x_j) independent.
+      MatrixXd others(n, 2 * (n - 2));
+      Eigen::Index c = 0;
+      for (Eigen::Index k = 0; k < n; ++k) {
+        if (k == j || k == p) continue;
+        others.col(c) = X.col(k).real();
+        others.col(n - 2 + c) = X.col(k).imag();
+        ++c;
       }
-      const MatrixXcd& S = subspace[static_cast<std::size_t>(j)];
-      Eigen::VectorXcd x = S * (S.adjoint() * y);
-      const double nrm = x.norm();
-      if (!(nrm > 1e3 * kEps)) continue;  // y nearly orthogonal to S_j: keep x_j
-      X.col(j) = poles(j).imag() == 0.0 ? RealDirection(x) : Eigen::VectorXcd(x / nrm);
-      if (p >= 0) X.col(p) = X.col(j).conjugate();
+      MatrixXd complement;
+      if (n == 2) {
+        complement = MatrixXd::Identity(2, 2);
+      } else {
+        Eigen::JacobiSVD<MatrixXd> svd(others, Eigen::ComputeFullU);
+        complement = svd.matrixU().rightCols(2);
+      }
+      y = complement.col(0).cast<Complex>() + Complex(0.0, 1.0) * complement.col(1).cast<Complex>();
+      y /= std::sqrt(2.0);
     }
-    ++out.sweeps;
-    const double det_new = AbsDet(X);
-    const bool small_gain = det > 0.0 && det_new - det <= options.sweep_tolerance * det;
-    det = det_new;
-    if (small_gain) break;
+    const MatrixXcd& S = subspace[static_cast<std::size_t>(j)];
+    Eigen::VectorXcd x = S * (S.adjoint() * y);
+    const double nrm = x.norm();
+    if (!(nrm > 1e3 * kEps)) continue;  // y nearly orthogonal to S_j: keep x_j
+    X.col(j) = poles(j).imag() == 0.0 ? RealDirection(x) : Eigen::VectorXcd(x / nrm);
+    if (p >= 0) X.col(p) = X.col(j).conjugate();
   }
+}
 
+// Throws "poles_not_assignable" (repeated poles) or "poles_ill_conditioned"
+// when the eigenvectors X are too close to dependent for double precision.
+void CheckEigenvectorConditioning(const MatrixXcd& X, const VectorXcd& poles, int sweeps) {
+  const Eigen::Index n = X.rows();
   const double conditioning = EigenvectorConditioning(X);
   if (!(conditioning < 1.0 / (1e3 * kEps))) {
     bool repeated = false;
@@ -294,10 +302,38 @@ KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const V
     // the conditioning, which grows with n / rank(B) and with the distance the poles move.
     throw NumericalError("poles_ill_conditioned", "poles",
                          "the best closed-loop eigenvectors found have condition number " + Num(conditioning) +
-                             " after " + std::to_string(out.sweeps) +
+                             " after " + std::to_string(sweeps) +
                              " sweeps: placing these (distinct) poles with this (A, B) is too sensitive for "
                              "double precision; ask for poles nearer the open-loop ones or use more inputs");
   }
+}
+
+KnvOutcome KautskyNicholsVanDooren(const MatrixXd& A, const MatrixXd& B, const VectorXcd& poles,
+                                   const PlacementOptions& options) {
+  const Eigen::Index n = A.rows();
+  const Eigen::Index r = B.cols();  // full column rank here
+  Eigen::HouseholderQR<MatrixXd> qr(B);
+  const MatrixXd Uf = qr.householderQ();
+  const MatrixXd U0 = Uf.leftCols(r);
+  const MatrixXd U1 = Uf.rightCols(n - r);
+  const MatrixXd Z = qr.matrixQR().topRows(r).triangularView<Eigen::Upper>();
+
+  const std::vector<Eigen::Index> partner = ConjugatePartners(poles);
+  KnvStart start = InitialEigenvectors(A, U1, poles, r, partner);
+  MatrixXcd X = std::move(start.X);
+
+  KnvOutcome out;
+  double det = AbsDet(X);
+  for (int sweep = 0; sweep < options.max_sweeps; ++sweep) {
+    KnvSweep(poles, partner, start.subspace, X);
+    ++out.sweeps;
+    const double det_new = AbsDet(X);
+    const bool small_gain = det > 0.0 && det_new - det <= options.sweep_tolerance * det;
+    det = det_new;
+    if (small_gain) break;
+  }
+  CheckEigenvectorConditioning(X, poles, out.sweeps);
+
   // A - B K = X Lambda X^-1:  M X = X Lambda  <=>  X' M' = (X Lambda)'.
   const MatrixXcd XL = X * poles.asDiagonal();
   const MatrixXcd Mt = X.transpose().partialPivLu().solve(XL.transpose());
