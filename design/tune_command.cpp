@@ -52,6 +52,26 @@ void MergeIntoExisting(const std::string& path, nlohmann::json& fresh) {
   fresh = std::move(existing);
 }
 
+// The smallest exact margins over the loop-at-a-time checks; an absent
+// phase or gain crossover counts as infinite, and the lower gain margin
+// (dB below 0) as its magnitude.
+struct WorstMargins {
+  double disk = std::numeric_limits<double>::infinity();
+  double phase_deg = std::numeric_limits<double>::infinity();
+  double gain_db = std::numeric_limits<double>::infinity();
+};
+
+WorstMargins WorstOf(const std::vector<TuneMarginCheck>& checks) {
+  WorstMargins worst;
+  for (const TuneMarginCheck& m : checks) {
+    worst.disk = std::min(worst.disk, m.margins.disk_margin);
+    if (m.margins.phase_margin_deg) worst.phase_deg = std::min(worst.phase_deg, *m.margins.phase_margin_deg);
+    if (m.margins.gain_margin_db) worst.gain_db = std::min(worst.gain_db, *m.margins.gain_margin_db);
+    if (m.margins.gain_margin_lower_db) worst.gain_db = std::min(worst.gain_db, -*m.margins.gain_margin_lower_db);
+  }
+  return worst;
+}
+
 }  // namespace
 
 TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& spec_path,
@@ -120,17 +140,12 @@ TuneResult TuneGainsFile(const std::string& airframe_path, const std::string& sp
                 result.timing.evaluations_s, result.timing.setup_s + result.timing.after_s);
   summary << line;
   if (spec.margins.enabled) {
-    double disk = std::numeric_limits<double>::infinity(), phase = disk, gain = disk;
-    for (const TuneMarginCheck& m : result.margin_checks) {
-      disk = std::min(disk, m.margins.disk_margin);
-      if (m.margins.phase_margin_deg) phase = std::min(phase, *m.margins.phase_margin_deg);
-      if (m.margins.gain_margin_db) gain = std::min(gain, *m.margins.gain_margin_db);
-      if (m.margins.gain_margin_lower_db) gain = std::min(gain, -*m.margins.gain_margin_lower_db);
-    }
+    const WorstMargins worst = WorstOf(result.margin_checks);
     std::snprintf(line, sizeof line,
                   "  floor: disk margin %.6g (%s); exact, worst over axes and samples: disk margin %.4f, "
                   "phase margin %.2f deg, gain margin %.2f dB\n",
-                  result.margin_floor, result.margin_floor_key.c_str(), disk, phase, gain);
+                  result.margin_floor, result.margin_floor_key.c_str(), worst.disk, worst.phase_deg,
+                  worst.gain_db);
     summary << line;
   }
   for (const std::string& name : result.active_constraints) summary << "  active: " << name << "\n";
@@ -169,16 +184,10 @@ LqrTuneResult TuneLqrGainsFile(const std::string& airframe_path, const std::stri
                   result.log_scale(static_cast<Eigen::Index>(i)));
     summary << line;
   }
-  double worst_disk = std::numeric_limits<double>::infinity(), worst_pm = worst_disk, worst_gm = worst_disk;
-  for (const TuneMarginCheck& m : result.margin_checks) {
-    worst_disk = std::min(worst_disk, m.margins.disk_margin);
-    if (m.margins.phase_margin_deg) worst_pm = std::min(worst_pm, *m.margins.phase_margin_deg);
-    if (m.margins.gain_margin_db) worst_gm = std::min(worst_gm, *m.margins.gain_margin_db);
-    if (m.margins.gain_margin_lower_db) worst_gm = std::min(worst_gm, -*m.margins.gain_margin_lower_db);
-  }
+  const WorstMargins worst = WorstOf(result.margin_checks);
   std::snprintf(line, sizeof line,
                 "  exact, worst over inputs and samples: disk margin %.4f, phase margin %.2f deg, gain margin %.2f dB\n",
-                worst_disk, worst_pm, worst_gm);
+                worst.disk, worst.phase_deg, worst.gain_db);
   summary << line;
   std::snprintf(line, sizeof line, "  Ipopt: %s, %d iterations, %d DLQR evaluations, %.3f s\n",
                 result.ipopt_status.c_str(), result.iterations, result.evaluations, result.timing.total_s);
