@@ -331,17 +331,25 @@ StateSpace FlightLoopLqiController(const HoverDesign& d, const StateFeedbackCont
 
 namespace {
 
-// The discrete LQI on the flight loop, see StateFeedbackController in hover_design.h.
-StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSpec& spec,
-                                            const model::Airframe& airframe, const std::vector<int>& kept,
-                                            double r_scale, bool analyse = true) {
+// What both LQI designs state before their gains: method, state and input
+// names, trim, R scale and the integrated outputs.
+StateFeedbackController LqiControllerNamed(const std::string& method, const HoverDesign& d,
+                                           const DesignSpec& spec, double r_scale) {
   StateFeedbackController c;
-  c.method = "dlqr+lqi";
+  c.method = method;
   c.state_names = kStateNames;
   c.input_names = kInputNames;
   c.u_trim = d.linear.u_trim;
   c.r_scale = r_scale;
   c.integral_outputs = spec.lqr.integral_outputs.value_or(DefaultIntegralOutputs(d));
+  return c;
+}
+
+// The discrete LQI on the flight loop, see StateFeedbackController in hover_design.h.
+StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSpec& spec,
+                                            const model::Airframe& airframe, const std::vector<int>& kept,
+                                            double r_scale, bool analyse = true) {
+  StateFeedbackController c = LqiControllerNamed("dlqr+lqi", d, spec, r_scale);
   const Eigen::MatrixXd Sel = IntegralSelection(d, spec, c.integral_outputs);
   const StateSpace& F = d.flight_loop;
   const int nk = static_cast<int>(kept.size());
@@ -388,13 +396,7 @@ StateFeedbackController DesignFlightLoopLqi(const HoverDesign& d, const DesignSp
 // delay) with xi' = y - y_ref, analysed in continuous time with the lag.
 StateFeedbackController DesignContinuousLqi(const HoverDesign& d, const DesignSpec& spec,
                                             const std::vector<int>& kept, double r_scale) {
-  StateFeedbackController c;
-  c.method = "lqr+lqi (continuous)";
-  c.state_names = kStateNames;
-  c.input_names = kInputNames;
-  c.u_trim = d.linear.u_trim;
-  c.r_scale = r_scale;
-  c.integral_outputs = spec.lqr.integral_outputs.value_or(DefaultIntegralOutputs(d));
+  StateFeedbackController c = LqiControllerNamed("lqr+lqi (continuous)", d, spec, r_scale);
   const Eigen::MatrixXd Sel = IntegralSelection(d, spec, c.integral_outputs);
   const int nk = static_cast<int>(kept.size());
   const int ni = static_cast<int>(c.integral_outputs.size());
@@ -570,20 +572,12 @@ std::string MarginShortfall(const ClosedLoopAnalysis& a, const MarginFloors& flo
   return "";
 }
 
-HoverDesign DesignHoverControllers(const model::Airframe& airframe, const DesignSpec& spec) {
-  HoverDesign d;
-  d.airframe_name = airframe.name;
-  d.airframe_file = airframe.source_path;
-  d.airframe_sha256 = airframe.sha256;
-  d.loop_rate_hz = spec.loop_rate_hz.value_or(500.0);
-  d.dt = 1 / d.loop_rate_hz;
-  d.computation_delay_samples = spec.computation_delay_samples.value_or(1);
-  d.linear = linearize::Linearize(airframe);
-  if (d.linear.state_names != kStateNames || d.linear.input_names != kInputNames) {
-    throw NumericalError("unexpected_model_layout", "linearize",
-                         "the hover model does not have the 12 states and 4 virtual inputs of docs/architecture.md");
-  }
-  d.mixer = model::MixerFromGeometry(airframe);
+namespace {
+
+// Per rotor the thrust range of its usable speeds and its motor lag; per
+// virtual input the headroom from hover. Throws "no_control_authority" when
+// a rotor at its limit leaves an input none.
+void SetRotorLimits(const model::Airframe& airframe, HoverDesign& d) {
   const int nr = airframe.rotor_count();
   d.rotor_thrust_min_n.resize(nr);
   d.rotor_thrust_max_n.resize(nr);
@@ -607,9 +601,16 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
       throw NumericalError("no_control_authority", kInputNames[j], os.str());
     }
   }
+}
 
-  const bool full = spec.lqr.loops.value_or(LqrLoops::kAttitudeAltitude) == LqrLoops::kFullHover;
-  d.lqr_loops = full ? "full_hover" : "attitude_altitude";
+// Indices (state order) of the states each design keeps.
+struct KeptStates {
+  std::vector<int> axes;  // the per-axis controllers': attitude and altitude
+  std::vector<int> lqr;   // the LQR's: those, or all 12 for a full-hover LQR
+};
+
+// Chooses the kept states and sets their names in d.
+KeptStates ChooseKeptStates(bool full, HoverDesign& d) {
   // The attitude + altitude states, which the PD/PID always use and the
   // default LQR too. The dropped states must not drive the kept ones (true at
   // hover); if they do, everything is analysed on all 12.
@@ -635,14 +636,12 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
   const std::vector<int> kept = full ? all : axes_kept;
   for (int i : axes_kept) d.axes_kept_states.push_back(kStateNames[i]);
   for (int i : kept) d.kept_states.push_back(kStateNames[i]);
-  const FlightLoop axes_loop = BuildFlightLoop(d, airframe, axes_kept);
-  d.axes_flight_loop = axes_loop.discrete;
-  const FlightLoop lqr_loop = BuildFlightLoop(d, airframe, kept);
-  d.flight_loop = lqr_loop.discrete;
-  d.flight_loop_lag_states = lqr_loop.lag_states;
-  d.flight_loop_continuous = lqr_loop.continuous;
+  return {axes_kept, kept};
+}
 
-  // Per-axis PD and PID.
+// The per-axis PD and PID, each analysed on the coupled flight loop
+// ("unstable_design" when it does not hold there).
+void DesignPerAxisControllers(const DesignSpec& spec, HoverDesign& d) {
   for (bool pid : {false, true}) {
     PidAxesController c = DesignAxes(d, spec, pid);
     c.analysis = AnalyzeClosedLoop(d.axes_flight_loop, AxesControllerSystem(c, d.axes_kept_states, d.dt),
@@ -658,14 +657,13 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
     }
     (pid ? d.pid : d.pd) = c;
   }
+}
 
-  d.pd_attitude_placement = DesignAttitudePlacement(d);
-  if (!d.pd_attitude_placement.analysis.stable) {
-    d.warnings.push_back("pd (seed 001 state feedback by pole placement): unstable once the motor lag and the "
-                         "computation delay are included");
-  }
-
-  // LQI on the flight loop, with the default rule on R.
+// LQI on the flight loop, with the default rule on R (scaled by sqrt(2) until
+// the margin floors hold, when the spec leaves the weights at their
+// defaults), and its continuous-time comparison.
+void DesignLqrControllers(const model::Airframe& airframe, const DesignSpec& spec,
+                          const std::vector<int>& kept, HoverDesign& d) {
   const bool lqr_defaults = spec.lqr.max_deviation.empty() && spec.lqr.max_input.empty() &&
                             spec.lqr.max_integral.empty() && !spec.lqr.input_fraction;
   double r_scale = 1;
@@ -693,6 +691,43 @@ HoverDesign DesignHoverControllers(const model::Airframe& airframe, const Design
   if (!d.lqr_continuous.analysis.stable) {
     d.warnings.push_back("lqr (continuous comparison): unstable with the motor lag included");
   }
+}
+
+}  // namespace
+
+HoverDesign DesignHoverControllers(const model::Airframe& airframe, const DesignSpec& spec) {
+  HoverDesign d;
+  d.airframe_name = airframe.name;
+  d.airframe_file = airframe.source_path;
+  d.airframe_sha256 = airframe.sha256;
+  d.loop_rate_hz = spec.loop_rate_hz.value_or(500.0);
+  d.dt = 1 / d.loop_rate_hz;
+  d.computation_delay_samples = spec.computation_delay_samples.value_or(1);
+  d.linear = linearize::Linearize(airframe);
+  if (d.linear.state_names != kStateNames || d.linear.input_names != kInputNames) {
+    throw NumericalError("unexpected_model_layout", "linearize",
+                         "the hover model does not have the 12 states and 4 virtual inputs of docs/architecture.md");
+  }
+  d.mixer = model::MixerFromGeometry(airframe);
+  SetRotorLimits(airframe, d);
+
+  const bool full = spec.lqr.loops.value_or(LqrLoops::kAttitudeAltitude) == LqrLoops::kFullHover;
+  d.lqr_loops = full ? "full_hover" : "attitude_altitude";
+  const KeptStates kept = ChooseKeptStates(full, d);
+  const FlightLoop axes_loop = BuildFlightLoop(d, airframe, kept.axes);
+  d.axes_flight_loop = axes_loop.discrete;
+  const FlightLoop lqr_loop = BuildFlightLoop(d, airframe, kept.lqr);
+  d.flight_loop = lqr_loop.discrete;
+  d.flight_loop_lag_states = lqr_loop.lag_states;
+  d.flight_loop_continuous = lqr_loop.continuous;
+
+  DesignPerAxisControllers(spec, d);
+  d.pd_attitude_placement = DesignAttitudePlacement(d);
+  if (!d.pd_attitude_placement.analysis.stable) {
+    d.warnings.push_back("pd (seed 001 state feedback by pole placement): unstable once the motor lag and the "
+                         "computation delay are included");
+  }
+  DesignLqrControllers(airframe, spec, kept.lqr, d);
   return d;
 }
 
