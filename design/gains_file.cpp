@@ -91,8 +91,9 @@ const char* UnitsFor(const std::string& axis, const char* which) {
   return z ? "N*s/m" : "N*m*s/rad";
 }
 
-// Seed 001's PD by pole placement (comparison only; the firmware runs the
-// per-axis PD above). See AttitudePlacement in design/hover_design.h.
+// The PD by pole placement of "Investigations in the Control of a Four-Rotor Aerial Robot"
+// (comparison only; the firmware runs the per-axis PD above). See
+// AttitudePlacement in design/hover_design.h.
 json AttitudePlacementJson(const AttitudePlacement& p, const HoverDesign& d) {
   json requested = json::array();
   for (Eigen::Index i = 0; i < p.requested_poles.size(); ++i) requested.push_back(ComplexJson(p.requested_poles(i)));

@@ -426,7 +426,8 @@ StateFeedbackController DesignContinuousLqi(const HoverDesign& d, const DesignSp
   return c;
 }
 
-// Seed 001's PD by pole placement on the 6-state attitude subsystem, see
+// The PD by pole placement on the 6-state attitude subsystem of
+// "Investigations in the Control of a Four-Rotor Aerial Robot", see
 // AttitudePlacement in hover_design.h.
 AttitudePlacement DesignAttitudePlacement(const HoverDesign& d) {
   AttitudePlacement out;

@@ -121,11 +121,12 @@ struct StateFeedbackController {
   ClosedLoopAnalysis analysis;        // on the flight loop
 };
 
-// Seed 001's state-feedback PD (its eq. 3.20-3.22): u = -K x on the
+// The state-feedback PD of "Investigations in the Control of a Four-Rotor Aerial Robot"
+// (its eq. 3.20-3.22): u = -K x on the
 // continuous 6-state attitude subsystem x = (roll, pitch, yaw, p, q, r),
 // u = (tau_x, tau_y, tau_z), K by robust pole placement (Kautsky-Nichols-
 // Van Dooren, design/place.h) at the PD's per-axis targets
-// s = omega_n (-zeta +- j sqrt(1 - zeta^2)). Like the seed it ignores the
+// s = omega_n (-zeta +- j sqrt(1 - zeta^2)). Like the paper it ignores the
 // motor lag and the computation delay; the analysis puts them back (with the
 // PD's altitude axis closing z), which shows what that omission costs. On a
 // decoupled vehicle K is block diagonal with kp = J omega_n^2, kd = 2 zeta
@@ -156,7 +157,7 @@ struct HoverDesign {
   StateSpace flight_loop_continuous;  // the same with lag, no delay, continuous
   StateSpace axes_flight_loop;        // discrete plant: v command -> axes_kept_states (PD/PID)
   PidAxesController pd, pid;
-  AttitudePlacement pd_attitude_placement;  // seed 001's PD, for comparison
+  AttitudePlacement pd_attitude_placement;  // that paper's PD, for comparison
   StateFeedbackController lqr;        // discrete, for the firmware
   StateFeedbackController lqr_continuous;  // comparison only
   MarginFloors lqr_margin_floors;     // what the default rule enforces

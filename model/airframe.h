@@ -4,8 +4,8 @@
 // Positions are body-frame coordinates relative to the airframe's reference
 // point (usually the geometric centre); the centre of mass may be off it.
 // Spin is seen from above: +1 counter-clockwise, -1 clockwise. A CCW rotor
-// produces a negative (clockwise) yaw reaction torque on the body (seed 000
-// eq. 19-21): tau_z,i = -spin_i * k_drag_i * w_i^2.
+// produces a negative (clockwise) yaw reaction torque on the body
+// ("My Quadcopter", eq. 19-21): tau_z,i = -spin_i * k_drag_i * w_i^2.
 //
 // An Airframe is produced by LoadAirframe (airframe_loader.h), which converts
 // units once, validates every value and collects plausibility warnings.
@@ -31,8 +31,9 @@ struct Rotor {
 
 // Normalised motor command in [0, 1] -> rotor speed (rad/s), monotone
 // piecewise-linear through (command[k], speed[k]). A linear map
-// speed = C_r * throttle% + b (seed 003 eq. 15) is stored as its two end
-// points. Commands below dead_band give zero speed (motor stopped).
+// speed = C_r * throttle% + b (eq. 15 of
+// "Modelling and PID control system integration for quadcopter DJIF450 attitude stabilization")
+// is stored as its two end points. Commands below dead_band give zero speed (motor stopped).
 struct ThrottleMap {
   std::vector<double> command;       // strictly increasing, within [0, 1]
   std::vector<double> speed_rad_s;   // strictly increasing

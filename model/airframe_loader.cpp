@@ -693,8 +693,9 @@ ThrottleMap ReadThrottleMap(const Loader& loader, const toml::node& node, const 
     }
   }
   if (type == "linear") {
-    // speed = slope * command + intercept over command in [0, 1] (seed 003
-    // eq. 15 with the slope C_r per percent); clipped where it is negative.
+    // speed = slope * command + intercept over command in [0, 1] (eq. 15 of
+    // "Modelling and PID control system integration for quadcopter DJIF450 attitude stabilization",
+    // with the slope C_r per percent); clipped where it is negative.
     const toml::node& slope_node = table.Require("slope", "C_r, e.g. { value = 46.48, unit = \"rpm/%\" }");
     const Source slope_where = table.SourceOf("slope", slope_node);
     const double slope = loader.ReadInRange(slope_node, slope_where, Quantity::kSpeedPerCommand,

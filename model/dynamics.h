@@ -8,9 +8,11 @@
 // (R = Rz(yaw) Ry(pitch) Rx(roll)). With FLU, positive pitch is nose down and
 // positive roll is right side down, so at hover a_x = +g pitch, a_y = -g roll.
 // Rotor spin is seen from above: +1 CCW, -1 CW. A CCW rotor's reaction torque
-// on the body is clockwise: tau_z,i = -spin_i k_Q,i w_i^2 (seed 000 eq. 19-21).
+// on the body is clockwise: tau_z,i = -spin_i k_Q,i w_i^2 ("My Quadcopter", eq. 19-21).
 //
-// The model (seed 001 eq. 3.1-3.8 and seed 002 eq. 14, rewritten z-up, with
+// The model ("Investigations in the Control of a Four-Rotor Aerial Robot",
+// eq. 3.1-3.8, and "Altitude Controller Design for Quadcopter UAV", eq. 14,
+// rewritten z-up, with
 // the rotor arms measured from the centre of mass so an off-centre CoM and
 // unequal rotors are exact). Rotor i: arm d_i = r_i - r_cm (body), thrust
 // T_i = k_T,i w_i^2 along +z_body, rotor angular momentum

@@ -44,21 +44,24 @@ struct CombinedMass {
   Eigen::Matrix3d inertia_kg_m2 = Eigen::Matrix3d::Zero();  // about center_of_mass_m
 };
 
-// Sum of parts by the parallel-axis theorem about the combined CoM c
-// (seed 003 eq. 13 done generally):
+// Sum of parts by the parallel-axis theorem about the combined CoM c (eq. 13
+// of "Modelling and PID control system integration for quadcopter DJIF450
+// attitude stabilization", done generally):
 //   m = sum m_k,  c = sum m_k p_k / m,
 //   I = sum [ I_k + m_k (|d_k|^2 E - d_k d_k^T) ],  d_k = p_k - c.
 // Requires a positive total mass (InternalError).
 CombinedMass CombineMasses(const std::vector<MassElement>& parts);
 
-// Bifilar (two-wire) pendulum, seed 002 eq. 17: I = m g T^2 b^2 / (4 pi^2 L),
+// Bifilar (two-wire) pendulum ("Altitude Controller Design for Quadcopter
+// UAV", eq. 17): I = m g T^2 b^2 / (4 pi^2 L),
 // with m the suspended mass (kg), g (m/s^2), T the period of one swing
 // cycle (s), b the distance from the rotation axis to each wire (m), L the
 // wire length (m). Inputs must be positive (InternalError).
 double BifilarInertia(double mass_kg, double gravity_m_s2, double period_s, double wire_radius_m,
                       double wire_length_m);
 
-// Compound (physical) pendulum, seed 001 eq. 3.14:
+// Compound (physical) pendulum ("Investigations in the Control of a
+// Four-Rotor Aerial Robot", eq. 3.14):
 //   I = m g (l + d) T^2 / (2 pi)^2 - m (l + d)^2,
 // the moment of inertia about the axis through the CoM parallel to the pivot
 // axis, with (l + d) the distance from the pivot to the CoM (m) and T the

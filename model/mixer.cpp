@@ -9,7 +9,7 @@
 //   A(i, k) = E(k, i) / ||E_k||^2,
 // which is computed entrywise with one rounding each; entries of equal
 // magnitude in E then stay exactly equal in A, and the normalised form is
-// exactly +-1 (seed 000 eq. 29). Otherwise A comes from a complete
+// exactly +-1 ("My Quadcopter", eq. 29). Otherwise A comes from a complete
 // orthogonal decomposition (pseudo-inverse), which is backward stable.
 // Cost: O(N) for E, one 4 x N SVD for the rank and condition number.
 #include "model/mixer.h"

@@ -1,4 +1,5 @@
-// The mixer from rotor geometry (seed 000 eq. 25-29, generalised to N rotors).
+// The mixer from rotor geometry ("My Quadcopter", eq. 25-29, generalised to N
+// rotors).
 //
 // Virtual inputs v = [thrust, tau_x, tau_y, tau_z] (N, N*m) and rotor thrusts
 // T = [T1..TN] (N) are related by v = E T with, for rotor i at r_i - r_cm:
