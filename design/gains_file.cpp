@@ -91,12 +91,13 @@ const char* UnitsFor(const std::string& axis, const char* which) {
   return z ? "N*s/m" : "N*m*s/rad";
 }
 
-// Seed 001's PD by pole placement (comparison only; the firmware runs the
-// per-axis PD above). See AttitudePlacement in design/hover_design.h.
+// The PD by pole placement of "Investigations in the Control of a Four-Rotor Aerial Robot"
+// (comparison only; the firmware runs the per-axis PD above). See
+// AttitudePlacement in design/hover_design.h.
 json AttitudePlacementJson(const AttitudePlacement& p, const HoverDesign& d) {
   json requested = json::array();
   for (Eigen::Index i = 0; i < p.requested_poles.size(); ++i) requested.push_back(ComplexJson(p.requested_poles(i)));
-  return {{"method", "u = -K x on the continuous 6-state attitude subsystem (seed 001 eq. 3.20-3.22), K by " +
+  return {{"method", "u = -K x on the continuous 6-state attitude subsystem (eq. 3.20-3.22 of \"Four-Rotor Aerial Robot\"), K by " +
                          p.placement.method + " pole placement at the per-axis PD targets; no motor lag, no delay"},
           {"state_names", p.state_names},
           {"input_names", p.input_names},

@@ -4,6 +4,7 @@ set(hoverlab_model_sources
   dynamics.cpp
   mass_properties.cpp
   mixer.cpp
+  rotor_authority.cpp
   throttle_map.cpp
   units.cpp
 )

@@ -2,7 +2,7 @@
 //
 // No assert() in model/ linearize/ design/ codegen/ firmware/ validate/ cli/:
 // the product is built Release (NDEBUG), where assert() compiles to nothing.
-// Host code states a precondition with HOVERLAB_CHECK (model/errors.h), which
+// Host code states a precondition with HOVERLAB_CHECK (common/errors.h), which
 // stays on; the firmware returns a status or proves the property with
 // static_assert (docs/architecture.md, "Errors and outputs").
 #include <gtest/gtest.h>
@@ -79,7 +79,7 @@ TEST(SourceRules, ScanReadsEveryProductFolder) {
     for (const fs::path& file : scan.files) count += fs::relative(file, root).begin()->string() == folder;
     EXPECT_GE(count, 1) << folder;
   }
-  for (const char* expected : {"model/dynamics.cpp", "model/errors.h", "firmware/core_dimensions.h",
+  for (const char* expected : {"model/dynamics.cpp", "common/errors.h", "firmware/core_dimensions.h",
                                "firmware/fixed_core.cpp", "validate/simulation.cpp", "cli/main.cpp"}) {
     bool seen = false;
     for (const fs::path& file : scan.files) seen = seen || fs::relative(file, root) == expected;
