@@ -42,6 +42,12 @@ struct ThrottleMap {
   double CommandFor(double speed_rad_s) const;  // inverse; clamps
 };
 
+// y(x) by linear interpolation through the samples (xs[k], ys[k]), xs
+// strictly increasing; clamped to ys.front() / ys.back() outside the table.
+// The throttle map and the thrust curve of gains.json are such tables.
+// InternalError unless xs and ys have the same size, two or more.
+double Interpolate(const std::vector<double>& xs, const std::vector<double>& ys, double x);
+
 struct MassProperties {
   double mass_kg = 0;
   Eigen::Vector3d center_of_mass_m = Eigen::Vector3d::Zero();  // from the reference point

@@ -7,15 +7,15 @@
 //              command below the dead band gives no speed at all.
 // Both assume the invariants the loader checks (strictly increasing, >= 2
 // points); an empty table is a programmer error (InternalError).
+// Interpolate, the table lookup underneath, is also the simulation's lookup
+// of the thrust curve of gains.json (validate/simulation.cpp).
 #include <algorithm>
 
 #include "model/airframe.h"
 #include "model/errors.h"
 
 namespace hoverlab::model {
-namespace {
 
-// Interpolates y(x) through the increasing samples xs, ys; clamps at the ends.
 double Interpolate(const std::vector<double>& xs, const std::vector<double>& ys, double x) {
   HOVERLAB_CHECK(xs.size() == ys.size() && xs.size() >= 2, "a table has two or more (x, y) pairs");
   if (x <= xs.front()) return ys.front();
@@ -25,8 +25,6 @@ double Interpolate(const std::vector<double>& xs, const std::vector<double>& ys,
   const double t = (x - xs[k - 1]) / (xs[k] - xs[k - 1]);
   return ys[k - 1] + t * (ys[k] - ys[k - 1]);
 }
-
-}  // namespace
 
 double ThrottleMap::SpeedAt(double normalized_command) const {
   if (normalized_command < dead_band) return 0.0;

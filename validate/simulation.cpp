@@ -12,15 +12,6 @@
 namespace hoverlab::validate {
 namespace {
 
-double Interpolate(const std::vector<double>& xs, const std::vector<double>& ys, double x) {
-  if (x <= xs.front()) return ys.front();
-  if (x >= xs.back()) return ys.back();
-  const auto upper = std::upper_bound(xs.begin(), xs.end(), x);
-  const std::size_t k = static_cast<std::size_t>(upper - xs.begin());
-  const double s = (x - xs[k - 1]) / (xs[k] - xs[k - 1]);
-  return ys[k - 1] + s * (ys[k] - ys[k - 1]);
-}
-
 // format takes up to three doubles; unused trailing ones are ignored by printf.
 std::string Describe(const char* format, double a, double b, double t) {
   char buffer[160];
@@ -66,9 +57,10 @@ PlantSetup MakePlant(const model::Airframe& airframe, const codegen::GainsFile& 
   for (int i = 0; i < n && i < static_cast<int>(gains.allocation.size()); ++i) {
     plant.hover_thrust_share.push_back(gains.allocation[i][0]);
     if (i < static_cast<int>(gains.curve_thrust_n.size())) {
-      plant.trim_command.push_back(Interpolate(gains.curve_thrust_n[static_cast<std::size_t>(i)],
-                                               gains.curve_command[static_cast<std::size_t>(i)],
-                                               gains.allocation[static_cast<std::size_t>(i)][0] * gains.hover_thrust_n));
+      plant.trim_command.push_back(model::Interpolate(gains.curve_thrust_n[static_cast<std::size_t>(i)],
+                                                      gains.curve_command[static_cast<std::size_t>(i)],
+                                                      gains.allocation[static_cast<std::size_t>(i)][0] *
+                                                          gains.hover_thrust_n));
     }
   }
   if (static_cast<int>(plant.trim_command.size()) != n) plant.trim_command.clear();
@@ -162,7 +154,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
       rotor_speed(i) = std::sqrt(share * weight / std::abs(vehicle.thrust_coefficient(i)));
       // What the firmware would command for its own hover thrust share.
       const double design_weight = share * weight;
-      initial_command[i] = Interpolate(plant.curve_thrust_n[i], plant.curve_command[i], design_weight);
+      initial_command[i] = model::Interpolate(plant.curve_thrust_n[i], plant.curve_command[i], design_weight);
     }
   }
   model::SimulationState x = model::SimulationStateFromEuler(euler12, rotor_speed);
@@ -258,7 +250,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
         w = plant.throttle_map.SpeedAt(applied[i]) * speed_scale[rotor];
       } else {
         const double thrust =
-            Interpolate(plant.curve_command[rotor], plant.curve_thrust_n[rotor], applied[i]);
+            model::Interpolate(plant.curve_command[rotor], plant.curve_thrust_n[rotor], applied[i]);
         w = std::sqrt(std::max(thrust, 0.0) * inverse_design_thrust_coefficient[rotor]);
       }
       speed_command(rotor) = failed[rotor] ? 0.0 : w;
