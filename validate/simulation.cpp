@@ -218,7 +218,7 @@ void Simulate(const Scenario& scenario, const PlantSetup& plant, SilController& 
         measured[6 + i] += s.angle_bias_rad(i) + s.angle_std_rad * noise.Normal();
         measured[9 + i] += s.rate_bias_rad_s(i) + s.rate_std_rad_s * noise.Normal();
       }
-      measured[8] = std::remainder(measured[8], 2 * std::numbers::pi);
+      measured[HL_YAW] = std::remainder(measured[HL_YAW], 2 * std::numbers::pi);
     }
     std::array<double, 6> setpoint = schedule.At(t);
     if (!scenario.position_hold) {
