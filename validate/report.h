@@ -79,8 +79,9 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& vali
 // not a verdict: a controller that crashed may hold the best value of a row.
 std::vector<std::string> WinnersByMetric(const Validation& validation);
 
-// Whether seed 001's claim holds here: LQR settles within 2 s on every axis
-// from pi/4 and overshoots less than PD. Empty when the scenario or a
+// Whether the claim of "Investigations in the Control of a Four-Rotor Aerial
+// Robot" holds here: LQR settles within 2 s on every axis from pi/4 and
+// overshoots less than PD. Empty when the scenario or a
 // controller is missing.
 std::string Seed001Claim(const Validation& validation);
 

@@ -1,5 +1,6 @@
 // A validation scenario: initial condition, setpoint schedule, disturbances,
-// the effects seed 001 blames for its hardware failure, Monte Carlo spreads
+// the effects that "Investigations in the Control of a Four-Rotor Aerial
+// Robot" blames for its hardware failure, Monte Carlo spreads
 // and crash limits. Read from validate/scenarios/NAME.toml (docs/scenarios.md).
 //
 // Every key is checked: an unknown key, a wrong type or an out-of-range value
@@ -68,7 +69,8 @@ struct Quantization {
 // Command -> rotor speed. Disabled: the exact inverse of the thrust curve the
 // firmware uses (a perfectly calibrated ESC). Enabled: the airframe's
 // throttle map with its dead band, each motor's speed scaled by speed_scale
-// (ESC calibration error, "wrong RPM-to-PWM gains" of seed 001).
+// (ESC calibration error, the "wrong RPM-to-PWM gains" of "Investigations in
+// the Control of a Four-Rotor Aerial Robot").
 struct ThrottleMapEffect {
   bool enabled = false;
   std::vector<double> speed_scale;  // per motor; empty = all 1
@@ -81,7 +83,7 @@ struct ParameterError {
          drag_coefficient_scale = 1, motor_time_constant_scale = 1;
 };
 
-// Wiring faults (seed 000's flip on take-off), for any rotor count:
+// Wiring faults (the flip on take-off of "My Quadcopter"), for any rotor count:
 //  swap = [a, b]        the commands for motors a and b trade places (two
 //                       signal leads swapped); needs N >= max(a, b);
 //  motor_order = [...]  a full permutation: command i drives motor
