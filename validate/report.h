@@ -9,6 +9,10 @@
 // Plots are drawn by gnuplot (pngcairo): per scenario the roll, pitch, yaw,
 // altitude and motor commands of every controller overlaid with the
 // setpoint; per Monte Carlo the box plots of the main metrics.
+//
+// How it is made: validate/plots.h draws the figures, report_model.h builds
+// the report's content once from the Validation, and one writer per format
+// (report_html.cpp, report_markdown.cpp) renders that content.
 #pragma once
 
 #include <complex>
