@@ -2,7 +2,12 @@ set(hoverlab_validate_sources
   evaluate.cpp
   metrics.cpp
   monte_carlo.cpp
+  plots.cpp
   report.cpp
+  report_html.cpp
+  report_markdown.cpp
+  report_model.cpp
+  report_text.cpp
   scenario.cpp
   sil_controller.cpp
   simulation.cpp

@@ -9,6 +9,10 @@
 // Plots are drawn by gnuplot (pngcairo): per scenario the roll, pitch, yaw,
 // altitude and motor commands of every controller overlaid with the
 // setpoint; per Monte Carlo the box plots of the main metrics.
+//
+// How it is made: validate/plots.h draws the figures, report_model.h builds
+// the report's content once from the Validation, and one writer per format
+// (report_html.cpp, report_markdown.cpp) renders that content.
 #pragma once
 
 #include <complex>
@@ -79,8 +83,9 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& vali
 // not a verdict: a controller that crashed may hold the best value of a row.
 std::vector<std::string> WinnersByMetric(const Validation& validation);
 
-// Whether "Four-Rotor Aerial Robot"'s claim holds here: LQR settles within 2 s on every axis
-// from pi/4 and overshoots less than PD. Empty when the scenario or a
+// Whether the claim of "Investigations in the Control of a Four-Rotor Aerial
+// Robot" holds here: LQR settles within 2 s on every axis from pi/4 and
+// overshoots less than PD. Empty when the scenario or a
 // controller is missing.
 std::string RecoveryClaim(const Validation& validation);
 
