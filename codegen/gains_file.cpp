@@ -9,6 +9,7 @@
 #include "firmware/hl_controller.h"
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "model/state_names.h"
 
 namespace hoverlab::codegen {
 
@@ -16,9 +17,10 @@ namespace {
 
 using nlohmann::json;
 
-const char* const kStateNames[HL_NUM_STATES] = {"x",    "y",     "z",   "vx", "vy", "vz",
-                                                "roll", "pitch", "yaw", "p",  "q",  "r"};
-const char* const kVirtualNames[HL_NUM_VIRTUAL] = {"thrust", "tau_x", "tau_y", "tau_z"};
+// The firmware's HL_X .. HL_R and HL_V_THRUST .. HL_V_TAU_Z index these lists.
+static_assert(HL_NUM_STATES == model::kRigidBodyStateCount && HL_NUM_VIRTUAL == 4);
+const std::vector<std::string>& kStateNames = model::RigidBodyStateNames();
+const std::vector<std::string>& kVirtualNames = model::VirtualInputNames();
 constexpr size_t kMaxControllerNameLength = 40;
 
 std::string Text(double x) {

@@ -9,14 +9,14 @@
 
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "model/state_names.h"
 
 namespace hoverlab::design {
 namespace {
 
 const std::vector<std::string> kAxes = {"roll", "pitch", "yaw", "z"};
-const std::vector<std::string> kStates = {"x", "y", "z", "vx", "vy", "vz",
-                                          "roll", "pitch", "yaw", "p", "q", "r"};
-const std::vector<std::string> kInputs = {"thrust", "tau_x", "tau_y", "tau_z"};
+const std::vector<std::string>& kStates = model::RigidBodyStateNames();
+const std::vector<std::string>& kInputs = model::VirtualInputNames();
 
 int LineOf(const toml::node& node, int fallback) {
   const int line = static_cast<int>(node.source().begin.line);

@@ -10,14 +10,14 @@
 #include "design/bryson.h"
 #include "linearize/trim.h"
 #include "common/errors.h"
+#include "model/state_names.h"
 
 namespace hoverlab::design {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-const std::vector<std::string> kStateNames = {"x", "y", "z", "vx", "vy", "vz",
-                                              "roll", "pitch", "yaw", "p", "q", "r"};
-const std::vector<std::string> kInputNames = {"thrust", "tau_x", "tau_y", "tau_z"};
+const std::vector<std::string>& kStateNames = model::RigidBodyStateNames();
+const std::vector<std::string>& kInputNames = model::VirtualInputNames();
 
 int IndexOf(const std::vector<std::string>& names, const std::string& name) {
   const auto it = std::find(names.begin(), names.end(), name);

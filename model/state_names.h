@@ -18,4 +18,10 @@ inline const std::vector<std::string>& RigidBodyStateNames() {
   return kNames;
 }
 
+// The virtual inputs, in order: "thrust", "tau_x", "tau_y", "tau_z" (N, N*m).
+inline const std::vector<std::string>& VirtualInputNames() {
+  static const std::vector<std::string> kNames = {"thrust", "tau_x", "tau_y", "tau_z"};
+  return kNames;
+}
+
 }  // namespace hoverlab::model

@@ -15,6 +15,7 @@
 #include "validate/evaluate.h"
 #include "validate/report_text.h"
 #include "validate/verdict.h"
+#include "model/state_names.h"
 
 namespace hoverlab::validate::report {
 namespace {
@@ -227,7 +228,7 @@ ReportModel::AirframeSection BuildAirframe(const ReportInputs& inputs) {
 
 // State-feedback gains as matrices (rows: virtual inputs; columns: states).
 std::vector<ReportModel::GainMatrix> BuildGainMatrices(const json& g, const std::vector<std::string>& controllers) {
-  static const char* kStates[] = {"x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r"};
+  const std::vector<std::string>& kStates = model::RigidBodyStateNames();
   static const char* kInputs[] = {"thrust", "τx", "τy", "τz"};
   std::vector<ReportModel::GainMatrix> out;
   for (const std::string& name : controllers) {

@@ -10,6 +10,7 @@ hoverlab_add_fuzzer(model_airframe_fuzz
     ${CMAKE_SOURCE_DIR}/common/toml_text.cpp
     ${CMAKE_SOURCE_DIR}/model/mass_properties.cpp
     ${CMAKE_SOURCE_DIR}/model/mixer.cpp
+    ${CMAKE_SOURCE_DIR}/model/rotor_authority.cpp
     ${CMAKE_SOURCE_DIR}/model/throttle_map.cpp
     ${CMAKE_SOURCE_DIR}/model/units.cpp
     ${CMAKE_SOURCE_DIR}/common/file_io.cpp
