@@ -778,6 +778,18 @@ SchurSolution SolvePencil(const Problem& p, const RiccatiOptions& options,
                          "the QZ algorithm did not converge (dgges info " + std::to_string(info) +
                              ")");
   }
+  // A generalized eigenvalue 0/0 makes the pencil singular: det(L - lambda M)
+  // vanishes for every lambda and no deflating subspace is determined (for
+  // example a singular R with a Q that leaves the state uncosted).
+  for (int i = 0; i < n2; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double alpha = std::hypot(ar[k], ai[k]);
+    if (alpha <= 1e3 * kEps * n2 * std::max(l_norm, kEps) && std::abs(beta[k]) <= 1e3 * kEps * n2 * std::max(m_norm, kEps)) {
+      throw NumericalError("pencil_singular", "Riccati pencil",
+                           "has a generalized eigenvalue 0/0, so it does not determine X (a cost [Q S; S' R] that "
+                           "leaves some direction of the state and input uncosted?)");
+    }
+  }
   // Distance of each generalized eigenvalue from the stability boundary.
   double closest = std::numeric_limits<double>::infinity();
   const double eig_scale = m_norm > 0.0 ? l_norm / m_norm : 1.0;

@@ -17,7 +17,8 @@
 //   boundary; one strictly unstable is solved, with a diagnostic that X is
 //   then not the unique positive semidefinite solution),
 //   "eigenvalues_on_imaginary_axis" (CARE),
-//   "eigenvalues_on_unit_circle" (DARE), "no_convergence",
+//   "eigenvalues_on_unit_circle" (DARE), "no_convergence", "pencil_singular"
+//   (the extended pencil has an eigenvalue 0/0 and determines no X),
 //   "solution_ill_conditioned" (the stable Schur vectors U1 are singular to
 //   working precision: X would be of order 1 / rcond(U1)),
 //   "inaccurate_solution" (the returned X fails its own residual check),

@@ -55,7 +55,7 @@ TEST(CheckTest, InternalErrorNamesConditionFileLineAndMessage) {
   const InternalError e = CaughtFrom(7);
   EXPECT_EQ(e.condition(), "(++evaluations, value % 2 == 0)");
   EXPECT_EQ(e.file(), __FILE__);
-  EXPECT_TRUE(e.file().ends_with("tests/model/errors_test.cpp")) << e.file();
+  EXPECT_TRUE(e.file().ends_with("tests/common/errors_test.cpp")) << e.file();
   EXPECT_EQ(e.file().find(HOVERLAB_SOURCE_DIR), std::string::npos) << "names the checkout: " << e.file();
   EXPECT_EQ(e.line(), kCheckLine);
   EXPECT_EQ(e.message(), "the value is even");

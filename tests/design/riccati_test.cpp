@@ -727,6 +727,13 @@ TEST(DareSingularR, AnInputWithNeitherEffectNorCostIsRefused) {
   EXPECT_EQ(failure, "gain_not_defined");
 }
 
+// R = 0 and Q = 0: nothing is costed, the extended pencil is singular and
+// determines no X. Refused by that name, not as an eigenvalue on the circle.
+TEST(DareSingularR, NothingCostedIsASingularPencil) {
+  EXPECT_EQ(FailureOf([&] { DiscreteRiccati(Mat(1, 1, {2.0}), Mat(1, 1, {1.0}), Mat(1, 1, {0.0}), Mat(1, 1, {0.0})); }),
+            "pencil_singular");
+}
+
 TEST(RiccatiFailures, ESingular) {
   const MatrixXd E = Mat(2, 2, {1, 2, 2, 4});
   EXPECT_EQ(FailureOf([&] {
