@@ -280,7 +280,7 @@ Problem Validate(Kind kind, const MatrixXd& A, const MatrixXd& B, const MatrixXd
     // on the state or be costed through S: [B; S; R] of full column rank
     // (otherwise the pencil is singular and has no eigenvalues to order).
     MatrixXd stacked(2 * p.n + p.m, p.m);
-    stacked << p.B, (S ? *S : MatrixXd::Zero(p.n, p.m)), p.R;
+    stacked << p.B, p.S, p.R;
     Eigen::ColPivHouseholderQR<MatrixXd> qr(stacked);
     qr.setThreshold(1e3 * kEps * static_cast<double>(2 * p.n + p.m));
     if (qr.rank() < p.m) {
