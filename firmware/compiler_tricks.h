@@ -1,6 +1,6 @@
-// Compiler- and target-specific tricks of the fixed-point core (firmware/fixed_core.cpp), in one
-// place: each GCC extension and register or memory barrier the core uses, why it is there, and
-// what it is worth.
+// Compiler- and target-specific tricks of the flight-control cores (firmware/fixed_core.cpp,
+// firmware/float_core.cpp, firmware/mixer_core.h), in one place: each GCC extension and register
+// or memory barrier the cores use, why it is there, and what it is worth.
 //
 // The fixed-point step is tuned for instruction counts with arm-none-eabi-gcc 12.2 -O2 on the
 // Cortex-M0 (Thumb-1: 8 low registers, load offsets of 5 bits) and the Cortex-M4F (Thumb-2).
@@ -13,7 +13,8 @@
 //   M0 q15 730/921/925/3389, M4F q15 593/860/863/2002, M0 q31 4949/4550/4548/12680;
 // without any (-DHL_NO_COMPILER_TRICKS):
 //   M0 q15 2009/1425/1430/4573, M4F q15 1521/879/882/2787, M0 q31 5046/4699/4697/12551.
-// The float images do not run the fixed-point core in their step: no trick changes their counts.
+// The float core uses HL_NOINLINE, HL_COLD, HL_ALWAYS_INLINE (the mixer), HL_UNROLL and
+// HL_COPY_BYTES the same way; its images (m4f float, m0 soft float) are measured by the same bench.
 // No trick changes a value the core computes: the host self-tests print the same bits with
 // -DHL_NO_COMPILER_TRICKS, and the images match the host (tests/firmware, QEMU).
 //
@@ -22,8 +23,9 @@
 // memcpy from <string.h>. The barriers act only on Thumb-1 (HL_TARGET_THUMB1); on every other
 // target they are nothing.
 //
-// Not here: build flags (the Cortex-M0 register-allocator flags -fira-algorithm=priority
-// -fira-region=one, firmware/targets/targets.cmake HOVERLAB_TUNE_m0; -ffp-contract=off in every
+// Not here: the libm functions a freestanding core cannot call (isfinite, isnan, fabsf, signbit:
+// GCC's and Clang's builtins, wrapped in firmware/core_math.h and core_dimensions.h), build
+// flags (the Cortex-M0 register-allocator flags -fira-algorithm=priority -fira-region=one, firmware/targets/targets.cmake HOVERLAB_TUNE_m0; -ffp-contract=off in every
 // firmware build, so that host and target round alike) and `#pragma GCC diagnostic`, which
 // changes warnings, not code.
 #pragma once

@@ -14,6 +14,7 @@
 
 #include <stdint.h>
 
+#include "firmware/compiler_tricks.h"
 #include "firmware/hl_controller.h"
 
 #if defined(HL_CORE_DIMENSIONS_FROM_GAINS)
@@ -316,7 +317,7 @@ template <int P, typename T>
 inline int CurveSegment(const T* x, int points, T t) {
   const int last = (P > 0 ? P : points) - 1;
   int k = 0;
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int step = FloorPow2(last); step > 0; step >>= 1) {
     if (k + step <= last && t > x[k + step]) k += step;
   }

@@ -14,7 +14,11 @@ constexpr float kTwoPi = 6.28318530717959f;
 constexpr float kInvTwoPi = 0.159154943091895f;
 constexpr uint32_t kStateMagic = 0x484c4331u;  // "HLC1": set by init
 
+// The libm functions the core needs, as GCC's and Clang's builtins (freestanding: no libm).
 inline bool IsFinite(float x) { return __builtin_isfinite(x); }
+inline bool IsNan(float x) { return __builtin_isnan(x); }
+// |x| by clearing the sign bit (one instruction; -0 gives +0, unlike Abs below).
+inline float AbsClearingSign(float x) { return __builtin_fabsf(x); }
 
 // The bit pattern of a float and back (no aliasing through pointers).
 inline uint32_t Bits(float x) {

@@ -31,6 +31,7 @@
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller_fixed.h"
+#include "firmware/step_gate.h"
 
 namespace {
 
@@ -925,40 +926,14 @@ inline HL_ALWAYS_INLINE void PredictorCommit(const hl_qconfig* c, hl_qstate* sta
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
-// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
-// bytes are adjacent, armed first (little endian: the low byte).
-static_assert(offsetof(hl_qstate, failsafe) == offsetof(hl_qstate, armed) + 1, "armed, failsafe adjacent");
-inline bool ArmedWithoutFailsafe(const hl_qstate* state) {
-  uint16_t bytes;
-  HL_COPY_BYTES(&bytes, &state->armed, sizeof bytes);
-  return bytes == 1u;
-}
-
-// A step that is disarmed, or has failsafe active, or bad input: the float core's OutsideControl
-// (hl_controller.h, "Failsafe"), byte for byte. True when the controller runs this step after all.
+// A step that is disarmed, or has failsafe active, or bad input (GateStep, firmware/step_gate.h,
+// shared with the float core). True when the controller runs this step after all.
 inline HL_ALWAYS_INLINE bool OutsideControl(hl_qstate* state, const hl_qconfig* c, bool valid, bool stale,
                                             hl_qoutput* out) {
-  uint32_t flags = 0;
-  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  const unsigned pending = state->failsafe;
-  const bool bad = !valid || stale;
-  if (bad) {
-    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
-  } else if (pending != 0) {
-    state->failsafe = static_cast<uint8_t>(pending - 1);
-  }
-  if (!state->armed) {
-    Fill(c, c->disarmed_command, out);
-    out->flags = flags | HL_FLAG_DISARMED;
-    return false;
-  }
-  if (bad || pending > 1) {
-    Fill(c, c->failsafe_command, out);
-    out->flags = flags | HL_FLAG_FAILSAFE;
-    return false;
-  }
-  return true;
+  const auto fill = [c, out](Held held) {
+    Fill(c, held == Held::kDisarmed ? c->disarmed_command : c->failsafe_command, out);
+  };
+  return GateStep(state, valid, stale, fill, &out->flags);
 }
 // The same out of line, for the Q31 step: its 64-bit arithmetic keeps more registers when the
 // rare path is a call (the M0 LQR step 4992 -> 4949 instructions; Q15 is shorter inline).

@@ -26,10 +26,12 @@
 // header's constants in a Cortex-M image.
 #include <stddef.h>
 
+#include "firmware/compiler_tricks.h"
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller.h"
 #include "firmware/mixer_core.h"
+#include "firmware/step_gate.h"
 
 namespace {
 
@@ -87,12 +89,12 @@ bool OthersFinite(const hl_input* input) {
   float probe = (dx - dx) + (dy - dy) + (dz - dz);
   probe += (x[HL_VX] - x[HL_VX]) + (x[HL_VY] - x[HL_VY]) + (x[HL_VZ] - x[HL_VZ]);
   probe += (x[HL_P] - x[HL_P]) + (x[HL_Q] - x[HL_Q]) + (x[HL_R] - x[HL_R]);
-  return !__builtin_isnan(probe);
+  return !IsNan(probe);
 }
 
 // v_0..v_3 all finite (same x - x probe).
 bool AllFinite4(const float* v) {
-  return !__builtin_isnan((v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) + (v[3] - v[3]));
+  return !IsNan((v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) + (v[3] - v[3]));
 }
 
 // v_0^2 + ... + v_3^2 <= bound^2: then every |v_j| <= bound (false for NaN, Inf, or a sum that
@@ -105,7 +107,7 @@ bool WithinBound4(const float* v, float bound) {
 // Clamp(x + dx, -limit, limit) committed only if finite, with one compare in the common case.
 float Integrate(float x, float dx, float limit) {
   const float y = x + dx;
-  if (__builtin_fabsf(y) <= limit) return y;
+  if (AbsClearingSign(y) <= limit) return y;
   if (y > limit) return limit;
   if (y < -limit) return -limit;
   return x;
@@ -133,7 +135,7 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   // u - u and increment - increment summed: 0 when all are finite, NaN otherwise (the overflow of
   // finite inputs: no commit, failsafe); one test after the loop.
   float probe = 0.0f;
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int a = 0; a < HL_MAX_PID_AXES; ++a) {
     if (a >= PidAxisCount(pid.axis_count)) break;
     const hl_axis_config& ax = pid.axes[a];
@@ -159,7 +161,7 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
     increments[a] = ax.ki * config->dt_s * e;
     probe += increments[a] - increments[a];
   }
-  *finite = !__builtin_isnan(probe);
+  *finite = !IsNan(probe);
   float thrust = config->hover_thrust_n + axis_out[HL_V_THRUST];
   if (pid.tilt_compensation) {
     const float c = CosWrapped(WrapPi(input->state[HL_ROLL])) * CosWrapped(WrapPi(input->state[HL_PITCH]));
@@ -175,7 +177,7 @@ void PidVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
 // compares against those constants: indexing e at run time would put every error in memory.
 float IntegralError(const float* e, unsigned index) {
   float y = 0.0f;
-#pragma GCC unroll 12
+HL_UNROLL(12)
   for (int i = 0; i < HL_NUM_STATES; ++i)
     if (((kCoreIntegralStates >> i) & 1u) != 0 && index == static_cast<unsigned>(i)) y = e[i];
   return y;
@@ -197,7 +199,7 @@ bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
                       float* increments) {
   const hl_lqr_config& lqr = config->lqr;
   float e[HL_NUM_STATES];
-#pragma GCC unroll 12
+HL_UNROLL(12)
   for (int i = 0; i < HL_NUM_STATES; ++i) e[i] = input->state[i];
   e[HL_X] -= input->setpoint[HL_SP_X];
   e[HL_Y] -= input->setpoint[HL_SP_Y];
@@ -206,32 +208,32 @@ bool LqrVirtualInputs(const hl_state* state, const hl_config* config, const hl_i
   e[HL_PITCH] -= input->setpoint[HL_SP_PITCH];
   e[HL_YAW] = WrapPi(e[HL_YAW] - input->setpoint[HL_SP_YAW]);
   float probe = 0.0f;
-#pragma GCC unroll 12
+HL_UNROLL(12)
   for (int i = 0; i < HL_NUM_STATES; ++i)
     if (((kCoreKColumns >> i) & 1u) == 0) probe += e[i] - e[i];
   float acc[HL_NUM_VIRTUAL];
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
     float a = UTrim(lqr.u_trim, j);
-#pragma GCC unroll 12
+HL_UNROLL(12)
     for (int i = 0; i < HL_NUM_STATES; ++i)
       if (KUses(j, i)) a -= lqr.K[j][i] * e[i];
     acc[j] = a;
   }
   // Integral terms after all of K e: per v_j the same order of operations. The loop runs to
   // the capacity (unrolled, so that KiUses is a constant) and stops at integral_count.
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
     if (m >= IntegralCount(lqr.integral_count)) break;
     const float xi = state->integrator[m];
-#pragma GCC unroll 4
+HL_UNROLL(4)
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
       if (KiUses(j, m)) acc[j] -= lqr.Ki[j][m] * xi;
     increments[m] = config->dt_s * IntegralError(e, IntegralState(lqr.integral_state_index, m));
   }
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v[j] = acc[j];
-  return !__builtin_isnan(probe);
+  return !IsNan(probe);
 }
 
 // The predictor's feedback (hl_lqr_config): acc -= K_thrust dT + K_previous dv, or with a shared lag
@@ -243,22 +245,22 @@ void PredictorFeedback(const hl_state* state, const hl_config* config, float* ac
   const hl_lqr_config& lqr = config->lqr;
   const int mode = PredictorModeOf(lqr.predictor, lqr.shared_lag);
   const int n = R > 0 ? R : config->mixer.rotor_count;
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) {
     float a = acc[j];
     if (mode == kPredictorSharedLag) {
-#pragma GCC unroll 4
+HL_UNROLL(4)
       for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
         if (LagUses(j, m)) a -= lqr.K_lagged[j][m] * state->lagged_command[m];
     } else {
-#pragma GCC unroll 8
+HL_UNROLL(8)
       for (int i = 0; i < HL_MAX_ROTORS; ++i) {
         if (i >= n) break;
         if (LagUses(j, i)) a -= lqr.K_thrust[j][i] * state->predicted_thrust[i];
       }
     }
     if (PreviousCommandOf(lqr.previous_command)) {
-#pragma GCC unroll 4
+HL_UNROLL(4)
       for (int m = 0; m < HL_NUM_VIRTUAL; ++m)
         if (PreviousUses(j, m)) a -= lqr.K_previous[j][m] * state->previous_command[m];
     }
@@ -278,24 +280,24 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
   const hl_lqr_config& lqr = config->lqr;
   const int n = R > 0 ? R : config->mixer.rotor_count;
   float dv[HL_NUM_VIRTUAL];
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) dv[j] = realised[j] - UTrim(lqr.u_trim, j);
   const float* c = PreviousCommandOf(lqr.previous_command) ? state->previous_command : dv;
   float sum = (dv[0] + dv[1]) + (dv[2] + dv[3]);
   if (PredictorModeOf(lqr.predictor, lqr.shared_lag) == kPredictorSharedLag) {
     const float decay = lqr.lag_decay[0], gain = 1.0f - decay;
     float next[HL_NUM_VIRTUAL];
-#pragma GCC unroll 4
+HL_UNROLL(4)
     for (int m = 0; m < HL_NUM_VIRTUAL; ++m) {
       next[m] = decay * state->lagged_command[m] + gain * c[m];
       sum += next[m];
     }
-    if (__builtin_isnan(sum - sum)) return;
-#pragma GCC unroll 4
+    if (IsNan(sum - sum)) return;
+HL_UNROLL(4)
     for (int m = 0; m < HL_NUM_VIRTUAL; ++m) state->lagged_command[m] = next[m];
   } else {
     float next[HL_MAX_ROTORS];
-#pragma GCC unroll 8
+HL_UNROLL(8)
     for (int i = 0; i < HL_MAX_ROTORS; ++i) {
       if (i >= n) break;
       const float* a = config->mixer.allocation[i];
@@ -303,53 +305,26 @@ void PredictorCommit(hl_state* state, const hl_config* config, const float* real
       next[i] = lqr.lag_decay[i] * state->predicted_thrust[i] + (1.0f - lqr.lag_decay[i]) * t;
       sum += next[i];
     }
-    if (__builtin_isnan(sum - sum)) return;
-#pragma GCC unroll 8
+    if (IsNan(sum - sum)) return;
+HL_UNROLL(8)
     for (int i = 0; i < HL_MAX_ROTORS; ++i) {
       if (i >= n) break;
       state->predicted_thrust[i] = next[i];
     }
   }
-#pragma GCC unroll 4
+HL_UNROLL(4)
   for (int j = 0; j < HL_NUM_VIRTUAL; ++j) state->previous_command[j] = dv[j];
 }
 
-// Armed with failsafe inactive (armed = 1, failsafe = 0), as one halfword compare: the two
-// bytes are adjacent, armed first (little endian: the low byte).
-static_assert(offsetof(hl_state, failsafe) == offsetof(hl_state, armed) + 1, "armed, failsafe adjacent");
-static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "armed is the low byte");
-inline bool ArmedWithoutFailsafe(const hl_state* state) {
-  uint16_t bytes;
-  __builtin_memcpy(&bytes, &state->armed, sizeof bytes);
-  return bytes == 1u;
-}
-
-// A step that is disarmed, or has failsafe active, or bad input (hl_controller.h, "Failsafe"):
-// restarts or counts down the failsafe count and writes the disarmed or failsafe outputs. True
-// when the controller runs this step after all: armed, and its good input ended the count.
-__attribute__((noinline, cold)) bool OutsideControl(hl_state* state, const hl_config* config, bool valid, bool stale,
-                                                    hl_output* output) {
-  uint32_t flags = 0;
-  if (!valid) flags |= HL_FLAG_INPUT_INVALID;
-  if (stale) flags |= HL_FLAG_INPUT_STALE;
-  const unsigned pending = state->failsafe;
-  const bool bad = !valid || stale;
-  if (bad) {
-    state->failsafe = HL_FAILSAFE_RECOVERY_STEPS;
-  } else if (pending != 0) {
-    state->failsafe = static_cast<uint8_t>(pending - 1);
-  }
-  if (!state->armed) {
-    FillCommands(config, config->disarmed_command, output);
-    output->flags = flags | HL_FLAG_DISARMED;
-    return false;
-  }
-  if (bad || pending > 1) {
-    FillCommands(config, config->failsafe_command, output);
-    output->flags = flags | HL_FLAG_FAILSAFE;
-    return false;
-  }
-  return true;
+// A step that is disarmed, or has failsafe active, or bad input (GateStep, firmware/step_gate.h,
+// shared with the fixed-point core): out of line and cold, off the armed step's path. True when
+// the controller runs this step after all: armed, and its good input ended the count.
+HL_NOINLINE HL_COLD bool OutsideControl(hl_state* state, const hl_config* config, bool valid, bool stale,
+                                        hl_output* output) {
+  const auto fill = [config, output](Held held) {
+    FillCommands(config, held == Held::kDisarmed ? config->disarmed_command : config->failsafe_command, output);
+  };
+  return GateStep(state, valid, stale, fill, &output->flags);
 }
 
 template <int R, int P>
@@ -408,7 +383,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
   if (is_pid) {
-#pragma GCC unroll 4
+HL_UNROLL(4)
     for (int a = 0; a < HL_MAX_PID_AXES; ++a) {
       if (a >= PidAxisCount(config->pid.axis_count)) break;
       const hl_axis_config& ax = config->pid.axes[a];
@@ -419,12 +394,12 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
     state->rate_filter_valid = 1;
   } else {
     const hl_lqr_config& l = config->lqr;
-#pragma GCC unroll 4
+HL_UNROLL(4)
     for (int m = 0; m < HL_MAX_INTEGRAL; ++m) {
       if (m >= IntegralCount(l.integral_count)) break;
       bool winds = false;  // a Ki entry that is 0 cannot wind (SignOf(+-0) = 0)
       if (any_saturation) {
-#pragma GCC unroll 4
+HL_UNROLL(4)
         for (int j = 0; j < HL_NUM_VIRTUAL; ++j)
           winds = winds || (KiUses(j, m) && Winds(saturation, j, -l.Ki[j][m] * increments[m]));
       }
@@ -435,7 +410,7 @@ void Step(hl_state* __restrict state, const hl_config* __restrict config, const 
       PredictorCommit<R>(state, config, output->virtual_input);
   }
 #pragma GCC diagnostic pop
-  __builtin_memcpy(state->saturation_sign, saturation, sizeof saturation);
+  HL_COPY_BYTES(state->saturation_sign, saturation, sizeof saturation);
   state->last_flags = static_cast<uint16_t>(flags);
   output->flags = flags;
 }

@@ -8,6 +8,7 @@
 
 #include <stdint.h>
 
+#include "firmware/compiler_tricks.h"
 #include "firmware/core_dimensions.h"
 #include "firmware/core_math.h"
 #include "firmware/hl_controller.h"
@@ -102,14 +103,14 @@ struct FloatMixer {
   // The nominal case first: when every rotor's thrust A_i0 (v0 + w_i) already lies in its
   // range [curve_lo_i, curve_hi_i] (within the thrust limits and the curve), nothing is
   // scaled or clipped and the thrusts go to the curves as they are. Otherwise Desaturate.
-  static inline __attribute__((always_inline)) uint32_t Run(const hl_mixer_config& m, const float* v_in,
+  static inline HL_ALWAYS_INLINE uint32_t Run(const hl_mixer_config& m, const float* v_in,
                                                              bool bounded, float* motor, float* realised,
                                                              int8_t* saturation) {
     const int n = Rotors(m);
     float v_bounded[HL_NUM_VIRTUAL];
     const float* v = v_in;
     if (!bounded) {
-#pragma GCC unroll 4
+HL_UNROLL(4)
       for (int j = 0; j < HL_NUM_VIRTUAL; ++j) v_bounded[j] = Clamp(v_in[j], -kVirtualBound, kVirtualBound);
       v = v_bounded;
     }
@@ -117,7 +118,7 @@ struct FloatMixer {
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
     float thrust[HL_MAX_ROTORS];  // entries [0, n) are written before they are read
     bool inside = true;
-#pragma GCC unroll 8
+HL_UNROLL(8)
     for (int i = 0; i < n; ++i) {
       const float w = RollPitchShare(m, i, v) + YawShare(m, i, v);
       thrust[i] = m.rotor[i].thrust_gain * (v[0] + w);
@@ -128,11 +129,11 @@ struct FloatMixer {
     if (!inside)
       return FloatMixer<0, 0>::Desaturate(m, FloatMixer<0, 0>::Virtual{{v[0], v[1], v[2], v[3]}}, motor, realised,
                                           saturation);
-#pragma GCC unroll 8
+HL_UNROLL(8)
     for (int i = 0; i < n; ++i) motor[i] = Curve(m, i, thrust[i]);
 #pragma GCC diagnostic pop
     for (int i = n; i < HL_MAX_ROTORS; ++i) motor[i] = 0.0f;
-#pragma GCC unroll 4
+HL_UNROLL(4)
     for (int j = 0; j < HL_NUM_VIRTUAL; ++j) realised[j] = v[j];
     return 0;
   }
@@ -149,7 +150,7 @@ struct FloatMixer {
   struct Virtual {
     float v[HL_NUM_VIRTUAL];
   };
-  static __attribute__((noinline)) uint32_t Desaturate(const hl_mixer_config& m, Virtual demand, float* motor,
+  static HL_NOINLINE uint32_t Desaturate(const hl_mixer_config& m, Virtual demand, float* motor,
                                                        float* realised, int8_t* saturation) {
     const float* v = demand.v;
     uint32_t flags = 0;

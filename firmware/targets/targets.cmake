@@ -53,6 +53,18 @@ foreach(numeric ${hl_fw_numerics})
   set_target_properties(hoverlab_selftest_host_${numeric} PROPERTIES CXX_STANDARD 17)
   target_compile_options(hoverlab_selftest_host_${numeric} PRIVATE
     $<$<COMPILE_LANGUAGE:CXX>:${HOVERLAB_FIRMWARE_FLAGS}>)
+  # The same self-test with the core built without any compiler trick (firmware/compiler_tricks.h,
+  # portable fallback): tests/firmware checks that it prints the same bits.
+  add_executable(hoverlab_selftest_host_${numeric}_portable
+    ${CMAKE_CURRENT_SOURCE_DIR}/targets/selftest.cpp ${CMAKE_CURRENT_SOURCE_DIR}/targets/host_io.c
+    ${HOVERLAB_FIRMWARE_CORE_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/fixed_input.cpp)
+  add_dependencies(hoverlab_selftest_host_${numeric}_portable hoverlab_firmware_gains)
+  target_include_directories(hoverlab_selftest_host_${numeric}_portable PRIVATE ${hl_gains_root}/${numeric}
+    ${CMAKE_SOURCE_DIR})
+  target_compile_definitions(hoverlab_selftest_host_${numeric}_portable PRIVATE HL_NO_COMPILER_TRICKS)
+  set_target_properties(hoverlab_selftest_host_${numeric}_portable PROPERTIES CXX_STANDARD 17)
+  target_compile_options(hoverlab_selftest_host_${numeric}_portable PRIVATE
+    $<$<COMPILE_LANGUAGE:CXX>:${HOVERLAB_FIRMWARE_FLAGS}>)
 endforeach()
 
 # ---- Cortex-M cross builds -------------------------------------------------
@@ -118,6 +130,7 @@ function(hoverlab_cross_image name)
       DEPENDS ${src} hoverlab_firmware_gains ${CMAKE_SOURCE_DIR}/firmware/hl_controller.h ${CMAKE_SOURCE_DIR}/firmware/core_dimensions.h
               ${CMAKE_SOURCE_DIR}/firmware/hl_controller_fixed.h ${CMAKE_SOURCE_DIR}/firmware/core_math.h
               ${CMAKE_SOURCE_DIR}/firmware/mixer_core.h ${CMAKE_SOURCE_DIR}/firmware/compiler_tricks.h
+              ${CMAKE_SOURCE_DIR}/firmware/step_gate.h
       IMPLICIT_DEPENDS CXX ${src}
       WORKING_DIRECTORY ${dir}
       COMMENT "arm-none-eabi ${ARG_CPU} ${stem}"

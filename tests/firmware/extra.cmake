@@ -1,6 +1,17 @@
 # QEMU comparisons of the Cortex-M self-test images with their host builds
 # (firmware/targets/targets.cmake builds both).
 add_executable(hoverlab_selftest_compare ${CMAKE_CURRENT_LIST_DIR}/selftest_compare.cpp)
+# The compiler tricks change no value: the host self-test without them prints the same bits.
+foreach(numeric float q15 q31)
+  if(TARGET hoverlab_selftest_host_${numeric}_portable)
+    add_test(NAME firmware_without_compiler_tricks_${numeric}_matches
+      COMMAND ${CMAKE_COMMAND} -D TRICKS=$<TARGET_FILE:hoverlab_selftest_host_${numeric}>
+              -D PORTABLE=$<TARGET_FILE:hoverlab_selftest_host_${numeric}_portable>
+              -D COMPARE=$<TARGET_FILE:hoverlab_selftest_compare>
+              -D OUT=${CMAKE_BINARY_DIR}/firmware-selftest/portable_${numeric}
+              -P ${CMAKE_CURRENT_LIST_DIR}/run_portable_compare.cmake)
+  endif()
+endforeach()
 if(HOVERLAB_FIRMWARE_IMAGES_BUILT AND HOVERLAB_QEMU_ARM)
   foreach(case "m4f_float;m4f;float;float" "m0_q15;m0;q15;exact" "m0_q31;m0;q31;exact")
     list(GET case 0 image)
