@@ -8,18 +8,23 @@ target_link_libraries(hoverlab_cli_exit_status PUBLIC hoverlab_model PRIVATE hov
 add_library(hoverlab_cli_tune tune_command.cpp)
 target_link_libraries(hoverlab_cli_tune PUBLIC hoverlab_design PRIVATE hoverlab_warnings)
 
+# The matrix commands' JSON reader (full and plain-layout), a library so that
+# tests/cli/matrix_problem_test.cpp compares the two readers directly.
+add_library(hoverlab_cli_matrix matrix_problem.cpp)
+target_link_libraries(hoverlab_cli_matrix PUBLIC hoverlab_common Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE hoverlab_warnings)
+
 set(hoverlab_command_sources
   main.cpp
   cmd_airframe.cpp
   cmd_linearize.cpp
   cmd_matrix.cpp
-  matrix_problem.cpp
   cmd_design.cpp
   cmd_codegen.cpp
   cmd_validate.cpp
   progress.cpp
 )
-hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp)
+hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp)
 add_executable(hoverlab ${hoverlab_command_sources})
-target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_model hoverlab_linearize
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_model hoverlab_linearize
   hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

@@ -69,13 +69,8 @@ json ComplexList(const Eigen::VectorXcd& v) {
   return out;
 }
 
-json SolveOne(MatrixCommand command, const json& problem, const std::string& file,
-              const std::string& prefix) {
-  if (!problem.is_object()) {
-    throw InputError(file, 0, prefix.empty() ? "" : prefix.substr(0, prefix.size() - 1),
-                     "expected a JSON object with the matrices");
-  }
-  const MatrixProblem p = ReadMatrixProblem(command, problem, file, prefix);
+// The result object of one problem (the layout in the comment at the top).
+json Solve(MatrixCommand command, const MatrixProblem& p) {
   json out;
   out["hoverlab_version"] = Version();
   if (command == MatrixCommand::kPlace) {
@@ -110,29 +105,32 @@ json SolveOne(MatrixCommand command, const json& problem, const std::string& fil
   return out;
 }
 
-int Run(MatrixCommand command, const std::string& path, bool compact) {
-  const Source source = ReadSource(path);
-  const json input = ParseMatrixInput(source.text, source.name);
-  const int indent = compact ? -1 : 2;
-  if (!input.is_array()) {
-    // A single problem: errors propagate to main() (exit 2 with the message).
-    std::cout << SolveOne(command, input, source.name, "").dump(indent) << "\n";
-    return 0;
+// The matrices of one problem read from its JSON object, then solved.
+json SolveOne(MatrixCommand command, const json& problem, const std::string& file,
+              const std::string& prefix) {
+  if (!problem.is_object()) {
+    throw InputError(file, 0, prefix.empty() ? "" : prefix.substr(0, prefix.size() - 1),
+                     "expected a JSON object with the matrices");
   }
+  return Solve(command, ReadMatrixProblem(command, problem, file, prefix));
+}
+
+// An array of problems: each solved by solve(i); a failed one becomes its error object and the
+// others still run (exit status 2).
+template <class SolveIth>
+int SolveEach(std::size_t count, const std::string& file, json& output, SolveIth solve) {
   int status = 0;
-  json output = json::array();
-  for (std::size_t i = 0; i < input.size(); ++i) {
-    const std::string prefix = "[" + std::to_string(i) + "].";
+  output = json::array();
+  for (std::size_t i = 0; i < count; ++i) {
     try {
-      output.push_back(SolveOne(command, input[i], source.name, prefix));
+      output.push_back(solve(i));
     } catch (const NumericalError& e) {
       output.push_back({{"hoverlab_version", Version()},
                         {"error", e.what()},
                         {"failure", e.failure()},
                         {"diagnostics", json::array({"problem " + std::to_string(i) + ": " +
                                                      e.subject() + " " + e.failure()})}});
-      std::cerr << "hoverlab: error: " << source.name << ": problem " << i << ": " << e.what()
-                << "\n";
+      std::cerr << "hoverlab: error: " << file << ": problem " << i << ": " << e.what() << "\n";
       status = 2;
     } catch (const InputError& e) {
       output.push_back({{"hoverlab_version", Version()},
@@ -143,6 +141,36 @@ int Run(MatrixCommand command, const std::string& path, bool compact) {
       status = 2;
     }
   }
+  return status;
+}
+
+int Run(MatrixCommand command, const std::string& path, bool compact) {
+  const Source source = ReadSource(path);
+  const int indent = compact ? -1 : 2;
+  // The plain layout a program writes is read straight into Eigen; anything else goes through
+  // the JSON document, whose reader names what is wrong (cli/matrix_problem.h).
+  bool is_array = false;
+  if (const auto plain = ReadPlainMatrixProblems(command, source.text, is_array)) {
+    if (!is_array) {
+      std::cout << Solve(command, plain->front()).dump(indent) << "\n";
+      return 0;
+    }
+    json output;
+    const int status = SolveEach(plain->size(), source.name, output,
+                                 [&](std::size_t i) { return Solve(command, (*plain)[i]); });
+    std::cout << output.dump(indent) << "\n";
+    return status;
+  }
+  const json input = ParseMatrixInput(source.text, source.name);
+  if (!input.is_array()) {
+    // A single problem: errors propagate to main() (exit 2 with the message).
+    std::cout << SolveOne(command, input, source.name, "").dump(indent) << "\n";
+    return 0;
+  }
+  json output;
+  const int status = SolveEach(input.size(), source.name, output, [&](std::size_t i) {
+    return SolveOne(command, input[i], source.name, "[" + std::to_string(i) + "].");
+  });
   std::cout << output.dump(indent) << "\n";
   return status;
 }

@@ -1,8 +1,10 @@
 #include "cli/matrix_problem.h"
 
+#include <charconv>
 #include <complex>
 #include <cstddef>
 #include <string>
+#include <system_error>
 
 #include "common/errors.h"
 
@@ -100,6 +102,181 @@ class FailurePosition : public nlohmann::json_sax<json> {
   }
 };
 
+
+// ReadPlainMatrixProblems: a recursive-descent reader of the plain layout, straight into Eigen.
+// Every method returns false at the first thing outside that layout; nothing is reported (the
+// full reader does that).
+class PlainReader {
+ public:
+  explicit PlainReader(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+
+  bool AtEnd() {
+    SkipSpace();
+    return p_ == end_;
+  }
+  bool Consume(char c) {
+    SkipSpace();
+    if (p_ == end_ || *p_ != c) return false;
+    ++p_;
+    return true;
+  }
+  bool Peek(char c) {
+    SkipSpace();
+    return p_ != end_ && *p_ == c;
+  }
+  // A key without escapes, and the colon after it.
+  bool Key(std::string_view& key) {
+    if (!Consume('"')) return false;
+    const char* start = p_;
+    while (p_ != end_ && *p_ != '"') {
+      if (*p_ == '\\' || static_cast<unsigned char>(*p_) < 0x20) return false;
+      ++p_;
+    }
+    if (p_ == end_) return false;
+    key = std::string_view(start, static_cast<std::size_t>(p_ - start));
+    ++p_;
+    return Consume(':');
+  }
+  bool Null() {
+    SkipSpace();
+    if (end_ - p_ < 4 || std::string_view(p_, 4) != "null") return false;
+    p_ += 4;
+    return true;
+  }
+  // A JSON number (RFC 8259 grammar, checked here: from_chars alone accepts "inf", "1.", ...),
+  // correctly rounded as nlohmann::json's strtod is; an integer literal is read as nlohmann reads
+  // it (an integer converted to double, so "-0" is +0). Beyond double range: false.
+  bool Number(double& value) {
+    SkipSpace();
+    const char* start = p_;
+    const char* q = p_;
+    if (q != end_ && *q == '-') ++q;
+    if (q == end_ || !IsDigit(*q)) return false;
+    if (*q == '0') {
+      ++q;
+    } else {
+      while (q != end_ && IsDigit(*q)) ++q;
+    }
+    bool integer = true;
+    if (q != end_ && *q == '.') {
+      integer = false;
+      ++q;
+      if (q == end_ || !IsDigit(*q)) return false;
+      while (q != end_ && IsDigit(*q)) ++q;
+    }
+    if (q != end_ && (*q == 'e' || *q == 'E')) {
+      integer = false;
+      ++q;
+      if (q != end_ && (*q == '+' || *q == '-')) ++q;
+      if (q == end_ || !IsDigit(*q)) return false;
+      while (q != end_ && IsDigit(*q)) ++q;
+    }
+    const std::from_chars_result r = std::from_chars(start, q, value);
+    if (r.ec != std::errc() || r.ptr != q) return false;
+    if (integer && value == 0.0) value = 0.0;  // nlohmann: the integer 0, whatever its sign
+    p_ = q;
+    return true;
+  }
+  // [[x, ...], ...]: rows of one length, at least one row of at least one number.
+  bool Matrix(Eigen::MatrixXd& m) {
+    if (!Consume('[')) return false;
+    values_.clear();
+    Eigen::Index rows = 0, cols = -1;
+    do {
+      if (!Consume('[')) return false;
+      Eigen::Index count = 0;
+      do {
+        double v;
+        if (!Number(v)) return false;
+        values_.push_back(v);
+        ++count;
+      } while (Consume(','));
+      if (!Consume(']') || (cols >= 0 && count != cols)) return false;
+      cols = count;
+      ++rows;
+    } while (Consume(','));
+    if (!Consume(']')) return false;
+    m = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(values_.data(),
+                                                                                                 rows, cols);
+    return true;
+  }
+  // [x or {"re": x, "im": y} (im optional), ...], possibly empty.
+  bool Poles(Eigen::VectorXcd& poles) {
+    if (!Consume('[')) return false;
+    std::vector<std::complex<double>> list;
+    if (!Consume(']')) {
+      do {
+        double re = 0, im = 0;
+        if (Peek('{')) {
+          if (!Pole(re, im)) return false;
+        } else if (!Number(re)) {
+          return false;
+        }
+        list.emplace_back(re, im);
+      } while (Consume(','));
+      if (!Consume(']')) return false;
+    }
+    poles = Eigen::Map<const Eigen::VectorXcd>(list.data(), static_cast<Eigen::Index>(list.size()));
+    return true;
+  }
+
+ private:
+  static bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+  void SkipSpace() {
+    while (p_ != end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
+  }
+  bool Pole(double& re, double& im) {
+    Consume('{');
+    bool have_re = false, have_im = false;
+    do {
+      std::string_view key;
+      if (!Key(key)) return false;
+      bool& seen = key == "re" ? have_re : have_im;
+      if ((key != "re" && key != "im") || seen || !Number(key == "re" ? re : im)) return false;
+      seen = true;
+    } while (Consume(','));
+    return have_re && Consume('}');
+  }
+
+  const char* p_;
+  const char* end_;
+  std::vector<double> values_;
+};
+
+// One problem object with exactly the keys `command` reads, each once.
+bool ReadPlainProblem(PlainReader& in, MatrixCommand command, MatrixProblem& p) {
+  if (!in.Consume('{')) return false;
+  const bool place = command == MatrixCommand::kPlace;
+  unsigned seen = 0;
+  const auto once = [&seen](unsigned bit) { return (seen & bit) == 0 && ((seen |= bit), true); };
+  do {
+    std::string_view key;
+    if (!in.Key(key)) return false;
+    bool ok = false;
+    if (key == "A") {
+      ok = once(1u) && in.Matrix(p.A);
+    } else if (key == "B") {
+      ok = once(2u) && in.Matrix(p.B);
+    } else if (place && key == "poles") {
+      ok = once(4u) && in.Poles(p.poles);
+    } else if (!place && key == "Q") {
+      ok = once(4u) && in.Matrix(p.Q);
+    } else if (!place && key == "R") {
+      ok = once(8u) && in.Matrix(p.R);
+    } else if (!place && (key == "S" || key == "E")) {
+      std::optional<Eigen::MatrixXd>& m = key == "S" ? p.S : p.E;
+      ok = once(key == "S" ? 16u : 32u);
+      if (ok && !in.Null()) {
+        m.emplace();
+        ok = in.Matrix(*m);
+      }
+    }
+    if (!ok) return false;
+  } while (in.Consume(','));
+  const unsigned required = place ? 7u : 15u;
+  return (seen & required) == required && in.Consume('}');
+}
+
 }  // namespace
 
 json ParseMatrixInput(const std::string& text, const std::string& file) {
@@ -131,6 +308,26 @@ MatrixProblem ReadMatrixProblem(MatrixCommand command, const json& problem, cons
   p.S = ReadOptionalMatrix(problem, "S", file, prefix);
   p.E = ReadOptionalMatrix(problem, "E", file, prefix);
   return p;
+}
+
+std::optional<std::vector<MatrixProblem>> ReadPlainMatrixProblems(MatrixCommand command, std::string_view text,
+                                                                  bool& is_array) {
+  PlainReader in(text);
+  std::vector<MatrixProblem> problems;
+  is_array = in.Peek('[');
+  if (is_array) {
+    in.Consume('[');
+    if (!in.Consume(']')) {
+      do {
+        if (!ReadPlainProblem(in, command, problems.emplace_back())) return std::nullopt;
+      } while (in.Consume(','));
+      if (!in.Consume(']')) return std::nullopt;
+    }
+  } else if (!ReadPlainProblem(in, command, problems.emplace_back())) {
+    return std::nullopt;
+  }
+  if (!in.AtEnd()) return std::nullopt;
+  return problems;
 }
 
 }  // namespace hoverlab::cli

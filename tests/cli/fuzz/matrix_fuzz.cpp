@@ -5,9 +5,15 @@
 // may refuse them with InputError or NumericalError; larger ones are only
 // read, so a run stays fast. Any other exception, a crash or a sanitizer
 // report is a bug.
+//
+// Differentially: whenever the plain-layout reader (ReadPlainMatrixProblems) accepts an input, the
+// full reader must accept it too and read the same matrices, bit for bit.
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "cli/matrix_problem.h"
 #include "design/place.h"
@@ -47,10 +53,45 @@ void OneProblem(MatrixCommand command, const nlohmann::json& problem, const std:
   }
 }
 
+bool Same(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         (a.size() == 0 || std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0);
+}
+bool Same(const std::optional<Eigen::MatrixXd>& a, const std::optional<Eigen::MatrixXd>& b) {
+  return a.has_value() == b.has_value() && (!a || Same(*a, *b));
+}
+bool Same(const MatrixProblem& a, const MatrixProblem& b) {
+  const size_t poles = static_cast<size_t>(a.poles.size());
+  return Same(a.A, b.A) && Same(a.B, b.B) && Same(a.Q, b.Q) && Same(a.R, b.R) && Same(a.S, b.S) &&
+         Same(a.E, b.E) && a.poles.size() == b.poles.size() &&
+         (poles == 0 || std::memcmp(a.poles.data(), b.poles.data(), sizeof(std::complex<double>) * poles) == 0);
+}
+
+// The plain reader's problems, if any, against the full reader's (which then must not throw).
+void CompareReaders(MatrixCommand command, const std::string& text) {
+  bool is_array = false;
+  const std::optional<std::vector<MatrixProblem>> plain =
+      hoverlab::cli::ReadPlainMatrixProblems(command, text, is_array);
+  if (!plain) return;
+  const nlohmann::json input = hoverlab::cli::ParseMatrixInput(text, "fuzz.json");
+  if (input.is_array() != is_array) __builtin_trap();
+  if (!is_array) {
+    if (plain->size() != 1 || !Same((*plain)[0], hoverlab::cli::ReadMatrixProblem(command, input, "fuzz.json", "")))
+      __builtin_trap();
+    return;
+  }
+  if (plain->size() != input.size()) __builtin_trap();
+  for (size_t i = 0; i < input.size(); ++i) {
+    if (!Same((*plain)[i], hoverlab::cli::ReadMatrixProblem(command, input[i], "fuzz.json", "[i].")))
+      __builtin_trap();
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
+  for (MatrixCommand command : {MatrixCommand::kCare, MatrixCommand::kPlace}) CompareReaders(command, text);
   nlohmann::json input;
   try {
     input = hoverlab::cli::ParseMatrixInput(text, "fuzz.json");
