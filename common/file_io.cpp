@@ -1,5 +1,7 @@
 #include "common/file_io.h"
 
+#include <algorithm>
+
 #include <openssl/evp.h>
 #include <unistd.h>
 
@@ -26,10 +28,19 @@ std::string ReadFile(const std::string& path) {
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, 0, "", std::string("cannot open file: ") + std::strerror(errno));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
+  // Read in large blocks straight into the string (a stringstream copies every byte twice more,
+  // which was a tenth of a batch `hoverlab care`); works for pipes too, whose size is unknown.
+  std::string bytes;
+  std::size_t used = 0;
+  for (std::size_t block = 1 << 16;; block = std::min<std::size_t>(2 * block, std::size_t{1} << 26)) {
+    bytes.resize(used + block);
+    in.read(bytes.data() + used, static_cast<std::streamsize>(block));
+    used += static_cast<std::size_t>(in.gcount());
+    if (!in) break;
+  }
   if (in.bad()) throw InputError(path, 0, "", "read error");
-  return buffer.str();
+  bytes.resize(used);
+  return bytes;
 }
 
 std::string Sha256Hex(const std::string& bytes) {
