@@ -21,6 +21,16 @@
 // own velocity drives) and it sees how the inputs enter, which is what the
 // rank tests of placement and of the Riccati solvers depend on.
 //
+// For the Riccati equations this is a symplectic scaling: the Hamiltonian
+// H = [A -G; -Q -A'] of the scaled problem is T^-1 H T with T = diag(D, D^-1),
+// a diagonal symplectic similarity (and likewise the extended pencils), so the
+// stable invariant subspace, and with it the stabilising X, maps exactly; it
+// is the diagonal balancing of the Hamiltonian that keeps its structure, as
+// the symplectic scaling of P. Benner, "Symplectic balancing of Hamiltonian
+// matrices" (SIAM J. Sci. Comput. 22, 2001) does. No scalar (Q against G)
+// scaling is added here: the doubling method applies its own (riccati.cpp,
+// ScaleFactor).
+//
 // The Riccati solvers (riccati.cpp) and pole placement (place.cpp) solve the
 // problem as given first and use this only when that fails: a state vector in
 // mixed units (m and mm, rad and mrad) misleads their rank tests and costs
