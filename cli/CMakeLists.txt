@@ -21,6 +21,7 @@ set(hoverlab_command_sources
   cmd_matrix.cpp
   cmd_design.cpp
   cmd_codegen.cpp
+  cmd_export.cpp
   cmd_validate.cpp
   progress.cpp
 )

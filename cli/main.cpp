@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   hoverlab::cli::RegisterMatrixCommands(app, status);
   hoverlab::cli::RegisterDesignCommands(app, status);
   hoverlab::cli::RegisterCodegenCommand(app, status);
+  hoverlab::cli::RegisterExportCommand(app, status);
   hoverlab::cli::RegisterValidateCommands(app, status);
   try {
     app.parse(argc, argv);

@@ -5,6 +5,7 @@ set(hoverlab_codegen_sources
   c_text.cpp
   gains_file.cpp
   header_writer.cpp
+  px4_export.cpp
   runtime_config.cpp
 )
 hoverlab_check_listed(${hoverlab_codegen_sources})

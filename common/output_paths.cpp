@@ -11,6 +11,7 @@
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <vector>
@@ -303,11 +304,15 @@ void OutputDirectory::Commit() {
   if (had_target) fs::remove_all(old, ec);
 }
 
-void CheckReplaceableFile(const std::string& path, const std::string& option) {
-  if (path.empty()) return;
+namespace {
+
+// The checks every replaceable file passes: not a directory, link or special file; the parent
+// exists. Returns the file's bytes, or nullopt when it does not exist yet.
+std::optional<std::string> ExistingFileBytes(const std::string& path, const std::string& option,
+                                             const std::string& example) {
   if (path.back() == '/') {
     throw InputError(path, 0, option, "ends with '/', which names a directory: give a file name (for example " +
-                                          path + "gains.json)");
+                                          path + example + ")");
   }
   const fs::path p = fs::absolute(fs::path(path)).lexically_normal();
   std::error_code ec;
@@ -316,11 +321,11 @@ void CheckReplaceableFile(const std::string& path, const std::string& option) {
     if (!fs::is_directory(p.parent_path(), ec)) {
       throw InputError(path, 0, option, "the directory " + p.parent_path().string() + " does not exist");
     }
-    return;
+    return std::nullopt;
   }
   if (status.type() == fs::file_type::directory) {
     throw InputError(path, 0, option, "is a directory: give a file path (for example " +
-                                          (fs::path(path) / "gains.json").string() + ")");
+                                          (fs::path(path) / example).string() + ")");
   }
   if (status.type() == fs::file_type::symlink) {
     throw InputError(path, 0, option, "is a symbolic link; hoverlab does not replace links: give a file path");
@@ -328,16 +333,35 @@ void CheckReplaceableFile(const std::string& path, const std::string& option) {
   if (status.type() != fs::file_type::regular) {
     throw InputError(path, 0, option, "exists and is not a regular file; refusing to replace it");
   }
-  std::string bytes;
   try {
-    bytes = ReadFile(p.string());
+    return ReadFile(p.string());
   } catch (const InputError&) {
     throw InputError(path, 0, option, "exists and cannot be read; refusing to replace it");
   }
-  const nlohmann::json j = nlohmann::json::parse(bytes, nullptr, false);
+}
+
+}  // namespace
+
+void CheckReplaceableFile(const std::string& path, const std::string& option) {
+  if (path.empty()) return;
+  const std::optional<std::string> bytes = ExistingFileBytes(path, option, "gains.json");
+  if (!bytes) return;
+  const nlohmann::json j = nlohmann::json::parse(*bytes, nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("hoverlab_version")) {
     throw InputError(path, 0, option,
                      "exists and is not a file hoverlab wrote (no \"hoverlab_version\" in it): refusing to "
+                     "overwrite it (it is left as it was); choose another path or remove it yourself");
+  }
+}
+
+void CheckReplaceableTextFile(const std::string& path, const std::string& option, const std::string& marker,
+                              const std::string& example) {
+  if (path.empty()) return;
+  const std::optional<std::string> bytes = ExistingFileBytes(path, option, example);
+  if (!bytes) return;
+  if (bytes->substr(0, 4096).find(marker) == std::string::npos) {
+    throw InputError(path, 0, option,
+                     "exists and is not a file hoverlab wrote (no '" + marker + "' in its header): refusing to "
                      "overwrite it (it is left as it was); choose another path or remove it yourself");
   }
 }

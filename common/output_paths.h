@@ -67,6 +67,12 @@ class OutputDirectory {
 // an existing directory, or a regular JSON file written by hoverlab.
 void CheckReplaceableFile(const std::string& path, const std::string& option);
 
+// The same for a text output (a flight-stack parameter file): replaceable when absent or when its
+// first 4 KiB contain `marker`, the line hoverlab writes into its header. `example` is a file
+// name suggested in messages.
+void CheckReplaceableTextFile(const std::string& path, const std::string& option, const std::string& marker,
+                              const std::string& example);
+
 // Installs SIGINT/SIGTERM handlers that remove every live staging directory
 // (and temporary file of WriteFileAtomic) and then end the process with the
 // signal's usual status. Call once, early in main().

@@ -32,4 +32,21 @@ inline std::string FailureOf(const std::function<void()>& f, std::string* messag
   return "no error";
 }
 
+// Where the InputError that `f` throws points (key "no error" when it returns). Any other
+// exception propagates, so the test fails on it.
+struct InputFailure {
+  std::string file;
+  int line = 0;
+  std::string key = "no error";
+  std::string message;
+};
+inline InputFailure InputErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return {e.file(), e.line(), e.key(), e.what()};
+  }
+  return {};
+}
+
 }  // namespace hoverlab::testing

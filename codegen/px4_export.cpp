@@ -1,0 +1,305 @@
+#include "codegen/px4_export.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <utility>
+
+#include "common/errors.h"
+#include "common/file_io.h"
+#include "firmware/hl_controller.h"
+
+namespace hoverlab::codegen {
+namespace {
+
+// PX4 supports this many rotors in its control allocator (ActuatorEffectivenessRotors).
+constexpr int kPx4MaxRotors = 12;
+
+std::string Text(double v) {
+  if (v == 0) v = 0;  // "-0" would read as a sign in the file
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.9g", v);
+  return buffer;
+}
+
+std::string Percent(double fraction) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g %%", 100.0 * fraction);
+  return buffer;
+}
+
+// A documented range of a PX4 parameter (the parameter definitions of PX4's mc_att_control,
+// mc_rate_control and mc_pos_control modules).
+struct Range {
+  double min, max;
+};
+
+void CheckRange(const GainsFile& g, const std::string& name, double value, Range r, const std::string& why) {
+  if (!(value >= r.min && value <= r.max)) {
+    throw InputError(g.path, 0, name,
+                     "would be " + Text(value) + ", outside PX4's documented range [" + Text(r.min) + ", " +
+                         Text(r.max) + "] (" + why + "): this vehicle and controller cannot be expressed in PX4");
+  }
+}
+
+// FLU effectiveness column i (per newton of rotor thrust: thrust, tau_x, tau_y, tau_z) to PX4's
+// FRD rotor: tau = p x (0, 0, T) gives tau_x = p_y T, tau_y = -p_x T in FLU; FRD flips y and z.
+// The height of a rotor does not enter the torque of a vertical thrust, so it is not in the
+// effectiveness: PZ is written 0 (it changes nothing in PX4's allocation of upward rotors).
+std::vector<Px4Rotor> RotorsOf(const GainsFile& g) {
+  if (g.effectiveness.size() != static_cast<size_t>(HL_NUM_VIRTUAL)) {
+    throw InputError(g.path, 0, "vehicle.effectiveness",
+                     "is missing: the rotor geometry PX4 needs comes from it (re-run hoverlab design)");
+  }
+  if (g.rotor_count < 1 || g.rotor_count > kPx4MaxRotors) {
+    throw InputError(g.path, 0, "vehicle.rotor_count",
+                     "is " + std::to_string(g.rotor_count) + ": PX4's control allocator takes 1 to " +
+                         std::to_string(kPx4MaxRotors) + " rotors");
+  }
+  std::vector<Px4Rotor> rotors(static_cast<size_t>(g.rotor_count));
+  for (int i = 0; i < g.rotor_count; ++i) {
+    const size_t c = static_cast<size_t>(i);
+    if (std::abs(g.effectiveness[0][c] - 1.0) > 1e-9) {
+      throw InputError(g.path, 0, "vehicle.effectiveness[0][" + std::to_string(i) + "]",
+                       "is " + Text(g.effectiveness[0][c]) +
+                           ": the rotor's thrust is not vertical, which the exported PX4 geometry (upward rotors) "
+                           "cannot express");
+    }
+    Px4Rotor& r = rotors[c];
+    r.px = -g.effectiveness[2][c];
+    r.py = -g.effectiveness[1][c];
+    r.pz = 0.0;
+    r.km = -g.effectiveness[3][c];  // FLU yaw torque per newton, negative for CCW; PX4: KM > 0 for CCW
+  }
+  return rotors;
+}
+
+// PX4's thrust model: thrust = CT (f u^2 + (1 - f) u), u the actuator output in [0, 1]. Per rotor,
+// T = a u^2 + b u by least squares over the thrust-curve knots (CT = a + b); then one f over all
+// rotors for the relative thrust. Returns f clamped to [0, 1] (THR_MDL_FAC's range) and sets CT.
+double FitThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, double& residual) {
+  double num = 0, den = 0;
+  for (size_t i = 0; i < rotors.size(); ++i) {
+    const std::vector<double>& u = g.curve_command[i];
+    const std::vector<double>& t = g.curve_thrust_n[i];
+    Eigen::MatrixXd M(static_cast<Eigen::Index>(u.size()), 2);
+    Eigen::VectorXd y(static_cast<Eigen::Index>(u.size()));
+    for (size_t k = 0; k < u.size(); ++k) {
+      M(static_cast<Eigen::Index>(k), 0) = u[k] * u[k];
+      M(static_cast<Eigen::Index>(k), 1) = u[k];
+      y(static_cast<Eigen::Index>(k)) = t[k];
+    }
+    const Eigen::Vector2d ab = M.colPivHouseholderQr().solve(y);
+    rotors[i].ct = ab(0) + ab(1);
+    if (!(rotors[i].ct > 0) || !std::isfinite(rotors[i].ct)) {
+      throw InputError(g.path, 0, "vehicle.thrust_curve",
+                       "rotor " + std::to_string(i) + ": no positive thrust at full output fits the thrust curve");
+    }
+    for (size_t k = 0; k < u.size(); ++k) {
+      const double basis = u[k] * u[k] - u[k];
+      num += (t[k] / rotors[i].ct - u[k]) * basis;
+      den += basis * basis;
+    }
+  }
+  const double f = den > 0 ? std::clamp(num / den, 0.0, 1.0) : 0.0;
+  residual = 0;
+  for (size_t i = 0; i < rotors.size(); ++i) {
+    for (size_t k = 0; k < g.curve_command[i].size(); ++k) {
+      const double u = g.curve_command[i][k];
+      const double model = rotors[i].ct * (f * u * u + (1 - f) * u);
+      residual = std::max(residual, std::abs(model - g.curve_thrust_n[i][k]) / rotors[i].ct);
+    }
+  }
+  return f;
+}
+
+const ControllerGains& ControllerOf(const GainsFile& g, const std::string& name) {
+  for (const ControllerGains& c : g.controllers) {
+    if (c.name != name) continue;
+    if (c.type != "pid_axes") {
+      throw InputError(g.path, 0, "controllers." + name,
+                       "is a " + c.type + " controller: PX4's attitude and rate controllers take a per-axis PD or "
+                       "PID (export pd or pid)");
+    }
+    return c;
+  }
+  throw InputError(g.path, 0, "controllers." + name, "not in the gains file (export pd or pid)");
+}
+
+const PidAxisGains& AxisOf(const GainsFile& g, const ControllerGains& c, const std::string& axis) {
+  for (const PidAxisGains& a : c.axes) {
+    if (a.name == axis) return a;
+  }
+  throw InputError(g.path, 0, "controllers." + c.name + ".axes." + axis, "missing: PX4 needs roll, pitch and yaw");
+}
+
+// One attitude axis as PX4's cascade: rate_sp = P_att e; torque = K (P e_rate + I int e_rate) with
+// e_rate = rate_sp - rate, in the allocator's normalised torque (physical = normalised / scale).
+// Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so
+// P_att = kp / kd and K P = kd scale exactly; ki int e becomes I int e_rate with
+// K I = (ki / P_att) scale, which for a constant setpoint is ki int e plus (ki / P_att) e: the
+// proportional action grows by ki kd / kp^2 (noted in the file).
+struct AxisNames {
+  const char* axis;        // "roll"
+  const char* attitude_p;  // MC_ROLL_P
+  const char* rate;        // MC_ROLLRATE (suffixes _P _I _D _FF _K)
+  const char* int_limit;   // MC_RR_INT_LIM
+  Range attitude_range, rate_p_range;
+};
+
+void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, Px4Export& out) {
+  const PidAxisGains& a = AxisOf(g, c, n.axis);
+  const std::string key = "controllers." + c.name + ".axes." + n.axis;
+  if (!(a.kd > 0) || !(a.kp > 0)) {
+    throw InputError(g.path, 0, key + ".kd",
+                     "PX4's cascade (attitude P -> rate PID) needs kp > 0 and kd > 0 (here kp " + Text(a.kp) +
+                         ", kd " + Text(a.kd) + ")");
+  }
+  const double attitude_p = a.kp / a.kd;
+  CheckRange(g, n.attitude_p, attitude_p, n.attitude_range, "kp / kd of " + key);
+  const double target_p = a.kd * scale;
+  const double target_i = a.ki / attitude_p * scale;
+  // K scales P, I and D: it brings P into PX4's range when the normalised kd falls outside it.
+  double p = std::clamp(target_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
+  const double k = target_p / p;
+  const std::string rate(n.rate);
+  CheckRange(g, rate + "_K", k, Range{0.01, 5.0}, "the factor that brings " + rate + "_P into its range");
+  out.parameters.push_back({std::string(n.attitude_p), attitude_p, false});
+  out.parameters.push_back({rate + "_P", p, false});
+  out.parameters.push_back({rate + "_I", target_i / k, false});
+  out.parameters.push_back({rate + "_D", 0.0, false});
+  out.parameters.push_back({rate + "_FF", 0.0, false});
+  out.parameters.push_back({rate + "_K", k, false});
+  out.parameters.push_back({std::string(n.int_limit), a.integrator_limit * scale, false});
+  if (a.ki > 0) {
+    out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error; for a constant "
+                        "setpoint this adds " + Percent(a.ki * a.kd / (a.kp * a.kp)) +
+                        " to the proportional action of the exported PID");
+  }
+}
+
+}  // namespace
+
+Px4Allocation Px4AllocationOf(const std::vector<Px4Rotor>& rotors) {
+  const Eigen::Index n = static_cast<Eigen::Index>(rotors.size());
+  HOVERLAB_CHECK(n > 0, "at least one rotor");
+  Px4Allocation a;
+  a.effectiveness = Eigen::MatrixXd::Zero(6, n);
+  const Eigen::Vector3d axis(0, 0, -1);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Px4Rotor& r = rotors[static_cast<size_t>(i)];
+    const Eigen::Vector3d p(r.px, r.py, r.pz);
+    a.effectiveness.block<3, 1>(0, i) = r.ct * p.cross(axis) - r.ct * r.km * axis;
+    a.effectiveness.block<3, 1>(3, i) = r.ct * axis;
+  }
+  a.mix = a.effectiveness.completeOrthogonalDecomposition().pseudoInverse();
+  const double roll2 = a.mix.col(0).squaredNorm(), pitch2 = a.mix.col(1).squaredNorm();
+  a.scale(0) = a.scale(1) = std::sqrt(std::max(roll2, pitch2) / (static_cast<double>(n) / 2.0));
+  a.scale(2) = a.mix.col(2).maxCoeff();
+  double sum = 0;
+  int nonzero = 0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double norm = a.mix.block(i, 3, 1, 3).norm();
+    sum += norm;
+    nonzero += norm > 1e-12 ? 1 : 0;
+  }
+  const double thrust = nonzero > 0 ? sum / nonzero : 1.0;
+  a.scale(3) = a.scale(4) = a.scale(5) = thrust;
+  return a;
+}
+
+Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
+  const ControllerGains& c = ControllerOf(g, controller);
+  Px4Export out;
+  out.rotors = RotorsOf(g);
+  const double thr_mdl_fac = FitThrustModel(g, out.rotors, out.thrust_model_residual);
+  out.allocation = Px4AllocationOf(out.rotors);
+  const Eigen::Matrix<double, 6, 1>& s = out.allocation.scale;
+  for (int j = 0; j < 3; ++j) {
+    if (!(s(j) > 0) || !std::isfinite(s(j))) {
+      throw InputError(g.path, 0, "vehicle.effectiveness",
+                       "PX4's allocator has no authority on axis " + std::to_string(j) + " for this geometry");
+    }
+  }
+  out.parameters.push_back({"CA_AIRFRAME", 0, true});  // multicopter
+  out.parameters.push_back({"CA_ROTOR_COUNT", static_cast<double>(g.rotor_count), true});
+  for (size_t i = 0; i < out.rotors.size(); ++i) {
+    const std::string p = "CA_ROTOR" + std::to_string(i) + "_";
+    const Px4Rotor& r = out.rotors[i];
+    for (const auto& [suffix, value] : {std::pair<const char*, double>{"PX", r.px}, {"PY", r.py}, {"PZ", r.pz},
+                                        {"AX", 0.0}, {"AY", 0.0}, {"AZ", -1.0}, {"CT", r.ct}, {"KM", r.km}}) {
+      out.parameters.push_back({p + suffix, value, false});
+    }
+  }
+  CheckRange(g, "THR_MDL_FAC", thr_mdl_fac, Range{0.0, 1.0}, "the thrust curve's shape");
+  out.parameters.push_back({"THR_MDL_FAC", thr_mdl_fac, false});
+  const double hover = g.hover_thrust_n * s(5);
+  CheckRange(g, "MPC_THR_HOVER", hover, Range{0.1, 0.8}, "the hover thrust over the allocator's thrust scale");
+  out.parameters.push_back({"MPC_THR_HOVER", hover, false});
+  ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), out);
+  ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), out);
+  ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), out);
+  out.notes.push_back("THR_MDL_FAC fits the thrust curve to within " + Percent(out.thrust_model_residual) +
+                      " of CT (PX4's model has no thrust at zero output; the curve starts at the idle command)");
+  out.notes.push_back("PWM_MAIN_MIN/MAX (or the DShot range) must map actuator output 0..1 to the motor commands "
+                      "0..1 of the thrust curve: the ESC calibration the throttle map was measured with");
+  out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter IMU_GYRO_CUTOFF (the exported "
+                      "controller filters the rate at " + Text(AxisOf(g, c, "roll").derivative_filter_rad_s) +
+                      " rad/s), MC_*RATE_MAX, MC_YAW_TQ_CUTOFF, the position controller (MPC_*)");
+  return out;
+}
+
+std::string Px4ParameterFile(const GainsFile& g, const std::string& controller, const Px4Export& out) {
+  std::ostringstream f;
+  f << "# Onboard parameters for Vehicle 1\n"
+    << "#\n"
+    << "# Stack: PX4 Pro\n"
+    << "# Vehicle: Multi-Rotor\n"
+    << "# Written by hoverlab export px4, hoverlab_version " << Version() << "\n"
+    << "# From " << g.path << " (sha256 " << g.sha256 << "), controller '" << controller << "'\n"
+    << "# Airframe " << g.airframe_name << " (" << g.airframe_file << ", sha256 " << g.airframe_sha256 << ")\n"
+    << "# Conversion: docs/flight-stacks.md\n";
+  for (const std::string& note : out.notes) f << "# Note: " << note << "\n";
+  f << "#\n# Vehicle-Id Component-Id Name Value Type\n";
+  for (const Px4Parameter& p : out.parameters) {
+    f << "1\t1\t" << p.name << "\t";
+    if (p.integer) {
+      f << static_cast<long long>(std::llround(p.value)) << "\t6\n";
+    } else {
+      f << Text(p.value) << "\t9\n";
+    }
+  }
+  return f.str();
+}
+
+std::vector<Px4Parameter> ParsePx4ParameterFile(const std::string& path, const std::string& text) {
+  std::vector<Px4Parameter> parameters;
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string vehicle, component, name, value, type;
+    if (!std::getline(fields, vehicle, '\t') || !std::getline(fields, component, '\t') ||
+        !std::getline(fields, name, '\t') || !std::getline(fields, value, '\t') || !std::getline(fields, type)) {
+      throw InputError(path, number, "", "expected VEHICLE<TAB>COMPONENT<TAB>NAME<TAB>VALUE<TAB>TYPE");
+    }
+    Px4Parameter p;
+    p.name = name;
+    p.integer = type == "6";
+    if (type != "6" && type != "9") throw InputError(path, number, name, "type must be 6 (int32) or 9 (real32)");
+    char* end = nullptr;
+    p.value = std::strtod(value.c_str(), &end);
+    if (value.empty() || end != value.c_str() + value.size() || !std::isfinite(p.value)) {
+      throw InputError(path, number, name, "value '" + value + "' is not a finite number");
+    }
+    parameters.push_back(p);
+  }
+  return parameters;
+}
+
+}  // namespace hoverlab::codegen
