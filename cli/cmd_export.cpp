@@ -38,6 +38,7 @@ void RegisterExportCommand(CLI::App& app, int& status) {
       ->capture_default_str()
       ->check(CLI::IsMember({"pd", "pid"}));
   px4->callback([args, &status] {
+    if (args->out.empty()) throw InputError("", 0, "-o", "is empty: give the parameter file to write");
     CheckReplaceableTextFile(args->out, "-o", kPx4Marker, "vehicle.params");
     const codegen::GainsFile gains = codegen::LoadGains(args->gains);
     const codegen::Px4Export exported = codegen::ExportPx4(gains, args->controller);

@@ -83,6 +83,9 @@ TEST(ExportCli, RefusesWhatPx4CannotExpressAndWritesNothing) {
   run = RunCli("export px4 no-such-gains.json -o " + out);
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("no-such-gains.json"), std::string::npos) << run.err;
+  run = RunCli("export px4 " + Gains("plus-quad") + " -o ''");
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("-o"), std::string::npos) << run.err;
   run = RunCli("export ardupilot " + Gains("plus-quad") + " -o " + out);  // not (yet) a stack we export
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_FALSE(fs::exists(out));
