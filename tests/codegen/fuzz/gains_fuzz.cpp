@@ -5,6 +5,10 @@
 // refuse it with InputError too; every config codegen accepts is run for a few periods by
 // the firmware host library, whose outputs must stay finite and in [0, 1].
 // Any other exception, a crash or a sanitizer report is a bug.
+//
+// The PX4 export too: the input as a parameter file (ParsePx4ParameterFile parses or throws
+// InputError), and every pd/pid controller of a parsed file exported (or refused with
+// InputError), its file read back with the same number of parameters, all finite.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -12,6 +16,7 @@
 
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
+#include "codegen/px4_export.h"
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "firmware/hl_controller_fixed.h"
@@ -92,16 +97,36 @@ void FlyFixed(const GainsFile& g, const ControllerGains& c, int bits) {
   }
 }
 
+
+void ExportToPx4(const GainsFile& gains) {
+  for (const char* name : {"pd", "pid"}) {
+    try {
+      const Px4Export e = ExportPx4(gains, name);
+      const std::vector<Px4Parameter> back =
+          ParsePx4ParameterFile("fuzz.params", Px4ParameterFile(gains, name, e));
+      if (back.size() != e.parameters.size()) __builtin_trap();
+      for (const Px4Parameter& p : back)
+        if (!std::isfinite(p.value)) __builtin_trap();
+    } catch (const hoverlab::InputError&) {
+    }
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string bytes(reinterpret_cast<const char*>(data), size);
+  try {
+    ParsePx4ParameterFile("fuzz.params", bytes);
+  } catch (const hoverlab::InputError&) {
+  }
   GainsFile gains;
   try {
     gains = ParseGains("fuzz.json", bytes);
   } catch (const hoverlab::InputError&) {
     return 0;  // rejected: the expected outcome for most mutations
   }
+  ExportToPx4(gains);
   // One numeric per input, chosen by its size, keeps an execution short; mutations change
   // the size often, so every numeric sees every kind of file.
   const Numeric numeric = size % 3 == 0 ? Numeric::kFloat : (size % 3 == 1 ? Numeric::kQ15 : Numeric::kQ31);
