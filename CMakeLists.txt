@@ -45,6 +45,7 @@ configure_file(${CMAKE_SOURCE_DIR}/cmake/version.h.in ${CMAKE_BINARY_DIR}/genera
 # Dependencies point one way, down this list (docs/architecture.md).
 add_subdirectory(common)
 add_subdirectory(model)
+add_subdirectory(identify)
 add_subdirectory(linearize)
 add_subdirectory(design)
 add_subdirectory(codegen)

@@ -17,9 +17,10 @@ set(hoverlab_command_sources
   cmd_design.cpp
   cmd_codegen.cpp
   cmd_validate.cpp
+  cmd_identify.cpp
   progress.cpp
 )
 hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp)
 add_executable(hoverlab ${hoverlab_command_sources})
-target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_model hoverlab_linearize
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_model hoverlab_identify hoverlab_linearize
   hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

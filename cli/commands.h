@@ -17,5 +17,6 @@ void RegisterMatrixCommands(CLI::App& app, int& status);    // care, dare, lqr, 
 void RegisterDesignCommands(CLI::App& app, int& status);    // design, tune
 void RegisterCodegenCommand(CLI::App& app, int& status);    // codegen
 void RegisterValidateCommands(CLI::App& app, int& status);  // validate, run
+void RegisterIdentifyCommands(CLI::App& app, int& status);  // identify rotor
 
 }  // namespace hoverlab::cli

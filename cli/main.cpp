@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   hoverlab::cli::RegisterDesignCommands(app, status);
   hoverlab::cli::RegisterCodegenCommand(app, status);
   hoverlab::cli::RegisterValidateCommands(app, status);
+  hoverlab::cli::RegisterIdentifyCommands(app, status);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -117,7 +117,7 @@ endfunction()
 # tests/<folder>/<name>_test.cpp becomes the executable test_<folder>_<name>,
 # linked with hoverlab_<folder> (and everything below it). A folder may add
 # its own CMakeLists.txt fragment named extra.cmake for special targets.
-foreach(folder common model linearize design codegen firmware validate cli)
+foreach(folder common model identify linearize design codegen firmware validate cli)
   file(GLOB tests_in_folder CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*_test.cpp)
   foreach(source ${tests_in_folder})
     get_filename_component(stem ${source} NAME_WE)

@@ -25,7 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const char* const kProductFolders[] = {"common", "model", "linearize", "design", "codegen", "firmware", "validate", "cli"};
+const char* const kProductFolders[] = {"common", "model", "identify", "linearize", "design", "codegen", "firmware", "validate", "cli"};
 
 // An assert( call (also "assert (") that is not part of a longer name such as
 // static_assert or HLG_STATIC_ASSERT, or an include of <cassert> / <assert.h>.
