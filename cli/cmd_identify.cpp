@@ -152,7 +152,10 @@ nlohmann::json ResultJson(const RotorResult& r) {
   }
   out["inputs"] = inputs;
   const std::string through_zero =
-      "least squares through zero on the settled points; t interval (n-1 dof) on the HC3 standard error, tare added";
+      f.weighted ? "weighted least squares through zero on the settled points (each weighted by its own variance, "
+                   "Birge-inflated); t interval (n-1 dof), tare uncertainty added"
+                 : "least squares through zero on the settled points; t interval (n-1 dof) on the HC3 standard "
+                   "error, tare uncertainty added";
   out["thrust_coefficient"] = EstimateJson(f.thrust_coefficient, through_zero);
   out["drag_coefficient"] = EstimateJson(f.drag_coefficient, through_zero);
   const std::string step = "first-order step response (Levenberg-Marquardt), steps combined by inverse variance";
@@ -195,7 +198,8 @@ std::string Percent(double part, double whole) {
 void WriteRotorDefaults(const RotorResult& r, std::ostringstream& out) {
   const identify::SweepFit& f = r.sweep;
   out << "[rotor_defaults]\n";
-  out << "# thrust = k_T w^2, least squares through zero over " << f.spinning_points << " settled points; "
+  out << "# thrust = k_T w^2, " << (f.weighted ? "weighted " : "") << "least squares through zero over "
+      << f.spinning_points << " settled points; "
       << Interval(f.thrust_coefficient) << "; rms residual " << Num(f.thrust_rms_residual_n) << " N ("
       << Percent(f.thrust_rms_residual_n, f.max_thrust_n) << " of the largest thrust)\n";
   out << "thrust_coefficient = " << Num(f.thrust_coefficient.value) << "  # N/(rad/s)^2\n";

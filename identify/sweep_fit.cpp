@@ -28,6 +28,8 @@ SettledPoint Close(const StandLog& log, const Accumulator& a, int first, int las
   p.file = log.path;
   p.first_line = log.line[static_cast<size_t>(first)];
   p.last_line = log.line[static_cast<size_t>(last)];
+  p.first_row = first;
+  p.last_row = last;
   p.samples = a.n;
   p.command = log.command[static_cast<size_t>(last)];
   p.speed_rad_s = a.speed / a.n;
@@ -50,8 +52,7 @@ Tare TareOf(const StandLog& log, const std::vector<SettledPoint>& points) {
   std::vector<double> thrusts, torques;
   for (const SettledPoint& p : points) {
     if (!p.stopped) continue;
-    for (int i = 0; i < log.rows(); ++i) {
-      if (log.line[static_cast<size_t>(i)] < p.first_line || log.line[static_cast<size_t>(i)] > p.last_line) continue;
+    for (int i = p.first_row; i <= p.last_row; ++i) {
       thrusts.push_back(log.thrust_n.empty() ? 0.0 : log.thrust_n[static_cast<size_t>(i)]);
       torques.push_back(log.torque_n_m.empty() ? 0.0 : log.torque_n_m[static_cast<size_t>(i)]);
     }
@@ -70,26 +71,71 @@ Tare TareOf(const StandLog& log, const std::vector<SettledPoint>& points) {
   return t;
 }
 
-// Through-zero fit y = k x with x = w^2; the tare of each log enters the
-// variance: dk/dtare_j = -sum_{i in j} x_i / sum x^2.
-Estimate FitThroughZero(const std::vector<double>& x, const std::vector<double>& y, const std::vector<int>& log_of,
-                        const std::vector<double>& tare_variance, const std::string& unit, double* rms,
-                        double* max_abs) {
-  Eigen::MatrixXd X(static_cast<Eigen::Index>(x.size()), 1);
-  Eigen::VectorXd Y(static_cast<Eigen::Index>(y.size()));
-  for (size_t i = 0; i < x.size(); ++i) X(static_cast<Eigen::Index>(i), 0) = x[i], Y(static_cast<Eigen::Index>(i)) = y[i];
-  const LinearFit fit = FitLinear(X, Y);
-  HOVERLAB_CHECK(!fit.rank_deficient, "spinning points have a non-zero speed");
-  double sum_x2 = X.squaredNorm();
-  std::vector<double> sum_x_of_log(tare_variance.size(), 0.0);
-  for (size_t i = 0; i < x.size(); ++i) sum_x_of_log[static_cast<size_t>(log_of[i])] += x[i];
-  double variance = fit.covariance(0, 0);
-  for (size_t j = 0; j < tare_variance.size(); ++j) {
-    variance += (sum_x_of_log[j] / sum_x2) * (sum_x_of_log[j] / sum_x2) * tare_variance[j];
+// One spinning point as the coefficient fits see it: x = mean w^2, y = mean
+// load (tared, sign fixed), and the sample (co)variances of its rows.
+struct Point {
+  double x = 0, y = 0, var_x = 0, var_y = 0, cov_xy = 0;
+  int m = 0;
+  int log = 0;
+};
+
+Point PointOf(const StandLog& log, const SettledPoint& p, const std::vector<double>& load, double tare, double sign,
+              int log_index) {
+  Point out;
+  out.m = p.last_row - p.first_row + 1;
+  out.log = log_index;
+  const auto x_at = [&](int i) { return log.speed_rad_s[static_cast<size_t>(i)] * log.speed_rad_s[static_cast<size_t>(i)]; };
+  const auto y_at = [&](int i) { return sign * (load[static_cast<size_t>(i)] - tare); };
+  for (int i = p.first_row; i <= p.last_row; ++i) out.x += x_at(i) / out.m, out.y += y_at(i) / out.m;
+  if (out.m < 2) return out;
+  for (int i = p.first_row; i <= p.last_row; ++i) {  // two passes: w^2 is ~1e6 and its spread ~1e3
+    const double dx = x_at(i) - out.x, dy = y_at(i) - out.y;
+    out.var_x += dx * dx / (out.m - 1), out.var_y += dy * dy / (out.m - 1), out.cov_xy += dx * dy / (out.m - 1);
   }
-  *rms = fit.rms_residual;
-  *max_abs = fit.residuals.cwiseAbs().maxCoeff();
-  return WithInterval(fit.coefficients(0), std::sqrt(variance), fit.dof, unit);
+  return out;
+}
+
+// y = k x through zero (identify/sweep_fit.h): weighted by each point's own
+// variance when every point has one, else OLS with HC3. The tare of each log
+// enters the variance through dk/dtare_j.
+Estimate FitCoefficient(const std::vector<Point>& points, const std::vector<double>& tare_variance,
+                        const std::string& unit, bool* weighted, double* rms, double* max_abs) {
+  const auto n = static_cast<Eigen::Index>(points.size());
+  Eigen::MatrixXd X(n, 1);
+  Eigen::VectorXd Y(n);
+  for (Eigen::Index i = 0; i < n; ++i) X(i, 0) = points[static_cast<size_t>(i)].x, Y(i) = points[static_cast<size_t>(i)].y;
+  const LinearFit ols = FitLinear(X, Y);
+  HOVERLAB_CHECK(!ols.rank_deficient, "spinning points have a non-zero speed");
+  double k = ols.coefficients(0), variance = ols.covariance(0, 0);
+  Eigen::VectorXd v(n);  // variance of each point about the curve
+  *weighted = true;
+  for (int pass = 0; pass < 2 && *weighted; ++pass) {  // the weights depend on k: one refinement
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const Point& p = points[static_cast<size_t>(i)];
+      v(i) = (p.var_y + k * k * p.var_x - 2 * k * p.cov_xy) / p.m;
+      if (p.m < 2 || !(v(i) > 0)) *weighted = false;
+    }
+    if (!*weighted) break;
+    const Eigen::VectorXd scale = v.cwiseSqrt().cwiseInverse();
+    k = FitLinear(scale.asDiagonal() * X, scale.asDiagonal() * Y).coefficients(0);
+  }
+  Eigen::VectorXd dk_dy(n);  // the fit is linear in y: k = sum dk_dy_i y_i
+  if (*weighted) {
+    const double information = (X.col(0).array().square() / v.array()).sum();
+    const double chi2 = ((Y - k * X.col(0)).array().square() / v.array()).sum();
+    variance = 1.0 / information * std::max(1.0, chi2 / static_cast<double>(n - 1));
+    dk_dy = (X.col(0).array() / v.array()) / information;
+  } else {
+    k = ols.coefficients(0);
+    dk_dy = X.col(0) / X.squaredNorm();
+  }
+  std::vector<double> dk_dtare(tare_variance.size(), 0.0);  // a tare shifts every y of its log
+  for (Eigen::Index i = 0; i < n; ++i) dk_dtare[static_cast<size_t>(points[static_cast<size_t>(i)].log)] -= dk_dy(i);
+  for (size_t j = 0; j < tare_variance.size(); ++j) variance += dk_dtare[j] * dk_dtare[j] * tare_variance[j];
+  const Eigen::VectorXd residuals = Y - k * X.col(0);
+  *rms = std::sqrt(residuals.squaredNorm() / static_cast<double>(n));
+  *max_abs = residuals.cwiseAbs().maxCoeff();
+  return WithInterval(k, std::sqrt(variance), static_cast<int>(n - 1), unit);
 }
 
 // Mean speed per distinct command of the spinning points, by command.
@@ -162,8 +208,11 @@ ThrottleMapFit FitThrottleMap(const std::vector<SettledPoint>& points, const Sta
   if (stopped_below >= 0.0) {
     map.table_command.push_back(stopped_below);
     map.table_speed_rad_s.push_back(0.0);
-    // The linear map would already stop the motor there when its zero lies above it.
-    if (map.slope.value * stopped_below + map.intercept.value > 0.0) map.dead_band = stopped_below;
+    // The motor starts somewhere after the last stopped command and by the
+    // first spinning one: midway is the best the sweep can say. Needed only
+    // when the linear map does not already reach zero speed by then.
+    const double start = 0.5 * (stopped_below + first_spinning);
+    if (map.slope.value * start + map.intercept.value > 0.0) map.dead_band = start;
   }
   for (const auto& [command, entry] : by_command) {
     if (!map.table_speed_rad_s.empty() && entry.first <= map.table_speed_rad_s.back()) map.table_increasing = false;
@@ -205,52 +254,63 @@ std::vector<SettledPoint> SettledPoints(const StandLog& log, const SweepOptions&
   return points;
 }
 
+namespace {
+
+// The coefficient fits' inputs, gathered log by log.
+struct FitInputs {
+  std::vector<Point> thrust, torque;
+  std::vector<double> thrust_tare_variance, torque_tare_variance;
+};
+
+// Settled points of log `j`, tared and with the mounting's sign removed, into
+// `fit` (all points) and `in` (the spinning ones, for the coefficients).
+void AddLog(const StandLog& log, int j, const SweepOptions& options, SweepFit& fit, FitInputs& in) {
+  HOVERLAB_CHECK(!log.thrust_n.empty() && !log.torque_n_m.empty(), "a sweep log has thrust and torque");
+  std::vector<SettledPoint> points = SettledPoints(log, options);
+  const Tare tare = TareOf(log, points);
+  if (tare.samples == 0) {
+    fit.notes.push_back(log.path + ": no settled point with the motor stopped, so no tare: thrust and torque are "
+                                   "taken as zero at rest as logged");
+  }
+  in.thrust_tare_variance.push_back(tare.thrust_variance);
+  in.torque_tare_variance.push_back(tare.torque_variance);
+  double thrust_sum = 0, torque_sum = 0;
+  for (SettledPoint& p : points) {
+    if (p.command < -1e-9 || p.command > 1.0 + 1e-9) {
+      throw InputError(log.path, p.last_line, "",
+                       CommandLabel(log) + ": command " + std::to_string(p.command) +
+                           " (normalised) is outside 0..1: give the ESC's range with --pwm-range");
+    }
+    p.thrust_n -= tare.thrust;
+    p.torque_n_m -= tare.torque;
+    if (!p.stopped) thrust_sum += p.thrust_n, torque_sum += p.torque_n_m;
+  }
+  // The sign of a load cell's reading is the stand's mounting (pusher or tractor, spin direction).
+  if (thrust_sum < 0) fit.notes.push_back(log.path + ": thrust reads negative; its magnitude is fitted");
+  const double thrust_sign = thrust_sum < 0 ? -1.0 : 1.0, torque_sign = torque_sum < 0 ? -1.0 : 1.0;
+  for (SettledPoint& p : points) {
+    p.thrust_n *= thrust_sign;
+    p.torque_n_m *= torque_sign;
+    if (!p.stopped) {
+      in.thrust.push_back(PointOf(log, p, log.thrust_n, tare.thrust, thrust_sign, j));
+      in.torque.push_back(PointOf(log, p, log.torque_n_m, tare.torque, torque_sign, j));
+      fit.max_thrust_n = std::max(fit.max_thrust_n, p.thrust_n);
+      fit.max_torque_n_m = std::max(fit.max_torque_n_m, p.torque_n_m);
+      fit.speed_max_measured_rad_s = std::max(fit.speed_max_measured_rad_s, p.speed_rad_s);
+    }
+    fit.points.push_back(p);
+  }
+}
+
+}  // namespace
+
 SweepFit FitSweep(const std::vector<StandLog>& logs, const SweepOptions& options) {
   HOVERLAB_CHECK(!logs.empty(), "at least one log");
   HOVERLAB_CHECK(options.min_points >= 2, "a through-zero fit with an interval needs two points");
   SweepFit fit;
-  std::vector<double> x, thrust, torque, thrust_tare_var, torque_tare_var;
-  std::vector<int> log_of;
-  for (size_t j = 0; j < logs.size(); ++j) {
-    const StandLog& log = logs[j];
-    HOVERLAB_CHECK(!log.thrust_n.empty() && !log.torque_n_m.empty(), "a sweep log has thrust and torque");
-    std::vector<SettledPoint> points = SettledPoints(log, options);
-    const Tare tare = TareOf(log, points);
-    if (tare.samples == 0) {
-      fit.notes.push_back(log.path + ": no settled point with the motor stopped, so no tare: thrust and torque are "
-                                     "taken as zero at rest as logged");
-    }
-    thrust_tare_var.push_back(tare.thrust_variance);
-    torque_tare_var.push_back(tare.torque_variance);
-    double thrust_sum = 0, torque_sum = 0;
-    for (SettledPoint& p : points) {
-      if (p.command < -1e-9 || p.command > 1.0 + 1e-9) {
-        throw InputError(log.path, p.last_line, "",
-                         CommandLabel(log) + ": command " + std::to_string(p.command) +
-                             " (normalised) is outside 0..1: give the ESC's range with --pwm-range");
-      }
-      p.thrust_n -= tare.thrust;
-      p.torque_n_m -= tare.torque;
-      if (!p.stopped) thrust_sum += p.thrust_n, torque_sum += p.torque_n_m;
-    }
-    // The sign of a load cell's reading is the stand's mounting (pusher or tractor, spin direction).
-    if (thrust_sum < 0) fit.notes.push_back(log.path + ": thrust reads negative; its magnitude is fitted");
-    for (SettledPoint& p : points) {
-      if (thrust_sum < 0) p.thrust_n = -p.thrust_n;
-      if (torque_sum < 0) p.torque_n_m = -p.torque_n_m;
-      if (!p.stopped) {
-        x.push_back(p.speed_rad_s * p.speed_rad_s);
-        thrust.push_back(p.thrust_n);
-        torque.push_back(p.torque_n_m);
-        log_of.push_back(static_cast<int>(j));
-        fit.max_thrust_n = std::max(fit.max_thrust_n, p.thrust_n);
-        fit.max_torque_n_m = std::max(fit.max_torque_n_m, p.torque_n_m);
-        fit.speed_max_measured_rad_s = std::max(fit.speed_max_measured_rad_s, p.speed_rad_s);
-      }
-      fit.points.push_back(p);
-    }
-  }
-  fit.spinning_points = static_cast<int>(x.size());
+  FitInputs in;
+  for (size_t j = 0; j < logs.size(); ++j) AddLog(logs[j], static_cast<int>(j), options, fit, in);
+  fit.spinning_points = static_cast<int>(in.thrust.size());
   if (fit.spinning_points < options.min_points) {
     const StandLog& log = logs.front();
     const int line = fit.points.empty() ? log.line.back() : fit.points.back().last_line;
@@ -262,10 +322,12 @@ SweepFit FitSweep(const std::vector<StandLog>& logs, const SweepOptions& options
                          std::to_string(options.settle_s) + " s)");
   }
   CheckSaturation(fit.points, logs.front());
-  fit.thrust_coefficient = FitThroughZero(x, thrust, log_of, thrust_tare_var, "N/(rad/s)^2",
+  bool torque_weighted = false;
+  fit.thrust_coefficient = FitCoefficient(in.thrust, in.thrust_tare_variance, "N/(rad/s)^2", &fit.weighted,
                                           &fit.thrust_rms_residual_n, &fit.thrust_max_residual_n);
-  fit.drag_coefficient = FitThroughZero(x, torque, log_of, torque_tare_var, "N*m/(rad/s)^2",
+  fit.drag_coefficient = FitCoefficient(in.torque, in.torque_tare_variance, "N*m/(rad/s)^2", &torque_weighted,
                                         &fit.torque_rms_residual_n_m, &fit.torque_max_residual_n_m);
+  fit.weighted = fit.weighted && torque_weighted;
   for (const Estimate* e : {&fit.thrust_coefficient, &fit.drag_coefficient}) {
     if (e->lo <= 0.0) {
       const StandLog& log = logs.front();

@@ -11,12 +11,19 @@
 // the throttle map's dead band; the others are the fit's data.
 //
 // Coefficients. thrust = k_T w^2 and |torque| = k_Q w^2 (w in rad/s) by least
-// squares through zero (no intercept: a rotor at rest makes no thrust), with
-// the 95 % interval from the t distribution (n - 1 degrees of freedom) on the
-// HC3 standard error (identify/statistics.h), the uncertainty of the tare
-// added in quadrature. Throttle map: speed = slope * command + intercept by
-// least squares over the spinning points (same interval), and the points
-// themselves as a table.
+// squares through zero (no intercept: a rotor at rest makes no thrust) over
+// the points, x = mean of w^2 and y = mean load of each. When every point
+// averages two rows or more, the fit is weighted: the variance of each point
+// is measured from its own rows, var(y - k x) / m (the speed's noise enters
+// through x), the standard error is 1 / sqrt(sum x^2 / v), and it is inflated
+// by the Birge ratio sqrt(chi^2 / (n - 1)) when the points scatter about the
+// curve more than their own noise explains (a propeller that is not quite
+// k w^2). Otherwise (a log with one row per step) it is ordinary least squares
+// with the HC3 standard error (identify/statistics.h). Either way the
+// uncertainty of the tare is added in quadrature and the 95 % interval is
+// from the t distribution on n - 1 degrees of freedom. Throttle map: speed =
+// slope * command + intercept by ordinary least squares over the spinning
+// points (HC3, n - 2 degrees of freedom), and the points themselves as a table.
 //
 // Refusals (InputError naming the file, a line and the command column):
 // fewer than `min_points` spinning points over all logs; speed that stops
@@ -40,7 +47,8 @@ struct SweepOptions {
 
 struct SettledPoint {
   std::string file;
-  int first_line = 0, last_line = 0;  // the rows averaged
+  int first_line = 0, last_line = 0;  // the rows averaged (lines of the file)
+  int first_row = 0, last_row = 0;    // the same rows, as indices into the log
   int samples = 0;
   double command = 0.0;       // normalised
   double speed_rad_s = 0.0;
@@ -52,7 +60,7 @@ struct SettledPoint {
 struct ThrottleMapFit {
   Estimate slope;      // rad/s per unit command
   Estimate intercept;  // rad/s
-  double dead_band = 0.0;           // highest stopped command below the first spinning one, or 0
+  double dead_band = 0.0;           // midway between the last stopped and the first spinning command, or 0
   double rms_residual_rad_s = 0.0;  // of the linear map
   double max_residual_rad_s = 0.0;
   std::vector<double> table_command, table_speed_rad_s;  // the spinning points, by command
@@ -69,6 +77,7 @@ struct SweepFit {
   double max_thrust_n = 0.0, max_torque_n_m = 0.0;
   ThrottleMapFit throttle_map;
   double speed_max_measured_rad_s = 0.0;  // fastest settled point
+  bool weighted = false;  // the coefficients' fit: weighted by each point's own variance, or OLS with HC3
   std::vector<std::string> notes;         // what the fit assumed (no tare found, sign flipped, ...)
 };
 

@@ -40,7 +40,7 @@ TEST(SweepFitTest, RecoversCoefficientsAndThrottleMapFromOneNoisySweep) {
   EXPECT_NEAR(fit.drag_coefficient.value / truth.k_q, 1.0, 0.05);
   EXPECT_NEAR(fit.throttle_map.slope.value / truth.slope, 1.0, 0.01);
   EXPECT_NEAR(fit.throttle_map.intercept.value, truth.intercept, 5.0);
-  EXPECT_DOUBLE_EQ(fit.throttle_map.dead_band, 0.0) << "the last stopped command 0 lies below the linear map's zero";
+  EXPECT_DOUBLE_EQ(fit.throttle_map.dead_band, 0.05) << "midway between stopped at 0 and spinning at 0.1";
   EXPECT_EQ(fit.throttle_map.table_command.size(), 18u);
   EXPECT_TRUE(fit.throttle_map.table_increasing);
   EXPECT_NEAR(fit.speed_max_measured_rad_s, truth.slope * 0.9 + truth.intercept, 2.0);
@@ -48,6 +48,7 @@ TEST(SweepFitTest, RecoversCoefficientsAndThrottleMapFromOneNoisySweep) {
   EXPECT_EQ(fit.thrust_coefficient.unit, "N/(rad/s)^2");
   EXPECT_EQ(fit.thrust_coefficient.dof, 16);
   EXPECT_TRUE(fit.notes.empty());
+  EXPECT_TRUE(fit.weighted) << "every point averages about 60 rows";
 }
 
 TEST(SweepFitTest, IntervalsCoverTheTruthInAtLeast93Of100SeededSweeps) {
@@ -69,6 +70,32 @@ TEST(SweepFitTest, IntervalsCoverTheTruthInAtLeast93Of100SeededSweeps) {
   EXPECT_LT(worst_kq, 0.05);
   std::printf("coverage of 100 sweeps: k_T %d, k_Q %d, slope %d; worst error k_T %.3g %%, k_Q %.3g %%\n", thrust,
               drag, slope, 100 * worst_kt, 100 * worst_kq);
+}
+
+TEST(SweepFitTest, OneRowPerStepIsFittedUnweightedWithHc3) {
+  // The stand software's step sequences may log one averaged row per step, at its end.
+  const StandLog full = Log(SweepHolds(), 10);
+  StandLog log = full;
+  for (auto* column : {&log.time_s, &log.command, &log.speed_rad_s, &log.thrust_n, &log.torque_n_m}) column->clear();
+  log.line.clear();
+  for (int i = 0; i < full.rows(); ++i) {
+    const size_t k = static_cast<size_t>(i);
+    if (i + 1 < full.rows() && full.command[k + 1] == full.command[k]) continue;  // keep each hold's last row
+    log.time_s.push_back(full.time_s[k]);
+    log.command.push_back(full.command[k]);
+    log.speed_rad_s.push_back(full.speed_rad_s[k]);
+    log.thrust_n.push_back(full.thrust_n[k]);
+    log.torque_n_m.push_back(full.torque_n_m[k]);
+    log.line.push_back(full.line[k]);
+  }
+  ASSERT_EQ(log.rows(), 19);
+  const auto fit = FitSweep({log});
+  EXPECT_FALSE(fit.weighted);
+  EXPECT_EQ(fit.spinning_points, 17);
+  EXPECT_NEAR(fit.thrust_coefficient.value / TrueRotor{}.k_t, 1.0, 0.02);
+  EXPECT_NEAR(fit.drag_coefficient.value / TrueRotor{}.k_q, 1.0, 0.05);
+  EXPECT_LT(fit.thrust_coefficient.lo, TrueRotor{}.k_t * 1.02);
+  EXPECT_GT(fit.thrust_coefficient.hi, TrueRotor{}.k_t * 0.98);
 }
 
 TEST(SweepFitTest, WithoutAStoppedPointThereIsNoTareAndTheFitSaysSo) {
