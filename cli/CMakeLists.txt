@@ -18,6 +18,7 @@ set(hoverlab_command_sources
   cmd_codegen.cpp
   cmd_validate.cpp
   cmd_identify.cpp
+  cmd_identify_pendulum.cpp
   progress.cpp
 )
 hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp)

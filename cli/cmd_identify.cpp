@@ -334,6 +334,7 @@ RotorResult IdentifyRotor(const RotorRequest& request) {
 void RegisterIdentifyCommands(CLI::App& app, int& status) {
   auto* identify = app.add_subcommand("identify", "Identify airframe parameters from bench data (docs/identify.md)");
   identify->require_subcommand(1);
+  RegisterIdentifyPendulumCommand(*identify, status);
   auto* rotor = identify->add_subcommand(
       "rotor", "k_T, k_Q, throttle map and motor time constants from thrust-stand logs");
   auto request = std::make_shared<RotorRequest>();

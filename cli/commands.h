@@ -17,6 +17,8 @@ void RegisterMatrixCommands(CLI::App& app, int& status);    // care, dare, lqr, 
 void RegisterDesignCommands(CLI::App& app, int& status);    // design, tune
 void RegisterCodegenCommand(CLI::App& app, int& status);    // codegen
 void RegisterValidateCommands(CLI::App& app, int& status);  // validate, run
-void RegisterIdentifyCommands(CLI::App& app, int& status);  // identify rotor
+void RegisterIdentifyCommands(CLI::App& app, int& status);  // identify rotor, identify pendulum
+// identify pendulum, added to the `identify` subcommand by RegisterIdentifyCommands.
+void RegisterIdentifyPendulumCommand(CLI::App& identify, int& status);
 
 }  // namespace hoverlab::cli

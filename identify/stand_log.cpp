@@ -11,6 +11,7 @@
 
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "identify/csv_text.h"
 
 namespace hoverlab::identify {
 namespace {
@@ -26,45 +27,8 @@ struct ColumnKind {
   int preference = 0;  // higher wins when two columns carry the same quantity (optical over electrical speed)
 };
 
-std::string Trim(const std::string& s) {
-  size_t b = 0, e = s.size();
-  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
-  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
-  std::string out = s.substr(b, e - b);
-  if (out.size() >= 2 && out.front() == '"' && out.back() == '"') out = out.substr(1, out.size() - 2);
-  return out;
-}
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-// The unit as written, spaces removed, lower case, and the Unicode spellings
-// the stand software uses turned into ASCII: the middle dot of N·m into '*',
-// the micro sign and Greek mu of µs into 'u'.
-std::string NormalUnit(const std::string& unit) {
-  std::string s;
-  for (size_t i = 0; i < unit.size(); ++i) {
-    const unsigned char c = static_cast<unsigned char>(unit[i]);
-    if (c == 0xC2 && i + 1 < unit.size() && static_cast<unsigned char>(unit[i + 1]) == 0xB7) {
-      s += '*', ++i;
-    } else if ((c == 0xC2 && i + 1 < unit.size() && static_cast<unsigned char>(unit[i + 1]) == 0xB5) ||
-               (c == 0xCE && i + 1 < unit.size() && static_cast<unsigned char>(unit[i + 1]) == 0xBC)) {
-      s += 'u', ++i;
-    } else if (!std::isspace(c)) {
-      s += static_cast<char>(std::tolower(c));
-    }
-  }
-  return s;
-}
-
-std::string ColumnLabel(int index, const std::string& header) {
-  return "column " + std::to_string(index) + " (" + header + ")";
-}
-
-[[noreturn]] void UnknownUnit(const std::string& path, int header_line, int index, const std::string& header, const char* quantity,
-                              const std::string& unit, const char* known) {
+[[noreturn]] void UnknownUnit(const std::string& path, int header_line, int index, const std::string& header,
+                              const char* quantity, const std::string& unit, const char* known) {
   throw InputError(path, header_line, "",
                    ColumnLabel(index, header) + ": " + quantity + " in unit '" + unit + "', which is not one of " +
                        known + " (docs/identify.md)");
@@ -123,23 +87,6 @@ std::optional<ColumnKind> Recognise(const std::string& path, int header_line, in
   return std::nullopt;
 }
 
-// Splits one CSV line at commas outside double quotes (RCbenchmark quotes
-// nothing, but a spreadsheet re-save may).
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> cells(1);
-  bool quoted = false;
-  for (char c : line) {
-    if (c == '"') quoted = !quoted;
-    if (c == ',' && !quoted) {
-      cells.emplace_back();
-    } else {
-      cells.back() += c;
-    }
-  }
-  for (std::string& cell : cells) cell = Trim(cell);
-  return cells;
-}
-
 struct Binding {
   ColumnKind kind;
   StandColumn column;
@@ -194,17 +141,7 @@ std::vector<std::optional<Binding>> ReadHeader(const std::string& line, int head
 }
 
 double ParseCell(const std::string& cell, const std::string& path, int line, const StandColumn& column) {
-  double value = 0.0;
-  const char* begin = cell.data();
-  const char* end = begin + cell.size();
-  if (begin != end && *begin == '+') ++begin;
-  const auto [ptr, ec] = std::from_chars(begin, end, value);
-  if (cell.empty() || ec != std::errc() || ptr != end || !std::isfinite(value)) {
-    const std::string shown = cell.size() > 40 ? cell.substr(0, 40) + "..." : cell;
-    throw InputError(path, line, "",
-                     ColumnLabel(column.index, column.header) + ": '" + shown + "' is not a finite number");
-  }
-  return value;
+  return ParseNumber(cell, path, line, column.index, column.header);
 }
 
 // Bounds far outside any stand (a unit slip by 10^3 and more, a corrupt
@@ -274,7 +211,10 @@ StandLog ParseStandLog(const std::string& text, const std::string& path, const S
     if (bound[3]) log.thrust_n.push_back(values[3]);
     if (bound[4]) log.torque_n_m.push_back(values[4]);
   }
-  if (bound.empty()) throw InputError(path, std::max(line_number, 1), "", "column 1: no header and no data (empty, or only blank lines and comments)");
+  if (bound.empty()) {
+    throw InputError(path, std::max(line_number, 1), "",
+                     "column 1: no header and no data (empty, or only blank lines and comments)");
+  }
   if (log.rows() < 2) {
     throw InputError(path, line_number, "",
                      "column 1: " + std::to_string(log.rows()) + " data row(s) after the header; a log needs at least 2");

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "tests/cli/cli_runner.h"
+#include "tests/identify/synthetic_gyro.h"
 
 namespace {
 
@@ -143,6 +144,56 @@ TEST(IdentifyCliTest, BadOptionsAreUsageErrors) {
   EXPECT_EQ(RunCli("identify rotor " + kSweep + " --settle -1").exit_status, 2);
   EXPECT_EQ(RunCli("identify rotor").exit_status, 2);
   EXPECT_EQ(RunCli("identify").exit_status, 2);
+}
+
+}  // namespace
+
+namespace {
+
+using hoverlab::testing::CliRun;
+using hoverlab::testing::RunCli;
+using hoverlab::testing::TempPath;
+
+// identify pendulum on a synthetic bifilar swing: the period of "Altitude
+// Controller Design" (Table 2, 1.40 s) with its rig (m 0.8 kg, b 0.20 m,
+// L 1.50 m) gives back the loader's 0.01039 kg*m^2 (docs/references.md).
+TEST(IdentifyPendulumCliTest, BifilarSwingGivesTheLoadersInertiaWithAnInterval) {
+  const std::string path = TempPath("swing") + ".csv";
+  std::ofstream(path) << hoverlab::testing::GyroCsv(hoverlab::testing::TrueSwing{}, 11);
+  const CliRun run = RunCli("identify pendulum " + path +
+                            " --bifilar --mass 0.8 --wire-radius 0.2 --wire-length 1.5 --json");
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  const nlohmann::json j = nlohmann::json::parse(run.out);
+  EXPECT_EQ(j["axis"], "x");
+  EXPECT_EQ(j["method"], "bifilar");
+  EXPECT_EQ(j["inertia_kg_m2"]["unit"], "kg*m^2");
+  const double inertia = j["inertia_kg_m2"]["value"], lo = j["inertia_kg_m2"]["ci95"][0],
+               hi = j["inertia_kg_m2"]["ci95"][1];
+  EXPECT_NEAR(inertia, 0.01039, 0.00005);
+  EXPECT_LT(lo, inertia);
+  EXPECT_GT(hi, inertia);
+  EXPECT_NEAR(j["period_s"]["value"].get<double>(), 1.40, 0.003);
+  EXPECT_FALSE(j["hoverlab_version"].get<std::string>().empty());
+  const CliRun text = RunCli("identify pendulum " + path + " --bifilar --mass 0.8 --wire-radius 0.2 --wire-length 1.5");
+  EXPECT_NE(text.out.find("x = { period = "), std::string::npos) << text.out;
+  std::remove(path.c_str());
+}
+
+TEST(IdentifyPendulumCliTest, BadLogsAndOptionsExitTwo) {
+  const std::string flat = TempPath("flat") + ".csv";
+  hoverlab::testing::TrueSwing still;
+  still.amplitude_rad_s = 0;
+  std::ofstream(flat) << hoverlab::testing::GyroCsv(still, 12);
+  const CliRun none = RunCli("identify pendulum " + flat + " --bifilar --mass 0.8 --wire-radius 0.2 --wire-length 1.5");
+  EXPECT_EQ(none.exit_status, 2);
+  EXPECT_NE(none.err.find(flat + ":1501: column 2 (Gyro X (deg/s)): no swing"), std::string::npos) << none.err;
+  EXPECT_TRUE(none.out.empty());
+  const CliRun both = RunCli("identify pendulum " + flat + " --bifilar --compound --mass 1 --pivot-to-com 0.2");
+  EXPECT_EQ(both.exit_status, 2);
+  EXPECT_NE(both.err.find("exactly one"), std::string::npos) << both.err;
+  EXPECT_EQ(RunCli("identify pendulum " + flat + " --bifilar --mass 0.8 --wire-radius 0.2").exit_status, 2);
+  EXPECT_EQ(RunCli("identify pendulum /nonexistent.csv --compound --mass 1 --pivot-to-com 0.2").exit_status, 2);
+  std::remove(flat.c_str());
 }
 
 }  // namespace

@@ -1,15 +1,19 @@
-// libFuzzer target for the thrust-stand CSV reader of `hoverlab identify
-// rotor`: any input either parses or throws InputError, and a parsed log has
+// libFuzzer target for the bench-log readers of `hoverlab identify
+// rotor` and `identify pendulum`: any input either parses or throws InputError, and a parsed stand log has
 // one value per row in every column it carries and non-decreasing time.
 // Every accepted log also goes through the sweep fit (as a sweep, when it has
 // thrust and torque) and the step fit, which may refuse it with InputError
-// only. Any other exception, a crash or a sanitizer report is a bug.
+// only. The same bytes go through the gyro reader of `identify pendulum` and,
+// when accepted, the pendulum fit (InputError only, and a finite period).
+// Any other exception, a crash or a sanitizer report is a bug.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
 #include "common/errors.h"
+#include "identify/gyro_log.h"
+#include "identify/pendulum_fit.h"
 #include "identify/stand_log.h"
 #include "identify/step_fit.h"
 #include "identify/sweep_fit.h"
@@ -26,10 +30,20 @@ void CheckShape(const hoverlab::identify::StandLog& log) {
   }
 }
 
+void Pendulum(const std::string& text) {
+  try {
+    const hoverlab::identify::GyroLog log = hoverlab::identify::ParseGyroLog(text, "fuzz.csv");
+    const auto fit = hoverlab::identify::FitPendulum(log);
+    if (!std::isfinite(fit.period_s.value) || fit.period_s.value <= 0) __builtin_trap();
+  } catch (const hoverlab::InputError&) {
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
+  Pendulum(text);
   hoverlab::identify::StandLogOptions options;
   options.require_thrust = options.require_torque = false;
   hoverlab::identify::StandLog log;
