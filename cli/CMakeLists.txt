@@ -23,9 +23,11 @@ set(hoverlab_command_sources
   cmd_codegen.cpp
   cmd_export.cpp
   cmd_validate.cpp
+  cmd_identify.cpp
+  cmd_identify_pendulum.cpp
   progress.cpp
 )
 hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp)
 add_executable(hoverlab ${hoverlab_command_sources})
-target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_model hoverlab_linearize
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_model hoverlab_identify hoverlab_linearize
   hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

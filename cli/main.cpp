@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   hoverlab::cli::RegisterCodegenCommand(app, status);
   hoverlab::cli::RegisterExportCommand(app, status);
   hoverlab::cli::RegisterValidateCommands(app, status);
+  hoverlab::cli::RegisterIdentifyCommands(app, status);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
