@@ -1,12 +1,21 @@
 // hoverlab validate AIRFRAME --gains gains.json [--scenario NAME]...
-//                   [--monte-carlo N --seed S] [--numeric float|q15|q31]
-//                   [--allow-airframe-mismatch] --report DIR
+//                   [--monte-carlo N --seed S] [--monte-carlo-case I]
+//                   [--numeric float|q15|q31] [--allow-airframe-mismatch] --report DIR
+// hoverlab validate ... --monte-carlo N --shard k/n --report DIR
+// hoverlab merge DIR... --report OUT
 // hoverlab run AIRFRAME --report DIR
 //
 // validate flies every selected scenario (validate/scenarios/) with every
 // controller of the gains file, the firmware core in the loop, and writes
 // DIR/report.html, DIR/report.md (+ plots/), DIR/metrics.json and
-// DIR/traces/*.csv, whole or not at all. run is the pipeline with defaults:
+// DIR/traces/*.csv, whole or not at all. With --monte-carlo-case I the
+// scenarios the Monte Carlo would fly are flown on its perturbed vehicle I
+// (seed S) instead, traces and all, so that one run of the Monte Carlo can
+// be looked at (ValidationOptions::monte_carlo_case). With --shard k/n only
+// block k of n of the Monte Carlo runs is flown and DIR holds
+// monte_carlo_partial.json; merge combines the partials of every shard into
+// the report one process would have written (validate/monte_carlo_partial.h,
+// docs/monte-carlo.md). run is the pipeline with defaults:
 // linearize -> design (PD, PID, LQR) -> gains.json -> codegen -> validate on
 // every scenario plus a small Monte Carlo of recovery-45deg, and writes
 // the report, DIR/gains.json and DIR/codegen-{float,q15,q31}/ as one set.
@@ -35,6 +44,7 @@
 #include "common/errors.h"
 #include "common/file_io.h"
 #include "common/output_paths.h"
+#include "validate/monte_carlo_partial.h"
 #include "validate/report.h"
 #include "validate/verdict.h"
 #include "validate/validation.h"
@@ -76,12 +86,10 @@ void PrintSummary(const validate::Validation& v, const std::string& gains_text, 
   for (const std::string& w : validate::WinnersByMetric(v)) std::cout << "  best " << w << "\n";
 }
 
-// Flies the validation and writes the report into `out`'s staging
-// directory; the caller commits. `gains` must already be checked against
-// the airframe.
-validate::Validation ValidateInto(const model::Airframe& airframe, const codegen::GainsFile& gains,
-                                  const std::string& gains_text, validate::ValidationOptions options,
-                                  const OutputDirectory& out, const Clock& clock) {
+// Flies the validation with progress on stderr. `gains` must already be
+// checked against the airframe.
+validate::Validation Fly(const model::Airframe& airframe, const codegen::GainsFile& gains,
+                         validate::ValidationOptions options, const Clock& clock) {
   // One updating line on a terminal while the Monte Carlo and the plots run.
   std::unique_ptr<ProgressLine> live;
   options.progress = [&clock, &live](const std::string& line) {
@@ -100,6 +108,12 @@ validate::Validation ValidateInto(const model::Airframe& airframe, const codegen
   };
   const validate::Validation v = validate::RunValidation(airframe, gains, options);
   live.reset();
+  return v;
+}
+
+// Writes the report of `v` into `out`'s staging directory; the caller commits.
+void WriteReportOf(const model::Airframe& airframe, const std::string& gains_text, const validate::Validation& v,
+                   const OutputDirectory& out, const Clock& clock) {
   validate::ReportInputs inputs;
   inputs.airframe = &airframe;
   inputs.gains = nlohmann::json::parse(gains_text);
@@ -109,23 +123,81 @@ validate::Validation ValidateInto(const model::Airframe& airframe, const codegen
   if (plotting.enabled()) inputs.progress = [&plotting](double fraction) { plotting.Update(fraction, 1, "%"); };
   validate::WriteReportInto(inputs, v, out.staging().string());
   plotting.Clear();
-  return v;
+}
+
+struct ValidateArgs {
+  std::string airframe, gains, report, numeric = "float", shard;
+  std::vector<std::string> scenarios;
+  int monte_carlo = 0;
+  long long monte_carlo_case = -1;  // -1: none
+  uint64_t seed = 1;
+  int threads = 2;
+  bool allow_airframe_mismatch = false;
+  bool quiet = false;
+};
+
+// The library's options from the command line; InputError (exit 2, nothing
+// written) for a case outside the runs or a shard without a Monte Carlo to split.
+validate::ValidationOptions OptionsFrom(const ValidateArgs& args) {
+  validate::ValidationOptions options;
+  options.numeric = validate::ParseNumeric(args.numeric);
+  for (const std::string& s : args.scenarios) {
+    if (const std::string w = validate::ScenarioAliasWarning(s); !w.empty()) std::cerr << "warning: " << w << "\n";
+    options.scenarios.push_back(validate::CurrentScenarioName(s));
+  }
+  options.monte_carlo_runs = args.monte_carlo;
+  options.seed = args.seed;
+  options.threads = args.threads;
+  if (args.monte_carlo_case >= 0) {
+    if (args.monte_carlo > 0 && args.monte_carlo_case >= args.monte_carlo) {
+      throw InputError("", 0, "--monte-carlo-case",
+                       "case " + std::to_string(args.monte_carlo_case) + " is not one of the " +
+                           std::to_string(args.monte_carlo) + " runs of --monte-carlo (0 to " +
+                           std::to_string(args.monte_carlo - 1) + ")");
+    }
+    options.monte_carlo_case = static_cast<uint64_t>(args.monte_carlo_case);
+  }
+  if (!args.shard.empty()) {
+    options.shard = validate::ParseShard(args.shard, "--shard");
+    if (args.monte_carlo_case >= 0) throw InputError("", 0, "--shard", "a rerun case has no shards; drop --shard");
+    if (args.monte_carlo < options.shard.count) {
+      throw InputError("", 0, "--shard",
+                       "needs --monte-carlo N with at least as many runs as shards (" +
+                           std::to_string(options.shard.count) + "), is " + std::to_string(args.monte_carlo));
+    }
+  }
+  return options;
+}
+
+// A shard's output: DIR/monte_carlo_partial.json (validate/monte_carlo_partial.h), committed here.
+void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const std::string& gains_text,
+                const validate::Validation& v, const validate::Shard& shard, OutputDirectory& out) {
+  validate::PartialInputs inputs;
+  inputs.airframe_path = args.airframe;
+  inputs.airframe_text = ReadFile(args.airframe);
+  HOVERLAB_CHECK(Sha256Hex(inputs.airframe_text) == airframe.sha256, "the airframe did not change while it flew");
+  inputs.gains_path = args.gains;
+  inputs.gains_text = gains_text;
+  for (const std::string& s : args.scenarios) inputs.scenarios.push_back(validate::CurrentScenarioName(s));
+  inputs.numeric = args.numeric;
+  inputs.seed = args.seed;
+  inputs.runs = args.monte_carlo;
+  inputs.shard = shard;
+  inputs.allow_airframe_mismatch = args.allow_airframe_mismatch;
+  WriteFileAtomic((out.staging() / validate::kPartialFileName).string(),
+                  validate::PartialJson(inputs, v).dump() + "\n");
+  out.Commit();
+  const validate::RunBlock block = validate::ShardRuns(args.monte_carlo, shard);
+  std::cout << "partial: " << (out.target() / validate::kPartialFileName).string() << " (shard " << shard.index
+            << "/" << shard.count << ": runs " << block.first << " to " << block.first + block.count - 1 << " of "
+            << args.monte_carlo << "; combine with hoverlab merge)\n";
 }
 
 // hoverlab validate AIRFRAME --gains FILE --report DIR [options]
 void RegisterValidate(CLI::App& app, int& status) {
   auto* command = app.add_subcommand(
       "validate", "closed-loop nonlinear validation with the firmware in the loop; report.html, metrics.json");
-  struct Args {
-    std::string airframe, gains, report, numeric = "float";
-    std::vector<std::string> scenarios;
-    int monte_carlo = 0;
-    uint64_t seed = 1;
-    int threads = 2;
-    bool allow_airframe_mismatch = false;
-    bool quiet = false;
-  };
-  auto args = std::make_shared<Args>();
+  auto args = std::make_shared<ValidateArgs>();
   command->add_option("airframe", args->airframe, "airframe TOML file")->required();
   command->add_option("--gains", args->gains, "gains.json written by hoverlab design")->required();
   command->add_option("--scenario", args->scenarios,
@@ -133,6 +205,13 @@ void RegisterValidate(CLI::App& app, int& status) {
   command->add_option("--monte-carlo", args->monte_carlo, "Monte Carlo runs per scenario (0: none)")
       ->check(IntegerIn(0, kMaxMonteCarloRuns));
   command->add_option("--seed", args->seed, "Monte Carlo seed")->capture_default_str()->check(IntegerIn(0, kMaxSeed));
+  command->add_option("--monte-carlo-case", args->monte_carlo_case,
+                      "rerun Monte Carlo vehicle I (0-based, same --seed) with full traces instead of the "
+                      "nominal runs and the Monte Carlo")
+      ->check(IntegerIn(0, kMaxMonteCarloRuns - 1));
+  command->add_option("--shard", args->shard,
+                      "k/n: fly only block k of n of the Monte Carlo runs and write DIR/monte_carlo_partial.json "
+                      "for hoverlab merge (docs/monte-carlo.md)");
   command->add_option("--threads", args->threads, "Monte Carlo worker threads")
       ->capture_default_str()->check(IntegerIn(1, 64));
   command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
@@ -141,31 +220,95 @@ void RegisterValidate(CLI::App& app, int& status) {
                     "fly gains designed for another airframe file (same rotor count) deliberately; "
                     "the report says so");
   command->add_option("--report", args->report,
-                      "report directory: created, or replaced whole if an earlier hoverlab run made it")
+                      "report directory (with --shard: the partial's directory): created, or replaced whole if an "
+                      "earlier hoverlab run made it")
       ->required();
   command->callback([args, &status] {
     const Clock clock(args->quiet);
-    validate::ValidationOptions options;
-    options.numeric = validate::ParseNumeric(args->numeric);
-    for (const std::string& s : args->scenarios) {
-      if (const std::string w = validate::ScenarioAliasWarning(s); !w.empty()) std::cerr << "warning: " << w << "\n";
-      options.scenarios.push_back(validate::CurrentScenarioName(s));
-    }
-    options.monte_carlo_runs = args->monte_carlo;
-    options.seed = args->seed;
-    options.threads = args->threads;
+    const validate::ValidationOptions options = OptionsFrom(*args);
     // Everything the user can get wrong is checked before the first simulation.
     for (const std::string& s : options.scenarios) validate::FindScenario(s);
-    OutputDirectory out(args->report, "--report", "report", {args->airframe, args->gains});
+    OutputDirectory out(args->report, "--report", args->shard.empty() ? "report" : "monte-carlo-shard",
+                        {args->airframe, args->gains});
     const model::Airframe airframe = model::LoadAirframe(args->airframe);
     const std::string gains_text = ReadFile(args->gains);
     const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
     codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
     clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
-    const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+    const validate::Validation v = Fly(airframe, gains, options, clock);
+    if (!args->shard.empty()) {
+      WriteShard(*args, airframe, gains_text, v, options.shard, out);
+    } else {
+      WriteReportOf(airframe, gains_text, v, out, clock);
+      out.Commit();
+      PrintSummary(v, gains_text, out.target());
+    }
+    clock.Log() << "done\n";
+    status = 0;
+  });
+}
+
+// The partial of one merge argument: DIR/monte_carlo_partial.json, or the file itself.
+validate::Partial ReadPartialOf(const std::string& argument) {
+  const fs::path given(argument);
+  const std::string file =
+      fs::is_directory(given) ? (given / validate::kPartialFileName).string() : given.string();
+  return validate::ParsePartial(file, ReadFile(file));
+}
+
+// hoverlab merge DIR... --report OUT: the shards of `validate --shard` as one report.
+void RegisterMerge(CLI::App& app, int& status) {
+  auto* command = app.add_subcommand(
+      "merge", "combine the partial results of validate --shard k/n into the report one process would write");
+  struct Args {
+    std::vector<std::string> partials;
+    std::string report;
+    bool quiet = false;
+  };
+  auto args = std::make_shared<Args>();
+  command->add_option("partials", args->partials, "directories written by validate --shard (or their "
+                      "monte_carlo_partial.json)")->required();
+  command->add_option("--report", args->report,
+                      "report directory: created, or replaced whole if an earlier hoverlab run made it")
+      ->required();
+  command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
+  command->callback([args, &status] {
+    const Clock clock(args->quiet);
+    std::vector<validate::Partial> partials;
+    std::vector<std::string> files;
+    for (const std::string& a : args->partials) {
+      partials.push_back(ReadPartialOf(a));
+      files.push_back(partials.back().file);
+    }
+    std::vector<validate::MonteCarloResult> merged = validate::MergePartials(partials);
+    const validate::PartialInputs& in = partials.front().inputs;
+    OutputDirectory out(args->report, "--report", "report", files);
+    model::Airframe airframe = model::ParseAirframe(in.airframe_text, in.airframe_path);
+    airframe.source_path = in.airframe_path;
+    const codegen::GainsFile gains = codegen::ParseGains(in.gains_path, in.gains_text);
+    codegen::CheckGainsMatchAirframe(gains, airframe, in.allow_airframe_mismatch, "--allow-airframe-mismatch");
+    validate::ValidationOptions options;
+    options.scenarios = in.scenarios;
+    options.numeric = validate::ParseNumeric(in.numeric);
+    options.seed = in.seed;
+    clock.Log() << "merging " << partials.size() << " shards of " << in.runs << " runs; flying the nominal "
+                << "scenarios of " << airframe.name << " again\n";
+    validate::Validation v = Fly(airframe, gains, options, clock);
+    std::vector<std::string> expected;
+    for (const validate::ScenarioOutcome& s : v.scenarios) {
+      if (validate::MonteCarloFlies(options, s.scenario)) expected.push_back(s.scenario.name);
+    }
+    for (std::size_t i = 0; i < merged.size() || i < expected.size(); ++i) {
+      if (i >= merged.size() || i >= expected.size() || merged[i].scenario != expected[i] ||
+          merged[i].controllers != v.controllers) {
+        throw InputError(files.front(), 0, "monte_carlo", "holds other Monte Carlos than its scenarios and gains fly");
+      }
+      validate::AddMonteCarlo(v, std::move(merged[i]));
+    }
+    WriteReportOf(airframe, in.gains_text, v, out, clock);
     out.Commit();
     clock.Log() << "done\n";
-    PrintSummary(v, gains_text, out.target());
+    PrintSummary(v, in.gains_text, out.target());
     status = 0;
   });
 }
@@ -227,7 +370,8 @@ void RegisterRun(CLI::App& app, int& status) {
     options.seed = args->seed;
     options.monte_carlo_scenarios = {"recovery-45deg"};
     clock.Log() << "5/5 validating on every scenario\n";
-    const validate::Validation v = ValidateInto(airframe, gains, gains_text, options, out, clock);
+    const validate::Validation v = Fly(airframe, gains, options, clock);
+    WriteReportOf(airframe, gains_text, v, out, clock);
     out.Commit();
     clock.Log() << "done\n";
     PrintSummary(v, gains_text, out.target());
@@ -240,6 +384,7 @@ void RegisterRun(CLI::App& app, int& status) {
 void RegisterValidateCommands(CLI::App& app, int& status) {
   RegisterValidate(app, status);
   RegisterRun(app, status);
+  RegisterMerge(app, status);
 }
 
 }  // namespace hoverlab::cli

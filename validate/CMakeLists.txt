@@ -1,7 +1,9 @@
 set(hoverlab_validate_sources
+  binomial_interval.cpp
   evaluate.cpp
   metrics.cpp
   monte_carlo.cpp
+  monte_carlo_partial.cpp
   plots.cpp
   report.cpp
   report_html.cpp

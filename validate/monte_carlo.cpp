@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "common/errors.h"
 #include "validate/random.h"
 
 namespace hoverlab::validate {
@@ -39,6 +40,13 @@ PlantSetup ApplyDraw(const PlantSetup& nominal, const MonteCarloDraw& draw) {
   return plant;
 }
 
+SimulationOptions RunSimulationOptions(const MonteCarloDraw& draw, uint64_t index) {
+  SimulationOptions options;
+  options.extra_delay_s = draw.extra_delay_s;
+  options.noise_stream = index + 1;
+  return options;
+}
+
 bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics) {
   for (const std::string& output : scenario.outputs) {
     const auto it = metrics.find(output);
@@ -62,7 +70,7 @@ bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetr
 
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads, const MonteCarloProgress& progress) {
+                               int threads, const MonteCarloProgress& progress, uint64_t first_run) {
   if (runs < 1) throw std::invalid_argument("Monte Carlo needs at least one run");
   if (threads < 1) throw std::invalid_argument("Monte Carlo needs at least one thread");
   const auto start = std::chrono::steady_clock::now();
@@ -70,6 +78,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   result.scenario = scenario.name;
   result.seed = seed;
   result.threads = threads;
+  result.first_run = first_run;
   for (const SilController& c : controllers) result.controllers.push_back(c.name());
   result.runs.resize(static_cast<std::size_t>(runs));
 
@@ -79,11 +88,10 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
     RunResult flown;                                // trace buffers reused run after run
     for (int i = next++; i < runs; i = next++) {
       MonteCarloRun& run = result.runs[static_cast<std::size_t>(i)];
-      run.draw = DrawRun(scenario.monte_carlo, nominal.vehicle.rotor_count(), seed, static_cast<uint64_t>(i));
+      const uint64_t index = first_run + static_cast<uint64_t>(i);
+      run.draw = DrawRun(scenario.monte_carlo, nominal.vehicle.rotor_count(), seed, index);
       const PlantSetup plant = ApplyDraw(nominal, run.draw);
-      SimulationOptions options;
-      options.extra_delay_s = run.draw.extra_delay_s;
-      options.noise_stream = static_cast<uint64_t>(i) + 1;
+      const SimulationOptions options = RunSimulationOptions(run.draw, index);
       for (SilController& controller : own) {
         Simulate(scenario, plant, controller, options, flown);
         run.metrics.push_back(EvaluateRun(scenario, flown));
@@ -118,6 +126,17 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   if (failure) std::rethrow_exception(failure);
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+RunBlock ShardRuns(int runs, Shard shard) {
+  HOVERLAB_CHECK(runs >= 1 && shard.count >= 1 && shard.index >= 1 && shard.index <= shard.count,
+                 "at least one run and a shard k/n with 1 <= k <= n");
+  // 64-bit products: runs and count are each below 2^31.
+  const auto edge = [&](int k) {
+    return static_cast<uint64_t>(static_cast<int64_t>(runs) * k / shard.count);
+  };
+  const uint64_t first = edge(shard.index - 1);
+  return {first, static_cast<int>(edge(shard.index) - first)};
 }
 
 int CrashCount(const MonteCarloResult& mc, std::size_t c) {

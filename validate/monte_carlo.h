@@ -10,7 +10,9 @@
 // scenario's noise seed, so results depend on (seed, i) only: the same seed
 // gives bit-identical results whatever the thread count or scheduling
 // (tests/validate/monte_carlo_test.cpp). Workers take run indices from a
-// shared counter and write into their run's slot.
+// shared counter and write into their run's slot. For the same reason a
+// block of the runs (a shard, ShardRuns) and a rerun of one case are the
+// runs of the whole Monte Carlo, bit for bit (docs/monte-carlo.md).
 //
 // Two verdicts per run and controller (docs/scenarios.md):
 //  success (recovered): no divergence, and every output with a step ends
@@ -47,6 +49,12 @@ MonteCarloDraw DrawRun(const MonteCarloSpread& spread, int rotor_count, uint64_t
 // The nominal plant with a draw applied.
 PlantSetup ApplyDraw(const PlantSetup& nominal, const MonteCarloDraw& draw);
 
+// How run `index` is flown besides its plant: the draw's extra output delay
+// and sensor-noise stream index + 1 (stream 0 is the nominal run's). The one
+// definition RunMonteCarlo and a rerun of one case (validation.h,
+// ValidationOptions::monte_carlo_case) share, so that the case is the run.
+SimulationOptions RunSimulationOptions(const MonteCarloDraw& draw, uint64_t index);
+
 struct MonteCarloRun {
   MonteCarloDraw draw;
   std::vector<std::map<std::string, OutputMetrics>> metrics;  // per controller
@@ -60,9 +68,11 @@ struct MonteCarloResult {
   std::string scenario;
   uint64_t seed = 0;
   int threads = 0;
+  int shards = 1;           // processes the runs were spread over (monte_carlo_partial.h)
+  uint64_t first_run = 0;   // runs[j] is run first_run + j (a shard's block; 0 for a whole Monte Carlo)
   std::vector<std::string> controllers;
   std::vector<MonteCarloRun> runs;
-  double wall_time_s = 0;
+  double wall_time_s = 0;   // summed over the shards of a merge
 };
 
 // Recovered: not diverged, every stepped output inside the success band at the end.
@@ -74,10 +84,26 @@ bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetr
 // worker thread: it must be thread-safe.
 using MonteCarloProgress = std::function<void(int done, int total)>;
 
-// Throws std::invalid_argument for runs < 1 or threads < 1.
+// Flies runs first_run .. first_run + runs - 1 (a shard flies its block;
+// run i is the same whatever the block). Throws std::invalid_argument for
+// runs < 1 or threads < 1.
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads = 2, const MonteCarloProgress& progress = {});
+                               int threads = 2, const MonteCarloProgress& progress = {}, uint64_t first_run = 0);
+
+// Shard k of n (1-based) of a Monte Carlo spread over processes.
+struct Shard {
+  int index = 1, count = 1;
+};
+// The runs shard k of n flies out of `runs`: the contiguous block
+// [floor((k-1) runs / n), floor(k runs / n)), first + [0, count). The blocks
+// of k = 1..n cover 0..runs-1 once, in order, and differ in size by one at
+// most. HOVERLAB_CHECK: runs >= 1 and 1 <= k <= n.
+struct RunBlock {
+  uint64_t first = 0;
+  int count = 0;
+};
+RunBlock ShardRuns(int runs, Shard shard);
 
 // Runs of controller c that crashed (diverged).
 int CrashCount(const MonteCarloResult& mc, std::size_t c);

@@ -12,6 +12,7 @@
 #include "common/errors.h"
 #include "common/file_io.h"
 #include "common/output_paths.h"
+#include "validate/binomial_interval.h"
 #include "validate/plots.h"
 #include "validate/report_model.h"
 #include "validate/report_text.h"
@@ -78,6 +79,100 @@ const ControllerRun* FindRun(const ScenarioOutcome& s, const std::string& contro
     if (r.controller == controller) return &r;
   }
   return nullptr;
+}
+
+const Scenario* ScenarioOf(const Validation& v, const std::string& name) {
+  const ScenarioOutcome* s = FindOutcome(v, name);
+  return s ? &s->scenario : nullptr;
+}
+
+// [lo, hi] of the Wilson interval of `events` in `runs` (binomial_interval.h).
+json Interval(int events, std::size_t runs) {
+  if (runs == 0) return json(nullptr);
+  const RateInterval ci = WilsonInterval(events, static_cast<long long>(runs));
+  return json::array({ci.lo, ci.hi});
+}
+
+// {count, mean, min, p05, q1, median, q3, p95, max} of one metric over the
+// runs of controller c where it is defined and finite.
+json DistributionJson(const MonteCarloResult& mc, std::size_t c, const std::string& output, const std::string& metric) {
+  std::vector<double> values;
+  for (const MonteCarloRun& run : mc.runs) {
+    if (c >= run.metrics.size()) continue;
+    const auto it = run.metrics[c].find(output);
+    if (it == run.metrics[c].end()) continue;
+    if (const auto val = MetricValue(it->second, metric); val && std::isfinite(*val)) values.push_back(*val);
+  }
+  const Distribution d = Summarise(values);
+  json jd = {{"count", d.count}};
+  if (d.count > 0) {
+    jd["mean"] = d.mean; jd["min"] = d.min; jd["p05"] = d.p05; jd["q1"] = d.q1;
+    jd["median"] = d.median; jd["q3"] = d.q3; jd["p95"] = d.p95; jd["max"] = d.max;
+  }
+  return jd;
+}
+
+// One Monte Carlo block of metrics.json. Every rate is its count over the
+// runs, and carries the 95 % Wilson interval of that count in "ci95".
+json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
+  json j;
+  j["runs"] = mc.runs.size();
+  j["seed"] = mc.seed;
+  j["threads"] = mc.threads;
+  j["shards"] = mc.shards;
+  for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+    json jc;
+    int successes = 0;
+    jc["success_rate"] = SuccessRate(mc, c, &successes);
+    jc["successes"] = successes;
+    int settled = 0;
+    jc["settled_rate"] = SuccessRate(mc, c, &settled, true);
+    jc["settled"] = settled;
+    const int crashed = CrashCount(mc, c);
+    jc["crashes"] = crashed;
+    jc["crash_rate"] = mc.runs.empty() ? 0.0 : static_cast<double>(crashed) / static_cast<double>(mc.runs.size());
+    jc["ci95"] = {{"success_rate", Interval(successes, mc.runs.size())},
+                  {"settled_rate", Interval(settled, mc.runs.size())},
+                  {"crash_rate", Interval(crashed, mc.runs.size())}};
+    const std::vector<std::string> outputs =
+        scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
+    for (const std::string& output : outputs) {
+      json jo;
+      for (const std::string& metric : MetricNames()) jo[metric] = DistributionJson(mc, c, output, metric);
+      jc[output] = jo;
+    }
+    j[mc.controllers[c]] = jc;
+  }
+  return j;
+}
+
+json DrawJson(const MonteCarloDraw& d) {
+  return {{"mass_scale", d.mass_scale},
+          {"inertia_scale", {d.inertia_scale(0), d.inertia_scale(1), d.inertia_scale(2)}},
+          {"thrust_coefficient_scale", d.thrust_coefficient_scale},
+          {"drag_coefficient_scale", d.drag_coefficient_scale},
+          {"time_constant_scale", d.time_constant_scale},
+          {"extra_delay_s", d.extra_delay_s}};
+}
+
+// {"index", "seed", "scenarios": {NAME: {"draw", CONTROLLER: {"success",
+// "settled", "crashed"}}}}: which Monte Carlo vehicle the scenarios flew and
+// the verdicts the Monte Carlo gives that run.
+json CaseJson(const Validation& v) {
+  const MonteCarloCase& c = *v.monte_carlo_case;
+  HOVERLAB_CHECK(c.draws.size() == v.scenarios.size(), "one draw per scenario of the rerun case");
+  json scenarios = json::object();
+  for (std::size_t s = 0; s < v.scenarios.size(); ++s) {
+    const ScenarioOutcome& outcome = v.scenarios[s];
+    json js = {{"draw", DrawJson(c.draws[s])}};
+    for (const ControllerRun& r : outcome.runs) {
+      js[r.controller] = {{"success", RunSucceeded(outcome.scenario, r.metrics)},
+                          {"settled", RunSettled(outcome.scenario, r.metrics)},
+                          {"crashed", r.run.diverged}};
+    }
+    scenarios[outcome.scenario.name] = js;
+  }
+  return {{"index", c.index}, {"seed", c.seed}, {"scenarios", scenarios}};
 }
 
 // Worst (largest) value of a metric over the attitude outputs; nullopt if any is undefined.
@@ -153,54 +248,10 @@ json MetricsJson(const Validation& v, const json& gains) {
   out["scenarios"] = scenarios;
   if (!v.monte_carlo.empty()) {
     json mcs = json::object();
-    for (const MonteCarloResult& mc : v.monte_carlo) {
-      json j;
-      j["runs"] = mc.runs.size();
-      j["seed"] = mc.seed;
-      j["threads"] = mc.threads;
-      const Scenario* scenario = nullptr;
-      for (const ScenarioOutcome& s : v.scenarios) {
-        if (s.scenario.name == mc.scenario) scenario = &s.scenario;
-      }
-      for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-        json jc;
-        int successes = 0;
-        jc["success_rate"] = SuccessRate(mc, c, &successes);
-        jc["successes"] = successes;
-        int settled = 0;
-        jc["settled_rate"] = SuccessRate(mc, c, &settled, true);
-        jc["settled"] = settled;
-        const int crashed = CrashCount(mc, c);
-        jc["crashes"] = crashed;
-        jc["crash_rate"] = mc.runs.empty() ? 0.0 : static_cast<double>(crashed) / static_cast<double>(mc.runs.size());
-        const std::vector<std::string> outputs =
-            scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
-        for (const std::string& output : outputs) {
-          json jo;
-          for (const std::string& metric : MetricNames()) {
-            std::vector<double> values;
-            for (const MonteCarloRun& run : mc.runs) {
-              if (c >= run.metrics.size()) continue;
-              const auto it = run.metrics[c].find(output);
-              if (it == run.metrics[c].end()) continue;
-              if (const auto val = MetricValue(it->second, metric); val && std::isfinite(*val)) values.push_back(*val);
-            }
-            const Distribution d = Summarise(values);
-            json jd = {{"count", d.count}};
-            if (d.count > 0) {
-              jd["mean"] = d.mean; jd["min"] = d.min; jd["p05"] = d.p05; jd["q1"] = d.q1;
-              jd["median"] = d.median; jd["q3"] = d.q3; jd["p95"] = d.p95; jd["max"] = d.max;
-            }
-            jo[metric] = jd;
-          }
-          jc[output] = jo;
-        }
-        j[mc.controllers[c]] = jc;
-      }
-      mcs[mc.scenario] = j;
-    }
+    for (const MonteCarloResult& mc : v.monte_carlo) mcs[mc.scenario] = MonteCarloJson(mc, ScenarioOf(v, mc.scenario));
     out["monte_carlo"] = mcs;
   }
+  if (v.monte_carlo_case) out["monte_carlo_case"] = CaseJson(v);
   out["verdict"] = RankingJson(RankControllers(GatherEvidence(v, gains)));
   return out;
 }

@@ -45,9 +45,15 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
 //  "crashes": {CONTROLLER: {"scenario_runs", "scenario_crashes", "fault_demonstration_runs",
 //   "fault_demonstration_crashes", "monte_carlo": {NAME: {"runs", "crashes"}}, "crashed"}},
 //  "scenarios": {NAME: {CONTROLLER: {OUTPUT: {METRIC: value}}}},
-//  "monte_carlo"?: {NAME: {"runs", "seed", "threads", CONTROLLER: {"success_rate",
+//  "monte_carlo"?: {NAME: {"runs", "seed", "threads", "shards", CONTROLLER: {"success_rate",
 //   "successes", "settled_rate", "settled", "crashes", "crash_rate",
+//   "ci95": {"success_rate", "settled_rate", "crash_rate": [lo, hi]} (the 95 %
+//   Wilson interval of each rate's count, validate/binomial_interval.h),
 //   OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}},
+//  "monte_carlo_case"?: {"index", "seed", "scenarios": {NAME: {"draw": {"mass_scale",
+//   "inertia_scale", "thrust_coefficient_scale", "drag_coefficient_scale",
+//   "time_constant_scale", "extra_delay_s"}, CONTROLLER: {"success", "settled",
+//   "crashed"}}}} when the scenarios flew one Monte Carlo vehicle,
 //  "verdict": RankingJson (validate/verdict.h) of the controllers, with the
 //   margins read from `gains` (the gains.json as read; null: none)}
 // Undefined metrics are null.

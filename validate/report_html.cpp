@@ -296,15 +296,18 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesy
                      std::ostringstream& html) {
   html << "<section><h2>Monte Carlo — " << Escape(mc.scenario) << "</h2><p>" << mc.runs
        << " vehicles drawn around the design model (seed " << mc.seed << ", " << mc.threads << " threads, "
-       << mc.wall_time_s << " s), each flown by every controller.</p>";
-  html << "<table><thead><tr><th>controller</th><th>crashed</th><th>recovered (success, " << mc.band_pct
-       << " % band)</th><th>runs</th><th>settled (2 % band)</th><th>runs</th></tr></thead><tbody>";
+       << (mc.shards > 1 ? std::to_string(mc.shards) + " shards merged, " : std::string()) << mc.wall_time_s
+       << " s), each flown by every controller.</p>";
+  html << "<table><thead><tr><th>controller</th><th>crashed</th><th>crash rate [95 % CI]</th><th>recovered "
+          "(success, " << mc.band_pct << " % band) [95 % CI]</th><th>runs</th><th>settled (2 % band) [95 % CI]"
+          "</th><th>runs</th></tr></thead><tbody>";
   for (const ReportModel::MonteCarloRow& row : mc.rows) {
     html << "<tr><td><span class=\"swatch\" style=\"background:" << row.controller.colour << "\"></span>"
          << Escape(row.controller.name) << "</td><td" << (row.crashes > 0 ? " class=\"crash\"" : "") << ">"
-         << row.crashes << " / " << mc.runs << "</td><td>" << row.recovered_pct << " %</td><td>" << row.recovered
-         << " / " << mc.runs << "</td><td>" << row.settled_pct << " %</td><td>" << row.settled << " / " << mc.runs
-         << "</td></tr>";
+         << row.crashes << " / " << mc.runs << "</td><td>" << row.crash_pct << " % " << row.crash_ci
+         << " %</td><td>" << row.recovered_pct << " % " << row.recovered_ci << " %</td><td>" << row.recovered
+         << " / " << mc.runs << "</td><td>" << row.settled_pct << " % " << row.settled_ci << " %</td><td>"
+         << row.settled << " / " << mc.runs << "</td></tr>";
   }
   html << "</tbody></table>";
   if (mc.figure) html << EmbeddedFigure(*mc.figure, root);
@@ -313,8 +316,9 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesy
           "settling time). A run recovers (succeeds) when it "
           "does not diverge and every stepped output ends inside the success band of its step and stays there; "
           "it settles when that holds for the 2 % band, which leaves no room for a steady offset (a controller "
-          "without integral action on an axis keeps one when the rotors differ). Full distributions in "
-          "metrics.json.</p></section>\n";
+          "without integral action on an axis keeps one when the rotors differ). In brackets: the 95 % "
+          "Wilson score interval of each rate (Wilson 1927), from its count over the runs. Full distributions "
+          "in metrics.json.</p></section>\n";
 }
 
 }  // namespace

@@ -132,14 +132,17 @@ void WriteScenario(const ReportModel::ScenarioSection& s, std::ostringstream& md
 
 void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, std::ostringstream& md) {
   md << "## Monte Carlo — " << mc.scenario << "\n\n" << mc.runs << " runs, seed " << mc.seed << ".\n\n";
-  md << "| controller | crashed | recovered (success, " << mc.band_pct
-     << " % band) | runs | settled (2 % band) | runs |\n"
-     << "|---|---:|---:|---:|---:|---:|\n";
+  md << "| controller | crashed | crash rate [95 % CI] | recovered (success, " << mc.band_pct
+     << " % band) [95 % CI] | runs | settled (2 % band) [95 % CI] | runs |\n"
+     << "|---|---:|---:|---:|---:|---:|---:|\n";
   for (const ReportModel::MonteCarloRow& row : mc.rows) {
-    md << "| " << row.controller.name << " | " << row.crashes << " / " << mc.runs << " | " << row.recovered_pct
-       << " % | " << row.recovered << " / " << mc.runs << " | " << row.settled_pct << " % | " << row.settled
-       << " / " << mc.runs << " |\n";
+    md << "| " << row.controller.name << " | " << row.crashes << " / " << mc.runs << " | " << row.crash_pct
+       << " % " << row.crash_ci << " % | " << row.recovered_pct << " % " << row.recovered_ci << " % | "
+       << row.recovered << " / " << mc.runs << " | " << row.settled_pct << " % " << row.settled_ci << " % | "
+       << row.settled << " / " << mc.runs << " |\n";
   }
+  md << "\nIn brackets: the 95 % Wilson score interval of each rate (Wilson 1927), from its count over the "
+        "runs.\n";
   if (mc.figure) {
     md << "\n![" << mc.figure->alt << "](" << mc.figure->file << ")\n\n"
        << "n under each box: the runs where the metric is defined.\n\n";

@@ -12,6 +12,7 @@
 #include "linearize/trim.h"
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "validate/binomial_interval.h"
 #include "validate/evaluate.h"
 #include "validate/report_text.h"
 #include "validate/verdict.h"
@@ -342,6 +343,13 @@ ReportModel::ScenarioSection BuildScenario(const ScenarioOutcome& s, const Repor
   return out;
 }
 
+// "[lo, hi]" in percent, the 95 % Wilson interval of `events` in `runs`.
+std::string IntervalPct(int events, std::size_t runs) {
+  if (runs == 0) return "[—]";
+  const RateInterval ci = WilsonInterval(events, static_cast<long long>(runs));
+  return "[" + Fmt(100 * ci.lo, 4) + ", " + Fmt(100 * ci.hi, 4) + "]";
+}
+
 ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteCarloResult& mc,
                                                const ReportFigures& figures) {
   ReportModel::MonteCarloSection out;
@@ -349,6 +357,7 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
   out.runs = mc.runs.size();
   out.seed = mc.seed;
   out.threads = mc.threads;
+  out.shards = mc.shards;
   out.wall_time_s = Fmt(mc.wall_time_s, 3);
   const Scenario* scenario = nullptr;
   for (const ScenarioOutcome& s : v.scenarios) {
@@ -364,6 +373,10 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
     row.recovered_pct = Fmt(100 * SuccessRate(mc, c, &row.recovered), 4);
     row.settled_pct = Fmt(100 * SuccessRate(mc, c, &row.settled, true), 4);
     row.crashes = CrashCount(mc, c);
+    row.crash_pct = Fmt(100.0 * row.crashes / static_cast<double>(std::max<std::size_t>(1, mc.runs.size())), 4);
+    row.recovered_ci = IntervalPct(row.recovered, mc.runs.size());
+    row.settled_ci = IntervalPct(row.settled, mc.runs.size());
+    row.crash_ci = IntervalPct(row.crashes, mc.runs.size());
   }
   if (const auto it = figures.monte_carlo.find(mc.scenario); it != figures.monte_carlo.end()) {
     out.figure = Figure{"Monte Carlo distributions of " + mc.scenario, it->second};

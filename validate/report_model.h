@@ -135,13 +135,16 @@ struct ReportModel {
   struct MonteCarloRow {
     ControllerHeading controller;
     int crashes = 0, recovered = 0, settled = 0;
-    std::string recovered_pct, settled_pct;
+    std::string recovered_pct, settled_pct, crash_pct;
+    // The 95 % Wilson interval of each rate (binomial_interval.h), in
+    // percent: "[lo, hi]".
+    std::string recovered_ci, settled_ci, crash_ci;
   };
   struct MonteCarloSection {
     std::string scenario, wall_time_s, band_pct;
     std::size_t runs = 0;
     uint64_t seed = 0;
-    int threads = 0;
+    int threads = 0, shards = 1;
     std::vector<MonteCarloRow> rows;
     std::optional<Figure> figure;  // none: nothing to plot
   };

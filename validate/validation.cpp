@@ -44,6 +44,104 @@ std::string StiffMotorNote(const std::vector<std::string>& scenarios, const RunR
 
 }  // namespace
 
+void AddMonteCarlo(Validation& v, MonteCarloResult mc) {
+  int stiff_runs = 0;
+  for (const MonteCarloRun& run : mc.runs) stiff_runs += run.instantaneous_rotors > 0 ? 1 : 0;
+  if (stiff_runs > 0) {
+    v.notes.push_back("Monte Carlo " + mc.scenario + ": in " + std::to_string(stiff_runs) + " of " +
+                      std::to_string(mc.runs.size()) +
+                      " drawn vehicles a motor time constant fell below half the integration step; those "
+                      "motors were simulated as instantaneous (rotor speed = commanded speed).");
+  }
+  v.monte_carlo.push_back(std::move(mc));
+}
+
+bool MonteCarloFlies(const ValidationOptions& options, const Scenario& scenario) {
+  if (options.monte_carlo_scenarios.empty()) return !scenario.expect_crash;
+  return std::find(options.monte_carlo_scenarios.begin(), options.monte_carlo_scenarios.end(), scenario.name) !=
+         options.monte_carlo_scenarios.end();
+}
+
+namespace {
+
+// Every controller on one plant, with the summary line for the progress.
+ScenarioOutcome FlyScenario(const Scenario& scenario, const PlantSetup& plant,
+                            std::vector<SilController>& controllers, const SimulationOptions& simulation,
+                            const std::function<void(const std::string&)>& say) {
+  const auto start = std::chrono::steady_clock::now();
+  ScenarioOutcome outcome;
+  outcome.scenario = scenario;
+  std::string summary;
+  for (SilController& controller : controllers) {
+    ControllerRun run;
+    run.controller = controller.name();
+    run.run = Simulate(scenario, plant, controller, simulation);
+    run.metrics = EvaluateRun(scenario, run.run);
+    summary += "  " + run.controller + (run.run.diverged ? ": CRASHED" : ": ok");
+    outcome.runs.push_back(std::move(run));
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  char line[64];
+  std::snprintf(line, sizeof line, " (%.0f ms)", ms);
+  say("simulated " + scenario.name + ":" + summary + line);
+  return outcome;
+}
+
+// What the report says about the vehicle of a rerun case.
+std::string CaseNote(const MonteCarloCase& c, const std::vector<ScenarioOutcome>& scenarios) {
+  std::string text = "Monte Carlo case " + std::to_string(c.index) + " (seed " + std::to_string(c.seed) +
+                     "): every scenario here was flown on that perturbed vehicle, not on the design model (";
+  for (std::size_t s = 0; s < scenarios.size(); ++s) {
+    const MonteCarloDraw& d = c.draws[s];
+    char line[200];
+    std::snprintf(line, sizeof line, "%s%s: mass x%.4g, inertia x%.4g/%.4g/%.4g, extra delay %.3g ms",
+                  s ? "; " : "", scenarios[s].scenario.name.c_str(), d.mass_scale, d.inertia_scale(0),
+                  d.inertia_scale(1), d.inertia_scale(2), 1e3 * d.extra_delay_s);
+    text += line;
+  }
+  return text + "; per-rotor scales in metrics.json).";
+}
+
+// The Monte Carlo of every scenario it flies, appended to v.
+void RunMonteCarlos(const model::Airframe& airframe, const codegen::GainsFile& gains,
+                    const std::vector<Scenario>& scenarios, const std::vector<SilController>& controllers,
+                    const ValidationOptions& options, Validation& v) {
+  for (const Scenario& scenario : scenarios) {
+    if (!MonteCarloFlies(options, scenario)) continue;
+    const PlantSetup plant = MakePlant(airframe, gains, scenario);
+    MonteCarloProgress progress;
+    if (options.monte_carlo_progress) {
+      progress = [&options, &scenario](int done, int total) { options.monte_carlo_progress(scenario.name, done, total); };
+    }
+    const RunBlock block = ShardRuns(options.monte_carlo_runs, options.shard);
+    MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, block.count, options.seed, options.threads,
+                                        progress, block.first);
+    char line[200];
+    std::snprintf(line, sizeof line, "Monte Carlo %s: %d runs x %zu controllers on %d threads in %.2f s",
+                  scenario.name.c_str(), block.count, controllers.size(), options.threads, mc.wall_time_s);
+    if (options.progress) options.progress(line);
+    AddMonteCarlo(v, std::move(mc));
+  }
+}
+
+// The selected scenarios; with a rerun case only those its Monte Carlo flies.
+std::vector<Scenario> SelectScenarios(const ValidationOptions& options, int rotor_count) {
+  std::vector<Scenario> scenarios;
+  const std::vector<std::string> names = options.scenarios.empty() ? BuiltinScenarioNames() : options.scenarios;
+  for (const std::string& name : names) {
+    Scenario scenario = FindScenario(name);
+    CheckScenarioForRotorCount(scenario, rotor_count);
+    if (!options.monte_carlo_case || MonteCarloFlies(options, scenario)) scenarios.push_back(std::move(scenario));
+  }
+  if (options.monte_carlo_case && scenarios.empty()) {
+    throw InputError("", 0, "--monte-carlo-case",
+                     "none of the selected scenarios has a Monte Carlo (fault demonstrations have none)");
+  }
+  return scenarios;
+}
+
+}  // namespace
+
 Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFile& gains,
                          const ValidationOptions& options) {
   const auto say = [&options](const std::string& line) {
@@ -65,72 +163,36 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
     v.notes.push_back("controller \"" + skipped + "\" has a type the firmware does not run; not simulated.");
   }
 
-  std::vector<Scenario> scenarios;
-  const std::vector<std::string> names = options.scenarios.empty() ? BuiltinScenarioNames() : options.scenarios;
-  for (const std::string& name : names) scenarios.push_back(FindScenario(name));
-  for (const Scenario& scenario : scenarios) CheckScenarioForRotorCount(scenario, airframe.rotor_count());
-
+  const std::vector<Scenario> scenarios = SelectScenarios(options, airframe.rotor_count());
   std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
+  if (options.monte_carlo_case) v.monte_carlo_case = MonteCarloCase{*options.monte_carlo_case, options.seed, {}};
 
   std::vector<std::string> stiff_scenarios;
   RunResult stiff_example;
   for (const Scenario& scenario : scenarios) {
-    const auto start = std::chrono::steady_clock::now();
-    const PlantSetup plant = MakePlant(airframe, gains, scenario);
-    ScenarioOutcome outcome;
-    outcome.scenario = scenario;
-    std::string summary;
-    for (SilController& controller : controllers) {
-      ControllerRun run;
-      run.controller = controller.name();
-      run.run = Simulate(scenario, plant, controller);
-      run.metrics = EvaluateRun(scenario, run.run);
-      summary += "  " + run.controller + (run.run.diverged ? ": CRASHED" : ": ok");
-      outcome.runs.push_back(std::move(run));
+    PlantSetup plant = MakePlant(airframe, gains, scenario);
+    SimulationOptions simulation;
+    if (v.monte_carlo_case) {
+      // The same draw and options as run `index` of RunMonteCarlo.
+      const MonteCarloDraw draw =
+          DrawRun(scenario.monte_carlo, plant.vehicle.rotor_count(), options.seed, v.monte_carlo_case->index);
+      plant = ApplyDraw(plant, draw);
+      simulation = RunSimulationOptions(draw, v.monte_carlo_case->index);
+      v.monte_carlo_case->draws.push_back(draw);
     }
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    char line[64];
-    std::snprintf(line, sizeof line, " (%.0f ms)", ms);
-    say("simulated " + scenario.name + ":" + summary + line);
+    ScenarioOutcome outcome = FlyScenario(scenario, plant, controllers, simulation, say);
     if (!outcome.runs.empty() && outcome.runs.front().run.instantaneous_rotors > 0) {
       if (stiff_scenarios.empty()) stiff_example = outcome.runs.front().run;
       stiff_scenarios.push_back(scenario.name);
     }
     v.scenarios.push_back(std::move(outcome));
   }
-
   if (!stiff_scenarios.empty()) v.notes.push_back(StiffMotorNote(stiff_scenarios, stiff_example));
-
-  if (options.monte_carlo_runs > 0) {
-    for (const Scenario& scenario : scenarios) {
-      const bool listed = std::find(options.monte_carlo_scenarios.begin(), options.monte_carlo_scenarios.end(),
-                                    scenario.name) != options.monte_carlo_scenarios.end();
-      if (options.monte_carlo_scenarios.empty() ? scenario.expect_crash : !listed) continue;
-      const PlantSetup plant = MakePlant(airframe, gains, scenario);
-      MonteCarloProgress progress;
-      if (options.monte_carlo_progress) {
-        progress = [&options, &scenario](int done, int total) {
-          options.monte_carlo_progress(scenario.name, done, total);
-        };
-      }
-      MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, options.monte_carlo_runs, options.seed,
-                                          options.threads, progress);
-      int stiff_runs = 0;
-      for (const MonteCarloRun& run : mc.runs) stiff_runs += run.instantaneous_rotors > 0 ? 1 : 0;
-      if (stiff_runs > 0) {
-        v.notes.push_back("Monte Carlo " + scenario.name + ": in " + std::to_string(stiff_runs) + " of " +
-                          std::to_string(mc.runs.size()) +
-                          " drawn vehicles a motor time constant fell below half the integration step; those "
-                          "motors were simulated as instantaneous (rotor speed = commanded speed).");
-      }
-      char line[160];
-      std::snprintf(line, sizeof line, "Monte Carlo %s: %d runs x %zu controllers on %d threads in %.2f s",
-                    scenario.name.c_str(), options.monte_carlo_runs, controllers.size(), options.threads,
-                    mc.wall_time_s);
-      say(line);
-      v.monte_carlo.push_back(std::move(mc));
-    }
+  if (v.monte_carlo_case) {
+    v.notes.push_back(CaseNote(*v.monte_carlo_case, v.scenarios));
+  } else if (options.monte_carlo_runs > 0) {
+    RunMonteCarlos(airframe, gains, scenarios, controllers, options, v);
   }
   return v;
 }

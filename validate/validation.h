@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,16 @@ struct ValidationOptions {
   // Scenarios the Monte Carlo runs on; empty = every selected scenario that
   // is not a fault demonstration.
   std::vector<std::string> monte_carlo_scenarios;
+  // Rerun of one Monte Carlo case instead of the nominal runs and the Monte
+  // Carlo: every scenario the Monte Carlo would fly is flown on perturbed
+  // vehicle `monte_carlo_case` of seed `seed` (its draw, extra delay and
+  // noise stream: RunSimulationOptions), with full traces, so that a rare
+  // failure can be looked at. The metrics are those of that run inside
+  // RunMonteCarlo, bit for bit; monte_carlo_runs is then not flown.
+  std::optional<uint64_t> monte_carlo_case;
+  // Only shard k of n of every Monte Carlo: the block of runs ShardRuns
+  // gives (monte_carlo.h); 1/1 is the whole Monte Carlo.
+  Shard shard;
   std::function<void(const std::string&)> progress;  // one line per step, may be empty
   // Monte Carlo runs finished of a scenario, from any worker thread (thread-safe); may be empty.
   std::function<void(const std::string& scenario, int done, int total)> monte_carlo_progress;
@@ -45,6 +56,12 @@ struct ScenarioOutcome {
   std::vector<ControllerRun> runs;   // in controller order
 };
 
+// Which Monte Carlo vehicle a rerun flew (ValidationOptions::monte_carlo_case).
+struct MonteCarloCase {
+  uint64_t index = 0, seed = 0;
+  std::vector<MonteCarloDraw> draws;  // per scenario of Validation::scenarios, in order
+};
+
 struct Validation {
   std::string airframe_name, airframe_sha256, gains_path, gains_sha256;
   Numeric numeric = Numeric::kFloat;
@@ -53,12 +70,22 @@ struct Validation {
   std::vector<ScenarioOutcome> scenarios;
   std::vector<MonteCarloResult> monte_carlo;
   std::vector<std::string> notes;    // e.g. gains made for a different airframe file
+  std::optional<MonteCarloCase> monte_carlo_case;  // set when the scenarios flew one Monte Carlo vehicle
 };
 
 // Throws InputError for unknown scenarios, scenarios that do not fit the
-// airframe's rotor count (before anything is flown), or unbuildable controllers.
+// airframe's rotor count (before anything is flown), unbuildable controllers,
+// or a monte_carlo_case when no selected scenario has a Monte Carlo.
 Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFile& gains,
                          const ValidationOptions& options);
+
+// Appends a Monte Carlo to the validation with its note on stiff motors
+// (shared by RunValidation and the merge of shards, so both say the same).
+void AddMonteCarlo(Validation& v, MonteCarloResult mc);
+
+// Whether the Monte Carlo of these options flies `scenario`: a scenario of
+// monte_carlo_scenarios, or, when that is empty, any but a fault demonstration.
+bool MonteCarloFlies(const ValidationOptions& options, const Scenario& scenario);
 
 // The controllers of a gains file the firmware can run, built for `numeric`.
 std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Numeric numeric);

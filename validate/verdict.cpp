@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 
+#include "validate/binomial_interval.h"
 #include "validate/evaluate.h"
 
 namespace hoverlab::validate {
@@ -79,6 +80,12 @@ void AddMonteCarlo(const Validation& v, ControllerEvidence& e) {
     e.monte_carlo_recovered = recovered;
     e.monte_carlo_crashes = CrashCount(mc, c);
   }
+}
+
+// {"recovered_rate": [lo, hi]}: the 95 % Wilson interval of the recovered count.
+json RecoveredInterval(const ControllerEvidence& e) {
+  const RateInterval ci = WilsonInterval(e.monte_carlo_recovered, e.monte_carlo_runs);
+  return {{"recovered_rate", json::array({ci.lo, ci.hi})}};
 }
 
 void AddMargins(const json& gains, ControllerEvidence& e) {
@@ -440,7 +447,7 @@ json RankingJson(const Ranking& ranking) {
     row["monte_carlo"] = e.has_monte_carlo()
                              ? json{{"scenario", e.monte_carlo_scenario}, {"runs", e.monte_carlo_runs},
                                     {"recovered", e.monte_carlo_recovered}, {"recovered_rate", e.recovered_rate()},
-                                    {"crashes", e.monte_carlo_crashes}}
+                                    {"crashes", e.monte_carlo_crashes}, {"ci95", RecoveredInterval(e)}}
                              : json(nullptr);
     rows.push_back(row);
   }

@@ -14,6 +14,7 @@
 
 #include "model/airframe_loader.h"
 #include "tests/validate/test_gains.h"
+#include "validate/binomial_interval.h"
 #include "validate/report.h"
 #include "validate/validation.h"
 #include "tests/test_support.h"
@@ -133,9 +134,60 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   EXPECT_EQ(m["crashes"]["lqr"]["fault_demonstration_crashes"], 1);
   EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crashes"], 3);
   EXPECT_DOUBLE_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crash_rate"].get<double>(), 3.0 / 16);
+  // The crash rate's interval is that of the crash count, 3 of 16: Wilson
+  // [0.06591599071428142, 0.4300888096197414] by SciPy 1.10.1
+  // (binomtest(3, 16).proportion_ci(method="wilson")); shown beside the rate
+  // in report.md (and report.html) in percent.
+  const nlohmann::json& ci = m["monte_carlo"]["recovery-45deg"]["pd"]["ci95"];
+  EXPECT_NEAR(ci["crash_rate"][0].get<double>(), 0.06591599071428142, 1e-15);
+  EXPECT_NEAR(ci["crash_rate"][1].get<double>(), 0.4300888096197414, 1e-15);
+  EXPECT_NE(md.find("| pd | 3 / 16 | 18.75 % [6.592, 43.01] % |"), std::string::npos);
+  EXPECT_NE(html.find("18.75 % [6.592, 43.01] %"), std::string::npos);
   // Box plots state n per controller, from the runs where the metric is defined.
   const std::string script = Slurp(f.dir / "report" / "plots" / "mc_recovery-45deg.gp");
   EXPECT_NE(script.find("\"pd\\nn = 16\" 1"), std::string::npos) << script.substr(0, 2000);
+}
+
+// Every rate of metrics.json carries the 95 % Wilson interval of the count
+// it is made of (validate/binomial_interval.h): success, settled and crash
+// rates of each Monte Carlo block, and the recovered rate of the verdict.
+TEST(Report, EveryMonteCarloRateCarriesTheIntervalOfItsOwnCount) {
+  const Fixture f;
+  Validation v = f.Run();
+  MonteCarloResult& mc = v.monte_carlo.front();
+  // Distinct counts per verdict, so a rate paired with another's count shows.
+  ASSERT_EQ(mc.runs.size(), 16u);
+  for (int k = 0; k < 16; ++k) {
+    MonteCarloRun& run = mc.runs[static_cast<std::size_t>(k)];
+    run.diverged[1] = k == 1 || k == 4;
+    run.success[1] = !(run.diverged[1] || k == 0 || k == 9 || k == 12);
+    run.settled[1] = k % 2 == 0 && k != 4 && k != 0;
+  }
+  const nlohmann::json m = MetricsJson(v, f.gains_json);
+  const auto expect_interval = [](const nlohmann::json& pair, int events, int runs, const std::string& what) {
+    const RateInterval ci = WilsonInterval(events, runs);
+    ASSERT_TRUE(pair.is_array() && pair.size() == 2) << what << ": " << pair;
+    EXPECT_EQ(pair[0].get<double>(), ci.lo) << what;
+    EXPECT_EQ(pair[1].get<double>(), ci.hi) << what;
+  };
+  for (const auto& [name, block] : m["monte_carlo"].items()) {
+    const int runs = block["runs"];
+    for (const char* controller : {"pd", "pid", "lqr"}) {
+      const nlohmann::json& c = block[controller];
+      const std::string where = name + " " + controller;
+      expect_interval(c["ci95"]["success_rate"], c["successes"], runs, where + " success");
+      expect_interval(c["ci95"]["settled_rate"], c["settled"], runs, where + " settled");
+      expect_interval(c["ci95"]["crash_rate"], c["crashes"], runs, where + " crash");
+    }
+  }
+  const nlohmann::json& pid = m["monte_carlo"]["recovery-45deg"]["pid"];
+  EXPECT_EQ(pid["crashes"], 2);
+  EXPECT_EQ(pid["successes"], 11);
+  EXPECT_EQ(pid["settled"], 6);
+  for (const nlohmann::json& row : m["verdict"]["ranking"]) {
+    const nlohmann::json& r = row["monte_carlo"];
+    expect_interval(r["ci95"]["recovered_rate"], r["recovered"], r["runs"], row["controller"].get<std::string>());
+  }
 }
 
 // The verdict ranks safety before performance: the LQR of the test gains

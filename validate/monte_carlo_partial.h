@@ -1,0 +1,76 @@
+// Monte Carlo shards and their merge, for batch schedulers (docs/monte-carlo.md).
+//
+// `hoverlab validate ... --monte-carlo N --shard k/n` flies only the runs of
+// shard k (1 <= k <= n): the contiguous block [floor((k-1) N / n),
+// floor(k N / n)) of run indices. Run i draws from (seed, i) alone
+// (monte_carlo.h), so a run flown in a shard is bit for bit the run one
+// process flies. The shard writes DIR/monte_carlo_partial.json: the inputs
+// (airframe and gains bytes, the scenarios, numeric, seed, N, k/n) and
+// every run of its block with its verdicts and all of OutputMetrics, each
+// double written so that it reads back to the same bits (non-finite values
+// as the strings "nan", "inf", "-inf").
+//
+// `hoverlab merge DIR... --report OUT` reads the partials, refuses (InputError,
+// naming the file and key) partials that do not belong together (another
+// format, version, airframe, gains, numeric, seed, N, scenarios or shard
+// count), a shard given twice and a missing shard, and returns the Monte
+// Carlo results one process would have had: runs in index order. The
+// caller flies the nominal scenarios again from the embedded inputs (they are
+// deterministic) and writes the report as `validate` does.
+//
+// Memory: a partial holds every run (per controller and output 15 numbers),
+// about 4 MB of JSON per 1000 runs of recovery-45deg x 3 controllers.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "validate/monte_carlo.h"
+#include "validate/validation.h"
+
+namespace hoverlab::validate {
+
+inline constexpr const char* kPartialFormat = "hoverlab-monte-carlo-partial-1";
+inline constexpr const char* kPartialFileName = "monte_carlo_partial.json";
+
+// "k/n" with 1 <= k <= n <= 100000, plain decimal integers; InputError
+// naming `option` otherwise.
+Shard ParseShard(const std::string& text, const std::string& option);
+
+// What a shard was asked to do, as recorded in its partial and compared
+// between partials.
+struct PartialInputs {
+  std::string airframe_path, airframe_text, gains_path, gains_text;
+  std::vector<std::string> scenarios;  // as ValidationOptions::scenarios (empty: every shipped one)
+  std::string numeric = "float";
+  uint64_t seed = 1;
+  int runs = 0;  // N, over all shards
+  Shard shard;
+  bool allow_airframe_mismatch = false;
+};
+
+// The partial file of a shard's validation (its Monte Carlo blocks hold the
+// shard's runs only).
+nlohmann::json PartialJson(const PartialInputs& inputs, const Validation& validation);
+
+// One partial as read back.
+struct Partial {
+  std::string file;
+  std::string hoverlab_version;
+  PartialInputs inputs;
+  std::vector<MonteCarloResult> monte_carlo;  // per scenario, the block's runs, first_run set
+};
+
+// Parses the text of a partial file; InputError (file, key) on anything
+// that is not a partial of this format.
+Partial ParsePartial(const std::string& file, const std::string& text);
+
+// The Monte Carlo of one process from the partials of every shard: the
+// same runs in index order, threads the largest of the shards', shards = n,
+// wall_time_s summed. InputError naming the file of the offending partial
+// when they do not belong together or a shard is missing or repeated.
+std::vector<MonteCarloResult> MergePartials(const std::vector<Partial>& partials);
+
+}  // namespace hoverlab::validate
