@@ -112,6 +112,19 @@ json DistributionJson(const MonteCarloResult& mc, std::size_t c, const std::stri
   return jd;
 }
 
+// The first kMaxListedRuns indices of the runs for which `pick` holds: the
+// cases to fly again with --monte-carlo-case (a rare failure is then a
+// short list; a controller that fails most runs does not fill the file).
+constexpr std::size_t kMaxListedRuns = 100;
+template <typename Pick>
+json RunIndices(const MonteCarloResult& mc, Pick pick) {
+  json out = json::array();
+  for (std::size_t i = 0; i < mc.runs.size() && out.size() < kMaxListedRuns; ++i) {
+    if (pick(mc.runs[i])) out.push_back(mc.first_run + i);
+  }
+  return out;
+}
+
 // One Monte Carlo block of metrics.json. Every rate is its count over the
 // runs, and carries the 95 % Wilson interval of that count in "ci95".
 json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
@@ -131,6 +144,8 @@ json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
     const int crashed = CrashCount(mc, c);
     jc["crashes"] = crashed;
     jc["crash_rate"] = mc.runs.empty() ? 0.0 : static_cast<double>(crashed) / static_cast<double>(mc.runs.size());
+    jc["crash_runs"] = RunIndices(mc, [c](const MonteCarloRun& run) { return c < run.diverged.size() && run.diverged[c]; });
+    jc["unrecovered_runs"] = RunIndices(mc, [c](const MonteCarloRun& run) { return !(c < run.success.size() && run.success[c]); });
     jc["ci95"] = {{"success_rate", Interval(successes, mc.runs.size())},
                   {"settled_rate", Interval(settled, mc.runs.size())},
                   {"crash_rate", Interval(crashed, mc.runs.size())}};
@@ -399,7 +414,8 @@ std::vector<std::pair<std::string, std::string>> Verdicts(const Validation& v) {
       if (const ControllerRun* r = FindRun(*s, name); r && !r->run.diverged) {
         const auto settle = WorstAttitude(*r, "settling_time_s");
         const auto over = WorstAttitude(*r, "overshoot_pct");
-        text += " From π/4 (nominal vehicle) it ";
+        text += v.monte_carlo_case ? " From π/4 (Monte Carlo vehicle " + std::to_string(v.monte_carlo_case->index) + ") it "
+                                   : std::string(" From π/4 (nominal vehicle) it ");
         text += settle ? "settles in " + Fmt(*settle, 3) + " s" : std::string("does not settle within the run");
         if (over) text += " with " + Fmt(*over, 3) + " % worst overshoot";
         text += ".";

@@ -49,6 +49,8 @@ std::vector<std::complex<double>> OpenLoopPoles(const model::Airframe& airframe,
 //   "successes", "settled_rate", "settled", "crashes", "crash_rate",
 //   "ci95": {"success_rate", "settled_rate", "crash_rate": [lo, hi]} (the 95 %
 //   Wilson interval of each rate's count, validate/binomial_interval.h),
+//   "crash_runs", "unrecovered_runs" (the first 100 run indices of each, for
+//   --monte-carlo-case),
 //   OUTPUT: {METRIC: {count, mean, min, p05, q1, median, q3, p95, max}}}}},
 //  "monte_carlo_case"?: {"index", "seed", "scenarios": {NAME: {"draw": {"mass_scale",
 //   "inertia_scale", "thrust_coefficient_scale", "drag_coefficient_scale",

@@ -80,6 +80,7 @@ TEST(MonteCarloCli, ACaseRerunsThatVehicleWithItsTraces) {
   }
   EXPECT_GT(compared, 30);
   EXPECT_NE(Slurp(s.dir / "case" / "report.md").find("Monte Carlo case 0 (seed 7)"), std::string::npos);
+  EXPECT_EQ(r.out.find("nominal vehicle"), std::string::npos) << "the case is not the nominal vehicle: " << r.out;
 }
 
 TEST(MonteCarloCli, ACaseOutsideTheRunsOrWithoutAMonteCarloExitsTwoWritingNothing) {

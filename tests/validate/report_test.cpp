@@ -133,6 +133,9 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   EXPECT_EQ(m["crashes"]["lqr"]["crashed"], false);
   EXPECT_EQ(m["crashes"]["lqr"]["fault_demonstration_crashes"], 1);
   EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crashes"], 3);
+  // Which runs crashed, to fly again with --monte-carlo-case.
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crash_runs"], nlohmann::json::array({2, 7, 11}));
+  EXPECT_EQ(m["monte_carlo"]["recovery-45deg"]["lqr"]["crash_runs"], nlohmann::json::array());
   EXPECT_DOUBLE_EQ(m["monte_carlo"]["recovery-45deg"]["pd"]["crash_rate"].get<double>(), 3.0 / 16);
   // The crash rate's interval is that of the crash count, 3 of 16: Wilson
   // [0.06591599071428142, 0.4300888096197414] by SciPy 1.10.1
@@ -184,6 +187,7 @@ TEST(Report, EveryMonteCarloRateCarriesTheIntervalOfItsOwnCount) {
   EXPECT_EQ(pid["crashes"], 2);
   EXPECT_EQ(pid["successes"], 11);
   EXPECT_EQ(pid["settled"], 6);
+  EXPECT_EQ(pid["unrecovered_runs"], nlohmann::json::array({0, 1, 4, 9, 12}));
   for (const nlohmann::json& row : m["verdict"]["ranking"]) {
     const nlohmann::json& r = row["monte_carlo"];
     expect_interval(r["ci95"]["recovered_rate"], r["recovered"], r["runs"], row["controller"].get<std::string>());
