@@ -175,7 +175,9 @@ void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const
   validate::PartialInputs inputs;
   inputs.airframe_path = args.airframe;
   inputs.airframe_text = ReadFile(args.airframe);
-  HOVERLAB_CHECK(Sha256Hex(inputs.airframe_text) == airframe.sha256, "the airframe did not change while it flew");
+  if (Sha256Hex(inputs.airframe_text) != airframe.sha256) {  // the partial must carry the bytes that flew
+    throw InputError(args.airframe, 0, "", "changed while the shard ran; run the shard again");
+  }
   inputs.gains_path = args.gains;
   inputs.gains_text = gains_text;
   for (const std::string& s : args.scenarios) inputs.scenarios.push_back(validate::CurrentScenarioName(s));

@@ -18,8 +18,9 @@
 // caller flies the nominal scenarios again from the embedded inputs (they are
 // deterministic) and writes the report as `validate` does.
 //
-// Memory: a partial holds every run (per controller and output 15 numbers),
-// about 4 MB of JSON per 1000 runs of recovery-45deg x 3 controllers.
+// Memory: a partial holds every run (per controller and output 14 values),
+// 5.9 MB of JSON per 1000 runs of recovery-45deg x 3 controllers
+// (docs/monte-carlo.md); the merge holds every run, as one process does.
 #pragma once
 
 #include <cstdint>

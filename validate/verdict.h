@@ -109,7 +109,8 @@ Ranking RankControllers(std::vector<ControllerEvidence> evidence, const RankingO
 // "reason", "sentence", "disk_margin_floor", "ranking": [{"controller",
 // "place", "eligible", "scenario_runs", "scenario_crashes",
 // "crashed_scenarios", "monte_carlo" ({"scenario", "runs", "recovered",
-// "recovered_rate", "crashes"} or null), "loop_disk_margin",
+// "recovered_rate", "crashes", "ci95": {"recovered_rate": [lo, hi]}, the 95 %
+// Wilson interval of validate/binomial_interval.h} or null), "loop_disk_margin",
 // "loop_disk_margin_input", "simultaneous_disk_margin", "meets_margin_floor",
 // "settling_time_s" (null also when a step never settled: "every_step_settled"
 // false), "overshoot_pct", "tracking_iae_ratio", "rms_motor_deviation_hf",

@@ -168,6 +168,13 @@ TEST(MonteCarloCli, MergeRefusesPartialsThatDoNotBelongTogether) {
     EXPECT_NE(r.err.find(c.key), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(d + "out")) << c.dirs;
   }
+  // The merge writes only where hoverlab may: a user's directory is refused and left as it was.
+  fs::create_directories(d + "mine");
+  std::ofstream(d + "mine/notes.txt") << "mine";
+  const CliRun mine = RunCli("merge " + d + "s1 " + d + "s2 --quiet --report " + d + "mine");
+  EXPECT_EQ(mine.exit_status, 2) << mine.err;
+  EXPECT_EQ(Slurp(d + "mine/notes.txt"), "mine");
+  EXPECT_FALSE(fs::exists(d + "mine/metrics.json"));
   // A shard needs a Monte Carlo with at least as many runs as shards, and k/n well formed.
   for (const char* bad : {"--monte-carlo 1 --shard 1/2", "--monte-carlo 4 --shard 3/2", "--monte-carlo 4 --shard 0/2",
                           "--monte-carlo 4 --shard 1/02", "--monte-carlo 4 --shard x", "--shard 1/1"}) {
