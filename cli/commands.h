@@ -16,6 +16,6 @@ void RegisterLinearizeCommand(CLI::App& app, int& status);  // linearize
 void RegisterMatrixCommands(CLI::App& app, int& status);    // care, dare, lqr, dlqr, place
 void RegisterDesignCommands(CLI::App& app, int& status);    // design, tune
 void RegisterCodegenCommand(CLI::App& app, int& status);    // codegen
-void RegisterValidateCommands(CLI::App& app, int& status);  // validate, run, merge
+void RegisterValidateCommands(CLI::App& app, int& status);  // validate, run
 
 }  // namespace hoverlab::cli
