@@ -29,4 +29,25 @@ std::vector<std::string> SplitCsv(const std::string& line);
 // column otherwise.
 double ParseNumber(const std::string& cell, const std::string& path, int line, int index, const std::string& header);
 
+// Calls row(line, line_number) for every line of `text` that is neither blank nor a '#' comment,
+// after a UTF-8 byte-order mark and without a trailing '\r'; line numbers count from 1. Returns
+// the number of lines read (for a message about an empty log).
+template <class Row>
+int ForEachCsvLine(const std::string& text, Row row) {
+  size_t pos = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // UTF-8 byte-order mark
+  int line_number = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const std::string trimmed = Trim(line);
+    if (trimmed.empty() || trimmed.front() == '#') continue;  // blank, or a comment (docs/identify.md)
+    row(line, line_number);
+  }
+  return line_number;
+}
+
 }  // namespace hoverlab::identify

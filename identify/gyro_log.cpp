@@ -90,26 +90,16 @@ Header ReadHeader(const std::string& line, int header_line, const std::string& p
 GyroLog ParseGyroLog(const std::string& text, const std::string& path) {
   GyroLog log;
   log.path = path;
-  size_t pos = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;
-  int line_number = 0;
   bool have_header = false;
   Header h;
   std::string time_header;
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::string trimmed = Trim(line);
-    if (trimmed.empty() || trimmed.front() == '#') continue;
+  const int line_count = ForEachCsvLine(text, [&](const std::string& line, int line_number) {
     const std::vector<std::string> cells = SplitCsv(line);
     if (!have_header) {
       h = ReadHeader(line, line_number, path, log);
       time_header = cells[static_cast<size_t>(h.time) - 1];
       have_header = true;
-      continue;
+      return;
     }
     const auto cell = [&](int index, const std::string& header) {
       if (static_cast<size_t>(index) > cells.size()) {
@@ -134,13 +124,13 @@ GyroLog ParseGyroLog(const std::string& text, const std::string& path) {
     for (size_t a = 0; a < 3; ++a) {
       if (log.column[a] != 0) log.rate_rad_s[a].push_back(cell(log.column[a], log.header[a]) * h.rate_to_si[a]);
     }
-  }
+  });
   if (!have_header) {
-    throw InputError(path, std::max(line_number, 1), "",
+    throw InputError(path, std::max(line_count, 1), "",
                      "column 1: no header and no data (empty, or only blank lines and comments)");
   }
   if (log.rows() < 2) {
-    throw InputError(path, line_number, "",
+    throw InputError(path, line_count, "",
                      "column 1: " + std::to_string(log.rows()) + " data row(s) after the header; a log needs at least 2");
   }
   return log;

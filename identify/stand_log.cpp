@@ -167,21 +167,11 @@ StandLog ParseStandLog(const std::string& text, const std::string& path, const S
   HOVERLAB_CHECK(options.pwm_max_us > options.pwm_min_us, "the PWM range is increasing");
   StandLog log;
   log.path = path;
-  size_t pos = text.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // UTF-8 byte-order mark
-  int line_number = 0;
   std::vector<std::optional<Binding>> bound;
-  while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(pos, end - pos);
-    pos = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    const std::string trimmed = Trim(line);
-    if (trimmed.empty() || trimmed.front() == '#') continue;  // blank, or a comment (docs/identify.md)
+  const int line_count = ForEachCsvLine(text, [&](const std::string& line, int line_number) {
     if (bound.empty()) {
       bound = ReadHeader(line, line_number, path, log, options);
-      continue;
+      return;
     }
     const std::vector<std::string> cells = SplitCsv(line);
     std::vector<double> values(5, 0.0);
@@ -210,13 +200,13 @@ StandLog ParseStandLog(const std::string& text, const std::string& path, const S
     log.speed_rad_s.push_back(values[2]);
     if (bound[3]) log.thrust_n.push_back(values[3]);
     if (bound[4]) log.torque_n_m.push_back(values[4]);
-  }
+  });
   if (bound.empty()) {
-    throw InputError(path, std::max(line_number, 1), "",
+    throw InputError(path, std::max(line_count, 1), "",
                      "column 1: no header and no data (empty, or only blank lines and comments)");
   }
   if (log.rows() < 2) {
-    throw InputError(path, line_number, "",
+    throw InputError(path, line_count, "",
                      "column 1: " + std::to_string(log.rows()) + " data row(s) after the header; a log needs at least 2");
   }
   return log;
