@@ -12,6 +12,7 @@
 
 #include "model/airframe_loader.h"
 #include "tests/cli/cli_runner.h"
+#include "tests/cli/f450_scratch.h"
 #include "tests/validate/test_gains.h"
 
 namespace {
@@ -21,18 +22,8 @@ using hoverlab::testing::CliRun;
 using hoverlab::testing::RunCli;
 using hoverlab::testing::Slurp;
 
-struct Scratch {
-  fs::path dir;
-  std::string gains;
-  explicit Scratch(const std::string& name) {
-    dir = fs::path(::testing::TempDir()) / ("monte_carlo_cli_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    const hoverlab::model::Airframe airframe = hoverlab::model::LoadAirframe("airframes/dji-f450.toml");
-    gains = (dir / "gains.json").string();
-    std::ofstream(gains) << hoverlab::validate::testing::MakeTestGains(airframe).dump(2);
-  }
-  ~Scratch() { fs::remove_all(dir); }
+struct Scratch : hoverlab::testing::F450Scratch {
+  explicit Scratch(const std::string& name) : F450Scratch("monte_carlo_cli_", name) {}
   std::string Validate(const std::string& options, const std::string& report) const {
     return "validate airframes/dji-f450.toml --gains " + gains + " --quiet " + options + " --report " +
            (dir / report).string();

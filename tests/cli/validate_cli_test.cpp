@@ -12,6 +12,7 @@
 
 #include "model/airframe_loader.h"
 #include "tests/cli/cli_runner.h"
+#include "tests/cli/f450_scratch.h"
 #include "tests/validate/test_gains.h"
 
 namespace {
@@ -21,20 +22,9 @@ using hoverlab::testing::CliRun;
 using hoverlab::testing::RunCli;
 using hoverlab::testing::Slurp;
 
-// A scratch directory per test with a gains.json for the F450 (test gains,
-// independent of design/, so the test does not wait for a design run).
-struct Scratch {
-  fs::path dir;
-  std::string gains;
-  explicit Scratch(const std::string& name) {
-    dir = fs::path(::testing::TempDir()) / ("validate_cli_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-    const hoverlab::model::Airframe airframe = hoverlab::model::LoadAirframe("airframes/dji-f450.toml");
-    gains = (dir / "gains.json").string();
-    std::ofstream(gains) << hoverlab::validate::testing::MakeTestGains(airframe).dump(2);
-  }
-  ~Scratch() { fs::remove_all(dir); }
+// The F450 scratch directory (tests/cli/f450_scratch.h) and this file's helpers.
+struct Scratch : hoverlab::testing::F450Scratch {
+  explicit Scratch(const std::string& name) : F450Scratch("validate_cli_", name) {}
   std::string Write(const std::string& file, const std::string& text) const {
     const std::string path = (dir / file).string();
     std::ofstream(path) << text;
