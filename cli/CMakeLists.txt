@@ -8,9 +8,10 @@ target_link_libraries(hoverlab_cli_exit_status PUBLIC hoverlab_model PRIVATE hov
 add_library(hoverlab_cli_tune tune_command.cpp)
 target_link_libraries(hoverlab_cli_tune PUBLIC hoverlab_design PRIVATE hoverlab_warnings)
 
-# The matrix commands' JSON reader (full and plain-layout), a library so that
-# tests/cli/matrix_problem_test.cpp compares the two readers directly.
-add_library(hoverlab_cli_matrix matrix_problem.cpp)
+# The matrix commands' JSON reader (full and plain-layout) and result writer, a
+# library so that tests/cli/matrix_problem_test.cpp compares the two readers
+# and tests/cli/json_writer_test.cpp the writer against nlohmann directly.
+add_library(hoverlab_cli_matrix matrix_problem.cpp json_writer.cpp)
 target_link_libraries(hoverlab_cli_matrix PUBLIC hoverlab_common Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE hoverlab_warnings)
 
@@ -27,7 +28,7 @@ set(hoverlab_command_sources
   cmd_identify_pendulum.cpp
   progress.cpp
 )
-hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp)
+hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp json_writer.cpp)
 add_executable(hoverlab ${hoverlab_command_sources})
 target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_model hoverlab_identify hoverlab_linearize
   hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

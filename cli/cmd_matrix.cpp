@@ -30,7 +30,7 @@
 #include <string>
 
 #include "cli/commands.h"
-#include "cli/json_matrix.h"
+#include "cli/json_writer.h"
 #include "cli/matrix_problem.h"
 #include "design/place.h"
 #include "design/riccati.h"
@@ -61,26 +61,27 @@ Source ReadSource(const std::string& path) {
   return {path, ReadFile(path)};
 }
 
-json ComplexList(const Eigen::VectorXcd& v) {
-  json out = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) {
-    out.push_back({{"re", v(i).real()}, {"im", v(i).imag()}});
-  }
-  return out;
-}
-
-// The result object of one problem (the layout in the comment at the top).
-json Solve(MatrixCommand command, const MatrixProblem& p) {
-  json out;
-  out["hoverlab_version"] = Version();
+// Solves one problem, then writes its result object (the layout in the
+// comment at the top; keys in nlohmann's order, sorted). The solve comes
+// first, so a failure leaves nothing half written.
+void Solve(MatrixCommand command, const MatrixProblem& p, JsonWriter& out) {
   if (command == MatrixCommand::kPlace) {
     const design::PlacementResult r = design::PlacePoles(p.A, p.B, p.poles);
-    out["K"] = Rows(r.K);
-    out["achieved_poles"] = ComplexList(r.achieved_poles);
-    out["method"] = r.method;
-    out["conditioning"] = r.conditioning;
-    out["diagnostics"] = r.diagnostics;
-    return out;
+    out.BeginObject();
+    out.Key("K");
+    out.Rows(r.K);
+    out.Key("achieved_poles");
+    out.ComplexList(r.achieved_poles);
+    out.Key("conditioning");
+    out.Number(r.conditioning);
+    out.Key("diagnostics");
+    out.Strings(r.diagnostics);
+    out.Key("hoverlab_version");
+    out.String(Version());
+    out.Key("method");
+    out.String(r.method);
+    out.EndObject();
+    return;
   }
   design::RiccatiResult r;
   switch (command) {
@@ -92,86 +93,109 @@ json Solve(MatrixCommand command, const MatrixProblem& p) {
       break;
     case MatrixCommand::kPlace: break;
   }
-  out["X"] = Rows(r.X);
-  out["K"] = Rows(r.K);
-  out["closed_loop_eigenvalues"] = ComplexList(r.closed_loop_eigenvalues);
-  out["residual"] = r.residual;
-  out["rcond"] = r.rcond;
-  out["iterations"] = r.iterations;
-  out["method"] = design::ToString(r.method);
-  out["balanced"] = r.balanced;
-  out["unique_positive_semidefinite"] = r.unique_positive_semidefinite;
-  out["diagnostics"] = r.diagnostics;
-  return out;
+  out.BeginObject();
+  out.Key("K");
+  out.Rows(r.K);
+  out.Key("X");
+  out.Rows(r.X);
+  out.Key("balanced");
+  out.Bool(r.balanced);
+  out.Key("closed_loop_eigenvalues");
+  out.ComplexList(r.closed_loop_eigenvalues);
+  out.Key("diagnostics");
+  out.Strings(r.diagnostics);
+  out.Key("hoverlab_version");
+  out.String(Version());
+  out.Key("iterations");
+  out.Integer(r.iterations);
+  out.Key("method");
+  out.String(design::ToString(r.method));
+  out.Key("rcond");
+  out.Number(r.rcond);
+  out.Key("residual");
+  out.Number(r.residual);
+  out.Key("unique_positive_semidefinite");
+  out.Bool(r.unique_positive_semidefinite);
+  out.EndObject();
 }
 
-// The matrices of one problem read from its JSON object, then solved.
-json SolveOne(MatrixCommand command, const json& problem, const std::string& file,
-              const std::string& prefix) {
+// The matrices of one problem read from its JSON object.
+MatrixProblem ReadOne(MatrixCommand command, const json& problem, const std::string& file,
+                      const std::string& prefix) {
   if (!problem.is_object()) {
     throw InputError(file, 0, prefix.empty() ? "" : prefix.substr(0, prefix.size() - 1),
                      "expected a JSON object with the matrices");
   }
-  return Solve(command, ReadMatrixProblem(command, problem, file, prefix));
+  return ReadMatrixProblem(command, problem, file, prefix);
 }
 
-// An array of problems: each solved by solve(i); a failed one becomes its error object and the
-// others still run (exit status 2).
+// The error object of a failed problem in an array.
+void WriteError(JsonWriter& out, const std::string& message, const std::string& failure,
+                const std::string& diagnostic) {
+  out.BeginObject();
+  out.Key("diagnostics");
+  out.Strings({diagnostic});
+  out.Key("error");
+  out.String(message);
+  out.Key("failure");
+  out.String(failure);
+  out.Key("hoverlab_version");
+  out.String(Version());
+  out.EndObject();
+}
+
+// An array of problems: each solved and written by solve(i, out); a failed one becomes its
+// error object and the others still run (exit status 2).
 template <class SolveIth>
-int SolveEach(std::size_t count, const std::string& file, json& output, SolveIth solve) {
+int SolveEach(std::size_t count, const std::string& file, JsonWriter& out, SolveIth solve) {
   int status = 0;
-  output = json::array();
+  out.BeginArray();
   for (std::size_t i = 0; i < count; ++i) {
     try {
-      output.push_back(solve(i));
+      solve(i, out);
     } catch (const NumericalError& e) {
-      output.push_back({{"hoverlab_version", Version()},
-                        {"error", e.what()},
-                        {"failure", e.failure()},
-                        {"diagnostics", json::array({"problem " + std::to_string(i) + ": " +
-                                                     e.subject() + " " + e.failure()})}});
+      WriteError(out, e.what(), e.failure(),
+                 "problem " + std::to_string(i) + ": " + e.subject() + " " + e.failure());
       std::cerr << "hoverlab: error: " << file << ": problem " << i << ": " << e.what() << "\n";
       status = 2;
     } catch (const InputError& e) {
-      output.push_back({{"hoverlab_version", Version()},
-                        {"error", e.what()},
-                        {"failure", "bad_input"},
-                        {"diagnostics", json::array({"key " + e.key()})}});
+      WriteError(out, e.what(), "bad_input", "key " + e.key());
       std::cerr << "hoverlab: error: " << e.what() << "\n";
       status = 2;
     }
   }
+  out.EndArray();
   return status;
 }
 
 int Run(MatrixCommand command, const std::string& path, bool compact) {
   const Source source = ReadSource(path);
-  const int indent = compact ? -1 : 2;
+  std::string text;
+  JsonWriter out(text, compact ? -1 : 2);
+  int status = 0;
   // The plain layout a program writes is read straight into Eigen; anything else goes through
-  // the JSON document, whose reader names what is wrong (cli/matrix_problem.h).
+  // the JSON document, whose reader names what is wrong (cli/matrix_problem.h). A single
+  // problem's errors propagate to main() (exit 2 with the message).
   bool is_array = false;
   if (const auto plain = ReadPlainMatrixProblems(command, source.text, is_array)) {
     if (!is_array) {
-      std::cout << Solve(command, plain->front()).dump(indent) << "\n";
-      return 0;
+      Solve(command, plain->front(), out);
+    } else {
+      status = SolveEach(plain->size(), source.name, out,
+                         [&](std::size_t i, JsonWriter& w) { Solve(command, (*plain)[i], w); });
     }
-    json output;
-    const int status = SolveEach(plain->size(), source.name, output,
-                                 [&](std::size_t i) { return Solve(command, (*plain)[i]); });
-    std::cout << output.dump(indent) << "\n";
-    return status;
+  } else {
+    const json input = ParseMatrixInput(source.text, source.name);
+    if (!input.is_array()) {
+      Solve(command, ReadOne(command, input, source.name, ""), out);
+    } else {
+      status = SolveEach(input.size(), source.name, out, [&](std::size_t i, JsonWriter& w) {
+        Solve(command, ReadOne(command, input[i], source.name, "[" + std::to_string(i) + "]."), w);
+      });
+    }
   }
-  const json input = ParseMatrixInput(source.text, source.name);
-  if (!input.is_array()) {
-    // A single problem: errors propagate to main() (exit 2 with the message).
-    std::cout << SolveOne(command, input, source.name, "").dump(indent) << "\n";
-    return 0;
-  }
-  json output;
-  const int status = SolveEach(input.size(), source.name, output, [&](std::size_t i) {
-    return SolveOne(command, input[i], source.name, "[" + std::to_string(i) + "].");
-  });
-  std::cout << output.dump(indent) << "\n";
+  text += '\n';
+  std::cout << text;
   return status;
 }
 

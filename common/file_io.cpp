@@ -7,6 +7,7 @@
 
 #include <cerrno>
 #include <cstdio>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -30,9 +31,16 @@ std::string ReadFile(const std::string& path) {
   if (!in) throw InputError(path, 0, "", std::string("cannot open file: ") + std::strerror(errno));
   // Read in large blocks straight into the string (a stringstream copies every byte twice more,
   // which was a tenth of a batch `hoverlab care`); works for pipes too, whose size is unknown.
+  // A regular file is read in one block of its size (plus one byte to see the end), so the
+  // string is neither copied nor zero-filled more than once.
+  std::size_t first_block = std::size_t{1} << 16;
+  if (std::filesystem::is_regular_file(path, ec)) {
+    const std::uintmax_t size = std::filesystem::file_size(path, ec);
+    if (!ec) first_block = std::max<std::size_t>(first_block, static_cast<std::size_t>(size) + 1);
+  }
   std::string bytes;
   std::size_t used = 0;
-  for (std::size_t block = 1 << 16;; block = std::min<std::size_t>(2 * block, std::size_t{1} << 26)) {
+  for (std::size_t block = first_block;; block = std::min<std::size_t>(2 * block, std::size_t{1} << 26)) {
     bytes.resize(used + block);
     in.read(bytes.data() + used, static_cast<std::streamsize>(block));
     used += static_cast<std::size_t>(in.gcount());

@@ -20,11 +20,12 @@
 //     cost is about 15 n^3 flops a step and it converges quadratically (5
 //     steps on a 12-state quadrotor CARE, 13 on a 500 Hz 16-state DARE),
 //     where the Schur form of the 2n x 2n Hamiltonian costs about 25 (2n)^3.
-//     The result is accepted only if its closed loop A - B K is stable and
-//     off the stability boundary (the test of step 6), which also proves
-//     (A, B) stabilisable. Detectability is implied when Q - S R^-1 S' is
-//     positive definite; otherwise the staircase test of step 3 runs first.
-//     If doubling breaks down or does not converge, steps 3 to 5 follow.
+//     The result is refined (step 6) and accepted only if it passes the
+//     final check (step 8) and its closed loop A - B K is off the stability
+//     boundary (the test of step 7), which also proves (A, B) stabilisable.
+//     Detectability is implied when Q - S R^-1 S' is positive definite;
+//     otherwise the staircase test of step 3 runs first. If doubling breaks
+//     down, does not converge or its answer fails, steps 3 to 6 follow.
 //  3. The PBH conditions by orthogonal staircase reduction (Van Dooren 1981,
 //     as in SLICOT AB01OD): the uncontrollable part of (E^-1 A, E^-1 B) must
 //     be stable (else "not_stabilizable") and the unobservable part of
@@ -66,9 +67,15 @@
 //     stability at the end, so a returned X is always stabilising.
 //
 //     For the doubling path the same test is made on the eigenvalues of the
-//     closed loop (the stable Hamiltonian eigenvalues): |Re| <= tol ||H||_F,
-//     resp. 1 - |lambda| <= tol, sends the problem to the Schur method,
-//     which names the failure.
+//     closed loop (the stable Hamiltonian eigenvalues) that step 8 computes:
+//     |Re| <= tol ||H||_F, resp. 1 - |lambda| <= tol, sends the problem to
+//     the Schur method, which names the failure.
+//  8. Every answer is checked on the problem as given (CheckAnswer): the
+//     residual normalised by the sizes of the equation's terms against
+//     RiccatiOptions::max_normalized_residual, and the eigenvalues of the
+//     returned K's closed loop, computed afresh by LAPACK dgeev (balanced),
+//     inside the stable region by more than rounding. These are the
+//     closed_loop_eigenvalues returned.
 //
 // Cost: doubling about 15 n^3 flops a step; the real Schur form of the
 // 2n x 2n Hamiltonian about 25 (2n)^3 flops (QZ on the 2n pencil: about
@@ -475,17 +482,25 @@ struct Evaluation {
   MatrixXd K;
   MatrixXd residual_matrix;
   double residual = 0;
+  // The sum of the Frobenius norms of the equation's terms (CARE: A'XE,
+  // E'XA, the quadratic term, Q; DARE: A'XA, E'XE, the quadratic term, Q):
+  // the scale of the rounding in residual_matrix, and the divisor of the
+  // normalised residual the answer is accepted on (CheckAnswer).
+  double terms = 0;
   bool gain_defined = true;  // DARE: false when R + B'XB is not positive definite
 };
 
 Evaluation Evaluate(const Problem& p, const MatrixXd& X) {
   Evaluation e;
+  e.terms = p.Q.norm();
   if (p.kind == Kind::kContinuous) {
     const MatrixXd XE = p.has_e ? MatrixXd(X * p.E) : X;
     const MatrixXd BtXE_S = p.B.transpose() * XE + p.S.transpose();  // m x n
     e.K = p.r_chol.solve(BtXE_S);
     const MatrixXd AtXE = p.A.transpose() * XE;
-    e.residual_matrix = AtXE + AtXE.transpose() - BtXE_S.transpose() * e.K + p.Q;
+    const MatrixXd quadratic = BtXE_S.transpose() * e.K;
+    e.residual_matrix = AtXE + AtXE.transpose() - quadratic + p.Q;
+    e.terms += 2.0 * AtXE.norm() + quadratic.norm();
   } else {
     const MatrixXd XB = X * p.B;
     const MatrixXd XA = X * p.A;
@@ -495,7 +510,10 @@ Evaluation Evaluate(const Problem& p, const MatrixXd& X) {
     e.gain_defined = rbxb.info() == Eigen::Success && rbxb.matrixLLT().diagonal().minCoeff() > 0.0;
     e.K = rbxb.solve(BtXA_S);
     const MatrixXd EXE = p.has_e ? MatrixXd(p.E.transpose() * X * p.E) : X;
-    e.residual_matrix = p.A.transpose() * XA - EXE - BtXA_S.transpose() * e.K + p.Q;
+    const MatrixXd AtXA = p.A.transpose() * XA;
+    const MatrixXd quadratic = BtXA_S.transpose() * e.K;
+    e.residual_matrix = AtXA - EXE - quadratic + p.Q;
+    e.terms += AtXA.norm() + EXE.norm() + quadratic.norm();
   }
   e.residual_matrix = (0.5 * (e.residual_matrix + e.residual_matrix.transpose())).eval();
   e.residual = e.residual_matrix.norm() / std::max(1.0, X.norm());
@@ -577,50 +595,17 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
 
 // One Newton (Kleinman / Hewer) correction D for the current X; false if the
 // Lyapunov (Stein) solve failed.
-// A real Schur form Ac = U T U' of the closed loop, kept from the
-// eigenvalue computation so the first refinement step need not redo it.
-struct SchurForm {
-  MatrixXd T, U;
-};
-
-// Eigenvalues from the 1x1 and 2x2 diagonal blocks of a real Schur form.
-VectorXcd SchurEigenvalues(const MatrixXd& T) {
-  const Eigen::Index n = T.rows();
-  VectorXcd ev(n);
-  for (Eigen::Index i = 0; i < n;) {
-    if (i + 1 < n && T(i + 1, i) != 0.0) {
-      const double a = T(i, i), b = T(i, i + 1), c = T(i + 1, i), d = T(i + 1, i + 1);
-      const double mean = 0.5 * (a + d);
-      const double disc = 0.25 * (a - d) * (a - d) + b * c;  // < 0 for a standardised block
-      const double im = std::sqrt(std::max(0.0, -disc));
-      ev(i) = {mean, im};
-      ev(i + 1) = {mean, -im};
-      i += 2;
-    } else {
-      ev(i) = T(i, i);
-      i += 1;
-    }
-  }
-  return ev;
-}
-
-bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D,
-                      const SchurForm* given = nullptr) {
+bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
   MatrixXd rhs = -e.residual_matrix;
   MatrixXd T, U;
-  if (given != nullptr && !p.has_e) {
-    T = given->T;
-    U = given->U;
-  } else {
-    MatrixXd Ac = p.A - p.B * e.K;
-    if (p.has_e) {
-      // Work with Ac E^-1 and E^-T rhs E^-1, so the equation has E = I.
-      Ac = p.et_lu.solve(Ac.transpose()).transpose();
-      const MatrixXd W = p.et_lu.solve(rhs);
-      rhs = p.et_lu.solve(W.transpose());
-    }
-    if (!RealSchur(Ac, T, U)) return false;
+  MatrixXd Ac = p.A - p.B * e.K;
+  if (p.has_e) {
+    // Work with Ac E^-1 and E^-T rhs E^-1, so the equation has E = I.
+    Ac = p.et_lu.solve(Ac.transpose()).transpose();
+    const MatrixXd W = p.et_lu.solve(rhs);
+    rhs = p.et_lu.solve(W.transpose());
   }
+  if (!RealSchur(Ac, T, U)) return false;
   MatrixXd C = U.transpose() * rhs * U;
   if (!SolveTriangularLyapunov(T, C, p.kind)) return false;
   D = U * C * U.transpose();
@@ -964,43 +949,34 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
   return std::nullopt;
 }
 
-// The doubling solution with its gain, residual and closed-loop
-// eigenvalues, accepted only when that closed loop is stable and off the
-// boundary (as the Schur method's eigenvalue test would require).
+// The doubling solution with its gain and residual. Whether its closed loop
+// is stable and off the boundary is decided after the refinement, on the
+// eigenvalues CheckAnswer computes (SolveValidated), which falls back to the
+// Schur method if not.
 struct DoublingAttempt {
   DoublingSolution solution;
   Evaluation evaluation;
-  VectorXcd closed_loop_eigenvalues;
-  SchurForm schur;  // of A - B K, for the first refinement step
+  double h_norm = 0;  // CARE: ||H||_F, the scale of the boundary test
 };
+
+const char* SchurFallback(Kind kind) {
+  return kind == Kind::kContinuous ? "; ordered Schur form of the Hamiltonian used instead"
+                                   : "; ordered generalized Schur form used instead";
+}
 
 std::optional<DoublingAttempt> TryDoubling(const Problem& p, const RiccatiOptions& options,
                                            std::vector<std::string>& diagnostics) {
-  double h_norm = 0;
-  std::optional<DoublingSolution> sol = SolveDoubling(p, options, h_norm);
-  const char* const fallback = p.kind == Kind::kContinuous
-                                   ? "; ordered Schur form of the Hamiltonian used instead"
-                                   : "; ordered generalized Schur form used instead";
+  DoublingAttempt a;
+  std::optional<DoublingSolution> sol = SolveDoubling(p, options, a.h_norm);
   if (!sol) {
     diagnostics.push_back(std::string("doubling broke down or did not converge in ") +
-                          std::to_string(options.max_doubling_iterations) + " steps" + fallback);
+                          std::to_string(options.max_doubling_iterations) + " steps" + SchurFallback(p.kind));
     return std::nullopt;
   }
-  DoublingAttempt a;
   a.evaluation = Evaluate(p, sol->X);
-  // LAPACK's dgees: twice as fast as Eigen's RealSchur on a 12 x 12 closed loop.
-  if (!RealSchur(p.A - p.B * a.evaluation.K, a.schur.T, a.schur.U)) return std::nullopt;
-  a.closed_loop_eigenvalues = SchurEigenvalues(a.schur.T);
-  double closest = std::numeric_limits<double>::infinity();
-  for (Eigen::Index i = 0; i < a.closed_loop_eigenvalues.size(); ++i) {
-    const std::complex<double> z = a.closed_loop_eigenvalues(i);
-    closest = std::min(closest, p.kind == Kind::kContinuous ? -z.real() / h_norm
-                                                            : 1.0 - std::abs(z));
-  }
-  if (!(closest > options.boundary_tolerance) || !a.evaluation.residual_matrix.allFinite()) {
-    diagnostics.push_back("doubling gave no stabilising solution off the boundary (closest "
-                          "closed-loop eigenvalue at relative distance " + Num(closest) + ")" +
-                          fallback);
+  if (!a.evaluation.residual_matrix.allFinite()) {
+    diagnostics.push_back(std::string("doubling gave a solution whose residual is not finite") +
+                          SchurFallback(p.kind));
     return std::nullopt;
   }
   std::string method = "method: structure-preserving doubling, " +
@@ -1009,6 +985,17 @@ std::optional<DoublingAttempt> TryDoubling(const Problem& p, const RiccatiOption
   diagnostics.push_back(method);
   a.solution = std::move(*sol);
   return a;
+}
+
+// The relative distance of the closest closed-loop eigenvalue to the
+// stability boundary (CARE: -Re z / ||H||_F; DARE: 1 - |z|).
+double BoundaryDistance(Kind kind, const VectorXcd& eigenvalues, double h_norm) {
+  double closest = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < eigenvalues.size(); ++i) {
+    const std::complex<double> z = eigenvalues(i);
+    closest = std::min(closest, kind == Kind::kContinuous ? -z.real() / h_norm : 1.0 - std::abs(z));
+  }
+  return closest;
 }
 
 void CheckCostPositiveSemidefinite(const Problem& p);
@@ -1153,16 +1140,7 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
                          "is not positive definite for the computed X, so K = (R + B'XB)^-1 (B'XA + S') does not "
                          "exist" + std::string(p.r_singular ? " (R is singular; B'XB must make up for it)" : ""));
   }
-  double terms = p.Q.norm();
-  if (p.kind == Kind::kContinuous) {
-    const MatrixXd XE = p.has_e ? MatrixXd(r.X * p.E) : r.X;
-    terms += 2.0 * (p.A.transpose() * XE).norm() + ((p.B.transpose() * XE + p.S.transpose()).transpose() * e.K).norm();
-  } else {
-    const MatrixXd EXE = p.has_e ? MatrixXd(p.E.transpose() * r.X * p.E) : r.X;
-    terms += (p.A.transpose() * r.X * p.A).norm() + EXE.norm() +
-             ((p.B.transpose() * r.X * p.A + p.S.transpose()).transpose() * e.K).norm();
-  }
-  const double normalized = e.residual_matrix.norm() / std::max(terms, std::numeric_limits<double>::min());
+  const double normalized = e.residual_matrix.norm() / std::max(e.terms, std::numeric_limits<double>::min());
   // A descriptor E enters through its inverse: rounding grows with cond(E).
   const double e_condition = p.has_e ? 1.0 / std::max(p.e_lu.rcond(), kEps) : 1.0;
   const double bound = std::max(options.max_normalized_residual, 10.0 * p.n * kEps * e_condition);
@@ -1201,7 +1179,7 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
   r.closed_loop_eigenvalues = closed_loop;
 }
 
-RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options);
+RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options, bool& checked);
 
 // Diagonal state scaling x = D z (design/balance.h): the problem in z is
 //   A_z = D^-1 A D, B_z = D^-1 B, Q_z = D Q D, S_z = D S, X = D^-1 X_z D^-1,
@@ -1226,8 +1204,9 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
   // solved exactly as without balancing.
   std::optional<NumericalError> first_failure;
   try {
-    RiccatiResult r = SolveValidated(p, options);
-    CheckAnswer(p, r, options);
+    bool checked = false;
+    RiccatiResult r = SolveValidated(p, options, checked);
+    if (!checked) CheckAnswer(p, r, options);
     return r;
   } catch (const NumericalError& e) {
     first_failure = e;
@@ -1264,7 +1243,8 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
       p.has_s ? std::optional<MatrixXd>(d.asDiagonal() * p.S) : std::nullopt;
   try {
     const Problem pz = Validate(kind, Az, Bz, Qz, p.R, Sz, std::nullopt, options);
-    RiccatiResult r = SolveValidated(pz, options);
+    bool checked_in_balanced_units = false;  // the check that counts is on p, below
+    RiccatiResult r = SolveValidated(pz, options, checked_in_balanced_units);
     r.X = di.asDiagonal() * r.X * di.asDiagonal();
     r.K = r.K * di.asDiagonal();
     r.diagnostics.push_back("balanced after the unscaled solve failed (" + first_failure->failure() +
@@ -1279,63 +1259,18 @@ RiccatiResult Solve(Kind kind, const MatrixXd& A, const MatrixXd& B, const Matri
   }
 }
 
-RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
-  const Kind kind = p.kind;
-  if (options.decouple) {
-    if (std::optional<RiccatiResult> split = SolveDecoupled(p, options)) return *std::move(split);
-  }
-  RiccatiResult result;
-  // Doubling forms B R^-1 B'; with an ill-conditioned R (or a descriptor E)
-  // the R-free extended pencil is the accurate method.
-  const bool standard = !p.has_e && p.r_rcond >= options.hamiltonian_min_rcond_r;
-  bool detectability_checked = false;
-  std::optional<DoublingAttempt> fast;
-  if (options.use_doubling && standard) {
-    if (!WeightPositiveDefinite(p, options)) {
-      result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
-      detectability_checked = true;
-    }
-    fast = TryDoubling(p, options, result.diagnostics);
-  }
-  MatrixXd X;
-  Evaluation eval;
-  VectorXcd eigenvalues;
-  if (fast) {
-    // A stabilising K exists, so (A, B) is stabilisable: no staircase needed.
-    result.method = RiccatiMethod::kDoubling;
-    result.rcond = fast->solution.rcond;
-    X = std::move(fast->solution.X);
-    eval = std::move(fast->evaluation);
-    eigenvalues = std::move(fast->closed_loop_eigenvalues);
-  } else {
-    CheckStabilizable(p, options, result.diagnostics);
-    if (!detectability_checked) result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
-    const bool hamiltonian = kind == Kind::kContinuous && !p.has_e &&
-                             p.r_rcond >= options.hamiltonian_min_rcond_r;
-    if (kind == Kind::kContinuous && !p.has_e && !hamiltonian) {
-      result.diagnostics.push_back("R is ill conditioned (rcond " + Num(p.r_rcond) +
-                                   "): extended pencil used");
-    }
-    result.method = hamiltonian ? RiccatiMethod::kHamiltonianSchur : RiccatiMethod::kExtendedPencil;
-    SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
-                                    : SolvePencil(p, options, result.diagnostics);
-    if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
-      throw NumericalError("solution_ill_conditioned", "X",
-                           "X = U2 U1^-1 cannot be formed in double precision: the stable Schur vectors give "
-                           "rcond(U1) = " + Num(sol.rcond) + " (X would be of order 1 / rcond)");
-    }
-    result.rcond = sol.rcond;
-    X = std::move(sol.X);
-    eval = Evaluate(p, X);
-    eigenvalues = std::move(sol.stable_eigenvalues);
-  }
+// Newton (Kleinman / Hewer) refinement of X in place, with its evaluation:
+// steps are taken while the relative residual is above
+// refinement_target_residual and each step lowers it (at most
+// max_refinement_iterations). Counts the steps in result.iterations.
+void Refine(const Problem& p, const RiccatiOptions& options, MatrixXd& X, Evaluation& eval,
+            RiccatiResult& result) {
   bool refined = false;
   const double initial_residual = eval.residual;
   while (result.iterations < options.max_refinement_iterations &&
          eval.residual > options.refinement_target_residual) {
     MatrixXd D;
-    const SchurForm* schur = (fast && result.iterations == 0) ? &fast->schur : nullptr;
-    if (!NewtonCorrection(p, eval, D, schur)) break;
+    if (!NewtonCorrection(p, eval, D)) break;
     MatrixXd X_new = X + D;
     Evaluation eval_new = Evaluate(p, X_new);
     if (!(eval_new.residual < eval.residual)) break;
@@ -1346,21 +1281,9 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
   }
   if (refined) {
     result.diagnostics.push_back("refinement: " + std::to_string(result.iterations) + " " +
-                                 (kind == Kind::kContinuous ? "Newton-Kleinman" : "Hewer") +
+                                 (p.kind == Kind::kContinuous ? "Newton-Kleinman" : "Hewer") +
                                  " steps lowered the residual from " + Num(initial_residual) +
                                  " to " + Num(eval.residual));
-  }
-  // The boundary test on the eigenvalues of the method (before refinement,
-  // which moves K at rounding level). They are provisional: every caller
-  // passes the result to CheckAnswer, which computes the eigenvalues of the
-  // returned K afresh, tests them and replaces these.
-  result.closed_loop_eigenvalues = std::move(eigenvalues);
-  for (Eigen::Index i = 0; i < result.closed_loop_eigenvalues.size(); ++i) {
-    const std::complex<double> z = result.closed_loop_eigenvalues(i);
-    const bool stable = kind == Kind::kContinuous ? z.real() < 0.0 : std::abs(z) < 1.0;
-    if (!stable) {
-      ThrowBoundary(kind, "closed-loop eigenvalue " + ComplexText(z) + " is not stable");
-    }
   }
   if (result.rcond < 1e-8) {
     result.diagnostics.push_back("warning: the solve for X is ill conditioned (rcond " +
@@ -1369,7 +1292,96 @@ RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options) {
   result.X = std::move(X);
   result.K = std::move(eval.K);
   result.residual = eval.residual;
+}
+
+// The doubling answer, refined and checked by CheckAnswer (which computes the
+// closed loop's eigenvalues) and accepted only when that closed loop is also
+// off the stability boundary by boundary_tolerance (as the Schur method's
+// eigenvalue test would require); otherwise false, with a diagnostic in
+// result, and the caller uses the Schur method, which names a failure.
+bool AcceptDoubling(const Problem& p, const RiccatiOptions& options, DoublingAttempt attempt,
+                    RiccatiResult& result) {
+  // A stabilising K exists, so (A, B) is stabilisable: no staircase needed.
+  result.method = RiccatiMethod::kDoubling;
+  result.rcond = attempt.solution.rcond;
+  Refine(p, options, attempt.solution.X, attempt.evaluation, result);
+  try {
+    CheckAnswer(p, result, options);
+  } catch (const NumericalError& e) {
+    result.diagnostics.push_back("the doubling answer failed its check (" + e.failure() + ")" +
+                                 SchurFallback(p.kind));
+    return false;
+  }
+  const double closest = BoundaryDistance(p.kind, result.closed_loop_eigenvalues, attempt.h_norm);
+  if (!(closest > options.boundary_tolerance)) {
+    result.diagnostics.push_back("doubling gave no stabilising solution off the boundary (closest "
+                                 "closed-loop eigenvalue at relative distance " + Num(closest) + ")" +
+                                 SchurFallback(p.kind));
+    return false;
+  }
+  return true;
+}
+
+// X by the ordered Schur form (Hamiltonian or extended pencil), after the
+// staircase tests that name a problem with no stabilising solution; then
+// refined. The eigenvalues in the result are the method's (before
+// refinement), for the boundary test here; CheckAnswer replaces them.
+RiccatiResult SolveBySchur(const Problem& p, const RiccatiOptions& options, RiccatiResult result,
+                           bool detectability_checked) {
+  const Kind kind = p.kind;
+  CheckStabilizable(p, options, result.diagnostics);
+  if (!detectability_checked) result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
+  const bool hamiltonian = kind == Kind::kContinuous && !p.has_e && p.r_rcond >= options.hamiltonian_min_rcond_r;
+  if (kind == Kind::kContinuous && !p.has_e && !hamiltonian) {
+    result.diagnostics.push_back("R is ill conditioned (rcond " + Num(p.r_rcond) + "): extended pencil used");
+  }
+  result.method = hamiltonian ? RiccatiMethod::kHamiltonianSchur : RiccatiMethod::kExtendedPencil;
+  SchurSolution sol = hamiltonian ? SolveHamiltonian(p, options, result.diagnostics)
+                                  : SolvePencil(p, options, result.diagnostics);
+  if (!(sol.rcond > kEps) || !sol.X.allFinite()) {
+    throw NumericalError("solution_ill_conditioned", "X",
+                         "X = U2 U1^-1 cannot be formed in double precision: the stable Schur vectors give "
+                         "rcond(U1) = " + Num(sol.rcond) + " (X would be of order 1 / rcond)");
+  }
+  for (Eigen::Index i = 0; i < sol.stable_eigenvalues.size(); ++i) {
+    const std::complex<double> z = sol.stable_eigenvalues(i);
+    const bool stable = kind == Kind::kContinuous ? z.real() < 0.0 : std::abs(z) < 1.0;
+    if (!stable) ThrowBoundary(kind, "closed-loop eigenvalue " + ComplexText(z) + " is not stable");
+  }
+  result.rcond = sol.rcond;
+  Evaluation eval = Evaluate(p, sol.X);
+  Refine(p, options, sol.X, eval, result);
+  result.closed_loop_eigenvalues = std::move(sol.stable_eigenvalues);
   return result;
+}
+
+// The solve of the problem as given (no balancing, no elimination of E).
+// Sets checked when the result has already passed CheckAnswer on p.
+RiccatiResult SolveValidated(const Problem& p, const RiccatiOptions& options, bool& checked) {
+  checked = false;
+  if (options.decouple) {
+    if (std::optional<RiccatiResult> split = SolveDecoupled(p, options)) return *std::move(split);
+  }
+  RiccatiResult result;
+  // Doubling forms B R^-1 B'; with an ill-conditioned R (or a descriptor E)
+  // the R-free extended pencil is the accurate method.
+  const bool standard = !p.has_e && p.r_rcond >= options.hamiltonian_min_rcond_r;
+  bool detectability_checked = false;
+  if (options.use_doubling && standard) {
+    if (!WeightPositiveDefinite(p, options)) {
+      result.unique_positive_semidefinite = CheckDetectable(p, options, result.diagnostics);
+      detectability_checked = true;
+    }
+    if (std::optional<DoublingAttempt> attempt = TryDoubling(p, options, result.diagnostics)) {
+      RiccatiResult doubled = result;  // the diagnostics and flags so far
+      if (AcceptDoubling(p, options, std::move(*attempt), doubled)) {
+        checked = true;
+        return doubled;
+      }
+      result.diagnostics = std::move(doubled.diagnostics);  // with why doubling was not used
+    }
+  }
+  return SolveBySchur(p, options, std::move(result), detectability_checked);
 }
 
 // The LQR cost [Q S; S' R] must be positive semidefinite.

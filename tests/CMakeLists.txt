@@ -29,7 +29,7 @@ function(hoverlab_add_test name)
   target_compile_definitions(${name} PRIVATE
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
-  if(name MATCHES "^test_cli_" AND NOT name MATCHES "^test_cli_(exit_status|tune_command|matrix_problem)$")
+  if(name MATCHES "^test_cli_" AND NOT name MATCHES "^test_cli_(exit_status|tune_command|matrix_problem|json_writer)$")
     add_dependencies(${name} hoverlab)
   endif()
   set(labels "")
@@ -130,8 +130,8 @@ foreach(folder common model identify linearize design codegen firmware validate 
       # Calls main()'s error mapping directly: needs neither the command nor the stages.
       set(library hoverlab_cli_exit_status)
     endif()
-    if(stem STREQUAL "matrix_problem" AND folder STREQUAL "cli")
-      set(library hoverlab_cli_matrix)  # the readers alone, without the command
+    if(stem MATCHES "^(matrix_problem|json_writer)$" AND folder STREQUAL "cli")
+      set(library hoverlab_cli_matrix)  # the readers and the writer alone, without the command
     endif()
     if(folder STREQUAL "firmware")
       set(library hoverlab_firmware_host)
