@@ -3,8 +3,8 @@ include(GoogleTest)
 
 # The test executables scripts/test-sanitize runs by default (CTest label
 # `sanitize`, built by the target hoverlab_sanitize_subset): the airframe
-# loader and the model library, the output-path ownership code, and the
-# firmware host library. They need neither design/ nor the hoverlab binary,
+# loader and the model library, the output-path ownership code, the firmware
+# host library and the matrix commands' JSON writer. They need neither design/ nor the hoverlab binary,
 # whose Eigen-heavy objects take about 40 s each under ASan on this machine:
 # that keeps the job within CI's time. The readers that design/, codegen and
 # validate/ feed (gains.json, scenarios, the matrix problems) are exercised
@@ -14,7 +14,7 @@ include(GoogleTest)
 set(HOVERLAB_SANITIZE_SUBSET
   test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
   test_model_mass_properties test_common_file_io test_common_output_paths
-  test_firmware_controller)
+  test_firmware_controller test_cli_json_writer)
 add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
