@@ -19,6 +19,7 @@ option(HOVERLAB_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(HOVERLAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(HOVERLAB_BUILD_FIRMWARE_TARGETS "Cross-build the Cortex-M images (needs arm-none-eabi-gcc)" ON)
 option(HOVERLAB_BUILD_FUZZERS "Build the libFuzzer targets (needs clang++) and run them bounded in the tests" ON)
+option(HOVERLAB_WITH_MPI "Spread validate's Monte Carlo over the ranks of mpirun (needs an MPI, e.g. libopenmpi-dev)" ON)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -27,6 +28,21 @@ pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(LAPACK REQUIRED)
 find_package(OpenSSL REQUIRED)   # SHA-256 of input files (provenance)
+# MPI (optional): `mpirun -np R hoverlab validate ...` spreads the Monte Carlo
+# over the ranks (cli/mpi_world.h). Without it everything else builds and a
+# run under mpirun says that it cannot spread.
+set(HOVERLAB_MPI_FOUND OFF)
+if(HOVERLAB_WITH_MPI)
+  find_package(MPI COMPONENTS C)
+  if(MPI_C_FOUND)
+    set(HOVERLAB_MPI_FOUND ON)
+    find_program(HOVERLAB_MPIEXEC NAMES mpirun mpiexec HINTS ${MPIEXEC_EXECUTABLE})
+    message(STATUS "MPI found (${MPI_C_VERSION}): hoverlab validate runs under mpirun spread the Monte Carlo")
+  else()
+    message(STATUS "MPI not found: hoverlab validate cannot spread over mpirun ranks (use --shard and merge; "
+                   "install libopenmpi-dev for it)")
+  endif()
+endif()
 # Ipopt: the structured-gain tuner (design/tune_*.cpp) includes it unconditionally.
 pkg_check_modules(IPOPT IMPORTED_TARGET ipopt)
 if(NOT IPOPT_FOUND)

@@ -15,6 +15,17 @@ add_library(hoverlab_cli_matrix matrix_problem.cpp json_writer.cpp)
 target_link_libraries(hoverlab_cli_matrix PUBLIC hoverlab_common Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE hoverlab_warnings)
 
+# The MPI world of a validate run (cli/mpi_world.h): real MPI when found,
+# a world of one otherwise.
+add_library(hoverlab_cli_mpi mpi_world.cpp)
+target_include_directories(hoverlab_cli_mpi PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(hoverlab_cli_mpi PRIVATE hoverlab_warnings)
+if(HOVERLAB_MPI_FOUND)
+  target_link_libraries(hoverlab_cli_mpi PRIVATE MPI::MPI_C)
+  # The C API only: Open MPI's and MPICH's deprecated C++ bindings are not linked.
+  target_compile_definitions(hoverlab_cli_mpi PRIVATE HOVERLAB_HAVE_MPI OMPI_SKIP_MPICXX MPICH_SKIP_MPICXX)
+endif()
+
 set(hoverlab_command_sources
   main.cpp
   cmd_airframe.cpp
@@ -28,7 +39,7 @@ set(hoverlab_command_sources
   cmd_identify_pendulum.cpp
   progress.cpp
 )
-hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp json_writer.cpp)
+hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp json_writer.cpp mpi_world.cpp)
 add_executable(hoverlab ${hoverlab_command_sources})
-target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_model hoverlab_identify hoverlab_linearize
+target_link_libraries(hoverlab PRIVATE hoverlab_cli_exit_status hoverlab_cli_tune hoverlab_cli_matrix hoverlab_cli_mpi hoverlab_model hoverlab_identify hoverlab_linearize
   hoverlab_design hoverlab_codegen hoverlab_validate CLI11::CLI11 nlohmann_json::nlohmann_json hoverlab_warnings)

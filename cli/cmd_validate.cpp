@@ -15,7 +15,9 @@
 // block k of n of the Monte Carlo runs is flown and DIR holds
 // monte_carlo_partial.json; merge combines the partials of every shard into
 // the report one process would have written (validate/monte_carlo_partial.h,
-// docs/monte-carlo.md). run is the pipeline with defaults:
+// docs/monte-carlo.md). Under `mpirun -np R` (a build with MPI,
+// cli/mpi_world.h) rank r flies shard r+1 of R and rank 0 merges them into
+// that same report. run is the pipeline with defaults:
 // linearize -> design (PD, PID, LQR) -> gains.json -> codegen -> validate on
 // every scenario plus a small Monte Carlo of recovery-45deg, and writes
 // the report, DIR/gains.json and DIR/codegen-{float,q15,q31}/ as one set.
@@ -28,9 +30,13 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/exit_status.h"
+#include "cli/mpi_world.h"
 #include "cli/option_range.h"
 #include "cli/progress.h"
 #include "codegen/airframe_match.h"
@@ -169,9 +175,9 @@ validate::ValidationOptions OptionsFrom(const ValidateArgs& args) {
   return options;
 }
 
-// A shard's output: DIR/monte_carlo_partial.json (validate/monte_carlo_partial.h), committed here.
-void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const std::string& gains_text,
-                const validate::Validation& v, const validate::Shard& shard, OutputDirectory& out) {
+// What a shard (or an MPI rank, which flies one) was asked to do, as its partial records it.
+validate::PartialInputs PartialInputsOf(const ValidateArgs& args, const model::Airframe& airframe,
+                                        const std::string& gains_text, const validate::Shard& shard) {
   validate::PartialInputs inputs;
   inputs.airframe_path = args.airframe;
   inputs.airframe_text = ReadFile(args.airframe);
@@ -186,6 +192,13 @@ void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const
   inputs.runs = args.monte_carlo;
   inputs.shard = shard;
   inputs.allow_airframe_mismatch = args.allow_airframe_mismatch;
+  return inputs;
+}
+
+// A shard's output: DIR/monte_carlo_partial.json (validate/monte_carlo_partial.h), committed here.
+void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const std::string& gains_text,
+                const validate::Validation& v, const validate::Shard& shard, OutputDirectory& out) {
+  const validate::PartialInputs inputs = PartialInputsOf(args, airframe, gains_text, shard);
   WriteFileAtomic((out.staging() / validate::kPartialFileName).string(),
                   validate::PartialJson(inputs, v).dump() + "\n");
   out.Commit();
@@ -193,6 +206,87 @@ void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const
   std::cout << "partial: " << (out.target() / validate::kPartialFileName).string() << " (shard " << shard.index
             << "/" << shard.count << ": runs " << block.first << " to " << block.first + block.count - 1 << " of "
             << args.monte_carlo << "; combine with hoverlab merge)\n";
+}
+
+// The Monte Carlo blocks of `v` replaced by the merged runs of every shard (their scenarios and
+// controllers checked against what v flew); `file` names the source in a message.
+void ReplaceMonteCarlo(validate::Validation& v, const validate::ValidationOptions& options,
+                       std::vector<validate::MonteCarloResult> merged, const std::string& file) {
+  std::vector<std::string> expected;
+  for (const validate::ScenarioOutcome& s : v.scenarios) {
+    if (validate::MonteCarloFlies(options, s.scenario)) expected.push_back(s.scenario.name);
+  }
+  v.monte_carlo.clear();
+  for (std::size_t i = 0; i < merged.size() || i < expected.size(); ++i) {
+    if (i >= merged.size() || i >= expected.size() || merged[i].scenario != expected[i] ||
+        merged[i].controllers != v.controllers) {
+      throw InputError(file, 0, "monte_carlo", "holds other Monte Carlos than its scenarios and gains fly");
+    }
+    validate::AddMonteCarlo(v, std::move(merged[i]));
+  }
+}
+
+// Under mpirun (cli/mpi_world.h): rank r flies shard r+1 of R, rank 0 merges the partials of every
+// rank and writes the report as one process would. Every rank runs the same checks; an error on any
+// rank stops all of them at the one collective (no rank waits forever), and only rank 0 speaks.
+void ValidateOverRanks(const ValidateArgs& args, const Clock& clock) {
+  const MpiWorld& world = MpiWorld::Get();
+  validate::ValidationOptions options;
+  std::optional<OutputDirectory> out;
+  std::optional<model::Airframe> airframe;
+  std::string gains_text, partial;
+  std::exception_ptr failure;
+  try {
+    if (!args.shard.empty()) throw InputError("", 0, "--shard", "under mpirun the ranks are the shards; drop --shard");
+    if (args.monte_carlo_case >= 0) {
+      throw InputError("", 0, "--monte-carlo-case", "a rerun of one case runs in one process; drop mpirun");
+    }
+    if (args.monte_carlo < world.size()) {
+      throw InputError("", 0, "--monte-carlo",
+                       "under mpirun needs at least as many runs as ranks (" + std::to_string(world.size()) +
+                           "), is " + std::to_string(args.monte_carlo));
+    }
+    options = OptionsFrom(args);
+    options.shard = {world.rank() + 1, world.size()};
+    for (const std::string& s : options.scenarios) validate::FindScenario(s);
+    if (world.rank() == 0) out.emplace(args.report, "--report", "report", std::vector<std::string>{args.airframe, args.gains});
+    airframe = model::LoadAirframe(args.airframe);
+    gains_text = ReadFile(args.gains);
+    codegen::CheckGainsMatchAirframe(codegen::ParseGains(args.gains, gains_text), *airframe,
+                                     args.allow_airframe_mismatch, "--allow-airframe-mismatch");
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  const auto stop_unless_all_ok = [&world, &failure] {
+    if (world.AllOk(failure == nullptr)) return;
+    if (failure) std::rethrow_exception(failure);
+    throw InputError("", 0, "mpirun", "another rank failed (its message is in its own output)");
+  };
+  stop_unless_all_ok();  // the checks, before anyone flies
+  const codegen::GainsFile gains = codegen::ParseGains(args.gains, gains_text);
+  try {
+    clock.Log() << "airframe " << airframe->name << ", gains " << args.gains << ", rank " << world.rank() << " of "
+                << world.size() << "\n";
+    const validate::Validation v = Fly(*airframe, gains, options, clock);
+    partial = validate::PartialJson(PartialInputsOf(args, *airframe, gains_text, options.shard), v).dump();
+  } catch (...) {
+    failure = std::current_exception();
+  }
+  stop_unless_all_ok();
+  const std::vector<std::string> texts = world.GatherToRoot(partial);
+  if (world.rank() != 0) return;
+  std::vector<validate::Partial> partials;
+  for (std::size_t r = 0; r < texts.size(); ++r) {
+    partials.push_back(validate::ParsePartial("rank " + std::to_string(r), texts[r]));
+  }
+  validate::ValidationOptions nominal = options;
+  nominal.shard = {};
+  nominal.monte_carlo_runs = 0;
+  validate::Validation v = Fly(*airframe, gains, nominal, clock);
+  ReplaceMonteCarlo(v, options, validate::MergePartials(partials), "rank 0");
+  WriteReportOf(*airframe, gains_text, v, *out, clock);
+  out->Commit();
+  PrintSummary(v, gains_text, out->target());
 }
 
 // hoverlab validate AIRFRAME --gains FILE --report DIR [options]
@@ -226,6 +320,22 @@ void RegisterValidate(CLI::App& app, int& status) {
                       "earlier hoverlab run made it")
       ->required();
   command->callback([args, &status] {
+    if (const std::string warning = MpiWorld::LauncherWithoutMpi(); !warning.empty()) {
+      std::cerr << "warning: " << warning << "\n";
+    }
+    if (MpiWorld::Get().size() > 1) {
+      const int rank = MpiWorld::Get().rank();
+      const Clock clock(args->quiet || rank != 0);
+      try {
+        ValidateOverRanks(*args, clock);
+        status = 0;
+      } catch (...) {
+        if (rank == 0) throw;
+        std::ostringstream silent;  // rank 0 reports; the others only return its status
+        status = ReportFailure(std::current_exception(), silent);
+      }
+      return;
+    }
     const Clock clock(args->quiet);
     const validate::ValidationOptions options = OptionsFrom(*args);
     // Everything the user can get wrong is checked before the first simulation.
@@ -296,17 +406,7 @@ void RegisterMerge(CLI::App& app, int& status) {
     clock.Log() << "merging " << partials.size() << " shards of " << in.runs << " runs; flying the nominal "
                 << "scenarios of " << airframe.name << " again\n";
     validate::Validation v = Fly(airframe, gains, options, clock);
-    std::vector<std::string> expected;
-    for (const validate::ScenarioOutcome& s : v.scenarios) {
-      if (validate::MonteCarloFlies(options, s.scenario)) expected.push_back(s.scenario.name);
-    }
-    for (std::size_t i = 0; i < merged.size() || i < expected.size(); ++i) {
-      if (i >= merged.size() || i >= expected.size() || merged[i].scenario != expected[i] ||
-          merged[i].controllers != v.controllers) {
-        throw InputError(files.front(), 0, "monte_carlo", "holds other Monte Carlos than its scenarios and gains fly");
-      }
-      validate::AddMonteCarlo(v, std::move(merged[i]));
-    }
+    ReplaceMonteCarlo(v, options, std::move(merged), files.front());
     WriteReportOf(airframe, in.gains_text, v, out, clock);
     out.Commit();
     clock.Log() << "done\n";

@@ -28,7 +28,8 @@ function(hoverlab_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main hoverlab_warnings)
   target_compile_definitions(${name} PRIVATE
     HOVERLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    HOVERLAB_CLI="$<TARGET_FILE:hoverlab>")
+    HOVERLAB_CLI="$<TARGET_FILE:hoverlab>"
+    HOVERLAB_MPIRUN="$<$<BOOL:${HOVERLAB_MPI_FOUND}>:${HOVERLAB_MPIEXEC}>")
   if(name MATCHES "^test_cli_" AND NOT name MATCHES "^test_cli_(exit_status|tune_command|matrix_problem|json_writer)$")
     add_dependencies(${name} hoverlab)
   endif()
