@@ -17,31 +17,16 @@ namespace {
 // PX4 supports this many rotors in its control allocator (ActuatorEffectivenessRotors).
 constexpr int kPx4MaxRotors = 12;
 
-std::string Text(double v) {
-  if (v == 0) v = 0;  // "-0" would read as a sign in the file
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.9g", v);
-  return buffer;
-}
+const char* const kPx4 = "PX4";
 
-std::string Percent(double fraction) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.3g %%", 100.0 * fraction);
-  return buffer;
-}
+std::string Text(double v) { return StackNumber(v); }
 
 // A documented range of a PX4 parameter (the parameter definitions of PX4's mc_att_control,
 // mc_rate_control and mc_pos_control modules).
-struct Range {
-  double min, max;
-};
+using Range = StackRange;
 
 void CheckRange(const GainsFile& g, const std::string& name, double value, Range r, const std::string& why) {
-  if (!(value >= r.min && value <= r.max)) {
-    throw InputError(g.path, 0, name,
-                     "would be " + Text(value) + ", outside PX4's documented range [" + Text(r.min) + ", " +
-                         Text(r.max) + "] (" + why + "): this vehicle and controller cannot be expressed in PX4");
-  }
+  CheckStackRange(g, kPx4, name, value, r, why);
 }
 
 // FLU effectiveness column i (per newton of rotor thrust: thrust, tau_x, tau_y, tau_z) to PX4's
@@ -76,63 +61,14 @@ std::vector<Px4Rotor> RotorsOf(const GainsFile& g) {
   return rotors;
 }
 
-// PX4's thrust model: thrust = CT (f u^2 + (1 - f) u), u the actuator output in [0, 1]. Per rotor,
-// T = a u^2 + b u by least squares over the thrust-curve knots (CT = a + b); then one f over all
-// rotors for the relative thrust. Returns f clamped to [0, 1] (THR_MDL_FAC's range) and sets CT.
-double FitThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, double& residual) {
-  double num = 0, den = 0;
-  for (size_t i = 0; i < rotors.size(); ++i) {
-    const std::vector<double>& u = g.curve_command[i];
-    const std::vector<double>& t = g.curve_thrust_n[i];
-    Eigen::MatrixXd M(static_cast<Eigen::Index>(u.size()), 2);
-    Eigen::VectorXd y(static_cast<Eigen::Index>(u.size()));
-    for (size_t k = 0; k < u.size(); ++k) {
-      M(static_cast<Eigen::Index>(k), 0) = u[k] * u[k];
-      M(static_cast<Eigen::Index>(k), 1) = u[k];
-      y(static_cast<Eigen::Index>(k)) = t[k];
-    }
-    const Eigen::Vector2d ab = M.colPivHouseholderQr().solve(y);
-    rotors[i].ct = ab(0) + ab(1);
-    if (!(rotors[i].ct > 0) || !std::isfinite(rotors[i].ct)) {
-      throw InputError(g.path, 0, "vehicle.thrust_curve",
-                       "rotor " + std::to_string(i) + ": no positive thrust at full output fits the thrust curve");
-    }
-    for (size_t k = 0; k < u.size(); ++k) {
-      const double basis = u[k] * u[k] - u[k];
-      num += (t[k] / rotors[i].ct - u[k]) * basis;
-      den += basis * basis;
-    }
-  }
-  const double f = den > 0 ? std::clamp(num / den, 0.0, 1.0) : 0.0;
-  residual = 0;
-  for (size_t i = 0; i < rotors.size(); ++i) {
-    for (size_t k = 0; k < g.curve_command[i].size(); ++k) {
-      const double u = g.curve_command[i][k];
-      const double model = rotors[i].ct * (f * u * u + (1 - f) * u);
-      residual = std::max(residual, std::abs(model - g.curve_thrust_n[i][k]) / rotors[i].ct);
-    }
-  }
-  return f;
-}
-
-const ControllerGains& ControllerOf(const GainsFile& g, const std::string& name) {
-  for (const ControllerGains& c : g.controllers) {
-    if (c.name != name) continue;
-    if (c.type != "pid_axes") {
-      throw InputError(g.path, 0, "controllers." + name,
-                       "is a " + c.type + " controller: PX4's attitude and rate controllers take a per-axis PD or "
-                       "PID (export pd or pid)");
-    }
-    return c;
-  }
-  throw InputError(g.path, 0, "controllers." + name, "not in the gains file (export pd or pid)");
-}
-
-const PidAxisGains& AxisOf(const GainsFile& g, const ControllerGains& c, const std::string& axis) {
-  for (const PidAxisGains& a : c.axes) {
-    if (a.name == axis) return a;
-  }
-  throw InputError(g.path, 0, "controllers." + c.name + ".axes." + axis, "missing: PX4 needs roll, pitch and yaw");
+// PX4's thrust model: thrust = CT (f u^2 + (1 - f) u), u the actuator output in [0, 1]
+// (FitThrustModel with origin 0 and full output 1). Returns f (THR_MDL_FAC, clamped to [0, 1])
+// and sets CT.
+double FitPx4ThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, double& residual) {
+  const ThrustModelFit fit = FitThrustModel(g, 0.0, 1.0, Range{0.0, 1.0});
+  for (size_t i = 0; i < rotors.size(); ++i) rotors[i].ct = fit.full_thrust_n[i];
+  residual = fit.residual;
+  return fit.f;
 }
 
 // One attitude axis as PX4's cascade: rate_sp = P_att e; torque = K (P e_rate + I int e_rate) with
@@ -150,32 +86,23 @@ struct AxisNames {
 };
 
 void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, Px4Export& out) {
-  const PidAxisGains& a = AxisOf(g, c, n.axis);
-  const std::string key = "controllers." + c.name + ".axes." + n.axis;
-  if (!(a.kd > 0) || !(a.kp > 0)) {
-    throw InputError(g.path, 0, key + ".kd",
-                     "PX4's cascade (attitude P -> rate PID) needs kp > 0 and kd > 0 (here kp " + Text(a.kp) +
-                         ", kd " + Text(a.kd) + ")");
-  }
-  const double attitude_p = a.kp / a.kd;
-  CheckRange(g, n.attitude_p, attitude_p, n.attitude_range, "kp / kd of " + key);
-  const double target_p = a.kd * scale;
-  const double target_i = a.ki / attitude_p * scale;
+  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4);
+  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range, "kp / kd of " + a.key);
   // K scales P, I and D: it brings P into PX4's range when the normalised kd falls outside it.
-  double p = std::clamp(target_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
-  const double k = target_p / p;
+  double p = std::clamp(a.rate_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
+  const double k = a.rate_p / p;
   const std::string rate(n.rate);
   CheckRange(g, rate + "_K", k, Range{0.01, 5.0}, "the factor that brings " + rate + "_P into its range");
-  out.parameters.push_back({std::string(n.attitude_p), attitude_p, false});
+  out.parameters.push_back({std::string(n.attitude_p), a.attitude_p, false});
   out.parameters.push_back({rate + "_P", p, false});
-  out.parameters.push_back({rate + "_I", target_i / k, false});
+  out.parameters.push_back({rate + "_I", a.rate_i / k, false});
   out.parameters.push_back({rate + "_D", 0.0, false});
   out.parameters.push_back({rate + "_FF", 0.0, false});
   out.parameters.push_back({rate + "_K", k, false});
-  out.parameters.push_back({std::string(n.int_limit), a.integrator_limit * scale, false});
-  if (a.ki > 0) {
+  out.parameters.push_back({std::string(n.int_limit), a.integrator_limit, false});
+  if (a.rate_i > 0) {
     out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error; for a constant "
-                        "setpoint this adds " + Percent(a.ki * a.kd / (a.kp * a.kp)) +
+                        "setpoint this adds " + StackPercent(a.proportional_growth) +
                         " to the proportional action of the exported PID");
   }
 }
@@ -211,10 +138,10 @@ Px4Allocation Px4AllocationOf(const std::vector<Px4Rotor>& rotors) {
 }
 
 Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
-  const ControllerGains& c = ControllerOf(g, controller);
+  const ControllerGains& c = StackController(g, controller, kPx4);
   Px4Export out;
   out.rotors = RotorsOf(g);
-  const double thr_mdl_fac = FitThrustModel(g, out.rotors, out.thrust_model_residual);
+  const double thr_mdl_fac = FitPx4ThrustModel(g, out.rotors, out.thrust_model_residual);
   out.allocation = Px4AllocationOf(out.rotors);
   const Eigen::Matrix<double, 6, 1>& s = out.allocation.scale;
   for (int j = 0; j < 3; ++j) {
@@ -241,12 +168,12 @@ Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
   ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), out);
   ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), out);
   ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), out);
-  out.notes.push_back("THR_MDL_FAC fits the thrust curve to within " + Percent(out.thrust_model_residual) +
+  out.notes.push_back("THR_MDL_FAC fits the thrust curve to within " + StackPercent(out.thrust_model_residual) +
                       " of CT (PX4's model has no thrust at zero output; the curve starts at the idle command)");
   out.notes.push_back("PWM_MAIN_MIN/MAX (or the DShot range) must map actuator output 0..1 to the motor commands "
                       "0..1 of the thrust curve: the ESC calibration the throttle map was measured with");
   out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter IMU_GYRO_CUTOFF (the exported "
-                      "controller filters the rate at " + Text(AxisOf(g, c, "roll").derivative_filter_rad_s) +
+                      "controller filters the rate at " + Text(StackAxis(g, c, "roll", kPx4).derivative_filter_rad_s) +
                       " rad/s), MC_*RATE_MAX, MC_YAW_TQ_CUTOFF, the position controller (MPC_*)");
   return out;
 }
@@ -257,11 +184,7 @@ std::string Px4ParameterFile(const GainsFile& g, const std::string& controller, 
     << "#\n"
     << "# Stack: PX4 Pro\n"
     << "# Vehicle: Multi-Rotor\n"
-    << "# Written by hoverlab export px4, hoverlab_version " << Version() << "\n"
-    << "# From " << g.path << " (sha256 " << g.sha256 << "), controller '" << controller << "'\n"
-    << "# Airframe " << g.airframe_name << " (" << g.airframe_file << ", sha256 " << g.airframe_sha256 << ")\n"
-    << "# Conversion: docs/flight-stacks.md\n";
-  for (const std::string& note : out.notes) f << "# Note: " << note << "\n";
+    << ExportHeader(g, controller, "px4", "#", out.notes);
   f << "#\n# Vehicle-Id Component-Id Name Value Type\n";
   for (const Px4Parameter& p : out.parameters) {
     f << "1\t1\t" << p.name << "\t";

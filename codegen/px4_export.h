@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "codegen/gains_file.h"
+#include "codegen/stack_export.h"
 
 namespace hoverlab::codegen {
 
@@ -36,12 +37,8 @@ struct Px4Allocation {
 };
 Px4Allocation Px4AllocationOf(const std::vector<Px4Rotor>& rotors);
 
-// One line of the parameter file.
-struct Px4Parameter {
-  std::string name;
-  double value = 0;
-  bool integer = false;  // MAV_PARAM_TYPE 6 (int32), else 9 (real32)
-};
+// One line of the parameter file: integer = MAV_PARAM_TYPE 6 (int32), else 9 (real32).
+using Px4Parameter = StackParameter;
 
 struct Px4Export {
   std::vector<Px4Rotor> rotors;

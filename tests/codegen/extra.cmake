@@ -12,6 +12,9 @@ hoverlab_add_fuzzer(codegen_gains_fuzz
     ${CMAKE_SOURCE_DIR}/codegen/runtime_config.cpp
     ${CMAKE_SOURCE_DIR}/codegen/c_text.cpp
     ${CMAKE_SOURCE_DIR}/codegen/px4_export.cpp
+    ${CMAKE_SOURCE_DIR}/codegen/ardupilot_export.cpp
+    ${CMAKE_SOURCE_DIR}/codegen/betaflight_export.cpp
+    ${CMAKE_SOURCE_DIR}/codegen/stack_export.cpp
     ${CMAKE_SOURCE_DIR}/common/file_io.cpp
     ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
     ${HOVERLAB_FIRMWARE_CORE_SOURCES}

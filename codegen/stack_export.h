@@ -1,0 +1,87 @@
+// What the flight-stack exports (`hoverlab export px4|ardupilot|betaflight`) share: the
+// parameter record, number formatting, the documented-range check, the per-axis PD/PID of a
+// gains file mapped onto an attitude P -> rate PID cascade, the quadratic thrust-model fit, and
+// the provenance header every exported file carries. The conversions themselves, stack by stack,
+// are in docs/flight-stacks.md.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "codegen/gains_file.h"
+
+namespace hoverlab::codegen {
+
+// One parameter of an exported file.
+struct StackParameter {
+  std::string name;
+  double value = 0;
+  bool integer = false;  // written without a fraction (PX4: MAV_PARAM_TYPE 6, else 9)
+};
+
+// A stack's documented range of a parameter (inclusive).
+struct StackRange {
+  double min, max;
+};
+
+// %.9g (enough to give back a single-precision value), with -0 written as 0.
+std::string StackNumber(double v);
+// 100 * fraction with 3 significant digits and " %".
+std::string StackPercent(double fraction);
+
+// Throws InputError (key = `name`) unless min <= value <= max: "would be V, outside STACK's
+// documented range [min, max] (why): this vehicle and controller cannot be expressed in STACK".
+void CheckStackRange(const GainsFile& g, const std::string& stack, const std::string& name, double value,
+                     StackRange range, const std::string& why);
+
+// The controller `name` of the gains file; throws InputError naming controllers.NAME when it is
+// missing or not a per-axis controller (type pid_axes), the only kind the stacks' cascades take.
+const ControllerGains& StackController(const GainsFile& g, const std::string& name, const std::string& stack);
+
+// The attitude axis `axis` ("roll", "pitch", "yaw") of a pid_axes controller, or InputError.
+const PidAxisGains& StackAxis(const GainsFile& g, const ControllerGains& c, const std::string& axis,
+                              const std::string& stack);
+
+// One hoverlab axis, torque = kp e + ki int(e) - kd rate (derivative on the measured rate), as a
+// stack's cascade: rate_sp = attitude_p e; output = rate_p (rate_sp - rate) + rate_i int(rate_sp - rate),
+// the output in the stack's normalised unit, torque_scale of them per N*m. Then
+//   attitude_p = kp / kd (1/s),  rate_p = kd * torque_scale,  rate_i = ki / attitude_p * torque_scale,
+//   integrator_limit = integrator_limit (N*m) * torque_scale.
+// The PD is exact (for small attitude errors); the stack integrates the rate error, so for a
+// constant setpoint its I adds (ki / attitude_p) e to the proportional action: the fraction
+// ki kd / kp^2, `proportional_growth`. Throws InputError (key controllers.C.axes.A.kd) unless
+// kp > 0 and kd > 0.
+struct CascadeAxis {
+  std::string key;  // "controllers.pd.axes.roll"
+  double attitude_p = 0, rate_p = 0, rate_i = 0, integrator_limit = 0;
+  double proportional_growth = 0;
+  double rate_filter_hz = 0;  // derivative_filter_rad_s / (2 pi)
+};
+CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::string& axis, double torque_scale,
+                      const std::string& stack);
+
+// The thrust model T = full_i (f s^2 + (1 - f) s), s = (u - origin) / (full_command - origin), of
+// PX4 (origin 0, full_command 1, f = THR_MDL_FAC) and ArduPilot (origin MOT_SPIN_MIN,
+// full_command MOT_SPIN_MAX, f = MOT_THST_EXPO), fitted to vehicle.thrust_curve: per rotor,
+// T = a s^2 + b s by least squares over its knots (full_i = a + b, the thrust at full_command),
+// then one f over all rotors' relative thrust, clamped to [f_min, f_max]. `residual` is the worst
+// |model - knot| / full_i. Throws InputError (vehicle.thrust_curve) when a rotor's fit has no
+// positive thrust at full_command.
+struct ThrustModelFit {
+  std::vector<double> full_thrust_n;
+  double f = 0;
+  double residual = 0;
+};
+ThrustModelFit FitThrustModel(const GainsFile& g, double origin, double full_command, StackRange f_range);
+
+// "Written by hoverlab export STACK": the header line that marks a file an export wrote, which
+// CheckReplaceableTextFile looks for before replacing it.
+std::string ExportMarker(const std::string& stack);
+
+// The provenance lines of an exported file, each starting with `comment` ("#"): the marker and
+// the version, the gains file and its sha256, the controller, the airframe, where the conversion
+// is documented, then one "Note:" line per note.
+std::string ExportHeader(const GainsFile& g, const std::string& controller, const std::string& stack,
+                         const std::string& comment, const std::vector<std::string>& notes);
+
+}  // namespace hoverlab::codegen
