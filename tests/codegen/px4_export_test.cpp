@@ -10,77 +10,27 @@
 
 #include "codegen/px4_export.h"
 #include "common/errors.h"
+#include "tests/codegen/stack_vehicle.h"
 #include "tests/test_support.h"
 
 namespace {
 
 using hoverlab::InputError;
-using hoverlab::codegen::ControllerGains;
 using hoverlab::codegen::GainsFile;
-using hoverlab::codegen::PidAxisGains;
 using hoverlab::codegen::Px4Export;
 using hoverlab::codegen::Px4Parameter;
 
-struct Rotor {
-  double x, y;  // FLU position, m
-  bool ccw;     // seen from above
-};
+using hoverlab::testing::ByName;
+using Rotor = hoverlab::testing::StackRotor;
 
-// A gains file for rotors at `rotors` with thrust T = ct (f u^2 + (1 - f) u) and yaw torque ratio
-// km (N*m per N), and a PD (or PID with ki) on roll, pitch and yaw.
 GainsFile Vehicle(const std::vector<Rotor>& rotors, double ct, double f, double km, double ki = 0) {
-  GainsFile g;
-  g.path = "test-gains.json";
-  g.airframe_name = "test";
-  g.rotor_count = static_cast<int>(rotors.size());
-  g.mass_kg = 1.0;
-  g.gravity_m_s2 = 9.81;
-  g.hover_thrust_n = 9.81;
-  g.effectiveness.assign(4, std::vector<double>(rotors.size()));
-  for (size_t i = 0; i < rotors.size(); ++i) {
-    g.effectiveness[0][i] = 1.0;
-    g.effectiveness[1][i] = rotors[i].y;
-    g.effectiveness[2][i] = -rotors[i].x;
-    g.effectiveness[3][i] = rotors[i].ccw ? -km : km;  // a CCW rotor gives a negative yaw torque (FLU)
-    std::vector<double> u, t;
-    for (int k = 0; k <= 15; ++k) {
-      const double c = 0.1 + 0.06 * k;
-      u.push_back(c);
-      t.push_back(ct * (f * c * c + (1 - f) * c));
-    }
-    g.curve_command.push_back(u);
-    g.curve_thrust_n.push_back(t);
-  }
-  ControllerGains pd;
-  pd.name = ki > 0 ? "pid" : "pd";
-  pd.type = "pid_axes";
-  const auto axis = [ki](const char* name, double kp, double kd) {
-    PidAxisGains a;
-    a.name = name;
-    a.kp = kp;
-    a.kd = kd;
-    a.ki = ki;
-    a.integrator_limit = ki > 0 ? 0.2 : 0;
-    a.derivative_filter_rad_s = 60;
-    return a;
-  };
-  pd.axes = {axis("roll", 0.3, 0.08), axis("pitch", 0.35, 0.09), axis("yaw", 0.2, 0.1)};
-  g.controllers.push_back(pd);
-  ControllerGains lqr;
-  lqr.name = "lqr";
-  lqr.type = "state_feedback";
-  g.controllers.push_back(lqr);
+  GainsFile g = hoverlab::testing::StackVehicle(rotors, ct, f, km, ki);
+  g.controllers[0].axes[2].kd = 0.1;  // the yaw gain these PX4 expectations were written for
   return g;
 }
 
-std::map<std::string, double> ByName(const std::vector<Px4Parameter>& parameters) {
-  std::map<std::string, double> out;
-  for (const Px4Parameter& p : parameters) out[p.name] = p.value;
-  return out;
-}
-
-const std::vector<Rotor> kX = {{0.2, -0.2, false}, {-0.2, -0.2, true}, {-0.2, 0.2, false}, {0.2, 0.2, true}};
-const std::vector<Rotor> kPlus = {{0.25, 0, true}, {0, -0.25, false}, {-0.25, 0, true}, {0, 0.25, false}};
+const std::vector<Rotor>& kX = hoverlab::testing::kStackX;
+const std::vector<Rotor>& kPlus = hoverlab::testing::kStackPlus;
 
 TEST(Px4Export, XFrameGeometryIsFrdWithPx4KmSign) {
   const Px4Export e = hoverlab::codegen::ExportPx4(Vehicle(kX, 8.0, 0.5, 0.016), "pd");
