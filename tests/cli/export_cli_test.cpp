@@ -1,7 +1,8 @@
-// End-to-end tests of `hoverlab export px4`: a designed vehicle exported, and the mistakes people
-// make (a user's file as output, a directory, a trailing slash, a controller PX4 cannot run, a
-// vehicle outside PX4's ranges, a file that is not gains.json) refused with exit 2, nothing
-// written and nothing lost.
+// End-to-end tests of `hoverlab export px4|ardupilot|betaflight`: designed vehicles exported (golden
+// lines on an X and a + frame), and the mistakes people make (a user's file or another stack's
+// export as output, a directory, a trailing slash, a controller the stack cannot run, a vehicle
+// outside the stack's ranges, a file that is not gains.json) refused with exit 2, nothing written
+// and nothing lost.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -86,9 +87,105 @@ TEST(ExportCli, RefusesWhatPx4CannotExpressAndWritesNothing) {
   run = RunCli("export px4 " + Gains("plus-quad") + " -o ''");
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("-o"), std::string::npos) << run.err;
-  run = RunCli("export ardupilot " + Gains("plus-quad") + " -o " + out);  // not (yet) a stack we export
+}
+
+// ArduPilot on an X (crazyflie2: front right CCW, ArduPilot's X, whose Motor4 is rear right) and
+// the refusals of the + quad (its kp/kd is below ATC_ANG_RLL_P's 3) and the F450 (hover below
+// MOT_THST_HOVER's 0.125); nothing written for those.
+TEST(ExportCli, ArduPilotFileOfAnXFrameAndTheVehiclesItRefuses) {
+  const std::string out = TempPath("cf2") + ".param";
+  fs::remove(out);
+  auto run = RunCli("export ardupilot " + Gains("crazyflie2") + " -o " + out);
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  EXPECT_NE(run.out.find("ArduPilot parameters for crazyflie2"), std::string::npos) << run.out;
+  const std::string text = Slurp(out);
+  EXPECT_NE(text.find("# Written by hoverlab export ardupilot"), std::string::npos);
+  EXPECT_NE(text.find("\nFRAME_CLASS,1\nFRAME_TYPE,1\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("\nSERVO1_FUNCTION,33\nSERVO2_FUNCTION,36\nSERVO3_FUNCTION,34\nSERVO4_FUNCTION,35\n"),
+            std::string::npos);
+  EXPECT_NE(text.find("\nATC_ANG_RLL_P,4.695587\n"), std::string::npos);
+  EXPECT_NE(text.find("\nATC_RAT_RLL_D,0\n"), std::string::npos);
+  run = RunCli("export ardupilot " + Gains("crazyflie2") + " -o " + out + " --controller pid");  // replaces it
+  EXPECT_EQ(run.exit_status, 0) << run.err;
+  EXPECT_NE(Slurp(out).find("controller 'pid'"), std::string::npos);
+  fs::remove(out);
+
+  run = RunCli("export ardupilot " + Gains("plus-quad") + " -o " + out);
   EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("ATC_ANG_RLL_P"), std::string::npos) << run.err;
+  run = RunCli("export ardupilot " + Gains("dji-f450") + " -o " + out);
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("MOT_THST_HOVER"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Betaflight on the + quad (hoverlab's order: front, right, rear, left, front CCW) and an X (the
+// F450, front right CW): the custom mix rows carry the signs, the gains are integers.
+TEST(ExportCli, BetaflightCommandsOfAPlusAndAnXFrame) {
+  const std::string out = TempPath("bf") + ".txt";
+  fs::remove(out);
+  auto run = RunCli("export betaflight " + Gains("plus-quad") + " -o " + out);
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  std::string text = Slurp(out);
+  EXPECT_NE(text.find("# Written by hoverlab export betaflight"), std::string::npos);
+  EXPECT_NE(text.find("\nmixer CUSTOM\nmmix reset\nmmix 0 1 0 -1 1\nmmix 1 1 -1 0 -1\nmmix 2 1 0 1 1\n"
+                      "mmix 3 1 1 0 -1\n"),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("\nset motor_idle = 1250\n"), std::string::npos);
+  EXPECT_NE(text.find("\nset p_roll = 10\nset i_roll = 0\nset d_roll = 0\nset f_roll = 0\n"), std::string::npos);
+  EXPECT_NE(text.find("\nset angle_p_gain = 29\n"), std::string::npos);
+  run = RunCli("export betaflight " + Gains("dji-f450") + " -o " + out);  // replaces the earlier export
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  text = Slurp(out);
+  EXPECT_NE(text.find("\nmmix 0 1 -1 -1 -1\nmmix 1 1 -1 1 1\nmmix 2 1 1 1 -1\nmmix 3 1 1 -1 1\n"),
+            std::string::npos)
+      << text;
+  fs::remove(out);
+}
+
+// The mistakes of the ArduPilot and Betaflight commands: another stack's export, a user's file,
+// a directory, a file that is not gains.json, a path that does not exist, a controller no
+// stack runs. Exit 2, nothing written or changed.
+TEST(ExportCli, ArduPilotAndBetaflightRefuseBadInputsAndOutputs) {
+  const std::string px4 = TempPath("other-stack") + ".params";
+  fs::remove(px4);
+  ASSERT_EQ(RunCli("export px4 " + Gains("plus-quad") + " -o " + px4).exit_status, 0);
+  const std::string px4_text = Slurp(px4);
+  const std::string user_file = TempPath("user-bf") + ".txt";
+  {
+    std::ofstream f(user_file);
+    f << "set p_roll = 45\n";
+  }
+  const std::string dir = TempPath("export_dir_bf");
+  fs::create_directories(dir);
+  const std::string out = TempPath("never") + ".txt";
+  fs::remove(out);
+  for (const std::string stack : {"ardupilot", "betaflight"}) {
+    const std::string gains = Gains(stack == "ardupilot" ? "crazyflie2" : "plus-quad");
+    auto run = RunCli("export " + stack + " " + gains + " -o " + px4);
+    EXPECT_EQ(run.exit_status, 2) << stack;
+    EXPECT_NE(run.err.find("is not a file hoverlab wrote"), std::string::npos) << run.err;
+    run = RunCli("export " + stack + " " + gains + " -o " + user_file);
+    EXPECT_EQ(run.exit_status, 2) << stack;
+    run = RunCli("export " + stack + " " + gains + " -o " + dir);
+    EXPECT_EQ(run.exit_status, 2) << stack;
+    EXPECT_NE(run.err.find("is a directory"), std::string::npos) << run.err;
+    run = RunCli("export " + stack + " airframes/plus-quad.toml -o " + out);  // not a gains file
+    EXPECT_EQ(run.exit_status, 2) << stack << run.err;
+    run = RunCli("export " + stack + " no-such-gains.json -o " + out);
+    EXPECT_EQ(run.exit_status, 2);
+    EXPECT_NE(run.err.find("no-such-gains.json"), std::string::npos) << run.err;
+    run = RunCli("export " + stack + " " + gains + " -o " + out + " --controller lqr");
+    EXPECT_EQ(run.exit_status, 2);
+    EXPECT_FALSE(fs::exists(out));
+  }
+  EXPECT_EQ(Slurp(px4), px4_text);
+  EXPECT_EQ(Slurp(user_file), "set p_roll = 45\n");
+  EXPECT_TRUE(fs::is_empty(dir));
+  fs::remove(px4);
+  fs::remove(user_file);
+  fs::remove_all(dir);
 }
 
 }  // namespace
