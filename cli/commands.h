@@ -16,7 +16,7 @@ void RegisterLinearizeCommand(CLI::App& app, int& status);  // linearize
 void RegisterMatrixCommands(CLI::App& app, int& status);    // care, dare, lqr, dlqr, place
 void RegisterDesignCommands(CLI::App& app, int& status);    // design, tune
 void RegisterCodegenCommand(CLI::App& app, int& status);    // codegen
-void RegisterExportCommand(CLI::App& app, int& status);     // export px4
+void RegisterExportCommand(CLI::App& app, int& status);     // export px4|ardupilot|betaflight
 void RegisterValidateCommands(CLI::App& app, int& status);  // validate, run
 void RegisterIdentifyCommands(CLI::App& app, int& status);  // identify rotor, identify pendulum
 // identify pendulum, added to the `identify` subcommand by RegisterIdentifyCommands.
