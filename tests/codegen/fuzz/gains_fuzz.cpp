@@ -6,14 +6,17 @@
 // the firmware host library, whose outputs must stay finite and in [0, 1].
 // Any other exception, a crash or a sanitizer report is a bug.
 //
-// The PX4 export too: the input as a parameter file (ParsePx4ParameterFile parses or throws
-// InputError), and every pd/pid controller of a parsed file exported (or refused with
-// InputError), its file read back with the same number of parameters, all finite.
+// The flight-stack exports too: the input as a PX4 or ArduPilot parameter file and as Betaflight
+// CLI text (each parser parses or throws InputError), and every pd/pid controller of a parsed
+// file exported to PX4, ArduPilot and Betaflight (or refused with InputError), each file read
+// back with the same number of entries, all finite.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <string>
 
+#include "codegen/ardupilot_export.h"
+#include "codegen/betaflight_export.h"
 #include "codegen/gains_file.h"
 #include "codegen/header_writer.h"
 #include "codegen/px4_export.h"
@@ -98,15 +101,34 @@ void FlyFixed(const GainsFile& g, const ControllerGains& c, int bits) {
 }
 
 
-void ExportToPx4(const GainsFile& gains) {
+void CheckFinite(const std::vector<StackParameter>& parameters) {
+  for (const StackParameter& p : parameters)
+    if (!std::isfinite(p.value)) __builtin_trap();
+}
+
+void ExportToStacks(const GainsFile& gains) {
   for (const char* name : {"pd", "pid"}) {
     try {
       const Px4Export e = ExportPx4(gains, name);
       const std::vector<Px4Parameter> back =
           ParsePx4ParameterFile("fuzz.params", Px4ParameterFile(gains, name, e));
       if (back.size() != e.parameters.size()) __builtin_trap();
-      for (const Px4Parameter& p : back)
-        if (!std::isfinite(p.value)) __builtin_trap();
+      CheckFinite(back);
+    } catch (const hoverlab::InputError&) {
+    }
+    try {
+      const ArduPilotExport e = ExportArduPilot(gains, name);
+      const std::vector<StackParameter> back =
+          ParseArduPilotParameterFile("fuzz.param", ArduPilotParameterFile(gains, name, e));
+      if (back.size() != e.parameters.size()) __builtin_trap();
+      CheckFinite(back);
+    } catch (const hoverlab::InputError&) {
+    }
+    try {
+      const BetaflightExport e = ExportBetaflight(gains, name);
+      const BetaflightCli back = ParseBetaflightCliFile("fuzz.txt", BetaflightCliFile(gains, name, e));
+      if (back.settings.size() != e.settings.size() || back.mix.size() != e.mix.size()) __builtin_trap();
+      CheckFinite(back.settings);
     } catch (const hoverlab::InputError&) {
     }
   }
@@ -120,13 +142,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     ParsePx4ParameterFile("fuzz.params", bytes);
   } catch (const hoverlab::InputError&) {
   }
+  try {
+    ParseArduPilotParameterFile("fuzz.param", bytes);
+  } catch (const hoverlab::InputError&) {
+  }
+  try {
+    ParseBetaflightCliFile("fuzz.txt", bytes);
+  } catch (const hoverlab::InputError&) {
+  }
   GainsFile gains;
   try {
     gains = ParseGains("fuzz.json", bytes);
   } catch (const hoverlab::InputError&) {
     return 0;  // rejected: the expected outcome for most mutations
   }
-  ExportToPx4(gains);
+  ExportToStacks(gains);
   // One numeric per input, chosen by its size, keeps an execution short; mutations change
   // the size often, so every numeric sees every kind of file.
   const Numeric numeric = size % 3 == 0 ? Numeric::kFloat : (size % 3 == 1 ? Numeric::kQ15 : Numeric::kQ31);
