@@ -57,6 +57,39 @@ std::vector<std::array<double, 4>> MixOf(const GainsFile& g) {
   return mix;
 }
 
+// Betaflight's built-in quad tables (flight/mixer_init.c: mixerQuadX, mixerQuadP).
+struct BuiltInMixer {
+  const char* name;
+  std::array<std::array<double, 4>, 4> rows;
+};
+const BuiltInMixer kBuiltIn[] = {
+    {"QUADX", {{{1, -1, 1, -1}, {1, -1, -1, 1}, {1, 1, 1, 1}, {1, 1, -1, -1}}}},
+    {"QUADP", {{{1, 0, 1, -1}, {1, -1, 0, 1}, {1, 1, 0, 1}, {1, 0, -1, -1}}}},
+};
+
+// Uses a built-in table when the custom rows (yaw_motors_reversed OFF) are exactly it, or are it
+// with the yaw column negated (then yaw_motors_reversed ON): nothing to paste into mmix, and it
+// works on quad-only builds.
+void UseBuiltInTable(BetaflightExport& out) {
+  if (out.mix.size() != 4) return;
+  for (const BuiltInMixer& table : kBuiltIn) {
+    for (const double yaw_sign : {1.0, -1.0}) {
+      bool same = true;
+      for (size_t i = 0; i < 4 && same; ++i) {
+        for (size_t k = 0; k < 4 && same; ++k) {
+          const double mine = k == 3 ? yaw_sign * out.mix[i][k] : out.mix[i][k];
+          same = std::abs(mine - table.rows[i][k]) < 1e-12;
+        }
+      }
+      if (!same) continue;
+      out.mixer = table.name;
+      out.yaw_motors_reversed = yaw_sign < 0;
+      for (size_t i = 0; i < 4; ++i) out.mix[i] = table.rows[i];
+      return;
+    }
+  }
+}
+
 // The command where rotor i gives `thrust` on its (piecewise-linear) curve, and the slope there.
 void HoverPoint(const GainsFile& g, size_t i, double thrust, double& command, double& slope) {
   const std::vector<double>& u = g.curve_command[i];
@@ -82,7 +115,8 @@ void TorqueOf(const GainsFile& g, BetaflightExport& out) {
   const size_t n = static_cast<size_t>(g.rotor_count);
   for (Eigen::Index j = 0; j < 3; ++j) {
     for (size_t i = 0; i < n; ++i) {
-      const double factor = j == 2 ? -out.mix[i][3] : out.mix[i][static_cast<size_t>(j + 1)];
+      const double yaw = out.yaw_motors_reversed ? out.mix[i][3] : -out.mix[i][3];
+      const double factor = j == 2 ? yaw : out.mix[i][static_cast<size_t>(j + 1)];
       const double thrust = out.hover_slope[i] * (1.0 - out.motor_idle) * factor / kBetaflightPidMixerScaling;
       for (Eigen::Index a = 0; a < 3; ++a) {
         out.torque(a, j) += g.effectiveness[static_cast<size_t>(a + 1)][i] * thrust;
@@ -120,8 +154,9 @@ void ExportMotors(const GainsFile& g, BetaflightExport& out) {
     HoverPoint(g, i, share * g.hover_thrust_n, out.hover_command[i], out.hover_slope[i]);
   }
   out.mix = MixOf(g);
+  UseBuiltInTable(out);
   TorqueOf(g, out);
-  out.settings.push_back({"yaw_motors_reversed", 0, true});
+  out.settings.push_back({"yaw_motors_reversed", out.yaw_motors_reversed ? 1.0 : 0.0, true});
   out.settings.push_back({"motor_idle", idle_setting, true});
 }
 
@@ -174,8 +209,10 @@ void ExportAngleGain(const GainsFile& g, const ControllerGains& c, BetaflightExp
 }
 
 void AddNotes(BetaflightExport& out) {
-  out.notes.push_back("hoverlab rotor i is Betaflight motor i+1 (its motor output and resource); the mix needs a "
-                      "firmware with custom mixers (not a quad-only build)");
+  out.notes.push_back(out.mixer == "CUSTOM"
+                          ? "hoverlab rotor i is Betaflight motor i+1 (its motor output and resource); the custom mix "
+                            "needs a firmware with custom mixers (not a quad-only build)"
+                          : "hoverlab rotor i is Betaflight motor i+1 of its built-in " + out.mixer + " table");
   out.notes.push_back("the thrust curve's command 0..1 must be the DShot range (motor_output_limit 100, "
                       "dyn_idle_min_rpm 0): motor_idle is its first command; gains are exact at hover, where the "
                       "curve's slope was taken (thrust_linear 0)");
@@ -204,8 +241,9 @@ BetaflightExport ExportBetaflight(const GainsFile& g, const std::string& control
 std::string BetaflightCliFile(const GainsFile& g, const std::string& controller, const BetaflightExport& out) {
   std::ostringstream f;
   f << "# Betaflight CLI commands (paste into the Configurator's CLI tab; `save` reboots)\n"
-    << ExportHeader(g, controller, "betaflight", "#", out.notes) << "mixer CUSTOM\nmmix reset\n";
-  for (size_t i = 0; i < out.mix.size(); ++i) {
+    << ExportHeader(g, controller, "betaflight", "#", out.notes) << "mixer " << out.mixer << "\n";
+  if (out.mixer == "CUSTOM") f << "mmix reset\n";
+  for (size_t i = 0; out.mixer == "CUSTOM" && i < out.mix.size(); ++i) {
     f << "mmix " << i;
     for (double v : out.mix[i]) f << " " << StackNumber(v);
     f << "\n";

@@ -1,7 +1,8 @@
 // gains.json -> Betaflight CLI commands, `hoverlab export betaflight`.
 //
 // What is exported and how each number is converted is in docs/flight-stacks.md. In short: the
-// rotor geometry becomes a custom motor mix (`mixer CUSTOM`, `mmix`), the thrust curve's first
+// rotor geometry becomes Betaflight's QUADX or QUADP table when it is one, else a custom motor mix
+// (`mixer CUSTOM`, `mmix`), the thrust curve's first
 // command the idle (`motor_idle`), and a per-axis PD or PID (pid_axes) Betaflight's rate PID
 // (`p_roll`, `i_roll`, `d_roll`, `f_roll`, ...) and angle-mode gain (`angle_p_gain`), through the
 // fixed scalings of Betaflight's flight/pid.h (PTERM_SCALE, ITERM_SCALE; gyro in deg/s) and
@@ -35,9 +36,13 @@ inline constexpr int kBetaflightMotorIdleMax = 2000;           // motor_idle ran
 inline constexpr double kBetaflightCouplingTolerance = 1e-6;
 
 struct BetaflightExport {
-  // mmix rows, rotor order: throttle, roll, pitch, yaw as written (yaw_motors_reversed OFF, so
-  // Betaflight negates the yaw column).
+  // The mix, rotor order: throttle, roll, pitch, yaw factors as Betaflight holds them; it negates
+  // the yaw column unless yaw_motors_reversed. `mixer` is QUADX or QUADP when the rows are exactly
+  // that built-in table (the vehicle is numbered and spins as Betaflight assumes, or with every
+  // spin reversed: yaw_motors_reversed ON), else CUSTOM, written as mmix lines.
   std::vector<std::array<double, 4>> mix;
+  std::string mixer = "CUSTOM";
+  bool yaw_motors_reversed = false;
   double motor_idle = 0;               // fraction of the motor range (motor_idle / 10000)
   std::vector<double> hover_command;   // per rotor, on the thrust curve
   std::vector<double> hover_slope;     // dT/du at hover (N per unit command)
@@ -54,8 +59,8 @@ struct BetaflightExport {
 // another type).
 BetaflightExport ExportBetaflight(const GainsFile& gains, const std::string& controller);
 
-// The CLI text: '#' header lines, `mixer CUSTOM`, `mmix reset`, one `mmix` per rotor, the `set`
-// lines, `save`.
+// The CLI text: '#' header lines, `mixer QUADX|QUADP`, or `mixer CUSTOM`, `mmix reset` and one
+// `mmix` per rotor, then the `set` lines and `save`.
 std::string BetaflightCliFile(const GainsFile& gains, const std::string& controller, const BetaflightExport& out);
 
 // The commands of such a file read back: every "set NAME = VALUE" (integer values) and every

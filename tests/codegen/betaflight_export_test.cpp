@@ -39,24 +39,38 @@ void ExpectMix(const BetaflightExport& e, const std::vector<Row>& table) {
 // frame lists Betaflight's order and spins); its QUADP is REAR, RIGHT, LEFT, FRONT. A vehicle
 // built that way must get exactly those tables: the signs of roll, pitch and yaw are Betaflight's.
 TEST(BetaflightExport, ItsOwnQuadXAndQuadPLayoutsGiveItsOwnTables) {
-  const std::vector<StackRotor> quad_x = {
-      {-0.2, -0.2, false}, {0.2, -0.2, true}, {-0.2, 0.2, true}, {0.2, 0.2, false}};
-  ExpectMix(ExportBetaflight(StackVehicle(quad_x, 8.0, 0.5, 0.016), "pd"),
-            {{1, -1, 1, -1}, {1, -1, -1, 1}, {1, 1, 1, 1}, {1, 1, -1, -1}});
+  std::vector<StackRotor> quad_x = {{-0.2, -0.2, false}, {0.2, -0.2, true}, {-0.2, 0.2, true}, {0.2, 0.2, false}};
+  const GainsFile gx = StackVehicle(quad_x, 8.0, 0.5, 0.016);
+  const BetaflightExport x = ExportBetaflight(gx, "pd");
+  ExpectMix(x, {{1, -1, 1, -1}, {1, -1, -1, 1}, {1, 1, 1, 1}, {1, 1, -1, -1}});
+  EXPECT_EQ(x.mixer, "QUADX");
+  EXPECT_FALSE(x.yaw_motors_reversed);
+  const std::string text = hoverlab::codegen::BetaflightCliFile(gx, "pd", x);
+  EXPECT_NE(text.find("\nmixer QUADX\nset yaw_motors_reversed = OFF\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("mmix"), std::string::npos);
   const std::vector<StackRotor> quad_p = {
       {-0.25, 0, false}, {0, -0.25, true}, {0, 0.25, true}, {0.25, 0, false}};
-  ExpectMix(ExportBetaflight(StackVehicle(quad_p, 8.0, 0.5, 0.016), "pd"),
-            {{1, 0, 1, -1}, {1, -1, 0, 1}, {1, 1, 0, 1}, {1, 0, -1, -1}});
+  const BetaflightExport p = ExportBetaflight(StackVehicle(quad_p, 8.0, 0.5, 0.016), "pd");
+  ExpectMix(p, {{1, 0, 1, -1}, {1, -1, 0, 1}, {1, 1, 0, 1}, {1, 0, -1, -1}});
+  EXPECT_EQ(p.mixer, "QUADP");
+  // Every spin reversed: the same table with yaw_motors_reversed ON, and the same yaw torque sign.
+  for (StackRotor& r : quad_x) r.ccw = !r.ccw;
+  const BetaflightExport reversed = ExportBetaflight(StackVehicle(quad_x, 8.0, 0.5, 0.016), "pd");
+  EXPECT_EQ(reversed.mixer, "QUADX");
+  EXPECT_TRUE(reversed.yaw_motors_reversed);
+  EXPECT_EQ(ByName(reversed.settings)["yaw_motors_reversed"], 1);
+  EXPECT_NEAR(reversed.torque(2, 2), x.torque(2, 2), 1e-15);
 }
 
-// hoverlab's + quad (front CCW first) in its own order: the front rotor pitches nose up
+// hoverlab's + quad (front CCW first) in its own order, which is no built-in table: the front rotor pitches nose up
 // (negative Betaflight pitch), the right one rolls left-wing-down, the CCW ones carry the
 // opposite yaw sign of Betaflight's default QUADP spins.
 TEST(BetaflightExport, PlusAndXFramesInHoverlabsOrderGetACustomMix) {
   ExpectMix(ExportBetaflight(StackVehicle(kStackPlus, 8.0, 0.5, 0.016), "pd"),
             {{1, 0, -1, 1}, {1, -1, 0, -1}, {1, 0, 1, 1}, {1, 1, 0, -1}});
-  ExpectMix(ExportBetaflight(StackVehicle(kStackX, 8.0, 0.5, 0.016), "pd"),
-            {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}});
+  const BetaflightExport x = ExportBetaflight(StackVehicle(kStackX, 8.0, 0.5, 0.016), "pd");
+  ExpectMix(x, {{1, -1, -1, -1}, {1, -1, 1, 1}, {1, 1, 1, -1}, {1, 1, -1, 1}});
+  EXPECT_EQ(x.mixer, "CUSTOM");
 }
 
 // X, T = 4u^2 + 4u, hover 9.81 / 4 N per rotor between the knots 0.40 and 0.46: slope

@@ -127,7 +127,8 @@ void ExportToStacks(const GainsFile& gains) {
     try {
       const BetaflightExport e = ExportBetaflight(gains, name);
       const BetaflightCli back = ParseBetaflightCliFile("fuzz.txt", BetaflightCliFile(gains, name, e));
-      if (back.settings.size() != e.settings.size() || back.mix.size() != e.mix.size()) __builtin_trap();
+      const size_t rows = e.mixer == "CUSTOM" ? e.mix.size() : 0;
+      if (back.settings.size() != e.settings.size() || back.mix.size() != rows || back.mixer != e.mixer) __builtin_trap();
       CheckFinite(back.settings);
     } catch (const hoverlab::InputError&) {
     }
