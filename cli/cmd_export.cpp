@@ -1,4 +1,4 @@
-// hoverlab export px4|ardupilot|betaflight GAINS.json -o FILE [--controller pd|pid]
+// hoverlab export px4|ardupilot|betaflight GAINS.json -o FILE [--controller pd|pid|pid_tuned]
 // A flight stack's parameter file from gains.json (codegen/px4_export.h, ardupilot_export.h,
 // betaflight_export.h; the conversions and their approximations: docs/flight-stacks.md). FILE is
 // written whole or not at all, and replaces only a file an earlier export of the same stack wrote.
@@ -47,10 +47,10 @@ void AddStack(CLI::App& command, const StackCommand& stack, int& status) {
   sub->add_option("gains", args->gains, "gains.json written by hoverlab design")->required();
   sub->add_option("-o,--output", args->out, std::string("file to write (e.g. ") + stack.example + ")")->required();
   sub->add_option("--controller", args->controller,
-                  "pd (exact in the stack's attitude P -> rate PID cascade) or pid (its integral approximated: "
-                  "docs/flight-stacks.md)")
+                  "pd (exact in the stack's attitude P -> rate PID cascade), pid or pid_tuned (hoverlab tune's; "
+                  "their integral approximated: docs/flight-stacks.md)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"pd", "pid"}));
+      ->check(CLI::IsMember({"pd", "pid", "pid_tuned"}));
   sub->callback([args, stack, &status] {
     if (args->out.empty()) throw InputError("", 0, "-o", "is empty: give the file to write");
     CheckReplaceableTextFile(args->out, "-o", codegen::ExportMarker(stack.name), stack.example);

@@ -144,6 +144,25 @@ TEST(ExportCli, BetaflightCommandsOfAPlusAndAnXFrame) {
   fs::remove(out);
 }
 
+// hoverlab tune's per-axis PID exports like pid; a gains file without it is refused by name.
+TEST(ExportCli, TunedPidExportsAndIsRefusedWhereThereIsNone) {
+  const std::string tuned = TempPath("export_tuned_carbon-h") + ".json";
+  fs::remove(tuned);
+  auto run = RunCli("tune airframes/carbon-h.toml -o " + tuned);
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  const std::string out = TempPath("tuned") + ".param";
+  fs::remove(out);
+  run = RunCli("export ardupilot " + tuned + " -o " + out + " --controller pid_tuned");
+  ASSERT_EQ(run.exit_status, 0) << run.err;
+  EXPECT_NE(Slurp(out).find("controller 'pid_tuned'"), std::string::npos);
+  fs::remove(out);
+  run = RunCli("export betaflight " + Gains("plus-quad") + " -o " + out + " --controller pid_tuned");
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("controllers.pid_tuned"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(out));
+  fs::remove(tuned);
+}
+
 // The mistakes of the ArduPilot and Betaflight commands: another stack's export, a user's file,
 // a directory, a file that is not gains.json, a path that does not exist, a controller no
 // stack runs. Exit 2, nothing written or changed.
