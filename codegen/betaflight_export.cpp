@@ -216,6 +216,8 @@ void AddNotes(BetaflightExport& out) {
   out.notes.push_back("the thrust curve's command 0..1 must be the DShot range (motor_output_limit 100, "
                       "dyn_idle_min_rpm 0): motor_idle is its first command; gains are exact at hover, where the "
                       "curve's slope was taken (thrust_linear 0)");
+  out.notes.push_back("setting names as in Betaflight's source of August 2026 (cli/settings.c); older releases "
+                      "may name some differently");
   out.notes.push_back("yaw: Betaflight's angle mode holds no heading, so kp/kd of yaw is not exported; yaw flies "
                       "its rate PID");
   out.notes.push_back("not derived (left to the vehicle's defaults): the gyro and D-term filters, TPA (tpa_rate, "
