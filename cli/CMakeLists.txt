@@ -25,6 +25,7 @@ set(hoverlab_command_sources
   cmd_validate.cpp
   cmd_identify.cpp
   cmd_identify_pendulum.cpp
+  uncertainty_fragment.cpp
   progress.cpp
 )
 hoverlab_check_listed(${hoverlab_command_sources} exit_status.cpp tune_command.cpp matrix_problem.cpp)

@@ -8,7 +8,7 @@
 //    "time_constant_down_s", "dead_time_s": {"value", "unit", "ci95", ...} or null,
 //    "throttle_map": {"linear", "table", "written"}, "residuals", "settled_points",
 //    "steps", "speed_max_measured_rad_s", "notes"}
-// -o writes [rotor_defaults] and [throttle_map] as an airframe fragment whose
+// -o writes [rotor_defaults], [throttle_map] and [uncertainty.*] as an airframe fragment whose
 // comments say where each number came from (files, sha256, residuals), whole
 // or not at all; it replaces only a fragment this command wrote. Bad logs
 // throw InputError (exit 2 via main.cpp) before anything is written.
@@ -27,6 +27,7 @@
 
 #include "cli/commands.h"
 #include "cli/option_range.h"
+#include "cli/uncertainty_fragment.h"
 #include "common/errors.h"
 #include "common/file_io.h"
 #include "identify/stand_log.h"
@@ -193,6 +194,15 @@ std::string Percent(double part, double whole) {
   return buffer;
 }
 
+// The lag the fragment writes: the slower of up and down (none without steps).
+std::optional<Estimate> WrittenTimeConstant(const RotorResult& r) {
+  if (!r.steps) return std::nullopt;
+  const std::optional<Estimate>& up = r.steps->time_constant_up;
+  const std::optional<Estimate>& down = r.steps->time_constant_down;
+  if (up && down) return up->value >= down->value ? up : down;
+  return up ? up : down;
+}
+
 // The [rotor_defaults] table of the fragment, each number after a comment
 // that says where it came from.
 void WriteRotorDefaults(const RotorResult& r, std::ostringstream& out) {
@@ -217,9 +227,9 @@ void WriteRotorDefaults(const RotorResult& r, std::ostringstream& out) {
       out << "# dead time " << Num(r.steps->dead_time->value) << " s " << Interval(*r.steps->dead_time)
           << " (the airframe has no key for it; the scenarios' output delay is where it belongs)\n";
     }
-    const double slower = std::max(up ? up->value : 0.0, down ? down->value : 0.0);
+    const std::optional<Estimate> slower = WrittenTimeConstant(r);
     out << "# the airframe takes one lag: the slower of the two (the conservative choice for margins)\n";
-    out << "time_constant = " << Num(slower) << "  # s\n";
+    out << "time_constant = " << Num(slower ? slower->value : 0.0) << "  # s\n";
   }
   out << "# fastest settled speed of the sweep (" << Num(f.speed_max_measured_rad_s * kRpmPerRadS)
       << " rpm): faster was not measured\n";
@@ -252,10 +262,35 @@ void WriteThrottleMap(const RotorResult& r, std::ostringstream& out) {
   for (std::string line; std::getline(lines, line);) out << "# " << line << "\n";
 }
 
+// The [uncertainty.*] tables: how well k_T, k_Q and the lag were measured,
+// for validate --monte-carlo to draw from.
+void WriteUncertainty(const RotorResult& r, std::ostringstream& out) {
+  const auto files = [](const std::vector<identify::StandLog>& logs) {
+    std::string text;
+    for (const identify::StandLog& log : logs) {
+      text += (text.empty() ? "" : ", ") + Ascii(log.path) + " (sha256 " + log.sha256.substr(0, 16) + "...)";
+    }
+    return text;
+  };
+  out << "\n# Relative standard deviations for validate --monte-carlo (docs/monte-carlo.md): (95 % half-width)\n"
+      << "# / 1.96 / value of each interval above. They say how well this rotor was measured, not how much\n"
+      << "# the vehicle's rotors differ from one another: measure each rotor, or widen them, for that.\n";
+  const auto table = [&](const char* key, const Estimate& e, const std::string& what, const std::string& from) {
+    out << "\n" << UncertaintyTable(key, RelativeStdOf95(e.value, e.lo, e.hi),
+                            std::string("hoverlab identify rotor ") + Version() + ": " + what + " " + Interval(e) + " from " + from);
+  };
+  table("thrust_coefficient", r.sweep.thrust_coefficient, "k_T", files(r.sweep_logs));
+  table("drag_coefficient", r.sweep.drag_coefficient, "k_Q", files(r.sweep_logs));
+  if (const std::optional<Estimate> lag = WrittenTimeConstant(r)) {
+    table("motor_time_constant", *lag, "time_constant", files(r.step_logs));
+  }
+}
+
 std::string Fragment(const RotorResult& r) {
   std::ostringstream out;
   out << kFragmentMarker << " " << Version() << ": [rotor_defaults] and [throttle_map] fitted from thrust-stand logs\n";
-  out << "# (docs/identify.md). Paste both tables into an airframe file (docs/airframe-format.md); SI units.\n";
+  out << "# (docs/identify.md), and their [uncertainty]. Paste the tables into an airframe file\n"
+      << "# (docs/airframe-format.md); SI units.\n";
   for (const auto* logs : {&r.sweep_logs, &r.step_logs}) {
     for (const identify::StandLog& log : *logs) {
       out << "# " << (logs == &r.sweep_logs ? "sweep " : "steps ") << Ascii(log.path) << "  sha256 " << log.sha256
@@ -266,6 +301,7 @@ std::string Fragment(const RotorResult& r) {
   out << "\n";
   WriteRotorDefaults(r, out);
   WriteThrottleMap(r, out);
+  WriteUncertainty(r, out);
   return out.str();
 }
 
@@ -342,7 +378,7 @@ void RegisterIdentifyCommands(CLI::App& app, int& status) {
       ->required();
   rotor->add_option("--steps", request->steps, "step-test logs for the motor time constants");
   rotor->add_option("-o,--output", request->output,
-                    "write [rotor_defaults] and [throttle_map] as a TOML fragment (whole or not at all)");
+                    "write [rotor_defaults], [throttle_map] and [uncertainty.*] as a TOML fragment (whole or not at all)");
   rotor->add_flag("--json", request->json, "print the result as one JSON object");
   rotor->add_option("--pwm-range", request->pwm_range, "ESC signal (us) of command 0 and of command 1")
       ->expected(2)->capture_default_str()->check(NumberIn(100.0, 10000.0, "us"));

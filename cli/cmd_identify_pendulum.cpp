@@ -22,6 +22,7 @@
 
 #include "cli/commands.h"
 #include "cli/option_range.h"
+#include "cli/uncertainty_fragment.h"
 #include "common/errors.h"
 #include "common/file_io.h"
 #include "identify/gyro_log.h"
@@ -76,6 +77,7 @@ nlohmann::json ResultJson(const PendulumRequest& r, const identify::GyroLog& log
                      {"method", "undamped period of a damped-sine fit (Levenberg-Marquardt); t interval on the "
                                 "delta-method standard error, inflated for residual autocorrelation"}};
   out["inertia_kg_m2"] = {{"value", inertia}, {"unit", "kg*m^2"}, {"ci95", {lo, hi}},
+                          {"rel_std", RelativeStdOf95(inertia, lo, hi)},
                           {"method", r.bifilar ? "I = m g T^2 b^2 / (4 pi^2 L) (model::BifilarInertia)"
                                                : "I = m g l T^2 / (4 pi^2) - m l^2 (model::CompoundPendulumInertia)"}};
   out["damped_period_s"] = fit.damped_period_s;
@@ -106,6 +108,11 @@ std::string Summary(const PendulumRequest& r, const identify::GyroLog& log, cons
       << "; mass, lengths and gravity taken as exact)\n";
   out << "airframe: in [body.inertia_measurement] (method = \"" << (r.bifilar ? "bifilar" : "compound_pendulum")
       << "\"): " << axis << " = { period = " << Num(T.value) << " }\n";
+  out << "and for validate --monte-carlo ((95 % half-width) / 1.96 / value; docs/monte-carlo.md):\n"
+      << UncertaintyTable(std::string("inertia_") + axis, RelativeStdOf95(inertia, lo, hi),
+                          std::string("hoverlab identify pendulum ") + Version() + ": I_" + axis + axis + " 95 % [" + Num(lo) +
+                              ", " + Num(hi) + "] from " + log.path + " (sha256 " + log.sha256.substr(0, 16) +
+                              "...); mass and lengths taken as exact");
   return out.str();
 }
 

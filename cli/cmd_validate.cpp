@@ -258,6 +258,13 @@ validate::Partial ReadPartialOf(const std::string& argument) {
   return validate::ParsePartial(file, ReadFile(file));
 }
 
+std::size_t ScenarioIndex(const validate::Validation& v, const std::string& name) {
+  for (std::size_t s = 0; s < v.scenarios.size(); ++s) {
+    if (v.scenarios[s].scenario.name == name) return s;
+  }
+  throw InternalError("ScenarioIndex", __FILE__, __LINE__, "a scenario the validation flew");
+}
+
 // hoverlab merge DIR... --report OUT: the shards of `validate --shard` as one report.
 void RegisterMerge(CLI::App& app, int& status) {
   auto* command = app.add_subcommand(
@@ -304,6 +311,13 @@ void RegisterMerge(CLI::App& app, int& status) {
       if (i >= merged.size() || i >= expected.size() || merged[i].scenario != expected[i] ||
           merged[i].controllers != v.controllers) {
         throw InputError(files.front(), 0, "monte_carlo", "holds other Monte Carlos than its scenarios and gains fly");
+      }
+      // A scenario given as a path is read again here: it must still give the spreads the shards drew from.
+      const validate::MonteCarloSpread& now = v.scenarios[ScenarioIndex(v, expected[i])].scenario.monte_carlo;
+      if (validate::SpreadsJson(now) != validate::SpreadsJson(merged[i].spread)) {
+        throw InputError(files.front(), 0, "monte_carlo." + expected[i] + ".spreads",
+                         "differ from the spreads the scenario and airframe give now (was a scenario file edited "
+                         "after the shards ran?)");
       }
       validate::AddMonteCarlo(v, std::move(merged[i]));
     }

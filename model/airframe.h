@@ -12,6 +12,8 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -61,6 +63,32 @@ struct Warning {
   std::string message;
 };
 
+// How well the file's author knows a parameter ([uncertainty] of
+// docs/airframe-format.md): one relative standard deviation, and where it
+// came from in the author's words (empty when the file does not say).
+struct StatedUncertainty {
+  double rel_std = 0;   // standard deviation / value, in [0, kMaxRelativeStd]
+  std::string source;   // free text, e.g. the log files and their sha256
+  int line = 0;         // of the entry in the file (0: not from a file)
+};
+
+// The parameters an airframe may state an uncertainty for, in this order;
+// kUncertaintyKeys are their keys under [uncertainty].
+enum class UncertainParameter {
+  kMass, kInertiaX, kInertiaY, kInertiaZ, kThrustCoefficient, kDragCoefficient, kMotorTimeConstant
+};
+inline constexpr int kUncertainParameterCount = 7;
+inline constexpr std::array<const char*, kUncertainParameterCount> kUncertaintyKeys = {
+    "mass", "inertia_x", "inertia_y", "inertia_z", "thrust_coefficient", "drag_coefficient", "motor_time_constant"};
+// Largest relative standard deviation the file may state. A Monte Carlo
+// draws 1 + rel_std z with z normal clipped at 3 sigma: at 0.3 the smallest
+// draw is 0.1 of nominal; beyond it the draws would need a floor that
+// changes the distribution. Also the scenario's [monte_carlo] bound.
+inline constexpr double kMaxRelativeStd = 0.3;
+
+// One optional entry per UncertainParameter (index = the enum's value).
+using ParameterUncertainty = std::array<std::optional<StatedUncertainty>, kUncertainParameterCount>;
+
 struct Airframe {
   std::string name;
   std::string source_path;
@@ -71,6 +99,7 @@ struct Airframe {
   Eigen::Vector3d linear_drag_n_s_m = Eigen::Vector3d::Zero();  // body-frame, per axis
   double gravity_m_s2 = 9.80665;
   std::vector<Warning> warnings;
+  ParameterUncertainty uncertainty;  // [uncertainty]; empty entries: not stated
 
   int rotor_count() const { return static_cast<int>(rotors.size()); }
 };

@@ -1040,6 +1040,60 @@ void CheckPlausibility(const Loader& loader, const std::vector<RotorSources>& so
   WarnAboutVehicle(loader, hover, airframe);
 }
 
+// One [uncertainty] entry: a bare relative standard deviation, or
+// { rel_std = ..., source = "..." } (an inline table or [uncertainty.KEY]).
+StatedUncertainty ReadStatedUncertainty(const Loader& loader, const toml::node& node, const Source& where) {
+  StatedUncertainty stated;
+  stated.line = where.line;
+  const toml::node* value = &node;
+  Source value_where = where;
+  if (const auto* table = node.as_table()) {
+    TableReader entry(loader, *table, where.key, where.line);
+    value = &entry.Require("rel_std", "the relative standard deviation, e.g. 0.02 for 2 %");
+    value_where = entry.SourceOf("rel_std", *value);
+    if (const toml::node* text = entry.Get("source")) {
+      stated.source = loader.ReadString(*text, entry.SourceOf("source", *text));
+    }
+    entry.Finish();
+  }
+  stated.rel_std = loader.PlainNumber(*value, value_where);
+  if (!(stated.rel_std >= 0 && stated.rel_std <= kMaxRelativeStd)) {
+    loader.Fail(value_where, "a relative standard deviation must be from 0 to " + Num(kMaxRelativeStd) +
+                                 " (a fraction: 0.02 is 2 %), is " + Num(stated.rel_std));
+  }
+  return stated;
+}
+
+// [uncertainty]: what the Monte Carlo of validate draws from
+// (docs/monte-carlo.md); "inertia" stands for all three axes.
+ParameterUncertainty ReadUncertainty(const Loader& loader, TableReader& root) {
+  ParameterUncertainty out;
+  const toml::node* node = root.Get("uncertainty");
+  if (node == nullptr) return out;
+  const Source where = root.SourceOf("uncertainty", *node);
+  TableReader table(loader, loader.ReadTable(*node, where), "uncertainty", where.line);
+  for (int p = 0; p < kUncertainParameterCount; ++p) {
+    if (const toml::node* entry = table.Get(kUncertaintyKeys[p])) {
+      out[p] = ReadStatedUncertainty(loader, *entry, table.SourceOf(kUncertaintyKeys[p], *entry));
+    }
+  }
+  if (const toml::node* entry = table.Get("inertia")) {
+    const Source all_where = table.SourceOf("inertia", *entry);
+    const StatedUncertainty all = ReadStatedUncertainty(loader, *entry, all_where);
+    for (auto axis : {UncertainParameter::kInertiaX, UncertainParameter::kInertiaY, UncertainParameter::kInertiaZ}) {
+      const int p = static_cast<int>(axis);
+      if (out[p]) {
+        loader.Fail(all_where, std::string("is given with uncertainty.") + kUncertaintyKeys[p] +
+                                   " (line " + std::to_string(out[p]->line) +
+                                   "): give inertia for all three axes or inertia_x, inertia_y, inertia_z");
+      }
+      out[p] = all;
+    }
+  }
+  table.Finish();
+  return out;
+}
+
 }  // namespace
 
 // Parse first (every key read, typed and range-checked), then check what the
@@ -1068,6 +1122,7 @@ Airframe Loader::Parse(const std::string& text) {
   airframe.rotors = std::move(rotors.rotors);
   ThrottleMapRead map = ReadAirframeThrottleMap(*this, root, airframe.rotors, rotors.where.line);
   airframe.throttle_map = std::move(map.map);
+  airframe.uncertainty = ReadUncertainty(*this, root);
   root.Finish();
 
   CheckPlausibility(*this, rotors.sources, rotors.where, map.where, airframe);

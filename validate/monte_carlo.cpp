@@ -13,12 +13,26 @@
 
 namespace hoverlab::validate {
 
+MonteCarloSpread SpreadForAirframe(const MonteCarloSpread& scenario_spread, const model::Airframe& airframe,
+                                   const std::string& airframe_file) {
+  MonteCarloSpread spread = scenario_spread;
+  if (!spread.use_airframe_uncertainty) return spread;
+  for (int p = 0; p < model::kUncertainParameterCount; ++p) {
+    const std::optional<model::StatedUncertainty>& stated = airframe.uncertainty[static_cast<std::size_t>(p)];
+    if (!stated) continue;
+    RelativeStd(spread, static_cast<model::UncertainParameter>(p)) = stated->rel_std;
+    spread.source[static_cast<std::size_t>(p)] =
+        "airframe " + airframe_file + (stated->source.empty() ? std::string() : ": " + stated->source);
+  }
+  return spread;
+}
+
 MonteCarloDraw DrawRun(const MonteCarloSpread& spread, int rotor_count, uint64_t seed, uint64_t index) {
   RandomStream rng(seed, index);
   const auto scale = [&rng](double rel_std) { return std::max(0.05, 1 + rel_std * rng.ClippedNormal(3)); };
   MonteCarloDraw d;
   d.mass_scale = scale(spread.mass_rel_std);
-  for (int i = 0; i < 3; ++i) d.inertia_scale(i) = scale(spread.inertia_rel_std);
+  for (int i = 0; i < 3; ++i) d.inertia_scale(i) = scale(spread.inertia_rel_std[static_cast<std::size_t>(i)]);
   for (int i = 0; i < rotor_count; ++i) d.thrust_coefficient_scale.push_back(scale(spread.thrust_coefficient_rel_std));
   for (int i = 0; i < rotor_count; ++i) d.drag_coefficient_scale.push_back(scale(spread.drag_coefficient_rel_std));
   for (int i = 0; i < rotor_count; ++i) d.time_constant_scale.push_back(scale(spread.motor_time_constant_rel_std));
@@ -76,6 +90,7 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   const auto start = std::chrono::steady_clock::now();
   MonteCarloResult result;
   result.scenario = scenario.name;
+  result.spread = scenario.monte_carlo;
   result.seed = seed;
   result.threads = threads;
   result.first_run = first_run;

@@ -2,8 +2,9 @@
 // around the design model, each flown by every controller (paired: all
 // controllers meet the same vehicle and the same noise).
 //
-// Draws per run (normal, relative standard deviations from the scenario's
-// [monte_carlo] table, clipped at 3 sigma): mass; Ixx, Iyy, Izz
+// Draws per run (normal, relative standard deviations from the airframe's
+// [uncertainty] or the scenario's [monte_carlo] table, SpreadForAirframe,
+// clipped at 3 sigma): mass; Ixx, Iyy, Izz
 // independently; k_T, k_Q and the motor time constant per rotor; plus an
 // extra output delay uniform in [0, delay_max_s]. Run i draws from
 // RandomStream(seed, i) and its sensor noise from stream i + 1 of the
@@ -43,6 +44,15 @@ struct MonteCarloDraw {
   double extra_delay_s = 0;
 };
 
+// The spreads a Monte Carlo of `scenario_spread` draws from on `airframe`:
+// per parameter the airframe's [uncertainty] entry (source "airframe FILE"
+// or "airframe FILE: its source text", FILE = airframe_file) when it states
+// one and scenario_spread.use_airframe_uncertainty, else the scenario's value
+// and source. A measured uncertainty describes this vehicle; the scenario's
+// spread is a generic guess for any vehicle (docs/monte-carlo.md).
+MonteCarloSpread SpreadForAirframe(const MonteCarloSpread& scenario_spread, const model::Airframe& airframe,
+                                   const std::string& airframe_file);
+
 // The draw of run `index` (pure function of its arguments).
 MonteCarloDraw DrawRun(const MonteCarloSpread& spread, int rotor_count, uint64_t seed, uint64_t index);
 
@@ -66,6 +76,7 @@ struct MonteCarloRun {
 
 struct MonteCarloResult {
   std::string scenario;
+  MonteCarloSpread spread;  // what the runs drew from, with where each spread came from
   uint64_t seed = 0;
   int threads = 0;
   int shards = 1;           // processes the runs were spread over (monte_carlo_partial.h)

@@ -127,6 +127,17 @@ std::vector<bool> Flags(const Reader& r, const json& j, const char* name, const 
   return {values.begin(), values.end()};
 }
 
+// The relative spreads and their sources (SpreadsJson) into `spread`.
+void ReadSpreads(const Reader& r, const json& j, const std::string& key, MonteCarloSpread& spread) {
+  for (int p = 0; p < model::kUncertainParameterCount; ++p) {
+    const std::string name = model::kUncertaintyKeys[static_cast<std::size_t>(p)];
+    const json& entry = r.At(j, name, key + "." + name);
+    RelativeStd(spread, static_cast<model::UncertainParameter>(p)) =
+        r.Number(r.At(entry, "rel_std", key + "." + name + ".rel_std"), key + "." + name + ".rel_std");
+    spread.source[static_cast<std::size_t>(p)] = r.Field<std::string>(entry, "source", key + "." + name + ".source");
+  }
+}
+
 // The runs of one scenario's block, which must be first_run, first_run + 1, ...
 MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::string& key, uint64_t seed) {
   MonteCarloResult mc;
@@ -135,6 +146,7 @@ MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::strin
   mc.threads = r.Field<int>(j, "threads", key + ".threads");
   mc.wall_time_s = r.Field<double>(j, "wall_time_s", key + ".wall_time_s");
   mc.first_run = r.Field<uint64_t>(j, "first_run", key + ".first_run");
+  ReadSpreads(r, r.At(j, "spreads", key + ".spreads"), key + ".spreads", mc.spread);
   const json& runs = r.At(j, "runs", key + ".runs");
   if (!runs.is_array()) r.Fail(key + ".runs", "must be an array");
   const std::size_t n = mc.controllers.size();
@@ -209,11 +221,24 @@ std::string FirstDifference(const Partial& a, const Partial& b) {
   for (std::size_t s = 0; s < a.monte_carlo.size(); ++s) {
     if (a.monte_carlo[s].scenario != b.monte_carlo[s].scenario) return "monte_carlo";
     if (a.monte_carlo[s].controllers != b.monte_carlo[s].controllers) return "monte_carlo." + a.monte_carlo[s].scenario + ".controllers";
+    if (SpreadsJson(a.monte_carlo[s].spread) != SpreadsJson(b.monte_carlo[s].spread)) {
+      return "monte_carlo." + a.monte_carlo[s].scenario + ".spreads";
+    }
   }
   return "";
 }
 
 }  // namespace
+
+json SpreadsJson(const MonteCarloSpread& spread) {
+  json out = json::object();
+  for (int p = 0; p < model::kUncertainParameterCount; ++p) {
+    out[model::kUncertaintyKeys[static_cast<std::size_t>(p)]] = {
+        {"rel_std", RelativeStd(spread, static_cast<model::UncertainParameter>(p))},
+        {"source", spread.source[static_cast<std::size_t>(p)]}};
+  }
+  return out;
+}
 
 Shard ParseShard(const std::string& text, const std::string& option) {
   const auto number = [](const std::string& s, int& out) {
@@ -240,7 +265,7 @@ json PartialJson(const PartialInputs& in, const Validation& v) {
     json runs = json::array();
     for (std::size_t i = 0; i < mc.runs.size(); ++i) runs.push_back(RunJson(mc.runs[i], mc.first_run + i));
     mcs[mc.scenario] = {{"controllers", mc.controllers}, {"threads", mc.threads}, {"wall_time_s", mc.wall_time_s},
-                        {"first_run", mc.first_run}, {"runs", runs}};
+                        {"first_run", mc.first_run}, {"spreads", SpreadsJson(mc.spread)}, {"runs", runs}};
   }
   // Scenario order of the Monte Carlo blocks, which the merged report keeps.
   json order = json::array();
@@ -318,6 +343,7 @@ std::vector<MonteCarloResult> MergePartials(const std::vector<Partial>& partials
     mc.scenario = first.monte_carlo[s].scenario;
     mc.seed = first.inputs.seed;
     mc.controllers = first.monte_carlo[s].controllers;
+    mc.spread = first.monte_carlo[s].spread;
     mc.shards = first.inputs.shard.count;
     for (const Partial* p : by_shard) {
       const MonteCarloResult& part = p->monte_carlo[s];

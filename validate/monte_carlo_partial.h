@@ -33,12 +33,18 @@
 
 namespace hoverlab::validate {
 
-inline constexpr const char* kPartialFormat = "hoverlab-monte-carlo-partial-1";
+inline constexpr const char* kPartialFormat = "hoverlab-monte-carlo-partial-2";
 inline constexpr const char* kPartialFileName = "monte_carlo_partial.json";
 
 // "k/n" with 1 <= k <= n <= 100000, plain decimal integers; InputError
 // naming `option` otherwise.
 Shard ParseShard(const std::string& text, const std::string& option);
+
+// The spreads a Monte Carlo drew from, as metrics.json and the partial
+// write them: {"mass": {"rel_std", "source"}, "inertia_x", "inertia_y",
+// "inertia_z", "thrust_coefficient", "drag_coefficient",
+// "motor_time_constant"} (model::kUncertaintyKeys).
+nlohmann::json SpreadsJson(const MonteCarloSpread& spread);
 
 // What a shard was asked to do, as recorded in its partial and compared
 // between partials.

@@ -13,6 +13,7 @@
 #include "common/file_io.h"
 #include "common/output_paths.h"
 #include "validate/binomial_interval.h"
+#include "validate/monte_carlo_partial.h"
 #include "validate/plots.h"
 #include "validate/report_model.h"
 #include "validate/report_text.h"
@@ -133,6 +134,8 @@ json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
   j["seed"] = mc.seed;
   j["threads"] = mc.threads;
   j["shards"] = mc.shards;
+  j["spreads"] = SpreadsJson(mc.spread);
+  j["delay_max_s"] = mc.spread.delay_max_s;
   for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
     json jc;
     int successes = 0;

@@ -292,6 +292,18 @@ void WriteScenario(const ReportModel::ScenarioSection& s, const std::filesystem:
   html << "</section>\n";
 }
 
+// What the vehicles were drawn from: one row per parameter, with its source.
+void WriteSpreads(const ReportModel::MonteCarloSection& mc, std::ostringstream& html) {
+  html << "<p>Drawn from (normal, clipped at 3 sigma, per rotor for the rotor parameters; extra output delay "
+          "uniform in [0, " << mc.delay_max_ms << " ms]):</p><table><thead><tr><th>parameter</th>"
+          "<th>relative std</th><th>from</th></tr></thead><tbody>";
+  for (const ReportModel::SpreadRow& row : mc.spreads) {
+    html << "<tr><td>" << Escape(row.parameter) << "</td><td>" << row.rel_std_pct << " %</td><td>"
+         << Escape(row.source) << "</td></tr>";
+  }
+  html << "</tbody></table>";
+}
+
 void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesystem::path& root,
                      std::ostringstream& html) {
   html << "<section><h2>Monte Carlo — " << Escape(mc.scenario) << "</h2><p>" << mc.runs
@@ -310,6 +322,7 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesy
          << row.settled << " / " << mc.runs << "</td></tr>";
   }
   html << "</tbody></table>";
+  WriteSpreads(mc, html);
   if (mc.figure) html << EmbeddedFigure(*mc.figure, root);
   html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers; n under each "
           "box: the runs where the metric is defined (a run that crashed or never reached the band has no "

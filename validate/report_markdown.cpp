@@ -143,6 +143,15 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, std::ostringstrea
   }
   md << "\nIn brackets: the 95 % Wilson score interval of each rate (Wilson 1927), from its count over the "
         "runs.\n";
+  md << "\nDrawn from (normal, clipped at 3 sigma, per rotor for the rotor parameters; extra output delay "
+        "uniform in [0, " << mc.delay_max_ms << " ms]):\n\n| parameter | relative std | from |\n|---|---:|---|\n";
+  for (const ReportModel::SpreadRow& row : mc.spreads) {
+    std::string source;
+    for (char ch : row.source) {  // one table cell: no line breaks, pipes escaped
+      source += ch == '|' ? std::string("\\|") : (ch == '\n' || ch == '\r') ? std::string(" ") : std::string(1, ch);
+    }
+    md << "| " << row.parameter << " | " << row.rel_std_pct << " % | " << source << " |\n";
+  }
   if (mc.figure) {
     md << "\n![" << mc.figure->alt << "](" << mc.figure->file << ")\n\n"
        << "n under each box: the runs where the metric is defined.\n\n";

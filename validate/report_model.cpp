@@ -367,6 +367,12 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
     }
   }
   out.band_pct = Fmt(100 * (scenario ? scenario->monte_carlo.success_band_fraction : 0.1), 3);
+  out.delay_max_ms = Fmt(1e3 * mc.spread.delay_max_s, 3);
+  for (int p = 0; p < model::kUncertainParameterCount; ++p) {
+    out.spreads.push_back({model::kUncertaintyKeys[static_cast<std::size_t>(p)],
+                           Fmt(100 * RelativeStd(mc.spread, static_cast<model::UncertainParameter>(p)), 3),
+                           mc.spread.source[static_cast<std::size_t>(p)]});
+  }
   for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
     ReportModel::MonteCarloRow& row = out.rows.emplace_back();
     row.controller = {mc.controllers[c], ColourOf(mc.controllers[c], c)};

@@ -140,8 +140,13 @@ struct ReportModel {
     // percent: "[lo, hi]".
     std::string recovered_ci, settled_ci, crash_ci;
   };
+  // One spread a Monte Carlo drew from (MonteCarloSpread) and its source.
+  struct SpreadRow {
+    std::string parameter, rel_std_pct, source;
+  };
   struct MonteCarloSection {
-    std::string scenario, wall_time_s, band_pct;
+    std::string scenario, wall_time_s, band_pct, delay_max_ms;
+    std::vector<SpreadRow> spreads;
     std::size_t runs = 0;
     uint64_t seed = 0;
     int threads = 0, shards = 1;

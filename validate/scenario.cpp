@@ -304,6 +304,62 @@ void ReadEffects(const toml::table& table, const std::string& file, Effects& out
 
 }  // namespace
 
+namespace {
+
+// [monte_carlo]: every spread the table sets is marked as the scenario's.
+void ReadMonteCarlo(const toml::table& table, const std::string& file, const std::string& name, MonteCarloSpread& m) {
+  using model::UncertainParameter;
+  TableReader r(table, file, "monte_carlo");
+  const std::string source = "scenario " + name + " [monte_carlo]";
+  const auto spread = [&](const char* key, std::initializer_list<UncertainParameter> parameters) {
+    if (table.get(key) == nullptr) {
+      r.Find(key);  // known, absent: the default stays
+      return;
+    }
+    const double value = r.Number(key, 0, 0, model::kMaxRelativeStd);
+    for (UncertainParameter p : parameters) {
+      RelativeStd(m, p) = value;
+      m.source[static_cast<std::size_t>(p)] = source;
+    }
+  };
+  spread("mass_rel_std", {UncertainParameter::kMass});
+  spread("inertia_rel_std",
+         {UncertainParameter::kInertiaX, UncertainParameter::kInertiaY, UncertainParameter::kInertiaZ});
+  spread("thrust_coefficient_rel_std", {UncertainParameter::kThrustCoefficient});
+  spread("drag_coefficient_rel_std", {UncertainParameter::kDragCoefficient});
+  spread("motor_time_constant_rel_std", {UncertainParameter::kMotorTimeConstant});
+  m.delay_max_s = r.Number("delay_max_s", m.delay_max_s, 0, 0.1);
+  m.success_band_fraction = r.Number("success_band_fraction", m.success_band_fraction, 0.001, 1);
+  m.use_airframe_uncertainty = r.Bool("use_airframe_uncertainty", m.use_airframe_uncertainty);
+  r.Finish();
+}
+
+}  // namespace
+
+namespace {
+template <typename Spread>
+auto& RelativeStdOf(Spread& spread, model::UncertainParameter parameter) {
+  using model::UncertainParameter;
+  switch (parameter) {
+    case UncertainParameter::kMass: return spread.mass_rel_std;
+    case UncertainParameter::kInertiaX: return spread.inertia_rel_std[0];
+    case UncertainParameter::kInertiaY: return spread.inertia_rel_std[1];
+    case UncertainParameter::kInertiaZ: return spread.inertia_rel_std[2];
+    case UncertainParameter::kThrustCoefficient: return spread.thrust_coefficient_rel_std;
+    case UncertainParameter::kDragCoefficient: return spread.drag_coefficient_rel_std;
+    case UncertainParameter::kMotorTimeConstant: return spread.motor_time_constant_rel_std;
+  }
+  throw InternalError("parameter", __FILE__, __LINE__, "one of model::UncertainParameter");
+}
+}  // namespace
+
+double& RelativeStd(MonteCarloSpread& spread, model::UncertainParameter parameter) {
+  return RelativeStdOf(spread, parameter);
+}
+double RelativeStd(const MonteCarloSpread& spread, model::UncertainParameter parameter) {
+  return RelativeStdOf(spread, parameter);
+}
+
 Scenario ParseScenario(const std::string& text, const std::string& file) {
   CheckTomlText(text, file, "scenario");  // toml++ 3.3 has undefined behaviour on some text
   toml::table root;
@@ -352,18 +408,7 @@ Scenario ParseScenario(const std::string& text, const std::string& file) {
     }
   }
   if (const toml::table* t = in.Table("effects")) ReadEffects(*t, file, out.effects, 0);
-  if (const toml::table* t = in.Table("monte_carlo")) {
-    TableReader r(*t, file, "monte_carlo");
-    MonteCarloSpread& m = out.monte_carlo;
-    m.mass_rel_std = r.Number("mass_rel_std", m.mass_rel_std, 0, 0.3);
-    m.inertia_rel_std = r.Number("inertia_rel_std", m.inertia_rel_std, 0, 0.3);
-    m.thrust_coefficient_rel_std = r.Number("thrust_coefficient_rel_std", m.thrust_coefficient_rel_std, 0, 0.3);
-    m.drag_coefficient_rel_std = r.Number("drag_coefficient_rel_std", m.drag_coefficient_rel_std, 0, 0.3);
-    m.motor_time_constant_rel_std = r.Number("motor_time_constant_rel_std", m.motor_time_constant_rel_std, 0, 0.3);
-    m.delay_max_s = r.Number("delay_max_s", m.delay_max_s, 0, 0.1);
-    m.success_band_fraction = r.Number("success_band_fraction", m.success_band_fraction, 0.001, 1);
-    r.Finish();
-  }
+  if (const toml::table* t = in.Table("monte_carlo")) ReadMonteCarlo(*t, file, out.name, out.monte_carlo);
   if (const toml::table* t = in.Table("crash")) {
     TableReader r(*t, file, "crash");
     out.crash.max_tilt_rad = r.Number("max_tilt_rad", out.crash.max_tilt_rad, 0.01, 3.1416);

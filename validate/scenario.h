@@ -10,9 +10,12 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
+
+#include "model/airframe.h"
 
 namespace hoverlab::validate {
 
@@ -119,9 +122,16 @@ struct Effects {
 // Relative standard deviations of the Monte Carlo draws about the design
 // model (normal, clipped at 3 sigma), and the largest extra output delay
 // (uniform in [0, delay_max_s]).
+//
+// Per parameter the spread is the airframe's [uncertainty] entry when it has
+// one (and use_airframe_uncertainty holds), else the scenario's
+// [monte_carlo] key, else the default below (SpreadForAirframe in
+// monte_carlo.h; docs/monte-carlo.md, "Which spreads"). `source` says which,
+// per model::UncertainParameter: "default", "scenario NAME [monte_carlo]" or
+// "airframe FILE: SOURCE TEXT".
 struct MonteCarloSpread {
   double mass_rel_std = 0.05;
-  double inertia_rel_std = 0.10;
+  std::array<double, 3> inertia_rel_std = {0.10, 0.10, 0.10};  // Ixx, Iyy, Izz
   double thrust_coefficient_rel_std = 0.05;
   double drag_coefficient_rel_std = 0.10;
   double motor_time_constant_rel_std = 0.20;
@@ -133,7 +143,16 @@ struct MonteCarloSpread {
   // explains why a controller without integral action on an axis cannot meet
   // 2 % under a per-rotor k_T spread).
   double success_band_fraction = 0.10;
+  // false: the scenario's spreads are used even where the airframe states
+  // an uncertainty (a stress test that must not shrink on a measured vehicle).
+  bool use_airframe_uncertainty = true;
+  std::array<std::string, model::kUncertainParameterCount> source = {
+      "default", "default", "default", "default", "default", "default", "default"};
 };
+
+// The relative spread of one parameter (a reference into `spread`).
+double& RelativeStd(MonteCarloSpread& spread, model::UncertainParameter parameter);
+double RelativeStd(const MonteCarloSpread& spread, model::UncertainParameter parameter);
 
 struct CrashLimits {
   double max_tilt_rad = 1.5707963267948966;  // angle between body z and world z

@@ -124,13 +124,16 @@ void RunMonteCarlos(const model::Airframe& airframe, const codegen::GainsFile& g
   }
 }
 
-// The selected scenarios; with a rerun case only those its Monte Carlo flies.
-std::vector<Scenario> SelectScenarios(const ValidationOptions& options, int rotor_count) {
+// The selected scenarios, their Monte Carlo spreads resolved against the
+// airframe's [uncertainty]; with a rerun case only those its Monte Carlo flies.
+std::vector<Scenario> SelectScenarios(const ValidationOptions& options, const model::Airframe& airframe) {
   std::vector<Scenario> scenarios;
   const std::vector<std::string> names = options.scenarios.empty() ? BuiltinScenarioNames() : options.scenarios;
+  const std::string airframe_file = airframe.source_path.empty() ? airframe.name : airframe.source_path;
   for (const std::string& name : names) {
     Scenario scenario = FindScenario(name);
-    CheckScenarioForRotorCount(scenario, rotor_count);
+    CheckScenarioForRotorCount(scenario, airframe.rotor_count());
+    scenario.monte_carlo = SpreadForAirframe(scenario.monte_carlo, airframe, airframe_file);
     if (!options.monte_carlo_case || MonteCarloFlies(options, scenario)) scenarios.push_back(std::move(scenario));
   }
   if (options.monte_carlo_case && scenarios.empty()) {
@@ -163,7 +166,7 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
     v.notes.push_back("controller \"" + skipped + "\" has a type the firmware does not run; not simulated.");
   }
 
-  const std::vector<Scenario> scenarios = SelectScenarios(options, airframe.rotor_count());
+  const std::vector<Scenario> scenarios = SelectScenarios(options, airframe);
   std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
   if (options.monte_carlo_case) v.monte_carlo_case = MonteCarloCase{*options.monte_carlo_case, options.seed, {}};
