@@ -1,0 +1,131 @@
+// Which spreads a Monte Carlo draws from: the airframe's [uncertainty] over
+// the scenario's [monte_carlo] over the defaults, each with its source; and
+// the draws follow the spread chosen (a statistical test that fails for a
+// spread that is not the one asked for).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "common/errors.h"
+#include "model/airframe_loader.h"
+#include "tests/validate/test_gains.h"
+#include "validate/monte_carlo.h"
+#include "validate/validation.h"
+
+namespace hoverlab::validate {
+namespace {
+
+using model::UncertainParameter;
+
+std::size_t Index(UncertainParameter p) { return static_cast<std::size_t>(p); }
+
+model::Airframe F450With(const std::string& uncertainty) {
+  std::ifstream in("airframes/dji-f450.toml");
+  std::ostringstream text;
+  text << in.rdbuf() << uncertainty;
+  model::Airframe a = model::ParseAirframe(text.str(), "f450-measured.toml");
+  a.source_path = "f450-measured.toml";
+  return a;
+}
+
+const char* kMeasured =
+    "[uncertainty]\n"
+    "mass = { rel_std = 0.002, source = \"kitchen scale\" }\n"
+    "thrust_coefficient = 0.001\n";
+
+TEST(MonteCarloSpread, AirframeUncertaintyWinsOverTheScenarioWhichWinsOverTheDefault) {
+  const model::Airframe airframe = F450With(kMeasured);
+  const MonteCarloSpread recovery = SpreadForAirframe(FindScenario("recovery-45deg").monte_carlo, airframe, "F");
+  EXPECT_EQ(recovery.mass_rel_std, 0.002);
+  EXPECT_EQ(recovery.source[Index(UncertainParameter::kMass)], "airframe F: kitchen scale");
+  EXPECT_EQ(recovery.thrust_coefficient_rel_std, 0.001);
+  EXPECT_EQ(recovery.source[Index(UncertainParameter::kThrustCoefficient)], "airframe F") << "no source text";
+  EXPECT_EQ(recovery.inertia_rel_std[1], 0.10);
+  EXPECT_EQ(recovery.source[Index(UncertainParameter::kInertiaY)], "scenario recovery-45deg [monte_carlo]");
+  EXPECT_EQ(recovery.delay_max_s, 0.004);
+
+  // hover-noise has no [monte_carlo] table: what the airframe does not state is the default.
+  const MonteCarloSpread hover = SpreadForAirframe(FindScenario("hover-noise").monte_carlo, airframe, "F");
+  EXPECT_EQ(hover.source[Index(UncertainParameter::kDragCoefficient)], "default");
+  EXPECT_EQ(hover.drag_coefficient_rel_std, 0.10);
+  EXPECT_EQ(hover.source[Index(UncertainParameter::kMass)], "airframe F: kitchen scale");
+
+  // A scenario may keep its spreads on a measured vehicle.
+  const Scenario stress = ParseScenario(
+      "name = \"stress\"\n[monte_carlo]\nmass_rel_std = 0.2\nuse_airframe_uncertainty = false\n", "stress.toml");
+  const MonteCarloSpread kept = SpreadForAirframe(stress.monte_carlo, airframe, "F");
+  EXPECT_EQ(kept.mass_rel_std, 0.2);
+  EXPECT_EQ(kept.source[Index(UncertainParameter::kMass)], "scenario stress [monte_carlo]");
+  EXPECT_EQ(kept.thrust_coefficient_rel_std, 0.05);
+  EXPECT_EQ(kept.source[Index(UncertainParameter::kThrustCoefficient)], "default");
+}
+
+TEST(MonteCarloSpread, ScenarioSpreadsAboveTheAirframeBoundAreRefused) {
+  EXPECT_THROW(ParseScenario("name = \"x\"\n[monte_carlo]\ninertia_rel_std = 0.31\n", "x.toml"), InputError);
+  EXPECT_THROW(ParseScenario("name = \"x\"\n[monte_carlo]\nuse_airframe_uncertainty = 1\n", "x.toml"), InputError);
+}
+
+// Standard deviation of (scale - 1) over every rotor of `runs` draws.
+double ThrustScaleStd(const MonteCarloSpread& spread, int runs) {
+  double sum2 = 0;
+  int n = 0;
+  for (int i = 0; i < runs; ++i) {
+    for (double s : DrawRun(spread, 4, 11, static_cast<uint64_t>(i)).thrust_coefficient_scale) {
+      sum2 += (s - 1) * (s - 1);
+      ++n;
+    }
+  }
+  return std::sqrt(sum2 / n);
+}
+
+// 8000 deviates per spread. A normal clipped at 3 sigma (set to +-3 sigma
+// beyond) has a standard deviation of 0.99750 sigma; the relative standard error of a sample
+// standard deviation of 8000 is 1 / sqrt(2 * 8000) = 0.8 %, so 4 % is five
+// standard errors: a spread off by a factor 1.05 or more fails.
+TEST(MonteCarloSpread, TinyAndLargeAirframeSpreadsDrawWithTheirOwnStandardDeviation) {
+  const Scenario scenario = FindScenario("recovery-45deg");
+  const MonteCarloSpread tiny =
+      SpreadForAirframe(scenario.monte_carlo, F450With("[uncertainty]\nthrust_coefficient = 0.002\n"), "F");
+  const MonteCarloSpread large =
+      SpreadForAirframe(scenario.monte_carlo, F450With("[uncertainty]\nthrust_coefficient = 0.2\n"), "F");
+  const double clipped = 0.99750;
+  EXPECT_NEAR(ThrustScaleStd(tiny, 2000) / (clipped * 0.002), 1.0, 0.04);
+  EXPECT_NEAR(ThrustScaleStd(large, 2000) / (clipped * 0.2), 1.0, 0.04);
+  EXPECT_NEAR(ThrustScaleStd(scenario.monte_carlo, 2000) / (clipped * 0.05), 1.0, 0.04) << "the scenario's 5 %";
+  // Negative control: the bound tells 0.2 from 0.22.
+  EXPECT_GT(std::abs(ThrustScaleStd(large, 2000) / (clipped * 0.22) - 1.0), 0.04);
+  // The spread scales the deviate of (seed, i); it does not change which deviate run i gets.
+  for (uint64_t i = 0; i < 50; ++i) {
+    const MonteCarloDraw a = DrawRun(tiny, 4, 11, i), b = DrawRun(large, 4, 11, i);
+    for (std::size_t r = 0; r < 4; ++r) {
+      EXPECT_NEAR((a.thrust_coefficient_scale[r] - 1) / 0.002, (b.thrust_coefficient_scale[r] - 1) / 0.2, 1e-9);
+    }
+    EXPECT_EQ(a.mass_scale, b.mass_scale) << "mass spread unchanged, the same draw";
+    EXPECT_EQ(a.extra_delay_s, b.extra_delay_s);
+  }
+}
+
+TEST(MonteCarloSpread, ValidationFliesAndRecordsTheAirframeSpreads) {
+  const model::Airframe airframe = F450With(kMeasured);
+  const codegen::GainsFile gains = testing::ParseTestGains(airframe);
+  ValidationOptions options;
+  options.scenarios = {"recovery-45deg"};
+  options.monte_carlo_runs = 4;
+  options.seed = 3;
+  const Validation v = RunValidation(airframe, gains, options);
+  ASSERT_EQ(v.monte_carlo.size(), 1u);
+  const MonteCarloResult& mc = v.monte_carlo[0];
+  EXPECT_EQ(mc.spread.mass_rel_std, 0.002);
+  EXPECT_EQ(mc.spread.source[Index(UncertainParameter::kMass)], "airframe f450-measured.toml: kitchen scale");
+  for (std::size_t i = 0; i < mc.runs.size(); ++i) {
+    const MonteCarloDraw expected = DrawRun(mc.spread, 4, 3, i);
+    EXPECT_EQ(mc.runs[i].draw.mass_scale, expected.mass_scale) << i;
+    EXPECT_LE(std::abs(mc.runs[i].draw.mass_scale - 1), 3 * 0.002 + 1e-12) << "clipped at 3 sigma of 0.2 %";
+  }
+}
+
+}  // namespace
+}  // namespace hoverlab::validate
