@@ -16,5 +16,5 @@ hoverlab_add_fuzzer(model_airframe_fuzz
     ${CMAKE_SOURCE_DIR}/common/file_io.cpp
     ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
   LIBS -lcrypto
-  SEEDS ${CMAKE_SOURCE_DIR}/airframes
+  SEEDS ${CMAKE_SOURCE_DIR}/airframes ${CMAKE_SOURCE_DIR}/tests/model/fuzz/corpus
   MAX_LEN 8192)

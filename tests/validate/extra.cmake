@@ -9,5 +9,5 @@ hoverlab_add_fuzzer(validate_scenario_fuzz
     ${CMAKE_SOURCE_DIR}/common/file_io.cpp
     ${CMAKE_SOURCE_DIR}/common/output_paths.cpp
   LIBS -lcrypto
-  SEEDS ${CMAKE_SOURCE_DIR}/validate/scenarios
+  SEEDS ${CMAKE_SOURCE_DIR}/validate/scenarios ${CMAKE_SOURCE_DIR}/tests/validate/fuzz/corpus
   MAX_LEN 4096)
