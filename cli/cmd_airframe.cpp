@@ -65,6 +65,13 @@ nlohmann::json AirframeJson(const model::Airframe& airframe, const linearize::Ho
     warnings.push_back({{"key", w.key}, {"message", w.message}});
   }
   out["warnings"] = warnings;
+  nlohmann::json uncertainty = nlohmann::json::object();  // the [uncertainty] entries the file states
+  for (std::size_t p = 0; p < airframe.uncertainty.size(); ++p) {
+    if (const auto& u = airframe.uncertainty[p]) {
+      uncertainty[model::kUncertaintyKeys[p]] = {{"rel_std", u->rel_std}, {"source", u->source}, {"line", u->line}};
+    }
+  }
+  out["uncertainty"] = uncertainty;
   return out;
 }
 
@@ -72,6 +79,20 @@ std::string Fixed(double value, const char* format = "%.6g") {
   char buffer[64];
   std::snprintf(buffer, sizeof(buffer), format, value);
   return buffer;
+}
+
+// The [uncertainty] entries the file states (validate --monte-carlo draws from them).
+std::string UncertaintyLines(const model::Airframe& airframe) {
+  std::ostringstream out;
+  for (std::size_t p = 0; p < airframe.uncertainty.size(); ++p) {
+    const auto& u = airframe.uncertainty[p];
+    if (!u) continue;
+    if (out.tellp() == 0) out << "\nuncertainty (relative std, for validate --monte-carlo)\n";
+    char line[96];
+    std::snprintf(line, sizeof line, "  %-20s %8.3g %%  ", model::kUncertaintyKeys[p], 100 * u->rel_std);
+    out << line << (u->source.empty() ? "(no source given)" : u->source) << "\n";
+  }
+  return out.str();
 }
 
 std::string Summary(const model::Airframe& airframe, const linearize::HoverTrim& trim,
@@ -122,6 +143,7 @@ std::string Summary(const model::Airframe& airframe, const linearize::HoverTrim&
     out << line;
   }
   out << "  condition number of the effectiveness matrix " << Fixed(mixer.condition_number, "%.4g") << "\n";
+  out << UncertaintyLines(airframe);
   out << "\nwarnings: " << airframe.warnings.size() << "\n";
   for (const model::Warning& w : airframe.warnings) out << "  " << w.key << ": " << w.message << "\n";
   return out.str();

@@ -14,6 +14,7 @@
 
 #include "model/airframe_loader.h"
 #include "tests/cli/cli_runner.h"
+#include "tests/identify/synthetic_gyro.h"
 #include "tests/validate/test_gains.h"
 
 namespace {
@@ -94,6 +95,30 @@ TEST(UncertaintyCli, IdentifyFragmentRoundTripsThroughTheLoader) {
                 j["inputs"][0]["sha256"].get<std::string>().substr(0, 16)),
             std::string::npos);
   EXPECT_FALSE(a.uncertainty[static_cast<std::size_t>(UncertainParameter::kMass)]) << "not measured on a stand";
+}
+
+// The pendulum prints its [uncertainty.inertia_x] table; pasted into an
+// airframe file it loads to the rel_std of --json.
+TEST(UncertaintyCli, PendulumTablePastesIntoAnAirframe) {
+  const MeasuredF450 s("pendulum", "");
+  const std::string swing = (s.dir / "swing.csv").string();
+  std::ofstream(swing) << hoverlab::testing::GyroCsv(hoverlab::testing::TrueSwing{}, 11);
+  const std::string options = " --bifilar --mass 0.8 --wire-radius 0.2 --wire-length 1.5";
+  const CliRun json = RunCli("identify pendulum " + swing + options + " --json");
+  ASSERT_EQ(json.exit_status, 0) << json.err;
+  const double rel_std = nlohmann::json::parse(json.out)["inertia_kg_m2"]["rel_std"];
+  EXPECT_GT(rel_std, 0);
+  const CliRun text = RunCli("identify pendulum " + swing + options);
+  ASSERT_EQ(text.exit_status, 0) << text.err;
+  const std::size_t table = text.out.find("[uncertainty.inertia_x]");
+  ASSERT_NE(table, std::string::npos) << text.out;
+  const std::string airframe = (s.dir / "swung.toml").string();
+  std::ofstream(airframe) << Slurp("airframes/dji-f450.toml") << "\n" << text.out.substr(table);
+  const hoverlab::model::Airframe a = hoverlab::model::LoadAirframe(airframe);
+  const auto& stated = a.uncertainty[static_cast<std::size_t>(UncertainParameter::kInertiaX)];
+  ASSERT_TRUE(stated);
+  EXPECT_NEAR(stated->rel_std / rel_std, 1.0, 5e-3);
+  EXPECT_NE(stated->source.find("swing.csv"), std::string::npos) << stated->source;
 }
 
 // metrics.json without the fields that say how the work was spread.
