@@ -5,15 +5,15 @@
 // floor(k N / n)) of run indices. Run i draws from (seed, i) alone
 // (monte_carlo.h), so a run flown in a shard is bit for bit the run one
 // process flies. The shard writes DIR/monte_carlo_partial.json: the inputs
-// (airframe and gains bytes, the scenarios, numeric, seed, N, k/n) and
-// every run of its block with its verdicts and all of OutputMetrics, each
+// (airframe and gains bytes, the scenarios, numeric, seed, N, k/n), the
+// spreads each Monte Carlo drew from (SpreadsJson), and every run of its block with its verdicts and all of OutputMetrics, each
 // double written so that it reads back to the same bits (non-finite values
 // as the strings "nan", "inf", "-inf").
 //
 // `hoverlab merge DIR... --report OUT` reads the partials, refuses (InputError,
 // naming the file and key) partials that do not belong together (another
-// format, version, airframe, gains, numeric, seed, N, scenarios or shard
-// count), a shard given twice and a missing shard, and returns the Monte
+// format, version, airframe, gains, numeric, seed, N, scenarios, spreads or
+// shard count), a shard given twice and a missing shard, and returns the Monte
 // Carlo results one process would have had: runs in index order. The
 // caller flies the nominal scenarios again from the embedded inputs (they are
 // deterministic) and writes the report as `validate` does.
