@@ -208,8 +208,16 @@ void WriteShard(const ValidateArgs& args, const model::Airframe& airframe, const
             << args.monte_carlo << "; combine with hoverlab merge)\n";
 }
 
-// The Monte Carlo blocks of `v` replaced by the merged runs of every shard (their scenarios and
-// controllers checked against what v flew); `file` names the source in a message.
+// The outcome index of a scenario the validation flew.
+std::size_t ScenarioIndex(const validate::Validation& v, const std::string& name) {
+  for (std::size_t s = 0; s < v.scenarios.size(); ++s) {
+    if (v.scenarios[s].scenario.name == name) return s;
+  }
+  throw InternalError("ScenarioIndex", __FILE__, __LINE__, "a scenario the validation flew");
+}
+
+// The Monte Carlo blocks of `v` replaced by the merged runs of every shard (their scenarios,
+// controllers and spreads checked against what v flew); `file` names the source in a message.
 void ReplaceMonteCarlo(validate::Validation& v, const validate::ValidationOptions& options,
                        std::vector<validate::MonteCarloResult> merged, const std::string& file) {
   std::vector<std::string> expected;
@@ -221,6 +229,13 @@ void ReplaceMonteCarlo(validate::Validation& v, const validate::ValidationOption
     if (i >= merged.size() || i >= expected.size() || merged[i].scenario != expected[i] ||
         merged[i].controllers != v.controllers) {
       throw InputError(file, 0, "monte_carlo", "holds other Monte Carlos than its scenarios and gains fly");
+    }
+    // A scenario given as a path is read again here: it must still give the spreads the shards drew from.
+    const validate::MonteCarloSpread& now = v.scenarios[ScenarioIndex(v, expected[i])].scenario.monte_carlo;
+    if (validate::SpreadsJson(now) != validate::SpreadsJson(merged[i].spread)) {
+      throw InputError(file, 0, "monte_carlo." + expected[i] + ".spreads",
+                       "differ from the spreads the scenario and airframe give now (was a scenario file edited "
+                       "after the shards ran?)");
     }
     validate::AddMonteCarlo(v, std::move(merged[i]));
   }

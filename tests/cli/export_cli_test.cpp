@@ -89,15 +89,16 @@ TEST(ExportCli, RefusesWhatPx4CannotExpressAndWritesNothing) {
   EXPECT_NE(run.err.find("-o"), std::string::npos) << run.err;
 }
 
-// ArduPilot on an X (crazyflie2: front right CCW, ArduPilot's X, whose Motor4 is rear right) and
-// the refusals of the + quad (its kp/kd is below ATC_ANG_RLL_P's 3) and the F450 (hover below
-// MOT_THST_HOVER's 0.125); nothing written for those.
+// ArduPilot on an X (carbon-h: front right CCW, ArduPilot's X, whose Motor4 is rear right) and
+// the refusals of the + quad (its kp/kd is below ATC_ANG_RLL_P's 3), the F450 (hover below
+// MOT_THST_HOVER's 0.125) and the Crazyflie (yaw rate P below ATC_RAT_YAW_P's 0.1); nothing
+// written for those.
 TEST(ExportCli, ArduPilotFileOfAnXFrameAndTheVehiclesItRefuses) {
-  const std::string out = TempPath("cf2") + ".param";
+  const std::string out = TempPath("ch") + ".param";
   fs::remove(out);
-  auto run = RunCli("export ardupilot " + Gains("crazyflie2") + " -o " + out);
+  auto run = RunCli("export ardupilot " + Gains("carbon-h") + " -o " + out);
   ASSERT_EQ(run.exit_status, 0) << run.err;
-  EXPECT_NE(run.out.find("ArduPilot parameters for crazyflie2"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("ArduPilot parameters for carbon-h"), std::string::npos) << run.out;
   const std::string text = Slurp(out);
   EXPECT_NE(text.find("# Written by hoverlab export ardupilot"), std::string::npos);
   EXPECT_NE(text.find("\nFRAME_CLASS,1\nFRAME_TYPE,1\n"), std::string::npos) << text;
@@ -105,7 +106,7 @@ TEST(ExportCli, ArduPilotFileOfAnXFrameAndTheVehiclesItRefuses) {
             std::string::npos);
   EXPECT_NE(text.find("\nATC_ANG_RLL_P,4.695587\n"), std::string::npos);
   EXPECT_NE(text.find("\nATC_RAT_RLL_D,0\n"), std::string::npos);
-  run = RunCli("export ardupilot " + Gains("crazyflie2") + " -o " + out + " --controller pid");  // replaces it
+  run = RunCli("export ardupilot " + Gains("carbon-h") + " -o " + out + " --controller pid");  // replaces it
   EXPECT_EQ(run.exit_status, 0) << run.err;
   EXPECT_NE(Slurp(out).find("controller 'pid'"), std::string::npos);
   fs::remove(out);
@@ -116,6 +117,9 @@ TEST(ExportCli, ArduPilotFileOfAnXFrameAndTheVehiclesItRefuses) {
   run = RunCli("export ardupilot " + Gains("dji-f450") + " -o " + out);
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("MOT_THST_HOVER"), std::string::npos) << run.err;
+  run = RunCli("export ardupilot " + Gains("crazyflie2") + " -o " + out);
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("ATC_RAT_YAW_P"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(out));
 }
 
