@@ -17,12 +17,21 @@ MonteCarloSpread SpreadForAirframe(const MonteCarloSpread& scenario_spread, cons
                                    const std::string& airframe_file) {
   MonteCarloSpread spread = scenario_spread;
   if (!spread.use_airframe_uncertainty) return spread;
+  const int first_rotor = static_cast<int>(model::UncertainParameter::kThrustCoefficient);
   for (int p = 0; p < model::kUncertainParameterCount; ++p) {
     const std::optional<model::StatedUncertainty>& stated = airframe.uncertainty[static_cast<std::size_t>(p)];
     if (!stated) continue;
-    RelativeStd(spread, static_cast<model::UncertainParameter>(p)) = stated->rel_std;
-    spread.source[static_cast<std::size_t>(p)] =
+    const std::string source =
         "airframe " + airframe_file + (stated->source.empty() ? std::string() : ": " + stated->source);
+    if (p >= first_rotor) {
+      // A bench measures the rotors' common value; how much one rotor differs from the next stays
+      // the scenario's per-rotor spread.
+      spread.rotor_common_rel_std[static_cast<std::size_t>(p - first_rotor)] = stated->rel_std;
+      spread.rotor_common_source[static_cast<std::size_t>(p - first_rotor)] = source;
+    } else {
+      RelativeStd(spread, static_cast<model::UncertainParameter>(p)) = stated->rel_std;
+      spread.source[static_cast<std::size_t>(p)] = source;
+    }
   }
   return spread;
 }
@@ -37,6 +46,15 @@ MonteCarloDraw DrawRun(const MonteCarloSpread& spread, int rotor_count, uint64_t
   for (int i = 0; i < rotor_count; ++i) d.drag_coefficient_scale.push_back(scale(spread.drag_coefficient_rel_std));
   for (int i = 0; i < rotor_count; ++i) d.time_constant_scale.push_back(scale(spread.motor_time_constant_rel_std));
   d.extra_delay_s = spread.delay_max_s * rng.Uniform();
+  // The rotors' common value, one deviate each drawn after every other draw, so that the
+  // draws above are those of an airframe without a measured uncertainty (a factor of
+  // exactly 1 then).
+  const double common_kt = scale(spread.rotor_common_rel_std[0]);
+  const double common_kq = scale(spread.rotor_common_rel_std[1]);
+  const double common_tau = scale(spread.rotor_common_rel_std[2]);
+  for (double& s : d.thrust_coefficient_scale) s *= common_kt;
+  for (double& s : d.drag_coefficient_scale) s *= common_kq;
+  for (double& s : d.time_constant_scale) s *= common_tau;
   return d;
 }
 

@@ -5,8 +5,10 @@
 // Draws per run (normal, relative standard deviations from the airframe's
 // [uncertainty] or the scenario's [monte_carlo] table, SpreadForAirframe,
 // clipped at 3 sigma): mass; Ixx, Iyy, Izz
-// independently; k_T, k_Q and the motor time constant per rotor; plus an
-// extra output delay uniform in [0, delay_max_s]. Run i draws from
+// independently; k_T, k_Q and the motor time constant per rotor; an extra
+// output delay uniform in [0, delay_max_s]; then one factor each for the
+// rotors' common k_T, k_Q and time constant (1 unless the airframe states
+// their uncertainty), applied to every rotor. Run i draws from
 // RandomStream(seed, i) and its sensor noise from stream i + 1 of the
 // scenario's noise seed, so results depend on (seed, i) only: the same seed
 // gives bit-identical results whatever the thread count or scheduling
@@ -44,12 +46,16 @@ struct MonteCarloDraw {
   double extra_delay_s = 0;
 };
 
-// The spreads a Monte Carlo of `scenario_spread` draws from on `airframe`:
-// per parameter the airframe's [uncertainty] entry (source "airframe FILE"
-// or "airframe FILE: its source text", FILE = airframe_file) when it states
-// one and scenario_spread.use_airframe_uncertainty, else the scenario's value
-// and source. A measured uncertainty describes this vehicle; the scenario's
-// spread is a generic guess for any vehicle (docs/monte-carlo.md).
+// The spreads a Monte Carlo of `scenario_spread` draws from on `airframe`,
+// when it states an [uncertainty] entry and
+// scenario_spread.use_airframe_uncertainty holds (source "airframe FILE" or
+// "airframe FILE: its source text", FILE = airframe_file): mass and inertia
+// take the airframe's value in place of the scenario's (a measurement of
+// this vehicle against a generic guess); k_T, k_Q and the time constant keep
+// the scenario's per-rotor spread (rotor to rotor, which a stand that
+// measured one rotor cannot see) and take the airframe's value as the
+// uncertainty of the rotors' common value, rotor_common_rel_std
+// (docs/monte-carlo.md, "Which spreads").
 MonteCarloSpread SpreadForAirframe(const MonteCarloSpread& scenario_spread, const model::Airframe& airframe,
                                    const std::string& airframe_file);
 

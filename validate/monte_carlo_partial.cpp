@@ -136,6 +136,15 @@ void ReadSpreads(const Reader& r, const json& j, const std::string& key, MonteCa
         r.Number(r.At(entry, "rel_std", key + "." + name + ".rel_std"), key + "." + name + ".rel_std");
     spread.source[static_cast<std::size_t>(p)] = r.Field<std::string>(entry, "source", key + "." + name + ".source");
   }
+  const json& common = r.At(j, "rotor_common", key + ".rotor_common");
+  for (int i = 0; i < kRotorCommonCount; ++i) {
+    const std::string name =
+        model::kUncertaintyKeys[static_cast<std::size_t>(model::UncertainParameter::kThrustCoefficient) + i];
+    const std::string at = key + ".rotor_common." + name;
+    const json& entry = r.At(common, name, at);
+    spread.rotor_common_rel_std[static_cast<std::size_t>(i)] = r.Number(r.At(entry, "rel_std", at + ".rel_std"), at + ".rel_std");
+    spread.rotor_common_source[static_cast<std::size_t>(i)] = r.Field<std::string>(entry, "source", at + ".source");
+  }
 }
 
 // The runs of one scenario's block, which must be first_run, first_run + 1, ...
@@ -237,6 +246,13 @@ json SpreadsJson(const MonteCarloSpread& spread) {
         {"rel_std", RelativeStd(spread, static_cast<model::UncertainParameter>(p))},
         {"source", spread.source[static_cast<std::size_t>(p)]}};
   }
+  json common = json::object();
+  for (int i = 0; i < kRotorCommonCount; ++i) {
+    const std::size_t key = static_cast<std::size_t>(model::UncertainParameter::kThrustCoefficient) + i;
+    common[model::kUncertaintyKeys[key]] = {{"rel_std", spread.rotor_common_rel_std[static_cast<std::size_t>(i)]},
+                                            {"source", spread.rotor_common_source[static_cast<std::size_t>(i)]}};
+  }
+  out["rotor_common"] = std::move(common);
   return out;
 }
 

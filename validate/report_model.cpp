@@ -369,9 +369,18 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
   out.band_pct = Fmt(100 * (scenario ? scenario->monte_carlo.success_band_fraction : 0.1), 3);
   out.delay_max_ms = Fmt(1e3 * mc.spread.delay_max_s, 3);
   for (int p = 0; p < model::kUncertainParameterCount; ++p) {
-    out.spreads.push_back({model::kUncertaintyKeys[static_cast<std::size_t>(p)],
+    const bool per_rotor = p >= static_cast<int>(model::UncertainParameter::kThrustCoefficient);
+    out.spreads.push_back({std::string(model::kUncertaintyKeys[static_cast<std::size_t>(p)]) +
+                               (per_rotor ? ", rotor to rotor" : ""),
                            Fmt(100 * RelativeStd(mc.spread, static_cast<model::UncertainParameter>(p)), 3),
                            mc.spread.source[static_cast<std::size_t>(p)]});
+  }
+  for (int i = 0; i < kRotorCommonCount; ++i) {
+    const std::size_t key = static_cast<std::size_t>(model::UncertainParameter::kThrustCoefficient) + i;
+    if (mc.spread.rotor_common_rel_std[static_cast<std::size_t>(i)] == 0.0) continue;
+    out.spreads.push_back({std::string(model::kUncertaintyKeys[key]) + ", common to all rotors",
+                           Fmt(100 * mc.spread.rotor_common_rel_std[static_cast<std::size_t>(i)], 3),
+                           mc.spread.rotor_common_source[static_cast<std::size_t>(i)]});
   }
   for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
     ReportModel::MonteCarloRow& row = out.rows.emplace_back();

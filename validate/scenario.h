@@ -123,12 +123,21 @@ struct Effects {
 // model (normal, clipped at 3 sigma), and the largest extra output delay
 // (uniform in [0, delay_max_s]).
 //
-// Per parameter the spread is the airframe's [uncertainty] entry when it has
-// one (and use_airframe_uncertainty holds), else the scenario's
-// [monte_carlo] key, else the default below (SpreadForAirframe in
-// monte_carlo.h; docs/monte-carlo.md, "Which spreads"). `source` says which,
+// Mass and inertia: the spread is the airframe's [uncertainty] entry when it
+// has one (and use_airframe_uncertainty holds), else the scenario's
+// [monte_carlo] key, else the default below. Per-rotor k_T, k_Q and time
+// constant: the spread below is always the scenario's (or the default), the
+// difference between one rotor and the next, drawn per rotor; the airframe's
+// entry is how well the rotors' common value was measured, drawn once per
+// vehicle for all rotors (rotor_common_rel_std), on top (SpreadForAirframe
+// in monte_carlo.h; docs/monte-carlo.md, "Which spreads"). `source` says which,
 // per model::UncertainParameter: "default", "scenario NAME [monte_carlo]" or
 // "airframe FILE: SOURCE TEXT".
+// The per-rotor parameters whose common value an airframe can state the
+// uncertainty of: k_T, k_Q, motor time constant (model::UncertainParameter
+// kThrustCoefficient + i).
+inline constexpr int kRotorCommonCount = 3;
+
 struct MonteCarloSpread {
   double mass_rel_std = 0.05;
   std::array<double, 3> inertia_rel_std = {0.10, 0.10, 0.10};  // Ixx, Iyy, Izz
@@ -148,6 +157,11 @@ struct MonteCarloSpread {
   bool use_airframe_uncertainty = true;
   std::array<std::string, model::kUncertainParameterCount> source = {
       "default", "default", "default", "default", "default", "default", "default"};
+  // The airframe's measured uncertainty of the rotors' common k_T, k_Q and
+  // time constant (in that order), one draw per vehicle applied to every
+  // rotor; 0 and source "none" when the airframe states none.
+  std::array<double, kRotorCommonCount> rotor_common_rel_std = {0, 0, 0};
+  std::array<std::string, kRotorCommonCount> rotor_common_source = {"none", "none", "none"};
 };
 
 // The relative spread of one parameter (a reference into `spread`).

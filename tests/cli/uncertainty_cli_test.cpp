@@ -146,13 +146,16 @@ TEST(UncertaintyCli, ValidateReportsTheAirframeSpreadsAndShardsMergeToTheSameFil
   EXPECT_EQ(Slurp(s.dir / "one" / "report.md"), Slurp(s.dir / "merged" / "report.md"));
 
   const nlohmann::json& spreads = one["monte_carlo"]["recovery-45deg"]["spreads"];
-  EXPECT_EQ(spreads["thrust_coefficient"]["rel_std"], 0.004);
-  EXPECT_EQ(spreads["thrust_coefficient"]["source"], "airframe " + s.airframe + ": stand sweep | 2026-12-01");
+  EXPECT_EQ(spreads["thrust_coefficient"]["rel_std"], 0.05) << "rotor to rotor: the scenario's";
+  EXPECT_EQ(spreads["rotor_common"]["thrust_coefficient"]["rel_std"], 0.004);
+  EXPECT_EQ(spreads["rotor_common"]["thrust_coefficient"]["source"],
+            "airframe " + s.airframe + ": stand sweep | 2026-12-01");
   EXPECT_EQ(spreads["mass"]["source"], "airframe " + s.airframe);
   EXPECT_EQ(spreads["drag_coefficient"]["rel_std"], 0.10);
   EXPECT_EQ(spreads["drag_coefficient"]["source"], "scenario recovery-45deg [monte_carlo]");
   const std::string md = Slurp(s.dir / "one" / "report.md");
-  EXPECT_NE(md.find("| thrust_coefficient | 0.4 % | airframe " + s.airframe + ": stand sweep \\| 2026-12-01 |"),
+  EXPECT_NE(md.find("| thrust_coefficient, common to all rotors | 0.4 % | airframe " + s.airframe +
+                    ": stand sweep \\| 2026-12-01 |"),
             std::string::npos)
       << md;
   EXPECT_NE(Slurp(s.dir / "one" / "report.html").find("<td>scenario recovery-45deg [monte_carlo]</td>"),

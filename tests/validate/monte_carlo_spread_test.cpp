@@ -1,7 +1,9 @@
-// Which spreads a Monte Carlo draws from: the airframe's [uncertainty] over
-// the scenario's [monte_carlo] over the defaults, each with its source; and
-// the draws follow the spread chosen (a statistical test that fails for a
-// spread that is not the one asked for).
+// Which spreads a Monte Carlo draws from: for mass and inertia the airframe's
+// [uncertainty] over the scenario's [monte_carlo] over the defaults; for the
+// per-rotor parameters the scenario's (or default) rotor-to-rotor spread plus
+// the airframe's uncertainty of the rotors' common value; each with its
+// source; and the draws follow the spreads chosen (statistical tests that
+// fail for a spread that is not the one asked for).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -41,8 +43,13 @@ TEST(MonteCarloSpread, AirframeUncertaintyWinsOverTheScenarioWhichWinsOverTheDef
   const MonteCarloSpread recovery = SpreadForAirframe(FindScenario("recovery-45deg").monte_carlo, airframe, "F");
   EXPECT_EQ(recovery.mass_rel_std, 0.002);
   EXPECT_EQ(recovery.source[Index(UncertainParameter::kMass)], "airframe F: kitchen scale");
-  EXPECT_EQ(recovery.thrust_coefficient_rel_std, 0.001);
-  EXPECT_EQ(recovery.source[Index(UncertainParameter::kThrustCoefficient)], "airframe F") << "no source text";
+  // A measured k_T is the rotors' common value; rotor to rotor stays the scenario's.
+  EXPECT_EQ(recovery.thrust_coefficient_rel_std, 0.05);
+  EXPECT_EQ(recovery.source[Index(UncertainParameter::kThrustCoefficient)], "scenario recovery-45deg [monte_carlo]");
+  EXPECT_EQ(recovery.rotor_common_rel_std[0], 0.001);
+  EXPECT_EQ(recovery.rotor_common_source[0], "airframe F") << "no source text";
+  EXPECT_EQ(recovery.rotor_common_rel_std[1], 0.0);
+  EXPECT_EQ(recovery.rotor_common_source[1], "none");
   EXPECT_EQ(recovery.inertia_rel_std[1], 0.10);
   EXPECT_EQ(recovery.source[Index(UncertainParameter::kInertiaY)], "scenario recovery-45deg [monte_carlo]");
   EXPECT_EQ(recovery.delay_max_s, 0.004);
@@ -81,7 +88,25 @@ double ThrustScaleStd(const MonteCarloSpread& spread, int runs) {
   return std::sqrt(sum2 / n);
 }
 
-// 8000 deviates per spread. A normal clipped at 3 sigma (set to +-3 sigma
+// Standard deviation over `runs` draws of the rotors' common k_T factor (the mean of the four
+// rotors' scales divided by the mean without the common factor: exactly the common factor).
+double CommonScaleStd(const MonteCarloSpread& spread, int runs) {
+  MonteCarloSpread without = spread;
+  without.rotor_common_rel_std = {0, 0, 0};
+  double sum2 = 0;
+  for (int i = 0; i < runs; ++i) {
+    const MonteCarloDraw a = DrawRun(spread, 4, 11, static_cast<uint64_t>(i));
+    const MonteCarloDraw b = DrawRun(without, 4, 11, static_cast<uint64_t>(i));
+    const double f = a.thrust_coefficient_scale[0] / b.thrust_coefficient_scale[0];
+    for (std::size_t r = 1; r < 4; ++r) {
+      EXPECT_NEAR(a.thrust_coefficient_scale[r] / b.thrust_coefficient_scale[r], f, 1e-12) << "one factor, all rotors";
+    }
+    sum2 += (f - 1) * (f - 1);
+  }
+  return std::sqrt(sum2 / runs);
+}
+
+// 8000 per-rotor deviates, 8000 common ones. A normal clipped at 3 sigma (set to +-3 sigma
 // beyond) has a standard deviation of 0.99750 sigma; the relative standard error of a sample
 // standard deviation of 8000 is 1 / sqrt(2 * 8000) = 0.8 %, so 4 % is five
 // standard errors: a spread off by a factor 1.05 or more fails.
@@ -92,19 +117,21 @@ TEST(MonteCarloSpread, TinyAndLargeAirframeSpreadsDrawWithTheirOwnStandardDeviat
   const MonteCarloSpread large =
       SpreadForAirframe(scenario.monte_carlo, F450With("[uncertainty]\nthrust_coefficient = 0.2\n"), "F");
   const double clipped = 0.99750;
-  EXPECT_NEAR(ThrustScaleStd(tiny, 2000) / (clipped * 0.002), 1.0, 0.04);
-  EXPECT_NEAR(ThrustScaleStd(large, 2000) / (clipped * 0.2), 1.0, 0.04);
+  EXPECT_NEAR(CommonScaleStd(tiny, 8000) / (clipped * 0.002), 1.0, 0.04);
+  EXPECT_NEAR(CommonScaleStd(large, 8000) / (clipped * 0.2), 1.0, 0.04);
+  // Rotor to rotor stays the scenario's 5 % whatever the airframe states.
   EXPECT_NEAR(ThrustScaleStd(scenario.monte_carlo, 2000) / (clipped * 0.05), 1.0, 0.04) << "the scenario's 5 %";
+  MonteCarloSpread rotor_only = large;
+  rotor_only.rotor_common_rel_std = {0, 0, 0};
+  EXPECT_NEAR(ThrustScaleStd(rotor_only, 2000) / (clipped * 0.05), 1.0, 0.04);
   // Negative control: the bound tells 0.2 from 0.22.
-  EXPECT_GT(std::abs(ThrustScaleStd(large, 2000) / (clipped * 0.22) - 1.0), 0.04);
-  // The spread scales the deviate of (seed, i); it does not change which deviate run i gets.
+  EXPECT_GT(std::abs(CommonScaleStd(large, 8000) / (clipped * 0.22) - 1.0), 0.04);
+  // The common factor comes after every other draw: the others are those of the unmeasured airframe.
   for (uint64_t i = 0; i < 50; ++i) {
-    const MonteCarloDraw a = DrawRun(tiny, 4, 11, i), b = DrawRun(large, 4, 11, i);
-    for (std::size_t r = 0; r < 4; ++r) {
-      EXPECT_NEAR((a.thrust_coefficient_scale[r] - 1) / 0.002, (b.thrust_coefficient_scale[r] - 1) / 0.2, 1e-9);
-    }
+    const MonteCarloDraw a = DrawRun(tiny, 4, 11, i), b = DrawRun(scenario.monte_carlo, 4, 11, i);
     EXPECT_EQ(a.mass_scale, b.mass_scale) << "mass spread unchanged, the same draw";
     EXPECT_EQ(a.extra_delay_s, b.extra_delay_s);
+    EXPECT_EQ(a.drag_coefficient_scale, b.drag_coefficient_scale);
   }
 }
 
