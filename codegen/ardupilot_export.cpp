@@ -331,13 +331,7 @@ std::string ArduPilotParameterFile(const GainsFile& g, const std::string& contro
 
 std::vector<StackParameter> ParseArduPilotParameterFile(const std::string& path, const std::string& text) {
   std::vector<StackParameter> parameters;
-  std::istringstream in(text);
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
+  ForEachParameterLine(text, [&](const std::string& line, int number) {
     const size_t comma = line.find(',');
     if (comma == std::string::npos) throw InputError(path, number, "", "expected NAME,VALUE");
     StackParameter p;
@@ -356,7 +350,7 @@ std::vector<StackParameter> ParseArduPilotParameterFile(const std::string& path,
     }
     p.integer = value.find_first_of(".eE") == std::string::npos;
     parameters.push_back(p);
-  }
+  });
   return parameters;
 }
 

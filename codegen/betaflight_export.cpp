@@ -264,13 +264,7 @@ std::string BetaflightCliFile(const GainsFile& g, const std::string& controller,
 
 BetaflightCli ParseBetaflightCliFile(const std::string& path, const std::string& text) {
   BetaflightCli cli;
-  std::istringstream in(text);
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
+  ForEachParameterLine(text, [&](const std::string& line, int number) {
     std::istringstream words(line);
     std::string command;
     words >> command;
@@ -292,7 +286,7 @@ BetaflightCli ParseBetaflightCliFile(const std::string& path, const std::string&
     } else if (command == "mmix") {
       std::string first;
       words >> first;
-      if (first == "reset") continue;
+      if (first == "reset") return;
       std::array<double, 4> row{};
       for (double& v : row) {
         if (!(words >> v) || !std::isfinite(v)) throw InputError(path, number, "mmix " + first, "expected 4 factors");
@@ -304,7 +298,7 @@ BetaflightCli ParseBetaflightCliFile(const std::string& path, const std::string&
     } else if (command != "save") {
       throw InputError(path, number, command, "is not a command hoverlab export writes");
     }
-  }
+  });
   return cli;
 }
 

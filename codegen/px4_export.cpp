@@ -199,12 +199,7 @@ std::string Px4ParameterFile(const GainsFile& g, const std::string& controller, 
 
 std::vector<Px4Parameter> ParsePx4ParameterFile(const std::string& path, const std::string& text) {
   std::vector<Px4Parameter> parameters;
-  std::istringstream in(text);
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (line.empty() || line[0] == '#') continue;
+  ForEachParameterLine(text, [&](const std::string& line, int number) {
     std::istringstream fields(line);
     std::string vehicle, component, name, value, type;
     if (!std::getline(fields, vehicle, '\t') || !std::getline(fields, component, '\t') ||
@@ -221,7 +216,7 @@ std::vector<Px4Parameter> ParsePx4ParameterFile(const std::string& path, const s
       throw InputError(path, number, name, "value '" + value + "' is not a finite number");
     }
     parameters.push_back(p);
-  }
+  });
   return parameters;
 }
 

@@ -24,6 +24,22 @@ struct StackRange {
   double min, max;
 };
 
+// Calls line(text_of_line, line_number) for every line of an exported file that is not empty
+// and not a '#' comment, numbered from 1, with a trailing '\r' removed (a file saved on Windows):
+// the one walk of the three parsers of exported files.
+template <class Line>
+void ForEachParameterLine(const std::string& text, Line line) {
+  std::size_t start = 0;
+  for (int number = 1; start < text.size(); ++number) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::string content = text.substr(start, end - start);
+    if (!content.empty() && content.back() == '\r') content.pop_back();
+    if (!content.empty() && content[0] != '#') line(content, number);
+    start = end + 1;
+  }
+}
+
 // %.9g (enough to give back a single-precision value), with -0 written as 0.
 std::string StackNumber(double v);
 // 100 * fraction with 3 significant digits and " %".
