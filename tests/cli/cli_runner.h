@@ -29,11 +29,11 @@ inline std::string TempPath(const std::string& stem) {
          std::to_string(::getpid());
 }
 
-inline CliRun RunCli(const std::string& arguments) {
+// Any shell command line (for one that starts hoverlab itself, as mpirun does).
+inline CliRun RunCommand(const std::string& command_line) {
   const std::string out_path = TempPath("stdout");
   const std::string err_path = TempPath("stderr");
-  const std::string command =
-      std::string(HOVERLAB_CLI) + " " + arguments + " >" + out_path + " 2>" + err_path;
+  const std::string command = command_line + " >" + out_path + " 2>" + err_path;
   const int raw = std::system(command.c_str());
   CliRun run;
   run.exit_status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
@@ -43,5 +43,7 @@ inline CliRun RunCli(const std::string& arguments) {
   std::remove(err_path.c_str());
   return run;
 }
+
+inline CliRun RunCli(const std::string& arguments) { return RunCommand(std::string(HOVERLAB_CLI) + " " + arguments); }
 
 }  // namespace hoverlab::testing

@@ -4,9 +4,6 @@
 // scenario that has a Monte Carlo, exits 2 naming the option and writes
 // nothing.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
-
-#include <cstdlib>
 
 #include <filesystem>
 #include <fstream>
@@ -130,19 +127,6 @@ TEST(MonteCarloCli, ShardsMergedGiveWhatOneProcessWrites) {
   EXPECT_NE(r.out.find("report: " + d + "/merged/report.html"), std::string::npos) << r.out;
 }
 
-// `cmd` through the shell with stdout and stderr captured (for mpirun, which starts hoverlab itself).
-CliRun RunShell(const std::string& cmd) {
-  const std::string out = hoverlab::testing::TempPath("mpi_out"), err = hoverlab::testing::TempPath("mpi_err");
-  const int raw = std::system((cmd + " >" + out + " 2>" + err).c_str());
-  CliRun run;
-  run.exit_status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-  run.out = Slurp(out);
-  run.err = Slurp(err);
-  fs::remove(out);
-  fs::remove(err);
-  return run;
-}
-
 // mpirun -np 2 spreads the runs over two ranks (rank r flies shard r+1 of 2) and rank 0 writes the
 // report: the same metrics.json and report.md as one process, apart from threads and shards. A
 // shard option under mpirun is refused by rank 0 alone, exit 2, nothing written. Needs a build with
@@ -156,7 +140,7 @@ TEST(MonteCarloCli, MpirunOverTwoRanksGivesWhatOneProcessWrites) {
                              " --oversubscribe -np 2 " + std::string(HOVERLAB_CLI) + " ";
   const std::string common = "--scenario recovery-45deg --scenario hover-noise --monte-carlo 7 --seed 5";
   ASSERT_EQ(RunCli(s.Validate(common, "one")).exit_status, 0);
-  const CliRun r = RunShell(launch + s.Validate(common + " --threads 1", "ranks"));
+  const CliRun r = hoverlab::testing::RunCommand(launch + s.Validate(common + " --threads 1", "ranks"));
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const nlohmann::json one = s.Metrics("one"), ranks = s.Metrics("ranks");
   EXPECT_EQ(ranks["monte_carlo"]["recovery-45deg"]["shards"], 2);
@@ -165,7 +149,7 @@ TEST(MonteCarloCli, MpirunOverTwoRanksGivesWhatOneProcessWrites) {
   EXPECT_EQ(Slurp(s.dir / "one" / "report.md"), Slurp(s.dir / "ranks" / "report.md"));
   EXPECT_EQ(r.out.find("report: "), r.out.rfind("report: ")) << "one rank writes and speaks: " << r.out;
 
-  const CliRun bad = RunShell(launch + s.Validate(common + " --shard 1/2", "bad"));
+  const CliRun bad = hoverlab::testing::RunCommand(launch + s.Validate(common + " --shard 1/2", "bad"));
   EXPECT_EQ(bad.exit_status, 2) << bad.err;
   EXPECT_NE(bad.err.find("under mpirun the ranks are the shards"), std::string::npos) << bad.err;
   EXPECT_EQ(bad.err.find("hoverlab: error"), bad.err.rfind("hoverlab: error")) << "only rank 0 reports: " << bad.err;
