@@ -1,6 +1,7 @@
 // CSV text helpers of the bench-log readers (identify/csv_text.h).
 #include "identify/csv_text.h"
 
+#include <algorithm>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -74,6 +75,17 @@ double ParseNumber(const std::string& cell, const std::string& path, int line, i
     throw InputError(path, line, "", ColumnLabel(index, header) + ": '" + shown + "' is not a finite number");
   }
   return value;
+}
+
+void CheckLogHasRows(const std::string& path, int line_count, bool have_header, int rows) {
+  if (!have_header) {
+    throw InputError(path, std::max(line_count, 1), "",
+                     "column 1: no header and no data (empty, or only blank lines and comments)");
+  }
+  if (rows < 2) {
+    throw InputError(path, line_count, "",
+                     "column 1: " + std::to_string(rows) + " data row(s) after the header; a log needs at least 2");
+  }
 }
 
 }  // namespace hoverlab::identify

@@ -29,6 +29,11 @@ std::vector<std::string> SplitCsv(const std::string& line);
 // column otherwise.
 double ParseNumber(const std::string& cell, const std::string& path, int line, int index, const std::string& header);
 
+// The checks both readers make once every line is read: a header was found (else "no header and
+// no data") and at least 2 data rows follow it; InputError naming the file and the last line
+// otherwise. `line_count` is what ForEachCsvLine returned.
+void CheckLogHasRows(const std::string& path, int line_count, bool have_header, int rows);
+
 // Calls row(line, line_number) for every line of `text` that is neither blank nor a '#' comment,
 // after a UTF-8 byte-order mark and without a trailing '\r'; line numbers count from 1. Returns
 // the number of lines read (for a message about an empty log).

@@ -125,14 +125,7 @@ GyroLog ParseGyroLog(const std::string& text, const std::string& path) {
       if (log.column[a] != 0) log.rate_rad_s[a].push_back(cell(log.column[a], log.header[a]) * h.rate_to_si[a]);
     }
   });
-  if (!have_header) {
-    throw InputError(path, std::max(line_count, 1), "",
-                     "column 1: no header and no data (empty, or only blank lines and comments)");
-  }
-  if (log.rows() < 2) {
-    throw InputError(path, line_count, "",
-                     "column 1: " + std::to_string(log.rows()) + " data row(s) after the header; a log needs at least 2");
-  }
+  CheckLogHasRows(path, line_count, have_header, log.rows());
   return log;
 }
 

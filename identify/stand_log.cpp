@@ -201,14 +201,7 @@ StandLog ParseStandLog(const std::string& text, const std::string& path, const S
     if (bound[3]) log.thrust_n.push_back(values[3]);
     if (bound[4]) log.torque_n_m.push_back(values[4]);
   });
-  if (bound.empty()) {
-    throw InputError(path, std::max(line_count, 1), "",
-                     "column 1: no header and no data (empty, or only blank lines and comments)");
-  }
-  if (log.rows() < 2) {
-    throw InputError(path, line_count, "",
-                     "column 1: " + std::to_string(log.rows()) + " data row(s) after the header; a log needs at least 2");
-  }
+  CheckLogHasRows(path, line_count, !bound.empty(), log.rows());
   return log;
 }
 
