@@ -132,7 +132,7 @@ void WriteReportOf(const model::Airframe& airframe, const std::string& gains_tex
 }
 
 struct ValidateArgs {
-  std::string airframe, gains, report, numeric = "float", shard;
+  std::string airframe, gains, report, numeric = "float", shard, pil;
   std::vector<std::string> scenarios;
   int monte_carlo = 0;
   long long monte_carlo_case = -1;  // -1: none
@@ -162,6 +162,10 @@ validate::ValidationOptions OptionsFrom(const ValidateArgs& args) {
                            std::to_string(args.monte_carlo - 1) + ")");
     }
     options.monte_carlo_case = static_cast<uint64_t>(args.monte_carlo_case);
+  }
+  if (!args.pil.empty()) {
+    validate::ParsePilTarget(args.pil);
+    if (!args.shard.empty()) throw InputError("", 0, "--pil", "a processor-in-the-loop run is one process; drop --shard");
   }
   if (!args.shard.empty()) {
     options.shard = validate::ParseShard(args.shard, "--shard");
@@ -253,6 +257,7 @@ void ValidateOverRanks(const ValidateArgs& args, const Clock& clock) {
   std::exception_ptr failure;
   try {
     if (!args.shard.empty()) throw InputError("", 0, "--shard", "under mpirun the ranks are the shards; drop --shard");
+    if (!args.pil.empty()) throw InputError("", 0, "--pil", "a processor-in-the-loop run is one process; drop mpirun");
     if (args.monte_carlo_case >= 0) {
       throw InputError("", 0, "--monte-carlo-case", "a rerun of one case runs in one process; drop mpirun");
     }
@@ -326,6 +331,9 @@ void RegisterValidate(CLI::App& app, int& status) {
   command->add_option("--threads", args->threads, "Monte Carlo worker threads")
       ->capture_default_str()->check(IntegerIn(1, 64));
   command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();
+  command->add_option("--pil", args->pil,
+                      "m4f or m0: processor in the loop, the controllers run on the Cortex-M image of these gains "
+                      "under qemu-system-arm (docs/firmware.md)");
   command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
   command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
                     "fly gains designed for another airframe file (same rotor count) deliberately; "
@@ -352,7 +360,7 @@ void RegisterValidate(CLI::App& app, int& status) {
       return;
     }
     const Clock clock(args->quiet);
-    const validate::ValidationOptions options = OptionsFrom(*args);
+    validate::ValidationOptions options = OptionsFrom(*args);
     // Everything the user can get wrong is checked before the first simulation.
     for (const std::string& s : options.scenarios) validate::FindScenario(s);
     OutputDirectory out(args->report, "--report", args->shard.empty() ? "report" : "monte-carlo-shard",
@@ -362,6 +370,15 @@ void RegisterValidate(CLI::App& app, int& status) {
     const codegen::GainsFile gains = codegen::ParseGains(args->gains, gains_text);
     codegen::CheckGainsMatchAirframe(gains, airframe, args->allow_airframe_mismatch, "--allow-airframe-mismatch");
     clock.Log() << "airframe " << airframe.name << ", gains " << args->gains << "\n";
+    std::unique_ptr<validate::PilLink> pil;
+    if (!args->pil.empty()) {
+      // The image goes into the report (DIR/pil/: pil.elf, its map, the gains header it was built from).
+      const validate::PilTarget target = validate::ParsePilTarget(args->pil);
+      clock.Log() << "building the " << args->pil << " " << args->numeric << " processor-in-the-loop image\n";
+      pil = std::make_unique<validate::PilLink>(
+          validate::BuildPilImage(gains, options.numeric, target, (out.staging() / "pil").string()));
+      options.pil = pil.get();
+    }
     const validate::Validation v = Fly(airframe, gains, options, clock);
     if (!args->shard.empty()) {
       WriteShard(*args, airframe, gains_text, v, options.shard, out);

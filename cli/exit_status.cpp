@@ -1,6 +1,7 @@
 #include "cli/exit_status.h"
 
 #include "common/errors.h"
+#include "common/external_tool_error.h"
 #include "common/file_io.h"
 
 namespace hoverlab::cli {
@@ -14,6 +15,9 @@ int ReportFailure(const std::exception_ptr& error, std::ostream& err) {
   } catch (const NumericalError& e) {
     err << "hoverlab: error: " << e.what() << "\n";
     return 2;
+  } catch (const ExternalToolError& e) {
+    err << "hoverlab: error: " << e.what() << "\n";
+    return 1;
   } catch (const InternalError& e) {
     err << "hoverlab: internal error: " << e.what() << "\n"
         << "hoverlab: this is a bug in hoverlab, not in your input: please report it with this message, "

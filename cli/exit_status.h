@@ -1,6 +1,8 @@
 // How the hoverlab command reports an error that reached main(), and the exit
 // status it returns (docs/architecture.md, "Errors and outputs"):
 //   InputError, NumericalError  -> "hoverlab: error: ...", exit status 2 (bad input);
+//   ExternalToolError           -> "hoverlab: error: ...", exit status 1 (QEMU or the
+//                                  cross compiler failed);
 //   InternalError               -> "hoverlab: internal error: FILE:LINE: precondition
 //                                  'COND' failed: ...", a request to report the bug,
 //                                  exit status 1;

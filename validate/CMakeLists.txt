@@ -11,6 +11,7 @@ set(hoverlab_validate_sources
   report_model.cpp
   report_text.cpp
   scenario.cpp
+  pil.cpp
   sil_controller.cpp
   simulation.cpp
   validation.cpp
@@ -51,3 +52,4 @@ add_library(hoverlab_validate ${hoverlab_validate_sources} ${hoverlab_scenarios_
 target_link_libraries(hoverlab_validate PUBLIC hoverlab_design hoverlab_codegen hoverlab_firmware_host PRIVATE hoverlab_warnings)
 find_package(Threads REQUIRED)
 target_link_libraries(hoverlab_validate PUBLIC Threads::Threads)
+target_include_directories(hoverlab_validate PRIVATE ${CMAKE_BINARY_DIR}/generated)

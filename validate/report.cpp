@@ -270,6 +270,21 @@ json MetricsJson(const Validation& v, const json& gains) {
     out["monte_carlo"] = mcs;
   }
   if (v.monte_carlo_case) out["monte_carlo_case"] = CaseJson(v);
+  if (v.pil) {
+    const PilSummary& p = *v.pil;
+    json runs = json::array();
+    for (const PilStepCounts& r : p.runs) {
+      runs.push_back({{"scenario", r.scenario}, {"controller", r.controller}, {"steps", r.steps},
+                      {"median_instructions", r.median}, {"max_instructions", r.max}, {"max_step", r.max_step},
+                      {"max_time_s", r.max_time_s}, {"max_over_budget", r.max / p.period_cycles}});
+    }
+    out["pil"] = {{"target", p.target}, {"numeric", p.numeric}, {"machine", p.machine}, {"image", "pil/pil.elf"},
+                  {"flash_bytes", p.flash_bytes}, {"ram_bytes", p.ram_bytes}, {"clock_hz", p.clock_hz},
+                  {"loop_rate_hz", p.loop_rate_hz}, {"budget_cycles", p.period_cycles},
+                  {"count", "instructions of the core's step per period (hl_step, hl_q15_step or hl_q31_step), "
+                            "from QEMU's executed-block log; budget at one cycle per instruction"},
+                  {"runs", runs}};
+  }
   out["verdict"] = RankingJson(RankControllers(GatherEvidence(v, gains)));
   return out;
 }

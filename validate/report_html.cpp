@@ -334,6 +334,18 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesy
           "in metrics.json.</p></section>\n";
 }
 
+void WritePil(const ReportModel::PilSection& pil, std::ostringstream& html) {
+  html << "<section><h2>Processor in the loop</h2><p>" << Escape(pil.sentence) << "</p><table><thead><tr>";
+  for (const std::string& h : pil.head) html << "<th>" << Escape(h) << "</th>";
+  html << "</tr></thead><tbody>";
+  for (const std::vector<std::string>& row : pil.rows) {
+    html << "<tr>";
+    for (const std::string& cell : row) html << "<td>" << Escape(cell) << "</td>";
+    html << "</tr>";
+  }
+  html << "</tbody></table><p class=\"muted\">" << Escape(pil.note) << "</p></section>\n";
+}
+
 }  // namespace
 
 std::string ReportHtml(const ReportModel& model, const std::filesystem::path& root) {
@@ -344,6 +356,7 @@ std::string ReportHtml(const ReportModel& model, const std::filesystem::path& ro
   WriteControllers(model.controllers, html);
   for (const ReportModel::ScenarioSection& s : model.scenarios) WriteScenario(s, root, html);
   for (const ReportModel::MonteCarloSection& mc : model.monte_carlo) WriteMonteCarlo(mc, root, html);
+  if (model.pil) WritePil(*model.pil, html);
   html << "<p class=\"muted\">Traces: traces/*.csv (SI units, one row per loop period). Metrics: metrics.json. "
           "Plot scripts: plots/*.gp.</p></main></body></html>\n";
   return WrapForNarrowScreens(html.str());

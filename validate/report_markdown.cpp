@@ -158,6 +158,20 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, std::ostringstrea
   }
 }
 
+void WritePil(const ReportModel::PilSection& pil, std::ostringstream& md) {
+  md << "## Processor in the loop\n\n" << pil.sentence << "\n\n|";
+  for (const std::string& h : pil.head) md << " " << h << " |";
+  md << "\n|---|---|";
+  for (std::size_t i = 2; i < pil.head.size(); ++i) md << "---:|";
+  md << "\n";
+  for (const std::vector<std::string>& row : pil.rows) {
+    md << "|";
+    for (const std::string& cell : row) md << " " << cell << " |";
+    md << "\n";
+  }
+  md << "\n" << pil.note << "\n\n";
+}
+
 }  // namespace
 
 std::string ReportMarkdown(const ReportModel& model) {
@@ -168,6 +182,7 @@ std::string ReportMarkdown(const ReportModel& model) {
   WriteControllers(model.controllers, md);
   for (const ReportModel::ScenarioSection& s : model.scenarios) WriteScenario(s, md);
   for (const ReportModel::MonteCarloSection& mc : model.monte_carlo) WriteMonteCarlo(mc, md);
+  if (model.pil) WritePil(*model.pil, md);
   return md.str();
 }
 

@@ -457,9 +457,37 @@ double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes, bo
   return mc.runs.empty() ? 0 : static_cast<double>(ok) / static_cast<double>(mc.runs.size());
 }
 
+namespace {
+
+ReportModel::PilSection BuildPil(const PilSummary& p) {
+  ReportModel::PilSection out;
+  out.sentence = "Processor in the loop: every controller ran on the Cortex-" +
+                 std::string(p.target == "m4f" ? "M4F" : "M0") + " image of these gains (" + p.numeric +
+                 ", pil/pil.elf: " + std::to_string(p.flash_bytes) + " B flash, " + std::to_string(p.ram_bytes) +
+                 " B RAM, the whole image with its link code) under qemu-system-arm " + p.machine +
+                 ", one control period per exchange with the simulation.";
+  out.head = {"scenario", "controller", "steps", "median instructions", "max instructions", "max at step (time)",
+              "max / budget"};
+  for (const PilStepCounts& r : p.runs) {
+    out.rows.push_back({r.scenario, r.controller, std::to_string(r.steps), std::to_string(r.median),
+                        std::to_string(r.max), std::to_string(r.max_step) + " (" + Fmt(r.max_time_s, 4) + " s)",
+                        Fmt(100.0 * r.max / p.period_cycles, 3) + " %"});
+  }
+  out.note = "Instructions of the core's step per control period (fixed point: the conversion of its input is "
+             "the caller's and not counted), counted "
+             "from QEMU's log of the blocks it executed, over the whole flight after arming. Budget: one loop "
+             "period at " + Fmt(p.clock_hz / 1e6, 4) + " MHz and " + Fmt(p.loop_rate_hz, 4) + " Hz, " +
+             Fmt(p.period_cycles, 6) + " cycles, at one cycle per instruction: a lower bound on the cycles "
+             "(docs/firmware.md prices the instructions with the TRM's timings).";
+  return out;
+}
+
+}  // namespace
+
 ReportModel BuildReportModel(const ReportInputs& inputs, const Validation& v, const ReportFigures& figures) {
   ReportModel model;
   model.header = BuildHeader(v);
+  if (v.pil) model.pil = BuildPil(*v.pil);
   model.verdict = BuildVerdict(inputs, v);
   model.airframe = BuildAirframe(inputs);
   model.controllers = BuildControllers(inputs, v);

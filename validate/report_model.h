@@ -154,7 +154,16 @@ struct ReportModel {
     std::optional<Figure> figure;  // none: nothing to plot
   };
 
+  // Processor in the loop: the image and its instruction counts per flight.
+  struct PilSection {
+    std::string sentence;              // what ran where, flash and RAM
+    std::vector<std::string> head;     // table header
+    std::vector<std::vector<std::string>> rows;
+    std::string note;                  // how the count is made and what the budget means
+  };
+
   Header header;
+  std::optional<PilSection> pil;       // none: software in the loop
   VerdictSection verdict;
   AirframeSection airframe;
   ControllersSection controllers;

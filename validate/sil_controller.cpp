@@ -1,8 +1,10 @@
 #include "validate/sil_controller.h"
 
+#include <cstring>
 #include <vector>
 
 #include "common/errors.h"
+#include "validate/pil.h"
 
 namespace hoverlab::validate {
 
@@ -34,12 +36,30 @@ SilController::SilController(const codegen::GainsFile& gains, const codegen::Con
   Reset();
 }
 
+void SilController::AttachPil(PilLink* link) {
+  pil_ = nullptr;
+  pil_index_ = -1;
+  if (!link) return;
+  if (link->image().numeric != numeric_) {
+    throw InputError("", 0, "--pil", std::string("the image runs ") + NumericName(link->image().numeric) +
+                                         ", the validation " + NumericName(numeric_));
+  }
+  const int index = link->IndexOf(name_);
+  if (index < 0) throw InputError("", 0, "controllers." + name_, "the processor-in-the-loop image has no such controller");
+  pil_ = link;
+  pil_index_ = index;
+}
+
 void SilController::Reset() {
   hl_status status = HL_OK;
-  switch (numeric_) {
-    case Numeric::kFloat: status = hl_init(&float_state_, &float_config_); break;
-    case Numeric::kQ15: status = hl_q15_init(&fixed_state_, &fixed_config_); break;
-    case Numeric::kQ31: status = hl_q31_init(&fixed_state_, &fixed_config_); break;
+  if (pil_) {
+    status = static_cast<hl_status>(pil_->Init(pil_index_));
+  } else {
+    switch (numeric_) {
+      case Numeric::kFloat: status = hl_init(&float_state_, &float_config_); break;
+      case Numeric::kQ15: status = hl_q15_init(&fixed_state_, &fixed_config_); break;
+      case Numeric::kQ31: status = hl_q31_init(&fixed_state_, &fixed_config_); break;
+    }
   }
   if (status != HL_OK) {
     throw InputError("", 0, "controllers." + name_,
@@ -51,8 +71,10 @@ void SilController::Reset() {
 
 void SilController::Arm(const hl_input& first_estimate) {
   std::vector<double> discarded(static_cast<std::size_t>(rotor_count_));
-  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) CoreStep(first_estimate, discarded.data());
-  const hl_status status = numeric_ == Numeric::kFloat ? hl_arm(&float_state_) : hl_qarm(&fixed_state_);
+  for (int k = 0; k < HL_FAILSAFE_RECOVERY_STEPS; ++k) CoreStep(first_estimate, discarded.data(), -1);
+  const hl_status status = pil_                            ? static_cast<hl_status>(pil_->Arm())
+                           : numeric_ == Numeric::kFloat ? hl_arm(&float_state_)
+                                                         : hl_qarm(&fixed_state_);
   if (status != HL_OK) {
     throw InputError("", 0, "controllers." + name_,
                      std::string("the firmware core (") + NumericName(numeric_) +
@@ -70,10 +92,43 @@ uint32_t SilController::Step(const double* state12, const double* setpoint6, uin
   input.now_us = now_us;
   input.estimate_time_us = now_us;
   if (!armed_) Arm(input);
-  return CoreStep(input, motor_out);
+  return CoreStep(input, motor_out, pil_record_);
 }
 
-uint32_t SilController::CoreStep(const hl_input& input, double* motor_out) {
+uint32_t SilController::CoreStep(const hl_input& input, double* motor_out, int pil_record) {
+  if (pil_) {
+    // The core's input as words (fixed point: converted here, by the caller, as below); the image
+    // answers with the words hl_step (hl_q15_step, hl_q31_step) wrote, converted as below.
+    uint32_t in[PilLink::kInputWords] = {};
+    if (numeric_ == Numeric::kFloat) {
+      std::memcpy(&in[0], input.state, sizeof input.state);
+      std::memcpy(&in[HL_NUM_STATES], input.setpoint, sizeof input.setpoint);
+      in[18] = input.now_us;
+      in[19] = input.estimate_time_us;
+    } else {
+      hl_qinput q{};
+      hl_qinput_from_si(&input, &q);
+      std::memcpy(&in[0], q.state, sizeof q.state);
+      std::memcpy(&in[HL_NUM_STATES], q.setpoint, sizeof q.setpoint);
+      in[18] = q.now_us;
+      in[19] = q.estimate_time_us;
+      in[20] = q.valid;
+    }
+    uint32_t words[HL_MAX_ROTORS];
+    const uint32_t flags = pil_->Step(in, words, pil_record);
+    for (int i = 0; i < rotor_count_; ++i) {
+      if (numeric_ == Numeric::kFloat) {
+        float f;
+        std::memcpy(&f, &words[i], sizeof f);
+        motor_out[i] = static_cast<double>(f);
+      } else {
+        hl_qoutput word{};
+        std::memcpy(&word.motor[0], &words[i], sizeof word.motor[0]);
+        motor_out[i] = static_cast<double>(hl_qcommand_to_float(word.motor[0], numeric_ == Numeric::kQ15 ? 15 : 31));
+      }
+    }
+    return flags;
+  }
   if (numeric_ == Numeric::kFloat) {
     hl_output output{};
     hl_step(&float_state_, &float_config_, &input, &output);

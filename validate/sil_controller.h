@@ -15,6 +15,8 @@
 
 namespace hoverlab::validate {
 
+class PilLink;
+
 enum class Numeric { kFloat, kQ15, kQ31 };
 
 // "float", "q15", "q31"; throws InputError(key "--numeric") otherwise.
@@ -47,6 +49,15 @@ class SilController {
   // when the core refuses to arm on it (an estimate the input check rejects).
   uint32_t Step(const double* state12, const double* setpoint6, uint32_t now_us, double* motor_out);
 
+  // Processor-in-the-loop (pil.h): from the next Reset on, the steps run on `link`'s image
+  // (the controller of this name, this numeric kind) instead of the host library; nullptr goes
+  // back to the host library. The link is not owned and serves one caller at a time: copies of
+  // this controller share it. InputError when the image has no controller of this name or runs
+  // another numeric kind.
+  void AttachPil(PilLink* link);
+  // Which record of the link the steps after arming are counted under (PilLink::Step).
+  void set_pil_record(int record) { pil_record_ = record; }
+
  private:
   std::string name_;
   Numeric numeric_;
@@ -57,8 +68,11 @@ class SilController {
   hl_state float_state_{};
   hl_qstate fixed_state_{};
   bool armed_ = false;
+  PilLink* pil_ = nullptr;
+  int pil_index_ = -1;
+  int pil_record_ = -1;
 
-  uint32_t CoreStep(const hl_input& input, double* motor_out);
+  uint32_t CoreStep(const hl_input& input, double* motor_out, int pil_record);
   void Arm(const hl_input& first_estimate);
 };
 

@@ -65,14 +65,22 @@ bool MonteCarloFlies(const ValidationOptions& options, const Scenario& scenario)
 namespace {
 
 // Every controller on one plant, with the summary line for the progress.
+// With a processor-in-the-loop link, controller c's steps are counted under record
+// pil_record_base + c.
 ScenarioOutcome FlyScenario(const Scenario& scenario, const PlantSetup& plant,
                             std::vector<SilController>& controllers, const SimulationOptions& simulation,
-                            const std::function<void(const std::string&)>& say) {
+                            const std::function<void(const std::string&)>& say, PilLink* pil = nullptr,
+                            std::size_t pil_record_base = 0) {
   const auto start = std::chrono::steady_clock::now();
   ScenarioOutcome outcome;
   outcome.scenario = scenario;
   std::string summary;
-  for (SilController& controller : controllers) {
+  for (std::size_t c = 0; c < controllers.size(); ++c) {
+    SilController& controller = controllers[c];
+    if (pil) {
+      pil->SetContext("scenario " + scenario.name + ", controller " + controller.name());
+      controller.set_pil_record(static_cast<int>(pil_record_base + c));
+    }
     ControllerRun run;
     run.controller = controller.name();
     run.run = Simulate(scenario, plant, controller, simulation);
@@ -114,11 +122,14 @@ void RunMonteCarlos(const model::Airframe& airframe, const codegen::GainsFile& g
       progress = [&options, &scenario](int done, int total) { options.monte_carlo_progress(scenario.name, done, total); };
     }
     const RunBlock block = ShardRuns(options.monte_carlo_runs, options.shard);
-    MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, block.count, options.seed, options.threads,
+    // One image serves one caller at a time: a processor-in-the-loop Monte Carlo runs on one thread.
+    const int threads = options.pil ? 1 : options.threads;
+    if (options.pil) options.pil->SetContext("Monte Carlo of scenario " + scenario.name);
+    MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, block.count, options.seed, threads,
                                         progress, block.first);
     char line[200];
     std::snprintf(line, sizeof line, "Monte Carlo %s: %d runs x %zu controllers on %d threads in %.2f s",
-                  scenario.name.c_str(), block.count, controllers.size(), options.threads, mc.wall_time_s);
+                  scenario.name.c_str(), block.count, controllers.size(), threads, mc.wall_time_s);
     if (options.progress) options.progress(line);
     AddMonteCarlo(v, std::move(mc));
   }
@@ -169,6 +180,14 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   const std::vector<Scenario> scenarios = SelectScenarios(options, airframe);
   std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
+  if (options.pil) {
+    if (options.pil->rotor_count() != gains.rotor_count) {
+      throw InputError(gains.path, 0, "--pil", "the processor-in-the-loop image was built for " +
+                                                   std::to_string(options.pil->rotor_count()) + " rotors, the gains have " +
+                                                   std::to_string(gains.rotor_count));
+    }
+    for (SilController& c : controllers) c.AttachPil(options.pil);
+  }
   if (options.monte_carlo_case) v.monte_carlo_case = MonteCarloCase{*options.monte_carlo_case, options.seed, {}};
 
   std::vector<std::string> stiff_scenarios;
@@ -184,7 +203,8 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
       simulation = RunSimulationOptions(draw, v.monte_carlo_case->index);
       v.monte_carlo_case->draws.push_back(draw);
     }
-    ScenarioOutcome outcome = FlyScenario(scenario, plant, controllers, simulation, say);
+    ScenarioOutcome outcome =
+        FlyScenario(scenario, plant, controllers, simulation, say, options.pil, v.scenarios.size() * controllers.size());
     if (!outcome.runs.empty() && outcome.runs.front().run.instantaneous_rotors > 0) {
       if (stiff_scenarios.empty()) stiff_example = outcome.runs.front().run;
       stiff_scenarios.push_back(scenario.name);
@@ -195,7 +215,30 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   if (v.monte_carlo_case) {
     v.notes.push_back(CaseNote(*v.monte_carlo_case, v.scenarios));
   } else if (options.monte_carlo_runs > 0) {
+    for (SilController& c : controllers) c.set_pil_record(-1);
     RunMonteCarlos(airframe, gains, scenarios, controllers, options, v);
+  }
+  if (options.pil) {
+    const PilImage& image = options.pil->image();
+    PilSummary summary;
+    summary.target = PilTargetName(image.target);
+    summary.numeric = NumericName(image.numeric);
+    summary.machine = image.machine;
+    summary.elf = image.elf;
+    summary.clock_hz = PilClockHz(image.target);
+    summary.loop_rate_hz = gains.loop_rate_hz;
+    summary.period_cycles = summary.clock_hz / gains.loop_rate_hz;
+    summary.flash_bytes = image.flash_bytes;
+    summary.ram_bytes = image.ram_bytes;
+    const std::vector<std::vector<uint32_t>> counts =
+        options.pil->Finish(static_cast<int>(v.scenarios.size() * controllers.size()));
+    for (std::size_t s = 0; s < v.scenarios.size(); ++s) {
+      for (std::size_t c = 0; c < controllers.size(); ++c) {
+        summary.runs.push_back(SummariseCounts(v.scenarios[s].scenario.name, controllers[c].name(),
+                                               counts[s * controllers.size() + c], gains.loop_rate_hz));
+      }
+    }
+    v.pil = std::move(summary);
   }
   return v;
 }

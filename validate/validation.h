@@ -15,6 +15,7 @@
 #include "model/airframe.h"
 #include "validate/evaluate.h"
 #include "validate/monte_carlo.h"
+#include "validate/pil.h"
 #include "validate/scenario.h"
 #include "validate/sil_controller.h"
 #include "validate/simulation.h"
@@ -40,6 +41,9 @@ struct ValidationOptions {
   // Only shard k of n of every Monte Carlo: the block of runs ShardRuns
   // gives (monte_carlo.h); 1/1 is the whole Monte Carlo.
   Shard shard;
+  // Processor-in-the-loop: every controller runs on this image (not owned) instead of the host
+  // library; the Monte Carlo then runs on one thread. nullptr: software-in-the-loop.
+  PilLink* pil = nullptr;
   std::function<void(const std::string&)> progress;  // one line per step, may be empty
   // Monte Carlo runs finished of a scenario, from any worker thread (thread-safe); may be empty.
   std::function<void(const std::string& scenario, int done, int total)> monte_carlo_progress;
@@ -71,6 +75,7 @@ struct Validation {
   std::vector<MonteCarloResult> monte_carlo;
   std::vector<std::string> notes;    // e.g. gains made for a different airframe file
   std::optional<MonteCarloCase> monte_carlo_case;  // set when the scenarios flew one Monte Carlo vehicle
+  std::optional<PilSummary> pil;   // set when the controllers ran on a processor-in-the-loop image
 };
 
 // Throws InputError for unknown scenarios, scenarios that do not fit the

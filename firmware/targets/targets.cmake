@@ -67,17 +67,36 @@ foreach(numeric ${hl_fw_numerics})
     $<$<COMPILE_LANGUAGE:CXX>:${HOVERLAB_FIRMWARE_FLAGS}>)
 endforeach()
 
+# The toolchain `hoverlab validate --pil` builds each vehicle's processor-in-the-loop image with
+# (validate/pil_image.cpp): the same compilers, flags, sources and linker scripts as the images
+# below, written into a generated header. Without the cross compiler the header says so and
+# `--pil` exits 1 naming what is missing; the SIL build is unaffected.
+function(hoverlab_write_pil_toolchain available)
+  set(HL_PIL_AVAILABLE ${available})
+  foreach(list_name HOVERLAB_CPU_m4f HOVERLAB_CPU_m0 HOVERLAB_TUNE_m4f HOVERLAB_TUNE_m0 HOVERLAB_CROSS_COMMON
+                    HOVERLAB_CROSS_CFLAGS HOVERLAB_FIRMWARE_FLAGS hl_pil_sources)
+    set(items "")
+    foreach(item ${${list_name}})
+      string(APPEND items "\"${item}\", ")
+    endforeach()
+    set(HL_PIL_${list_name} "${items}")
+  endforeach()
+  configure_file(${CMAKE_SOURCE_DIR}/validate/pil_toolchain.h.in ${CMAKE_BINARY_DIR}/generated/pil_toolchain.h @ONLY)
+endfunction()
+set(hl_pil_sources ${HOVERLAB_FIRMWARE_CORE_SOURCES} ${CMAKE_CURRENT_SOURCE_DIR}/fixed_input.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/targets/pil.cpp ${CMAKE_CURRENT_SOURCE_DIR}/targets/startup.c
+    ${CMAKE_CURRENT_SOURCE_DIR}/targets/semihost.c)
+
 # ---- Cortex-M cross builds -------------------------------------------------
 find_program(HOVERLAB_ARM_GCC arm-none-eabi-gcc)
 find_program(HOVERLAB_ARM_GXX arm-none-eabi-g++)
 find_program(HOVERLAB_ARM_SIZE arm-none-eabi-size)
+find_program(HOVERLAB_ARM_NM arm-none-eabi-nm)
 find_program(HOVERLAB_QEMU_ARM qemu-system-arm)
 set(HOVERLAB_FIRMWARE_IMAGES_BUILT OFF CACHE INTERNAL "")
-if(NOT HOVERLAB_BUILD_FIRMWARE_TARGETS)
-  return()
-endif()
 if(NOT HOVERLAB_ARM_GCC OR NOT HOVERLAB_ARM_GXX)
   message(STATUS "arm-none-eabi-gcc not found: Cortex-M images are not built")
+  hoverlab_write_pil_toolchain(0)
   return()
 endif()
 set(HOVERLAB_FIRMWARE_IMAGES_BUILT ON CACHE INTERNAL "")
@@ -96,6 +115,11 @@ set(HOVERLAB_MACHINE_m4f mps2-an386 CACHE INTERNAL "")
 set(HOVERLAB_MACHINE_m0 microbit CACHE INTERNAL "")
 set(HOVERLAB_CROSS_COMMON -O2 -g -ffunction-sections -fdata-sections -I${CMAKE_SOURCE_DIR} CACHE INTERNAL "")
 set(HOVERLAB_CROSS_CFLAGS -std=c99 -ffreestanding -Wall -Wextra -Werror -Wdouble-promotion -Wfloat-equal CACHE INTERNAL "")
+hoverlab_write_pil_toolchain(1)
+if(NOT HOVERLAB_BUILD_FIRMWARE_TARGETS)
+  set(HOVERLAB_FIRMWARE_IMAGES_BUILT OFF CACHE INTERNAL "")
+  return()
+endif()
 
 # hoverlab_cross_image(NAME CPU m4f|m0 GAINS DIR SOURCES ... [EXTRA_FLAGS ...] [NOT_ALL]):
 # compiles each source with the cross compiler invoked directly (the host
