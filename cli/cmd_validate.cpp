@@ -138,6 +138,7 @@ struct ValidateArgs {
   long long monte_carlo_case = -1;  // -1: none
   uint64_t seed = 1;
   int threads = 2;
+  double pil_timeout_s = 20;
   bool allow_airframe_mismatch = false;
   bool quiet = false;
 };
@@ -334,6 +335,9 @@ void RegisterValidate(CLI::App& app, int& status) {
   command->add_option("--pil", args->pil,
                       "m4f or m0: processor in the loop, the controllers run on the Cortex-M image of these gains "
                       "under qemu-system-arm (docs/firmware.md)");
+  command->add_option("--pil-timeout", args->pil_timeout_s,
+                      "seconds the processor-in-the-loop image may take to answer one request")
+      ->capture_default_str()->check(CLI::Range(0.1, 3600.0));
   command->add_flag("--quiet", args->quiet, "no progress on stderr (warnings and errors still)");
   command->add_flag("--allow-airframe-mismatch", args->allow_airframe_mismatch,
                     "fly gains designed for another airframe file (same rotor count) deliberately; "
@@ -376,7 +380,8 @@ void RegisterValidate(CLI::App& app, int& status) {
       const validate::PilTarget target = validate::ParsePilTarget(args->pil);
       clock.Log() << "building the " << args->pil << " " << args->numeric << " processor-in-the-loop image\n";
       pil = std::make_unique<validate::PilLink>(
-          validate::BuildPilImage(gains, options.numeric, target, (out.staging() / "pil").string()));
+          validate::BuildPilImage(gains, options.numeric, target, (out.staging() / "pil").string()),
+          args->pil_timeout_s);
       options.pil = pil.get();
     }
     const validate::Validation v = Fly(airframe, gains, options, clock);

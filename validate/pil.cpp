@@ -300,9 +300,14 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }  // namespace
 
 PilLink::PilLink(PilImage image, double answer_timeout_s) : image_(std::move(image)), timeout_s_(answer_timeout_s) {
-  if (!Executable(pil_toolchain::kQemu)) {
-    throw ExternalToolError("processor-in-the-loop needs qemu-system-arm, which this build of hoverlab did not "
-                            "find (Debian: apt-get install qemu-system-arm, then re-run cmake)");
+  const char* override_qemu = std::getenv("HOVERLAB_QEMU");
+  const std::string qemu_path = override_qemu && *override_qemu ? override_qemu : pil_toolchain::kQemu;
+  if (!Executable(qemu_path.c_str())) {
+    throw ExternalToolError(override_qemu && *override_qemu
+                                ? "processor-in-the-loop: HOVERLAB_QEMU=" + qemu_path + " is not an executable"
+                                : std::string("processor-in-the-loop needs qemu-system-arm, which this build of "
+                                              "hoverlab did not find (Debian: apt-get install qemu-system-arm, then "
+                                              "re-run cmake; or set HOVERLAB_QEMU)"));
   }
   std::string pattern = (fs::temp_directory_path() / "hoverlab-pil-XXXXXX").string();
   if (!mkdtemp(pattern.data())) throw ExternalToolError("processor-in-the-loop: cannot create a temporary directory");
@@ -317,7 +322,7 @@ PilLink::PilLink(PilImage image, double answer_timeout_s) : image_(std::move(ima
   // Readers first, so that QEMU's opens for writing (the log, pil.out) find them.
   const int log_fd = open((fs::path(dir_) / "pil.log").c_str(), O_RDONLY | O_NONBLOCK);
   from_image_ = open((fs::path(dir_) / "pil.out").c_str(), O_RDONLY | O_NONBLOCK);
-  const std::vector<std::string> argv{pil_toolchain::kQemu, "-M", image_.machine, "-display", "none", "-monitor",
+  const std::vector<std::string> argv{qemu_path, "-M", image_.machine, "-display", "none", "-monitor",
                                       "none", "-serial", "none", "-semihosting-config", "enable=on,target=native",
                                       "-kernel", image_.elf, "-d", "in_asm,exec,nochain", "-D", "pil.log"};
   pid_ = Spawn(argv, (fs::path(dir_) / "qemu.txt").string(), dir_);
@@ -416,10 +421,18 @@ void PilLink::Exchange(const uint32_t* words, uint32_t* answer, std::size_t coun
       continue;
     }
     if (got < 0 && (errno == EAGAIN || errno == EINTR)) continue;
+    // The link closed: QEMU has exited (give it a moment to be reaped) or the image closed it.
     int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+    const auto closed = std::chrono::steady_clock::now();
+    bool exited = false;
+    while (!(exited = waitpid(pid_, &status, WNOHANG) == pid_) && Seconds(closed) < 1.0) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    if (exited) {
       pid_ = -1;
-      Fail(what, "the image stopped (QEMU exited)");
+      Fail(what, "the image stopped (QEMU exited" +
+                     (WIFSIGNALED(status) ? " on signal " + std::to_string(WTERMSIG(status))
+                                          : " with status " + std::to_string(WEXITSTATUS(status))) + ")");
     }
     // The write end closed while QEMU runs: the image has closed its link.
     Fail(what, "the image closed its link");

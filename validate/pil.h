@@ -81,7 +81,8 @@ class PilLink {
  public:
   // Starts QEMU on the image and reads its greeting. ExternalToolError when
   // QEMU is missing, does not start, or the image does not greet within
-  // `answer_timeout_s`.
+  // `answer_timeout_s` (every later answer has the same limit). QEMU is the
+  // qemu-system-arm the build found, or $HOVERLAB_QEMU when set.
   explicit PilLink(PilImage image, double answer_timeout_s = 20.0);
   ~PilLink();
   PilLink(const PilLink&) = delete;
