@@ -384,8 +384,8 @@ int PilLink::IndexOf(const std::string& controller) const {
 }
 
 std::string PilLink::Describe(const char* what) const {
-  std::string out = std::string("processor-in-the-loop (") + PilTargetName(image_.target) + ", " +
-                    NumericName(image_.numeric) + ", " + image_.elf + "): " + what;
+  std::string out = std::string("processor-in-the-loop (") + PilTargetName(image_.target) + " image, " +
+                    NumericName(image_.numeric) + "): " + what;
   if (!context_.empty()) out += " (" + context_ + ")";
   return out;
 }
