@@ -1,4 +1,5 @@
 // hoverlab validate AIRFRAME --gains gains.json [--scenario NAME]...
+//                   [--stack px4]... [--stack-controller pd|pid|pid_tuned]
 //                   [--monte-carlo N --seed S] [--monte-carlo-case I]
 //                   [--numeric float|q15|q31] [--allow-airframe-mismatch] --report DIR
 // hoverlab validate ... --monte-carlo N --shard k/n --report DIR
@@ -134,6 +135,8 @@ void WriteReportOf(const model::Airframe& airframe, const std::string& gains_tex
 struct ValidateArgs {
   std::string airframe, gains, report, numeric = "float", shard;
   std::vector<std::string> scenarios;
+  std::vector<std::string> stacks;
+  std::string stack_controller = "pid";
   int monte_carlo = 0;
   long long monte_carlo_case = -1;  // -1: none
   uint64_t seed = 1;
@@ -154,6 +157,13 @@ validate::ValidationOptions OptionsFrom(const ValidateArgs& args) {
   options.monte_carlo_runs = args.monte_carlo;
   options.seed = args.seed;
   options.threads = args.threads;
+  for (const std::string& s : args.stacks) validate::ParseStack(s);  // a name that does not exist: exit 2 now
+  options.stacks = args.stacks;
+  options.stack_controller = args.stack_controller;
+  if (!args.stacks.empty() && (!args.shard.empty() || MpiWorld::Get().size() > 1)) {
+    throw InputError("", 0, "--stack",
+                     "is not carried by a shard's partial yet: fly --stack in one process (drop --shard / mpirun)");
+  }
   if (args.monte_carlo_case >= 0) {
     if (args.monte_carlo > 0 && args.monte_carlo_case >= args.monte_carlo) {
       throw InputError("", 0, "--monte-carlo-case",
@@ -323,6 +333,13 @@ void RegisterValidate(CLI::App& app, int& status) {
   command->add_option("--shard", args->shard,
                       "k/n: fly only block k of n of the Monte Carlo runs and write DIR/monte_carlo_partial.json "
                       "for hoverlab merge (docs/monte-carlo.md)");
+  command->add_option("--stack", args->stacks,
+                      "fly a flight stack's controller structure next to the gains' controllers, fed with the "
+                      "parameters hoverlab export STACK writes (px4; repeatable; docs/flight-stacks.md)");
+  command->add_option("--stack-controller", args->stack_controller,
+                      "the controller of the gains file --stack exports (pd, pid or pid_tuned)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"pd", "pid", "pid_tuned"}));
   command->add_option("--threads", args->threads, "Monte Carlo worker threads")
       ->capture_default_str()->check(IntegerIn(1, 64));
   command->add_option("--numeric", args->numeric, "firmware core: float, q15 or q31")->capture_default_str();

@@ -12,6 +12,7 @@ set(hoverlab_validate_sources
   report_text.cpp
   scenario.cpp
   sil_controller.cpp
+  stack_controller.cpp
   simulation.cpp
   validation.cpp
   verdict.cpp

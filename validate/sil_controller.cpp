@@ -34,7 +34,17 @@ SilController::SilController(const codegen::GainsFile& gains, const codegen::Con
   Reset();
 }
 
+SilController::SilController(StackController stack, double loop_rate_hz)
+    : name_(stack.name()), numeric_(Numeric::kFloat), rotor_count_(stack.rotor_count()),
+      loop_rate_hz_(loop_rate_hz), stack_(std::move(stack)) {
+  HOVERLAB_CHECK(loop_rate_hz > 0, "a positive loop rate");
+}
+
 void SilController::Reset() {
+  if (stack_) {
+    stack_->Reset();
+    return;
+  }
   hl_status status = HL_OK;
   switch (numeric_) {
     case Numeric::kFloat: status = hl_init(&float_state_, &float_config_); break;
@@ -64,6 +74,7 @@ void SilController::Arm(const hl_input& first_estimate) {
 
 uint32_t SilController::Step(const double* state12, const double* setpoint6, uint32_t now_us,
                              double* motor_out) {
+  if (stack_) return stack_->Step(state12, setpoint6, motor_out);
   hl_input input{};
   for (int i = 0; i < HL_NUM_STATES; ++i) input.state[i] = static_cast<float>(state12[i]);
   for (int i = 0; i < HL_NUM_SETPOINTS; ++i) input.setpoint[i] = static_cast<float>(setpoint6[i]);

@@ -1,10 +1,14 @@
 // The flight-control core in the loop: the firmware's host library
 // (hoverlab_firmware_host) driven through its C API with exactly the config
 // the generated header would carry (codegen/runtime_config.h), float or
-// fixed point. Software-in-the-loop: no re-implementation of any control law
-// lives on the validation side.
+// fixed point. Software-in-the-loop: no re-implementation of hoverlab's control
+// laws lives on the validation side. A flight stack's controller (`--stack px4`,
+// validate/stack_controller.h) is the one law written here, from the stack's
+// documentation; it flies through the same class so that every consumer
+// (scenarios, Monte Carlo, metrics, report) treats it as one more controller.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +16,7 @@
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "firmware/hl_controller_fixed.h"
+#include "validate/stack_controller.h"
 
 namespace hoverlab::validate {
 
@@ -29,6 +34,8 @@ class SilController {
   // hl_init rejects it.
   SilController(const codegen::GainsFile& gains, const codegen::ControllerGains& controller,
                 Numeric numeric, const codegen::CodegenOptions& options = {});
+  // A flight stack's controller at the gains' loop rate (numeric() is float: it runs in double).
+  SilController(StackController stack, double loop_rate_hz);
 
   const std::string& name() const { return name_; }
   Numeric numeric() const { return numeric_; }
@@ -57,6 +64,7 @@ class SilController {
   hl_state float_state_{};
   hl_qstate fixed_state_{};
   bool armed_ = false;
+  std::optional<StackController> stack_;
 
   uint32_t CoreStep(const hl_input& input, double* motor_out);
   void Arm(const hl_input& first_estimate);

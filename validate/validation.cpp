@@ -25,6 +25,29 @@ std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Num
   return out;
 }
 
+std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Numeric numeric,
+                                            const std::vector<std::string>& stacks,
+                                            const std::string& stack_controller, std::vector<std::string>& notes) {
+  std::vector<SilController> out = BuildControllers(gains, numeric);
+  for (std::size_t i = 0; i < stacks.size(); ++i) {
+    const Stack stack = ParseStack(stacks[i]);
+    for (std::size_t k = 0; k < i; ++k) {
+      if (stacks[k] == stacks[i]) throw InputError("", 0, "--stack", "names " + stacks[i] + " twice");
+    }
+    for (const SilController& c : out) {
+      if (c.name() == StackName(stack)) {
+        throw InputError(gains.path, 0, std::string("controllers.") + StackName(stack),
+                         "a controller of the gains file has the name of the stack --stack flies");
+      }
+    }
+    out.emplace_back(BuildStackController(gains, stack, stack_controller), gains.loop_rate_hz);
+    notes.push_back(std::string(StackName(stack)) + ": " + StackDescription(stack) +
+                    ", flown with the parameters of `hoverlab export " + StackName(stack) + " --controller " +
+                    stack_controller + "` as parsed back from its text (docs/flight-stacks.md, \"In the loop\").");
+  }
+  return out;
+}
+
 namespace {
 
 // One note for the scenarios whose runs flew stiff motors as instantaneous
@@ -167,7 +190,8 @@ Validation RunValidation(const model::Airframe& airframe, const codegen::GainsFi
   }
 
   const std::vector<Scenario> scenarios = SelectScenarios(options, airframe);
-  std::vector<SilController> controllers = BuildControllers(gains, options.numeric);
+  std::vector<SilController> controllers =
+      BuildControllers(gains, options.numeric, options.stacks, options.stack_controller, v.notes);
   for (const SilController& c : controllers) v.controllers.push_back(c.name());
   if (options.monte_carlo_case) v.monte_carlo_case = MonteCarloCase{*options.monte_carlo_case, options.seed, {}};
 

@@ -40,6 +40,10 @@ struct ValidationOptions {
   // Only shard k of n of every Monte Carlo: the block of runs ShardRuns
   // gives (monte_carlo.h); 1/1 is the whole Monte Carlo.
   Shard shard;
+  // Flight stacks flown next to the gains' controllers ("px4"; validate/stack_controller.h), each
+  // with the parameters `hoverlab export STACK --controller stack_controller` writes.
+  std::vector<std::string> stacks;
+  std::string stack_controller = "pid";
   std::function<void(const std::string&)> progress;  // one line per step, may be empty
   // Monte Carlo runs finished of a scenario, from any worker thread (thread-safe); may be empty.
   std::function<void(const std::string& scenario, int done, int total)> monte_carlo_progress;
@@ -89,5 +93,13 @@ bool MonteCarloFlies(const ValidationOptions& options, const Scenario& scenario)
 
 // The controllers of a gains file the firmware can run, built for `numeric`.
 std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Numeric numeric);
+
+// The same, followed by one controller per stack of `stacks` (ParseStack's names), built from
+// the stack's export of `stack_controller`; the note of each says what it is. Throws
+// InputError (the export's, naming the parameter) when a stack refuses the vehicle, and for a
+// stack named twice.
+std::vector<SilController> BuildControllers(const codegen::GainsFile& gains, Numeric numeric,
+                                            const std::vector<std::string>& stacks,
+                                            const std::string& stack_controller, std::vector<std::string>& notes);
 
 }  // namespace hoverlab::validate
