@@ -1,0 +1,223 @@
+// The in-loop flight-stack controller (validate/stack_controller.h): the round trip export pd ->
+// parse -> PX4 law reproduces hoverlab's PD closed loop on the linear model, the sign
+// conventions of the FRD conversion, the allocator's desaturation, and the refusals.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+
+#include "codegen/gains_file.h"
+#include "codegen/px4_export.h"
+#include "common/errors.h"
+#include "design/design_spec.h"
+#include "design/gains_file.h"
+#include "design/hover_design.h"
+#include "model/airframe_loader.h"
+#include "validate/stack_controller.h"
+
+namespace hoverlab::validate {
+namespace {
+
+codegen::GainsFile DesignedGains(const model::Airframe& airframe) {
+  const design::HoverDesign hover = design::DesignHoverControllers(airframe, design::DesignSpec{});
+  return codegen::ParseGains("roundtrip-gains.json", design::GainsJson(hover, airframe).dump(2));
+}
+
+// Rotor i's thrust at command u along the gains file's piecewise-linear thrust curve (what the
+// simulation's ideal ESC gives).
+double CurveThrust(const codegen::GainsFile& g, int i, double u) {
+  const std::vector<double>& c = g.curve_command[static_cast<std::size_t>(i)];
+  const std::vector<double>& t = g.curve_thrust_n[static_cast<std::size_t>(i)];
+  if (u <= c.front()) return t.front();
+  for (std::size_t k = 1; k < c.size(); ++k) {
+    if (u <= c[k]) return t[k - 1] + (t[k] - t[k - 1]) * (u - c[k - 1]) / (c[k] - c[k - 1]);
+  }
+  return t.back();
+}
+
+// Rotor thrust per motor command: the vehicle's thrust curve, or PX4's own model of it
+// (CT (f u^2 + (1 - f) u), the exported CA_ROTORi_CT and THR_MDL_FAC).
+struct ThrustOf {
+  const codegen::GainsFile* g;
+  std::vector<double> ct;  // empty: the curve
+  double f = 0;
+  double operator()(int i, double u) const {
+    if (ct.empty()) return CurveThrust(*g, i, u);
+    return ct[static_cast<std::size_t>(i)] * (f * u * u + (1 - f) * u);
+  }
+};
+
+// The body torque (FLU, N*m) the plant feels for one step of a freshly reset controller.
+Eigen::Vector3d TorqueOf(const codegen::GainsFile& g, const ThrustOf& thrust_of, StackController c,
+                         const double* state, const double* sp) {
+  c.Reset();
+  std::vector<double> u(static_cast<std::size_t>(g.rotor_count));
+  c.Step(state, sp, u.data());
+  Eigen::Vector3d tau = Eigen::Vector3d::Zero();
+  for (int i = 0; i < g.rotor_count; ++i) {
+    const double thrust = thrust_of(i, u[static_cast<std::size_t>(i)]);
+    for (int a = 0; a < 3; ++a) tau(a) += g.effectiveness[static_cast<std::size_t>(a + 1)][static_cast<std::size_t>(i)] * thrust;
+  }
+  return tau;
+}
+
+// d tau_axis / d x_index at hover, by central differences.
+double Slope(const codegen::GainsFile& g, const ThrustOf& t, const StackController& c, int axis, int index,
+             double h) {
+  double plus[12] = {0}, minus[12] = {0}, sp[6] = {0};
+  plus[index] = h;
+  minus[index] = -h;
+  return (TorqueOf(g, t, c, plus, sp)(axis) - TorqueOf(g, t, c, minus, sp)(axis)) / (2 * h);
+}
+
+// Roots of J s^2 + d s + k.
+std::pair<std::complex<double>, std::complex<double>> Roots(double j, double d, double k) {
+  const std::complex<double> root = std::sqrt(std::complex<double>(d * d - 4 * j * k));
+  return {(-d + root) / (2 * j), (-d - root) / (2 * j)};
+}
+
+// Export pd -> parse -> PX4 law, with the filters the export leaves at PX4's defaults turned off
+// (IMU_GYRO_CUTOFF, MC_YAW_TQ_CUTOFF: hoverlab's PD has its own rate filter, which neither the
+// export nor this comparison carries): for small angles the law is then torque = -K_theta theta
+// - K_omega omega per axis, and on the linear model J theta'' = tau, J s^2 + K_omega s + K_theta
+// must have the PD's roots, J s^2 + kd s + kp. Through PX4's own thrust model (the exported
+// CA_ROTORi_CT and THR_MDL_FAC) the structures are exactly equivalent: gains and roots agree to
+// 1e-6. Through the vehicle's thrust curve, which THR_MDL_FAC only fits, the loop gain of every
+// axis changes by one factor, the curve's slope at hover over the model's (printed; 0.986 on
+// plus-quad, 1.31 on carbon-h, 1.015 on crazyflie2): the export's thrust-model error, not the
+// structure's.
+TEST(StackControllerPx4, ExportedPdReproducesThePdClosedLoopEigenvaluesPerAxis) {
+  for (const char* file : {"airframes/plus-quad.toml", "airframes/carbon-h.toml", "airframes/crazyflie2.toml"}) {
+    SCOPED_TRACE(file);
+    const model::Airframe airframe = model::LoadAirframe(file);
+    const codegen::GainsFile g = DesignedGains(airframe);
+    const StackController c =
+        BuildStackController(g, Stack::kPx4, "pd", {{"IMU_GYRO_CUTOFF", 0, false}, {"MC_YAW_TQ_CUTOFF", 0, false}});
+    ThrustOf model{&g, {}, c.law().thrust_model_factor};
+    for (const codegen::Px4Rotor& r : codegen::ExportPx4(g, "pd").rotors) model.ct.push_back(r.ct);
+    const ThrustOf curve{&g, {}, 0};
+    const codegen::ControllerGains* pd = nullptr;
+    for (const codegen::ControllerGains& k : g.controllers) {
+      if (k.name == "pd") pd = &k;
+    }
+    ASSERT_NE(pd, nullptr);
+    const char* names[3] = {"roll", "pitch", "yaw"};
+    double curve_factor = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      SCOPED_TRACE(names[axis]);
+      const codegen::PidAxisGains* a = nullptr;
+      for (const codegen::PidAxisGains& x : pd->axes) {
+        if (x.name == names[axis]) a = &x;
+      }
+      ASSERT_NE(a, nullptr);
+      const double k_theta = -Slope(g, model, c, axis, 6 + axis, 1e-5);
+      const double k_omega = -Slope(g, model, c, axis, 9 + axis, 1e-5);
+      EXPECT_NEAR(k_theta / a->kp, 1.0, 1e-6);
+      EXPECT_NEAR(k_omega / a->kd, 1.0, 1e-6);
+      const double j = airframe.mass.inertia_kg_m2(axis, axis);
+      const auto stack = Roots(j, k_omega, k_theta), ours = Roots(j, a->kd, a->kp);
+      EXPECT_LT(std::abs(stack.first - ours.first), 1e-6 * std::abs(ours.first));
+      EXPECT_LT(std::abs(stack.second - ours.second), 1e-6 * std::abs(ours.second));
+      // No cross-axis torque: the FRD conversion and PX4's normalised mix keep the axes apart.
+      for (int other = 0; other < 3; ++other) {
+        if (other != axis) EXPECT_LT(std::abs(Slope(g, model, c, other, 6 + axis, 1e-5)), 1e-6 * a->kp);
+      }
+      // Through the real curve: one factor on kp and kd of every axis.
+      const double f_theta = -Slope(g, curve, c, axis, 6 + axis, 1e-5) / a->kp;
+      const double f_omega = -Slope(g, curve, c, axis, 9 + axis, 1e-5) / a->kd;
+      EXPECT_NEAR(f_theta, f_omega, 1e-4);
+      if (axis == 0) curve_factor = f_theta;
+      EXPECT_NEAR(f_theta, curve_factor, 1e-3);
+      EXPECT_GT(f_theta, 0.5);  // negative feedback through the real curve too
+    }
+    std::printf("%s: loop gain through the thrust curve / through THR_MDL_FAC's model = %.4f\n", file, curve_factor);
+  }
+}
+
+// The law reads only the parsed text: MC_ROLL_P of the file is the law's roll attitude gain and
+// K multiplies P, I and D.
+TEST(StackControllerPx4, TheLawCarriesTheParsedParameterValues) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/carbon-h.toml"));
+  const codegen::Px4Export e = codegen::ExportPx4(g, "pid");
+  const std::vector<codegen::StackParameter> parsed =
+      codegen::ParsePx4ParameterFile("x.params", codegen::Px4ParameterFile(g, "pid", e));
+  const auto value = [&parsed](const std::string& name) {
+    for (const codegen::StackParameter& p : parsed) {
+      if (p.name == name) return p.value;
+    }
+    ADD_FAILURE() << name;
+    return 0.0;
+  };
+  const StackController c = BuildStackController(g, Stack::kPx4, "pid");
+  EXPECT_DOUBLE_EQ(c.law().attitude_p(0), value("MC_ROLL_P"));
+  EXPECT_DOUBLE_EQ(c.law().rate_p(1), value("MC_PITCHRATE_K") * value("MC_PITCHRATE_P"));
+  EXPECT_DOUBLE_EQ(c.law().rate_i(2), value("MC_YAWRATE_K") * value("MC_YAWRATE_I"));
+  EXPECT_DOUBLE_EQ(c.law().int_limit(0), value("MC_RR_INT_LIM"));
+  EXPECT_DOUBLE_EQ(c.law().hover_thrust, value("MPC_THR_HOVER"));
+  EXPECT_DOUBLE_EQ(c.law().thrust_model_factor, value("THR_MDL_FAC"));
+  EXPECT_DOUBLE_EQ(c.law().gyro_cutoff_hz, 40.0);  // not exported: PX4's default
+}
+
+// At hover with no error every rotor gets MPC_THR_HOVER of its CT through THR_MDL_FAC; a roll
+// demand beyond the motors' range is scaled down (flagged) with the collective kept.
+TEST(StackControllerPx4, HoversAtTheExportedHoverThrustAndDesaturatesRollWithoutRaisingThrust) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/plus-quad.toml"));
+  StackController c = BuildStackController(g, Stack::kPx4, "pd");
+  const double state[12] = {0}, sp[6] = {0};
+  std::vector<double> u(4);
+  EXPECT_EQ(c.Step(state, sp, u.data()), 0u);
+  const double f = c.law().thrust_model_factor, hover = c.law().hover_thrust;
+  for (double ui : u) EXPECT_NEAR(f * ui * ui + (1 - f) * ui, hover, 1e-9);
+  c.Reset();
+  double tilted[12] = {0};
+  tilted[9] = -40.0;  // a roll rate error the motors cannot answer
+  const uint32_t flags = c.Step(tilted, sp, u.data());
+  EXPECT_NE(flags, 0u);
+  double mean = 0;
+  for (double ui : u) {
+    EXPECT_GE(ui, 0.0);
+    EXPECT_LE(ui, 1.0);
+    mean += (f * ui * ui + (1 - f) * ui) / 4;
+  }
+  EXPECT_LE(mean, hover + 1e-9);  // airmode off: thrust is never raised to make room
+}
+
+TEST(StackControllerPx4, AStackThatDoesNotExistIsRefusedNamingTheOption) {
+  try {
+    ParseStack("betaflight-inloop");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--stack"), std::string::npos) << e.what();
+  }
+}
+
+TEST(StackControllerPx4, AVehicleTheExportRefusesIsRefusedWithTheExportsMessage) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/dji-f450.toml"));
+  try {
+    BuildStackController(g, Stack::kPx4, "pid");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("MPC_THR_HOVER"), std::string::npos) << e.what();
+  }
+}
+
+TEST(StackControllerPx4, AMissingExportedParameterIsNamed) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/plus-quad.toml"));
+  std::vector<codegen::StackParameter> parsed = codegen::ParsePx4ParameterFile(
+      "x.params", codegen::Px4ParameterFile(g, "pd", codegen::ExportPx4(g, "pd")));
+  parsed.erase(std::remove_if(parsed.begin(), parsed.end(),
+                              [](const codegen::StackParameter& p) { return p.name == "MC_PITCHRATE_K"; }),
+               parsed.end());
+  try {
+    Px4LawOf("x.params", parsed, 500);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("MC_PITCHRATE_K"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace hoverlab::validate
