@@ -1,0 +1,92 @@
+// End to end: `hoverlab validate --stack px4` flies PX4's controller structure with the exported
+// parameters next to pd/pid/lqr, in metrics.json, the report, the traces and the Monte Carlo; a
+// stack that does not exist, a vehicle the export refuses, or --stack with --shard exit 2 naming
+// the option or parameter and leave no report.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tests/cli/cli_runner.h"
+#include "tests/cli/f450_scratch.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using hoverlab::testing::CliRun;
+using hoverlab::testing::RunCli;
+using hoverlab::testing::Slurp;
+
+struct Scratch : hoverlab::testing::F450Scratch {
+  explicit Scratch(const std::string& name) : F450Scratch("stack_cli_", name) {}
+  // Nothing named like the report, hidden temporary siblings included.
+  bool NoTraceOf(const std::string& report) const {
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.path().filename().string().find(report) != std::string::npos) return false;
+    }
+    return true;
+  }
+  // gains.json of `hoverlab design` for a shipped airframe PX4's export accepts.
+  std::string DesignedGains(const std::string& airframe) const {
+    const std::string path = (dir / "designed.json").string();
+    const CliRun r = RunCli("design " + airframe + " -o " + path);
+    EXPECT_EQ(r.exit_status, 0) << r.err;
+    return path;
+  }
+};
+
+TEST(StackCli, Px4FliesNextToTheGainsControllersInMetricsReportTracesAndMonteCarlo) {
+  const Scratch s("px4");
+  const std::string gains = s.DesignedGains("airframes/plus-quad.toml");
+  const std::string report = (s.dir / "report").string();
+  const CliRun r = RunCli("validate airframes/plus-quad.toml --gains " + gains +
+                          " --stack px4 --scenario recovery-45deg --monte-carlo 4 --seed 1 --report " + report);
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.out.find("  px4: "), std::string::npos) << r.out;
+  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+  for (const char* controller : {"pd", "pid", "lqr", "px4"}) {
+    EXPECT_TRUE(m["scenarios"]["recovery-45deg"][controller]["roll"]["iae"].is_number()) << controller;
+    EXPECT_TRUE(m["monte_carlo"]["recovery-45deg"][controller]["success_rate"].is_number()) << controller;
+  }
+  EXPECT_FALSE(m["scenarios"]["recovery-45deg"]["px4"]["roll"]["diverged"].get<bool>());
+  EXPECT_TRUE(fs::is_regular_file(report + "/traces/recovery-45deg_px4.csv"));
+  const std::string md = Slurp(report + "/report.md");
+  EXPECT_NE(md.find("px4"), std::string::npos);
+  EXPECT_NE(md.find("hoverlab export px4 --controller pid"), std::string::npos);  // the note says what flew
+  EXPECT_NE(Slurp(report + "/report.html").find("px4"), std::string::npos);
+}
+
+TEST(StackCli, AStackThatDoesNotExistExitsTwoNamingTheOptionWithoutOutput) {
+  const Scratch s("no_such_stack");
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                          " --stack inav --scenario recovery-45deg --report " + (s.dir / "report").string());
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("--stack"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("inav"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+TEST(StackCli, AVehicleTheStackRefusesExitsTwoWithTheExportsMessageWithoutOutput) {
+  const Scratch s("refused");  // dji-f450 hovers at 5.6 % of PX4's thrust scale
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                          " --stack px4 --scenario recovery-45deg --report " + (s.dir / "report").string());
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("MPC_THR_HOVER"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("outside PX4's documented range"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+TEST(StackCli, AStackWithAShardExitsTwo) {
+  const Scratch s("shard");
+  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
+                          " --stack px4 --scenario recovery-45deg --monte-carlo 4 --shard 1/2 --report " +
+                          (s.dir / "report").string());
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("--stack"), std::string::npos) << r.err;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
+}  // namespace
