@@ -140,7 +140,7 @@ std::string StackDescription(Stack stack) {
   HOVERLAB_CHECK(stack == Stack::kPx4, "a stack the in-loop controller knows");
   return "PX4's quaternion attitude P -> rate PID (K, integrator limits, D on the measured rate) -> "
          "normalised allocation with sequential desaturation (airmode off) -> THR_MDL_FAC; parameters the "
-         "export leaves to the vehicle at PX4's defaults (IMU_GYRO_CUTOFF 40 Hz, MC_YAW_TQ_CUTOFF 2 Hz, "
+         "export leaves to the vehicle at PX4's defaults (IMU_GYRO_CUTOFF 30 Hz, MC_YAW_TQ_CUTOFF 2 Hz, "
          "MC_YAW_WEIGHT 0.4, MC_*RATE_MAX 220/220/200 deg/s, MPC_Z_P 1, MPC_Z_VEL_P_ACC 4, MPC_Z_VEL_I_ACC 2, "
          "MPC_THR_MIN 0.12)";
 }
@@ -200,7 +200,7 @@ Px4Law Px4LawOf(const std::string& path, const std::vector<codegen::StackParamet
     RequireNonNegative(m, axes[j].limit, law.int_limit(j));
     RequireNonNegative(m, axes[j].max, law.rate_max(j));
   }
-  law.gyro_cutoff_hz = m.GetOr("IMU_GYRO_CUTOFF", 40.0);
+  law.gyro_cutoff_hz = m.GetOr("IMU_GYRO_CUTOFF", 30.0);
   law.yaw_torque_cutoff_hz = m.GetOr("MC_YAW_TQ_CUTOFF", 2.0);
   RequireNonNegative(m, "IMU_GYRO_CUTOFF", law.gyro_cutoff_hz);
   RequireNonNegative(m, "MC_YAW_TQ_CUTOFF", law.yaw_torque_cutoff_hz);
@@ -307,7 +307,7 @@ uint32_t StackController::Step(const double* x, const double* sp, double* motor_
   double thrust_z = (acc_sp * (L.hover_thrust / L.gravity) - L.hover_thrust) / cos_tilt;
   thrust_z = std::clamp(thrust_z, -L.thrust_max, -L.thrust_min);
   if ((thrust_z >= -L.thrust_min && vel_error >= 0) || (thrust_z <= -L.thrust_max && vel_error <= 0)) vel_error = 0;
-  vel_int_z_ = std::clamp(vel_int_z_ + vel_error * L.z_vel_i * dt, -L.gravity, L.gravity);
+  vel_int_z_ += vel_error * L.z_vel_i * dt;
 
   // Allocation, airmode off: roll, pitch and thrust; thrust only reduced, roll then pitch scaled;
   // yaw last, with 15 % headroom above full output, then thrust reduced again.

@@ -52,7 +52,7 @@ struct Px4Law {
   double yaw_weight = 0.4;        // MC_YAW_WEIGHT
   Eigen::Vector3d rate_max = Eigen::Vector3d::Zero();    // rad/s
   Eigen::Vector3d rate_p, rate_i, rate_d, rate_ff, int_limit;  // K already applied to P, I, D
-  double gyro_cutoff_hz = 40;     // IMU_GYRO_CUTOFF, 0 = off
+  double gyro_cutoff_hz = 30;     // IMU_GYRO_CUTOFF, 0 = off
   double yaw_torque_cutoff_hz = 2;  // MC_YAW_TQ_CUTOFF, 0 = off
   double hover_thrust = 0;        // MPC_THR_HOVER
   double z_p = 1, z_vel_p = 4, z_vel_i = 2, z_vel_max_up = 3, z_vel_max_down = 1.5;

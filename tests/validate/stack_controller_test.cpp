@@ -158,7 +158,7 @@ TEST(StackControllerPx4, TheLawCarriesTheParsedParameterValues) {
   EXPECT_DOUBLE_EQ(c.law().int_limit(0), value("MC_RR_INT_LIM"));
   EXPECT_DOUBLE_EQ(c.law().hover_thrust, value("MPC_THR_HOVER"));
   EXPECT_DOUBLE_EQ(c.law().thrust_model_factor, value("THR_MDL_FAC"));
-  EXPECT_DOUBLE_EQ(c.law().gyro_cutoff_hz, 40.0);  // not exported: PX4's default
+  EXPECT_DOUBLE_EQ(c.law().gyro_cutoff_hz, 30.0);  // not exported: PX4's default
 }
 
 // At hover with no error every rotor gets MPC_THR_HOVER of its CT through THR_MDL_FAC; a roll
