@@ -1,5 +1,5 @@
 // hoverlab validate AIRFRAME --gains gains.json [--scenario NAME]...
-//                   [--stack px4]... [--stack-controller pd|pid|pid_tuned]
+//                   [--stack px4|ardupilot]... [--stack-controller pd|pid|pid_tuned]
 //                   [--monte-carlo N --seed S] [--monte-carlo-case I]
 //                   [--numeric float|q15|q31] [--allow-airframe-mismatch] --report DIR
 // hoverlab validate ... --monte-carlo N --shard k/n --report DIR
@@ -335,7 +335,7 @@ void RegisterValidate(CLI::App& app, int& status) {
                       "for hoverlab merge (docs/monte-carlo.md)");
   command->add_option("--stack", args->stacks,
                       "fly a flight stack's controller structure next to the gains' controllers, fed with the "
-                      "parameters hoverlab export STACK writes (px4; repeatable; docs/flight-stacks.md)");
+                      "parameters hoverlab export STACK writes (px4 or ardupilot; repeatable; docs/flight-stacks.md)");
   command->add_option("--stack-controller", args->stack_controller,
                       "the controller of the gains file --stack exports (pd, pid or pid_tuned)")
       ->capture_default_str()

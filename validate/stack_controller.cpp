@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 
+#include "codegen/ardupilot_export.h"
 #include "codegen/px4_export.h"
 #include "common/errors.h"
 #include "firmware/hl_controller.h"
@@ -115,6 +116,44 @@ double ThrustModelOutput(double a, double f) {
   return (-(1.0 - f) + std::sqrt((1.0 - f) * (1.0 - f) + 4.0 * f * a)) / (2.0 * f);
 }
 
+// The rotation vector (angle times axis, body frame of q) of q^-1 q_d: ArduPilot's attitude error
+// (its thrust vector and heading rotations together; the heading correction's reduction for
+// thrust errors above 30 degrees is not modelled).
+Eigen::Vector3d RotationVectorError(const Eigen::Quaterniond& q, const Eigen::Quaterniond& qd) {
+  const Eigen::Quaterniond e = Canonical(q.inverse() * qd);
+  const double n = e.vec().norm();
+  if (n < 1e-12) return 2.0 * e.vec();
+  return e.vec() * (2.0 * std::atan2(n, e.w()) / n);
+}
+
+// ArduPilot's sqrt_controller: linear (gain p) within limit / p^2 of zero, then
+// sqrt(2 limit (|error| - limit / (2 p^2))), never more than |error| / dt.
+double SqrtController(double error, double p, double limit, double dt) {
+  double out = 0;
+  if (limit <= 0) {
+    out = error * p;
+  } else if (p == 0) {
+    out = std::copysign(std::sqrt(2.0 * limit * std::abs(error)), error);
+  } else {
+    const double linear = limit / (p * p);
+    out = std::abs(error) > linear ? std::copysign(std::sqrt(2.0 * limit * (std::abs(error) - 0.5 * linear)), error)
+                                   : error * p;
+  }
+  return dt > 0 ? std::clamp(out, -std::abs(error) / dt, std::abs(error) / dt) : out;
+}
+
+// ArduPilot's calc_lowpass_alpha_dt: dt / (dt + 1 / (2 pi f)); 1 (no filter) at f <= 0.
+double LowpassAlpha(double dt, double hz) { return hz <= 0 ? 1.0 : dt / (dt + 1.0 / (2.0 * M_PI * hz)); }
+
+// AP_Motors_Thrust_Linearization: thrust level t in [0, 1] -> actuator output, with
+// e r^2 + (1 - e) r = t on MOT_SPIN_MIN..MOT_SPIN_MAX.
+double ArduPilotActuator(double t, double expo, double spin_min, double spin_max) {
+  t = std::clamp(t, 0.0, 1.0);
+  double r = t;
+  if (expo != 0) r = ((expo - 1.0) + std::sqrt((1.0 - expo) * (1.0 - expo) + 4.0 * expo * t)) / (2.0 * expo);
+  return spin_min + (spin_max - spin_min) * std::clamp(r, 0.0, 1.0);
+}
+
 struct RateAxisNames {
   const char* rate;     // MC_ROLLRATE
   const char* limit;    // MC_RR_INT_LIM
@@ -126,18 +165,27 @@ struct RateAxisNames {
 
 Stack ParseStack(const std::string& name) {
   if (name == "px4") return Stack::kPx4;
-  throw InputError("", 0, "--stack", "must be px4, got \"" + name + "\"");
+  if (name == "ardupilot") return Stack::kArduPilot;
+  throw InputError("", 0, "--stack", "must be px4 or ardupilot, got \"" + name + "\"");
 }
 
 const char* StackName(Stack stack) {
   switch (stack) {
     case Stack::kPx4: return "px4";
+    case Stack::kArduPilot: return "ardupilot";
   }
   return "?";
 }
 
 std::string StackDescription(Stack stack) {
-  HOVERLAB_CHECK(stack == Stack::kPx4, "a stack the in-loop controller knows");
+  if (stack == Stack::kArduPilot) {
+    return "ArduPilot's angle P (sqrt_controller) -> rate PID (AC_PID: FLTT, FLTE, FLTD, IMAX, limit flags) -> "
+           "AP_MotorsMatrix mixer -> MOT_THST_EXPO on MOT_SPIN_MIN..MAX; parameters the export leaves to the "
+           "vehicle at ArduCopter's defaults (INS_GYRO_FILTER 20 Hz, ATC_RAT_*_FLTT 20 Hz, ATC_ACCEL_R/P_MAX "
+           "110000, ATC_ACCEL_Y_MAX 27000 cdeg/s/s, MOT_YAW_HEADROOM 200, ATC_THR_MIX_MAX 0.5, PSC_POSZ_P 1, "
+           "PSC_VELZ_P 5, PSC_ACCZ_I 1; input shaping off: ATC_RATE_FF_ENAB 0); no accelerometer in the loop, "
+           "so the acceleration loop's P term is replaced by MOT_THST_HOVER (1 + a/g)";
+  }
   return "PX4's quaternion attitude P -> rate PID (K, integrator limits, D on the measured rate) -> "
          "normalised allocation with sequential desaturation (airmode off) -> THR_MDL_FAC; parameters the "
          "export leaves to the vehicle at PX4's defaults (IMU_GYRO_CUTOFF 30 Hz, MC_YAW_TQ_CUTOFF 2 Hz, "
@@ -214,6 +262,74 @@ Px4Law Px4LawOf(const std::string& path, const std::vector<codegen::StackParamet
   return law;
 }
 
+ArduPilotLaw ArduPilotLawOf(const std::string& path, const std::vector<codegen::StackParameter>& parameters,
+                            double loop_rate_hz) {
+  HOVERLAB_CHECK(loop_rate_hz > 0, "a positive loop rate");
+  const ParameterMap m(path, parameters);
+  ArduPilotLaw law;
+  law.dt = 1.0 / loop_rate_hz;
+  if (m.Get("FRAME_CLASS") != 1) throw InputError(path, 0, "FRAME_CLASS", "the in-loop ArduPilot mixer flies quads (1)");
+  const codegen::ArduPilotFrame* frame = nullptr;
+  for (const codegen::ArduPilotFrame& f : codegen::ArduPilotQuadFrames()) {
+    if (f.frame_type == m.Get("FRAME_TYPE")) frame = &f;
+  }
+  if (frame == nullptr) throw InputError(path, 0, "FRAME_TYPE", "is not a quad frame the export writes (0, 1, 3, 6)");
+  law.rotor_count = static_cast<int>(frame->motors.size());
+  law.factors = Eigen::MatrixXd::Zero(law.rotor_count, 3);
+  for (int i = 0; i < law.rotor_count; ++i) {
+    const std::string name = "SERVO" + std::to_string(i + 1) + "_FUNCTION";
+    const double motor = m.Get(name) - 33;  // 33 = Motor1
+    if (!(motor >= 0 && motor < law.rotor_count) || motor != std::floor(motor)) {
+      throw InputError(path, 0, name, "must be 33 to " + std::to_string(32 + law.rotor_count) + " (Motor1..)");
+    }
+    const codegen::ArduPilotMotor& mo = frame->motors[static_cast<std::size_t>(motor)];
+    const double a = mo.angle_deg * M_PI / 180.0;
+    law.factors(i, 0) = std::cos(a + M_PI / 2.0);  // add_motor: roll factor cos(angle + 90 deg)
+    law.factors(i, 1) = std::cos(a);               // pitch factor cos(angle)
+    law.factors(i, 2) = mo.yaw_factor;
+  }
+  for (int j = 0; j < 3; ++j) {  // normalise_rpy_factors: the largest magnitude of each axis 0.5
+    const double largest = law.factors.col(j).cwiseAbs().maxCoeff();
+    if (largest > 0) law.factors.col(j) *= 0.5 / largest;
+  }
+  law.spin_min = m.Get("MOT_SPIN_MIN");
+  law.spin_max = m.Get("MOT_SPIN_MAX");
+  law.expo = m.Get("MOT_THST_EXPO");
+  law.thrust_hover = m.Get("MOT_THST_HOVER");
+  if (!(law.spin_min >= 0 && law.spin_min < law.spin_max && law.spin_max <= 1)) {
+    throw InputError(path, 0, "MOT_SPIN_MAX", "needs 0 <= MOT_SPIN_MIN < MOT_SPIN_MAX <= 1");
+  }
+  if (!(law.expo >= -1 && law.expo <= 1)) throw InputError(path, 0, "MOT_THST_EXPO", "must lie in [-1, 1]");
+  if (!(law.thrust_hover > 0 && law.thrust_hover < 1)) throw InputError(path, 0, "MOT_THST_HOVER", "must lie in (0, 1)");
+  const char* const axes[3] = {"RLL", "PIT", "YAW"};
+  const char* const accel[3] = {"ATC_ACCEL_R_MAX", "ATC_ACCEL_P_MAX", "ATC_ACCEL_Y_MAX"};
+  for (int j = 0; j < 3; ++j) {
+    const std::string rate = std::string("ATC_RAT_") + axes[j];
+    law.angle_p(j) = m.Get(std::string("ATC_ANG_") + axes[j] + "_P");
+    law.rate_p(j) = m.Get(rate + "_P");
+    law.rate_i(j) = m.Get(rate + "_I");
+    law.rate_d(j) = m.Get(rate + "_D");
+    law.rate_ff(j) = m.Get(rate + "_FF");
+    law.rate_imax(j) = std::abs(m.Get(rate + "_IMAX"));
+    law.flt_e(j) = m.Get(rate + "_FLTE");
+    law.flt_d(j) = m.Get(rate + "_FLTD");
+    law.flt_t(j) = m.GetOr(rate + "_FLTT", 20.0);
+    // ATC_ACCEL_*_MAX (cdeg/s/s) / 2, within AC_ATTITUDE_ACCEL_*_CONTROLLER_MIN/MAX_RADSS.
+    const double max_cdss = m.GetOr(accel[j], j < 2 ? 110000.0 : 27000.0);
+    const double lo = (j < 2 ? 40.0 : 10.0) * kDegToRad, hi = (j < 2 ? 720.0 : 120.0) * kDegToRad;
+    law.accel_limit(j) = max_cdss > 0 ? std::clamp(0.5 * max_cdss / 100.0 * kDegToRad, lo, hi) : 0.0;
+  }
+  law.gyro_filter_hz = m.GetOr("INS_GYRO_FILTER", 20.0);
+  law.yaw_headroom = m.GetOr("MOT_YAW_HEADROOM", 200.0) * 0.001;
+  law.throttle_rpy_mix = m.GetOr("ATC_THR_MIX_MAX", 0.5);
+  law.pos_z_p = m.GetOr("PSC_POSZ_P", 1.0);
+  law.vel_z_p = m.GetOr("PSC_VELZ_P", 5.0);
+  law.accel_z_i = m.GetOr("PSC_ACCZ_I", 1.0);
+  law.accel_z_imax = m.GetOr("PSC_ACCZ_IMAX", 800.0);
+  RequireNonNegative(m, "INS_GYRO_FILTER", law.gyro_filter_hz);
+  return law;
+}
+
 double StackController::Biquad::Apply(double x) {
   if (!primed) {  // start at rest on the first sample, as PX4's filter reset does
     const double dc = 1.0 + a1 + a2;
@@ -228,19 +344,25 @@ double StackController::Biquad::Apply(double x) {
 }
 
 StackController::StackController(std::string name, std::shared_ptr<const Px4Law> law)
-    : name_(std::move(name)), law_(std::move(law)) {
-  HOVERLAB_CHECK(law_ != nullptr, "a law");
+    : name_(std::move(name)), px4_(std::move(law)) {
+  HOVERLAB_CHECK(px4_ != nullptr, "a law");
   Reset();
 }
 
-void StackController::Reset() {
-  // 2nd-order Butterworth low-pass at the gyro cutoff, bilinear with prewarping; off at 0 or at
-  // or above the Nyquist frequency.
-  const double fs = 1.0 / law_->dt, fc = law_->gyro_cutoff_hz;
+StackController::StackController(std::string name, std::shared_ptr<const ArduPilotLaw> law)
+    : name_(std::move(name)), ardupilot_(std::move(law)) {
+  HOVERLAB_CHECK(ardupilot_ != nullptr, "a law");
+  Reset();
+}
+
+// 2nd-order Butterworth low-pass at `cutoff_hz`, bilinear with prewarping; off at 0 or at or
+// above the Nyquist frequency (PX4's and ArduPilot's LowPassFilter2p).
+void StackController::SetGyroFilter(double cutoff_hz, double dt) {
+  const double fs = 1.0 / dt;
   for (Biquad& f : gyro_) {
     f = Biquad{};
-    if (fc > 0 && fc < 0.5 * fs) {
-      const double ohm = std::tan(M_PI * fc / fs);
+    if (cutoff_hz > 0 && cutoff_hz < 0.5 * fs) {
+      const double ohm = std::tan(M_PI * cutoff_hz / fs);
       const double c = 1.0 + 2.0 * std::cos(M_PI / 4.0) * ohm + ohm * ohm;
       f.b0 = ohm * ohm / c;
       f.b1 = 2.0 * f.b0;
@@ -249,6 +371,14 @@ void StackController::Reset() {
       f.a2 = (1.0 - 2.0 * std::cos(M_PI / 4.0) * ohm + ohm * ohm) / c;
     }
   }
+}
+
+void StackController::Reset() {
+  if (px4_) {
+    SetGyroFilter(px4_->gyro_cutoff_hz, px4_->dt);
+  } else {
+    SetGyroFilter(ardupilot_->gyro_filter_hz, ardupilot_->dt);
+  }
   rate_int_.setZero();
   previous_rate_.setZero();
   have_previous_rate_ = false;
@@ -256,10 +386,21 @@ void StackController::Reset() {
   yaw_primed_ = false;
   vel_int_z_ = 0;
   saturation_.setZero();
+  for (AcPid& p : pid_) p = AcPid{};
+  for (bool& l : limit_) l = false;
+  throttle_filtered_ = 0;
+  throttle_primed_ = false;
+  accel_integrator_ = 0;
+  previous_vz_ = 0;
+  have_previous_vz_ = false;
 }
 
 uint32_t StackController::Step(const double* x, const double* sp, double* motor_out) {
-  const Px4Law& L = *law_;
+  return px4_ ? StepPx4(x, sp, motor_out) : StepArduPilot(x, sp, motor_out);
+}
+
+uint32_t StackController::StepPx4(const double* x, const double* sp, double* motor_out) {
+  const Px4Law& L = *px4_;
   const double dt = L.dt;
   // Attitude (FLU error, then FRD: y and z flip).
   const Eigen::Quaterniond q = QuaternionOfEuler(x[6], x[7], x[8]);
@@ -332,9 +473,147 @@ uint32_t StackController::Step(const double* x, const double* sp, double* motor_
   return flags;
 }
 
+namespace {
+
+// AP_MotorsMatrix::output_armed_stabilizing (compensation gain 1, no thrust boost): roll and
+// pitch first; yaw within the room the motors leave at the best throttle for attitude control
+// (at least MOT_YAW_HEADROOM); one scale on roll, pitch and yaw when they do not fit in the
+// range or below throttle_avg_max; the throttle then raised towards the request within the
+// range. Sets limit[axis] where the axis could not be met. Returns the thrust level per rotor.
+Eigen::VectorXd ArduPilotMix(const ArduPilotLaw& L, const Eigen::Vector3d& rpy, double throttle,
+                             double throttle_avg_max, bool limit[3]) {
+  const int n = L.rotor_count;
+  limit[0] = limit[1] = limit[2] = false;
+  throttle = std::clamp(throttle, 0.0, 1.0);
+  throttle_avg_max = std::clamp(throttle_avg_max, throttle, 1.0);
+  double best = std::min(0.5, throttle_avg_max);
+  Eigen::VectorXd out(n);
+  double yaw = rpy(2), yaw_allowed = 1.0;
+  for (int i = 0; i < n; ++i) {
+    out(i) = rpy(0) * L.factors(i, 0) + rpy(1) * L.factors(i, 1);
+    const double yf = L.factors(i, 2);
+    if (yf != 0) {
+      const double at_best = best + out(i);
+      const double room = yaw * yf > 0 ? 1.0 - at_best : at_best;
+      yaw_allowed = std::min(yaw_allowed, std::max(room, 0.0) / std::abs(yf));
+    }
+  }
+  yaw_allowed = std::max(yaw_allowed, L.yaw_headroom);
+  if (std::abs(yaw) > yaw_allowed) {
+    yaw = std::clamp(yaw, -yaw_allowed, yaw_allowed);
+    limit[2] = true;
+  }
+  double low = 1.0, high = -1.0;
+  for (int i = 0; i < n; ++i) {
+    out(i) += yaw * L.factors(i, 2);
+    low = std::min(low, out(i));
+    high = std::max(high, out(i));
+  }
+  double scale = 1.0;
+  if (high - low > 1.0) scale = 1.0 / (high - low);
+  if (throttle_avg_max + low < 0) scale = std::min(scale, -throttle_avg_max / low);
+  high *= scale;
+  low *= scale;
+  best = -low;
+  double adjust = throttle - best;
+  if (scale < 1.0) {
+    limit[0] = limit[1] = limit[2] = true;
+    adjust = 0;
+  } else if (adjust < 0) {
+    adjust = 0;
+  } else if (adjust > 1.0 - (best + high)) {
+    adjust = 1.0 - (best + high);
+  }
+  for (int i = 0; i < n; ++i) out(i) = best + adjust + scale * out(i);
+  return out;
+}
+
+}  // namespace
+
+// Throttle (thrust level, before the mixer): position P -> velocity P -> acceleration target,
+// through MOT_THST_HOVER with PSC_ACCZ_I on the acceleration error, angle boost, then the
+// motors' throttle filter. Returns the filtered throttle.
+double StackController::ArduPilotThrottle(const double* x, const double* sp) {
+  const ArduPilotLaw& L = *ardupilot_;
+  const double dt = L.dt;
+  const double vel_target =
+      std::clamp(SqrtController(sp[2] - x[2], L.pos_z_p, L.accel_z_max, dt), -L.speed_down, L.speed_up);
+  const double accel_target = L.vel_z_p * (vel_target - x[5]);
+  if (have_previous_vz_) {
+    // PSC_ACCZ_I in throttle per (cm/s/s * s) / 1000: the integral of the acceleration error is
+    // the target's integral minus the change of the measured velocity.
+    const double error_integral_cm_s = 100.0 * (accel_target * dt - (x[5] - previous_vz_));
+    const double limit = 0.001 * L.accel_z_imax;
+    accel_integrator_ = std::clamp(accel_integrator_ + 0.001 * L.accel_z_i * error_integral_cm_s, -limit, limit);
+  }
+  previous_vz_ = x[5];
+  have_previous_vz_ = true;
+  const double throttle_in = L.thrust_hover * (1.0 + accel_target / L.gravity) + accel_integrator_;
+  const double cos_tilt = std::cos(x[6]) * std::cos(x[7]);
+  const double boosted = throttle_in * std::clamp(10.0 * cos_tilt, 0.0, 1.0) / std::clamp(cos_tilt, 0.1, 1.0);
+  if (!throttle_primed_) {
+    throttle_filtered_ = boosted;
+    throttle_primed_ = true;
+  } else {
+    throttle_filtered_ += LowpassAlpha(dt, L.throttle_filter_hz) * (boosted - throttle_filtered_);
+  }
+  return throttle_filtered_;
+}
+
+uint32_t StackController::StepArduPilot(const double* x, const double* sp, double* motor_out) {
+  const ArduPilotLaw& L = *ardupilot_;
+  const double dt = L.dt;
+  // Angle loop (FLU error, then FRD).
+  const Eigen::Vector3d e_flu = RotationVectorError(QuaternionOfEuler(x[6], x[7], x[8]),
+                                                    QuaternionOfEuler(sp[3], sp[4], sp[5]));
+  const Eigen::Vector3d e(e_flu(0), -e_flu(1), -e_flu(2));
+  const double measured[3] = {x[9], -x[10], -x[11]};
+  Eigen::Vector3d rpy;
+  for (int j = 0; j < 3; ++j) {
+    const double target = SqrtController(e(j), L.angle_p(j), L.accel_limit(j), dt);
+    const double rate = gyro_[j].Apply(measured[j]);
+    AcPid& p = pid_[j];
+    if (p.reset) {
+      p.target = target;
+      p.error = target - rate;
+      p.derivative = 0;
+      p.reset = false;
+    } else {
+      const double last = p.error;
+      p.target += LowpassAlpha(dt, L.flt_t(j)) * (target - p.target);
+      p.error += LowpassAlpha(dt, L.flt_e(j)) * ((p.target - rate) - p.error);
+      p.derivative += LowpassAlpha(dt, L.flt_d(j)) * ((p.error - last) / dt - p.derivative);
+    }
+    if (L.rate_i(j) != 0) {
+      if (!limit_[j] || (p.integrator > 0 && p.error < 0) || (p.integrator < 0 && p.error > 0)) {
+        p.integrator = std::clamp(p.integrator + p.error * L.rate_i(j) * dt, -L.rate_imax(j), L.rate_imax(j));
+      }
+    } else {
+      p.integrator = 0;
+    }
+    rpy(j) = p.error * L.rate_p(j) + p.integrator + p.derivative * L.rate_d(j) + p.target * L.rate_ff(j);
+  }
+  const double throttle = ArduPilotThrottle(x, sp);
+  const double avg_max = std::max(throttle, throttle * (1.0 - L.throttle_rpy_mix) + L.thrust_hover * L.throttle_rpy_mix);
+  const Eigen::VectorXd thrust = ArduPilotMix(L, rpy, throttle, avg_max, limit_);
+  for (int i = 0; i < L.rotor_count; ++i) motor_out[i] = ArduPilotActuator(thrust(i), L.expo, L.spin_min, L.spin_max);
+  uint32_t flags = 0;
+  if (limit_[0] || limit_[1]) flags |= HL_FLAG_LIMIT_ROLL_PITCH;
+  if (limit_[2]) flags |= HL_FLAG_LIMIT_YAW;
+  return flags;
+}
+
 StackController BuildStackController(const codegen::GainsFile& gains, Stack stack, const std::string& controller,
                                      const std::vector<codegen::StackParameter>& extra) {
-  HOVERLAB_CHECK(stack == Stack::kPx4, "a stack the in-loop controller knows");
+  if (stack == Stack::kArduPilot) {
+    const codegen::ArduPilotExport exported = codegen::ExportArduPilot(gains, controller);
+    const std::string label = "hoverlab export ardupilot " + gains.path + " --controller " + controller;
+    const std::string text = codegen::ArduPilotParameterFile(gains, controller, exported);
+    std::vector<codegen::StackParameter> parameters = codegen::ParseArduPilotParameterFile(label, text);
+    parameters.insert(parameters.end(), extra.begin(), extra.end());
+    return StackController(StackName(stack), std::make_shared<const ArduPilotLaw>(
+                                                 ArduPilotLawOf(label, parameters, gains.loop_rate_hz)));
+  }
   const codegen::Px4Export exported = codegen::ExportPx4(gains, controller);
   const std::string label = "hoverlab export px4 " + gains.path + " --controller " + controller;
   const std::string text = codegen::Px4ParameterFile(gains, controller, exported);
