@@ -79,6 +79,31 @@ TEST(StackCli, AVehicleTheStackRefusesExitsTwoWithTheExportsMessageWithoutOutput
   EXPECT_TRUE(s.NoTraceOf("report"));
 }
 
+TEST(StackCli, ArduPilotAndPx4FlyTogetherOnTheVehicleBothAccept) {
+  const Scratch s("both");
+  const std::string gains = s.DesignedGains("airframes/carbon-h.toml");
+  const std::string report = (s.dir / "report").string();
+  const CliRun r = RunCli("validate airframes/carbon-h.toml --gains " + gains +
+                          " --stack px4 --stack ardupilot --scenario hover-noise --report " + report);
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const nlohmann::json m = nlohmann::json::parse(Slurp(report + "/metrics.json"));
+  for (const char* controller : {"px4", "ardupilot"}) {
+    EXPECT_FALSE(m["scenarios"]["hover-noise"][controller]["z"]["diverged"].get<bool>()) << controller;
+  }
+  EXPECT_NE(Slurp(report + "/report.md").find("hoverlab export ardupilot --controller pid"), std::string::npos);
+}
+
+TEST(StackCli, ArduPilotRefusingTheVehicleExitsTwoNamingTheParameter) {
+  const Scratch s("ardupilot_refused");
+  const std::string gains = s.DesignedGains("airframes/plus-quad.toml");  // kp/kd 2.85 < ATC_ANG_RLL_P's 3
+  const CliRun r = RunCli("validate airframes/plus-quad.toml --gains " + gains +
+                          " --stack px4 --stack ardupilot --stack-controller pd --scenario recovery-45deg --report " +
+                          (s.dir / "report").string());
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("ATC_ANG_RLL_P"), std::string::npos) << r.err;
+  EXPECT_TRUE(s.NoTraceOf("report"));
+}
+
 TEST(StackCli, AStackWithAShardExitsTwo) {
   const Scratch s("shard");
   const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +

@@ -1,5 +1,5 @@
-// The in-loop flight-stack controller (validate/stack_controller.h): the round trip export pd ->
-// parse -> PX4 law reproduces hoverlab's PD closed loop on the linear model, the sign
+// The in-loop flight-stack controllers (validate/stack_controller.h): the round trip export pd ->
+// parse -> PX4 or ArduPilot law reproduces hoverlab's PD closed loop on the linear model, the sign
 // conventions of the FRD conversion, the allocator's desaturation, and the refusals.
 #include <gtest/gtest.h>
 
@@ -10,6 +10,7 @@
 #include <cstdio>
 
 #include "codegen/gains_file.h"
+#include "codegen/ardupilot_export.h"
 #include "codegen/px4_export.h"
 #include "common/errors.h"
 #include "design/design_spec.h"
@@ -38,15 +39,17 @@ double CurveThrust(const codegen::GainsFile& g, int i, double u) {
   return t.back();
 }
 
-// Rotor thrust per motor command: the vehicle's thrust curve, or PX4's own model of it
-// (CT (f u^2 + (1 - f) u), the exported CA_ROTORi_CT and THR_MDL_FAC).
+// Rotor thrust per motor command: the vehicle's thrust curve, or the stack's own model of it,
+// full_i (f r^2 + (1 - f) r) with r = (u - origin) / (top - origin) (PX4: CA_ROTORi_CT and
+// THR_MDL_FAC on 0..1; ArduPilot: MOT_THST_EXPO on MOT_SPIN_MIN..MOT_SPIN_MAX).
 struct ThrustOf {
   const codegen::GainsFile* g;
   std::vector<double> ct;  // empty: the curve
-  double f = 0;
+  double f = 0, origin = 0, top = 1;
   double operator()(int i, double u) const {
     if (ct.empty()) return CurveThrust(*g, i, u);
-    return ct[static_cast<std::size_t>(i)] * (f * u * u + (1 - f) * u);
+    const double r = (u - origin) / (top - origin);
+    return ct[static_cast<std::size_t>(i)] * (f * r * r + (1 - f) * r);
   }
 };
 
@@ -185,8 +188,84 @@ TEST(StackControllerPx4, HoversAtTheExportedHoverThrustAndDesaturatesRollWithout
   EXPECT_LE(mean, hover + 1e-9);  // airmode off: thrust is never raised to make room
 }
 
+// The same round trip for ArduPilot on carbon-h, the shipped vehicle its export accepts: export
+// pd -> parse -> law, with the filters the PD does not have turned off (INS_GYRO_FILTER,
+// ATC_RAT_*_FLTT, and the exported FLTE, which filters the rate error where hoverlab filters the
+// rate). Through ArduPilot's own thrust model (MOT_THST_EXPO on MOT_SPIN_MIN..MAX and the
+// export's full thrust per rotor) the angle P -> rate P cascade and the normalised mixer give
+// kp and kd to 1e-6, and no cross-axis torque: the structures are exactly equivalent for small
+// angles (the sqrt_controller is linear there).
+TEST(StackControllerArduPilot, ExportedPdReproducesThePdClosedLoopEigenvaluesPerAxis) {
+  const model::Airframe airframe = model::LoadAirframe("airframes/carbon-h.toml");
+  const codegen::GainsFile g = DesignedGains(airframe);
+  std::vector<codegen::StackParameter> off = {{"INS_GYRO_FILTER", 0, false}};
+  for (const char* axis : {"RLL", "PIT", "YAW"}) {
+    off.push_back({std::string("ATC_RAT_") + axis + "_FLTT", 0, false});
+    off.push_back({std::string("ATC_RAT_") + axis + "_FLTE", 0, false});
+  }
+  const StackController c = BuildStackController(g, Stack::kArduPilot, "pd", off);
+  const codegen::ArduPilotExport e = codegen::ExportArduPilot(g, "pd");
+  const ThrustOf model{&g, e.full_thrust_n, e.expo, e.spin_min, e.spin_max};
+  const codegen::ControllerGains* pd = nullptr;
+  for (const codegen::ControllerGains& k : g.controllers) {
+    if (k.name == "pd") pd = &k;
+  }
+  ASSERT_NE(pd, nullptr);
+  const char* names[3] = {"roll", "pitch", "yaw"};
+  for (int axis = 0; axis < 3; ++axis) {
+    SCOPED_TRACE(names[axis]);
+    const codegen::PidAxisGains* a = nullptr;
+    for (const codegen::PidAxisGains& x : pd->axes) {
+      if (x.name == names[axis]) a = &x;
+    }
+    ASSERT_NE(a, nullptr);
+    const double k_theta = -Slope(g, model, c, axis, 6 + axis, 1e-5);
+    const double k_omega = -Slope(g, model, c, axis, 9 + axis, 1e-5);
+    EXPECT_NEAR(k_theta / a->kp, 1.0, 1e-6);
+    EXPECT_NEAR(k_omega / a->kd, 1.0, 1e-6);
+    const double j = airframe.mass.inertia_kg_m2(axis, axis);
+    const auto stack = Roots(j, k_omega, k_theta), ours = Roots(j, a->kd, a->kp);
+    EXPECT_LT(std::abs(stack.first - ours.first), 1e-6 * std::abs(ours.first));
+    EXPECT_LT(std::abs(stack.second - ours.second), 1e-6 * std::abs(ours.second));
+    for (int other = 0; other < 3; ++other) {
+      if (other != axis) EXPECT_LT(std::abs(Slope(g, model, c, other, 6 + axis, 1e-5)), 1e-6 * a->kp);
+    }
+    const double f_theta = -Slope(g, ThrustOf{&g, {}, 0}, c, axis, 6 + axis, 1e-5) / a->kp;
+    std::printf("carbon-h %s: ArduPilot loop gain through the thrust curve / through MOT_THST_EXPO's model = %.4f\n",
+                names[axis], f_theta);
+    EXPECT_GT(f_theta, 0.5);
+  }
+}
+
+// Hover: every rotor at MOT_THST_HOVER through the linearisation; the mixer meets nothing it
+// cannot, so no limit flag.
+TEST(StackControllerArduPilot, HoversAtTheExportedHoverThrust) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/carbon-h.toml"));
+  StackController c = BuildStackController(g, Stack::kArduPilot, "pid");
+  const double state[12] = {0}, sp[6] = {0};
+  std::vector<double> u(4);
+  EXPECT_EQ(c.Step(state, sp, u.data()), 0u);
+  const ArduPilotLaw& L = c.ardupilot_law();
+  for (double ui : u) {
+    const double r = (ui - L.spin_min) / (L.spin_max - L.spin_min);
+    EXPECT_NEAR(L.expo * r * r + (1 - L.expo) * r, L.thrust_hover, 1e-9);
+  }
+}
+
+TEST(StackControllerArduPilot, AVehicleTheExportRefusesIsRefusedWithTheExportsMessage) {
+  const codegen::GainsFile g = DesignedGains(model::LoadAirframe("airframes/dji-f450.toml"));
+  try {
+    BuildStackController(g, Stack::kArduPilot, "pid");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("MOT_THST_HOVER"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("outside ArduPilot's documented range"), std::string::npos) << e.what();
+  }
+}
+
 TEST(StackControllerPx4, AStackThatDoesNotExistIsRefusedNamingTheOption) {
   try {
+    EXPECT_EQ(ParseStack("ardupilot"), Stack::kArduPilot);
     ParseStack("betaflight-inloop");
     FAIL();
   } catch (const InputError& e) {
