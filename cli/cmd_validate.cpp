@@ -160,10 +160,6 @@ validate::ValidationOptions OptionsFrom(const ValidateArgs& args) {
   for (const std::string& s : args.stacks) validate::ParseStack(s);  // a name that does not exist: exit 2 now
   options.stacks = args.stacks;
   options.stack_controller = args.stack_controller;
-  if (!args.stacks.empty() && (!args.shard.empty() || MpiWorld::Get().size() > 1)) {
-    throw InputError("", 0, "--stack",
-                     "is not carried by a shard's partial yet: fly --stack in one process (drop --shard / mpirun)");
-  }
   if (args.monte_carlo_case >= 0) {
     if (args.monte_carlo > 0 && args.monte_carlo_case >= args.monte_carlo) {
       throw InputError("", 0, "--monte-carlo-case",
@@ -202,6 +198,8 @@ validate::PartialInputs PartialInputsOf(const ValidateArgs& args, const model::A
   inputs.runs = args.monte_carlo;
   inputs.shard = shard;
   inputs.allow_airframe_mismatch = args.allow_airframe_mismatch;
+  inputs.stacks = args.stacks;
+  inputs.stack_controller = args.stack_controller;
   return inputs;
 }
 
@@ -435,6 +433,8 @@ void RegisterMerge(CLI::App& app, int& status) {
     options.scenarios = in.scenarios;
     options.numeric = validate::ParseNumeric(in.numeric);
     options.seed = in.seed;
+    options.stacks = in.stacks;
+    options.stack_controller = in.stack_controller;
     clock.Log() << "merging " << partials.size() << " shards of " << in.runs << " runs; flying the nominal "
                 << "scenarios of " << airframe.name << " again\n";
     validate::Validation v = Fly(airframe, gains, options, clock);

@@ -204,6 +204,10 @@ PartialInputs ReadInputs(const Reader& r, const json& root) {
   in.seed = r.Field<uint64_t>(root, "seed", "seed");
   in.runs = r.Field<int>(root, "monte_carlo_runs", "monte_carlo_runs");
   in.allow_airframe_mismatch = r.Field<bool>(root, "allow_airframe_mismatch", "allow_airframe_mismatch");
+  if (root.contains("stacks")) in.stacks = r.Field<std::vector<std::string>>(root, "stacks", "stacks");
+  if (root.contains("stack_controller")) {
+    in.stack_controller = r.Field<std::string>(root, "stack_controller", "stack_controller");
+  }
   const json& shard = r.At(root, "shard", "shard");
   in.shard.index = r.Field<int>(shard, "index", "shard.index");
   in.shard.count = r.Field<int>(shard, "count", "shard.count");
@@ -226,6 +230,8 @@ std::string FirstDifference(const Partial& a, const Partial& b) {
   if (x.runs != y.runs) return "monte_carlo_runs";
   if (x.shard.count != y.shard.count) return "shard.count";
   if (x.allow_airframe_mismatch != y.allow_airframe_mismatch) return "allow_airframe_mismatch";
+  if (x.stacks != y.stacks) return "stacks";
+  if (x.stack_controller != y.stack_controller) return "stack_controller";
   if (a.monte_carlo.size() != b.monte_carlo.size()) return "monte_carlo";
   for (std::size_t s = 0; s < a.monte_carlo.size(); ++s) {
     if (a.monte_carlo[s].scenario != b.monte_carlo[s].scenario) return "monte_carlo";
@@ -296,6 +302,8 @@ json PartialJson(const PartialInputs& in, const Validation& v) {
           {"monte_carlo_runs", in.runs},
           {"shard", {{"index", in.shard.index}, {"count", in.shard.count}}},
           {"allow_airframe_mismatch", in.allow_airframe_mismatch},
+          {"stacks", in.stacks},
+          {"stack_controller", in.stack_controller},
           {"monte_carlo_order", order},
           {"monte_carlo", mcs}};
 }

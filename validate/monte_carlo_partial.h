@@ -56,6 +56,9 @@ struct PartialInputs {
   int runs = 0;  // N, over all shards
   Shard shard;
   bool allow_airframe_mismatch = false;
+  // ValidationOptions::stacks and stack_controller (absent from an older partial: none, "pid").
+  std::vector<std::string> stacks;
+  std::string stack_controller = "pid";
 };
 
 // The partial file of a shard's validation (its Monte Carlo blocks hold the

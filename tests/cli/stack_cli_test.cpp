@@ -1,7 +1,7 @@
 // End to end: `hoverlab validate --stack px4` flies PX4's controller structure with the exported
 // parameters next to pd/pid/lqr, in metrics.json, the report, the traces and the Monte Carlo; a
-// stack that does not exist, a vehicle the export refuses, or --stack with --shard exit 2 naming
-// the option or parameter and leave no report.
+// stack that does not exist or a vehicle the export refuses exit 2 naming the option or parameter
+// and leave no report; shards carry the stacks to their merge.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -104,14 +104,35 @@ TEST(StackCli, ArduPilotRefusingTheVehicleExitsTwoNamingTheParameter) {
   EXPECT_TRUE(s.NoTraceOf("report"));
 }
 
-TEST(StackCli, AStackWithAShardExitsTwo) {
-  const Scratch s("shard");
-  const CliRun r = RunCli("validate airframes/dji-f450.toml --gains " + s.gains +
-                          " --stack px4 --scenario recovery-45deg --monte-carlo 4 --shard 1/2 --report " +
-                          (s.dir / "report").string());
-  EXPECT_EQ(r.exit_status, 2) << r.err;
-  EXPECT_NE(r.err.find("--stack"), std::string::npos) << r.err;
-  EXPECT_TRUE(s.NoTraceOf("report"));
+// Shards carry the stacks in their partials: merged, they give the Monte Carlo one process gives.
+TEST(StackCli, ShardsWithAStackMergeIntoTheMonteCarloOneProcessFlies) {
+  const Scratch s("shards");
+  const std::string gains = s.DesignedGains("airframes/plus-quad.toml");
+  const std::string d = s.dir.string();
+  const std::string common = "validate airframes/plus-quad.toml --gains " + gains +
+                             " --stack px4 --scenario recovery-45deg --monte-carlo 6 --seed 2 --quiet ";
+  ASSERT_EQ(RunCli(common + "--report " + d + "/one").exit_status, 0);
+  for (const char* k : {"1", "2"}) {
+    const CliRun r = RunCli(common + "--shard " + k + "/2 --report " + d + "/shard" + k);
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+  }
+  const CliRun r = RunCli("merge " + d + "/shard1 " + d + "/shard2 --quiet --report " + d + "/merged");
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const nlohmann::json one = nlohmann::json::parse(Slurp(d + "/one/metrics.json"));
+  const nlohmann::json merged = nlohmann::json::parse(Slurp(d + "/merged/metrics.json"));
+  EXPECT_EQ(merged["monte_carlo"]["recovery-45deg"]["runs"], 6);
+  EXPECT_EQ(merged["monte_carlo"]["recovery-45deg"]["px4"]["success_rate"],
+            one["monte_carlo"]["recovery-45deg"]["px4"]["success_rate"]);
+  EXPECT_EQ(merged["monte_carlo"]["recovery-45deg"]["px4"]["roll"]["iae"],
+            one["monte_carlo"]["recovery-45deg"]["px4"]["roll"]["iae"]);
+  // A shard flown without the stack does not merge with one flown with it.
+  ASSERT_EQ(RunCli("validate airframes/plus-quad.toml --gains " + gains +
+                   " --scenario recovery-45deg --monte-carlo 6 --seed 2 --quiet --shard 2/2 --report " + d + "/plain2")
+                .exit_status,
+            0);
+  const CliRun mixed = RunCli("merge " + d + "/shard1 " + d + "/plain2 --quiet --report " + d + "/mixed");
+  EXPECT_EQ(mixed.exit_status, 2) << mixed.err;
+  EXPECT_NE(mixed.err.find("stacks"), std::string::npos) << mixed.err;
 }
 
 }  // namespace
