@@ -6,7 +6,7 @@
 // number of the gains file reaches the law around the exported file, apart from the loop rate
 // (the stack runs at its IMU rate; the simulation at the gains' loop rate).
 //
-// PX4 (v1.14 structure):
+// PX4 (the structure of PX4/PX4-Autopilot's sources, docs/flight-stacks.md):
 //   attitude: q_e = q^-1 q_d with the reduced-attitude yaw weighting of MC_YAW_WEIGHT,
 //     rate_sp = P (.) 2 imag(canonical(q_e)), P = (MC_ROLL_P, MC_PITCH_P, MC_YAW_P / w), clamped
 //     to MC_*RATE_MAX;
@@ -19,7 +19,7 @@
 //   allocation: the normalised pseudo-inverse of the CA_ROTOR geometry (codegen::Px4AllocationOf),
 //     sequential desaturation with airmode off (thrust only reduced, roll and pitch scaled, yaw
 //     last with 15 % headroom), clip to [0, 1], then THR_MDL_FAC's inverse to the output.
-// ArduPilot (ArduCopter 4.x structure):
+// ArduPilot (the structure of ArduPilot/ardupilot's ArduCopter sources, docs/flight-stacks.md):
 //   attitude: the rotation vector of q^-1 q_d (thrust vector and heading together), per axis
 //     through sqrt_controller(error, ATC_ANG_*_P, ATC_ACCEL_*_MAX / 2) to the rate target;
 //   rate: gyro through INS_GYRO_FILTER (2nd order), AC_PID per axis: target through FLTT, error
