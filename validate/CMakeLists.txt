@@ -13,6 +13,7 @@ set(hoverlab_validate_sources
   scenario.cpp
   pil.cpp
   sil_controller.cpp
+  stack_controller.cpp
   simulation.cpp
   validation.cpp
   verdict.cpp

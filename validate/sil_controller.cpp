@@ -39,7 +39,7 @@ SilController::SilController(const codegen::GainsFile& gains, const codegen::Con
 void SilController::AttachPil(PilLink* link) {
   pil_ = nullptr;
   pil_index_ = -1;
-  if (!link) return;
+  if (!link || stack_) return;  // a flight stack's structure is not in the image: it stays on the host
   if (link->image().numeric != numeric_) {
     throw InputError("", 0, "--pil", std::string("the image runs ") + NumericName(link->image().numeric) +
                                          ", the validation " + NumericName(numeric_));
@@ -50,7 +50,17 @@ void SilController::AttachPil(PilLink* link) {
   pil_index_ = index;
 }
 
+SilController::SilController(StackController stack, double loop_rate_hz)
+    : name_(stack.name()), numeric_(Numeric::kFloat), rotor_count_(stack.rotor_count()),
+      loop_rate_hz_(loop_rate_hz), stack_(std::move(stack)) {
+  HOVERLAB_CHECK(loop_rate_hz > 0, "a positive loop rate");
+}
+
 void SilController::Reset() {
+  if (stack_) {
+    stack_->Reset();
+    return;
+  }
   hl_status status = HL_OK;
   if (pil_) {
     status = static_cast<hl_status>(pil_->Init(pil_index_));
@@ -86,6 +96,7 @@ void SilController::Arm(const hl_input& first_estimate) {
 
 uint32_t SilController::Step(const double* state12, const double* setpoint6, uint32_t now_us,
                              double* motor_out) {
+  if (stack_) return stack_->Step(state12, setpoint6, motor_out);
   hl_input input{};
   for (int i = 0; i < HL_NUM_STATES; ++i) input.state[i] = static_cast<float>(state12[i]);
   for (int i = 0; i < HL_NUM_SETPOINTS; ++i) input.setpoint[i] = static_cast<float>(setpoint6[i]);

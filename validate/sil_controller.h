@@ -1,10 +1,14 @@
 // The flight-control core in the loop: the firmware's host library
 // (hoverlab_firmware_host) driven through its C API with exactly the config
 // the generated header would carry (codegen/runtime_config.h), float or
-// fixed point. Software-in-the-loop: no re-implementation of any control law
-// lives on the validation side.
+// fixed point. Software-in-the-loop: no re-implementation of hoverlab's control
+// laws lives on the validation side. A flight stack's controller (`--stack px4`,
+// validate/stack_controller.h) is the one law written here, from the stack's
+// documentation; it flies through the same class so that every consumer
+// (scenarios, Monte Carlo, metrics, report) treats it as one more controller.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +16,7 @@
 #include "codegen/runtime_config.h"
 #include "firmware/hl_controller.h"
 #include "firmware/hl_controller_fixed.h"
+#include "validate/stack_controller.h"
 
 namespace hoverlab::validate {
 
@@ -31,6 +36,8 @@ class SilController {
   // hl_init rejects it.
   SilController(const codegen::GainsFile& gains, const codegen::ControllerGains& controller,
                 Numeric numeric, const codegen::CodegenOptions& options = {});
+  // A flight stack's controller at the gains' loop rate (numeric() is float: it runs in double).
+  SilController(StackController stack, double loop_rate_hz);
 
   const std::string& name() const { return name_; }
   Numeric numeric() const { return numeric_; }
@@ -54,7 +61,9 @@ class SilController {
   // back to the host library. The link is not owned and serves one caller at a time: copies of
   // this controller share it. InputError when the image has no controller of this name or runs
   // another numeric kind.
+  // A flight stack's controller (validate/stack_controller.h) is not in the image and stays on the host.
   void AttachPil(PilLink* link);
+  bool on_pil() const { return pil_ != nullptr; }
   // Which record of the link the steps after arming are counted under (PilLink::Step).
   void set_pil_record(int record) { pil_record_ = record; }
 
@@ -71,6 +80,7 @@ class SilController {
   PilLink* pil_ = nullptr;
   int pil_index_ = -1;
   int pil_record_ = -1;
+  std::optional<StackController> stack_;
 
   uint32_t CoreStep(const hl_input& input, double* motor_out, int pil_record);
   void Arm(const hl_input& first_estimate);
