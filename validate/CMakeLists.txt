@@ -1,6 +1,7 @@
 set(hoverlab_validate_sources
   binomial_interval.cpp
   evaluate.cpp
+  metric_summary.cpp
   metrics.cpp
   monte_carlo.cpp
   monte_carlo_partial.cpp
