@@ -108,13 +108,9 @@ void BM_MonteCarlo1000WithReport(benchmark::State& state) {
     simulate_s = std::chrono::duration<double>(simulated - start).count();
     report_s = std::chrono::duration<double>(reported - simulated).count();
     cpu_s = process_cpu_s() - cpu_start;
-    int ok = 0, settled = 0;
-    for (const auto& run : v.monte_carlo.front().runs) {
-      ok += run.success[2];
-      settled += run.settled[2];
-    }
-    success = static_cast<double>(ok) / static_cast<double>(v.monte_carlo.front().runs.size());
-    settled_rate = static_cast<double>(settled) / static_cast<double>(v.monte_carlo.front().runs.size());
+    const MonteCarloResult& mc = v.monte_carlo.front();
+    success = static_cast<double>(mc.per_controller[2].successes) / mc.runs;
+    settled_rate = static_cast<double>(mc.per_controller[2].settled) / mc.runs;
   }
   std::filesystem::remove_all(dir);
   state.counters["lqr_success_rate"] = success;  // recovered (10 % band)

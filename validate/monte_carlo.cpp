@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <exception>
+#include <iterator>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -100,9 +102,73 @@ bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetr
   return true;
 }
 
+namespace {
+
+// Inserts `index` into the ascending list, which keeps its lowest kMaxListedRuns entries.
+void ListRun(std::vector<uint64_t>& list, uint64_t index) {
+  if (list.size() == kMaxListedRuns && index > list.back()) return;
+  list.insert(std::upper_bound(list.begin(), list.end(), index), index);
+  if (list.size() > kMaxListedRuns) list.pop_back();
+}
+
+std::vector<uint64_t> LowestOfBoth(const std::vector<uint64_t>& a, const std::vector<uint64_t>& b) {
+  std::vector<uint64_t> out;
+  std::merge(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(out));
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  if (out.size() > kMaxListedRuns) out.resize(kMaxListedRuns);
+  return out;
+}
+
+}  // namespace
+
+void AddRun(MonteCarloResult& mc, uint64_t index, const MonteCarloRun& run) {
+  mc.per_controller.resize(mc.controllers.size());
+  ++mc.runs;
+  if (run.instantaneous_rotors > 0) ++mc.stiff_runs;
+  for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+    ControllerSummary& s = mc.per_controller[c];
+    const bool success = c < run.success.size() && run.success[c];
+    const bool diverged = c < run.diverged.size() && run.diverged[c];
+    if (success) ++s.successes;
+    if (c < run.settled.size() && run.settled[c]) ++s.settled;
+    if (diverged) {
+      ++s.crashes;
+      ListRun(s.crash_runs, index);
+    }
+    if (!success) ListRun(s.unrecovered_runs, index);
+    if (c >= run.metrics.size()) continue;
+    for (const auto& [output, m] : run.metrics[c]) {
+      for (const std::string& metric : MetricNames()) {
+        const std::optional<double> value = MetricValue(m, metric);
+        if (value && std::isfinite(*value)) s.metrics[output][metric].Add(*value, index);
+      }
+    }
+  }
+}
+
+void MergeRuns(MonteCarloResult& mc, const MonteCarloResult& part) {
+  HOVERLAB_CHECK(mc.controllers == part.controllers, "the Monte Carlos merged fly the same controllers");
+  mc.per_controller.resize(mc.controllers.size());
+  mc.runs += part.runs;
+  mc.stiff_runs += part.stiff_runs;
+  for (std::size_t c = 0; c < part.per_controller.size(); ++c) {
+    ControllerSummary& s = mc.per_controller[c];
+    const ControllerSummary& p = part.per_controller[c];
+    s.successes += p.successes;
+    s.settled += p.settled;
+    s.crashes += p.crashes;
+    s.crash_runs = LowestOfBoth(s.crash_runs, p.crash_runs);
+    s.unrecovered_runs = LowestOfBoth(s.unrecovered_runs, p.unrecovered_runs);
+    for (const auto& [output, metrics] : p.metrics) {
+      for (const auto& [metric, summary] : metrics) s.metrics[output][metric].Merge(summary);
+    }
+  }
+}
+
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads, const MonteCarloProgress& progress, uint64_t first_run) {
+                               int threads, const MonteCarloProgress& progress, uint64_t first_run,
+                               const MonteCarloObserver& observe) {
   if (runs < 1) throw std::invalid_argument("Monte Carlo needs at least one run");
   if (threads < 1) throw std::invalid_argument("Monte Carlo needs at least one thread");
   const auto start = std::chrono::steady_clock::now();
@@ -113,15 +179,17 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
   result.threads = threads;
   result.first_run = first_run;
   for (const SilController& c : controllers) result.controllers.push_back(c.name());
-  result.runs.resize(static_cast<std::size_t>(runs));
+  result.per_controller.resize(controllers.size());
 
   std::atomic<int> next{0}, finished{0};
+  std::mutex reduce_mutex;  // guards result's summaries and the observer
   const auto fly_draws = [&]() {
     std::vector<SilController> own = controllers;  // each worker its own controller state
     RunResult flown;                                // trace buffers reused run after run
+    MonteCarloRun run;
     for (int i = next++; i < runs; i = next++) {
-      MonteCarloRun& run = result.runs[static_cast<std::size_t>(i)];
       const uint64_t index = first_run + static_cast<uint64_t>(i);
+      run = MonteCarloRun{};
       run.draw = DrawRun(scenario.monte_carlo, nominal.vehicle.rotor_count(), seed, index);
       const PlantSetup plant = ApplyDraw(nominal, run.draw);
       const SimulationOptions options = RunSimulationOptions(run.draw, index);
@@ -132,6 +200,11 @@ MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nomin
         run.settled.push_back(RunSettled(scenario, run.metrics.back()));
         run.diverged.push_back(flown.diverged);
         run.instantaneous_rotors = std::max(run.instantaneous_rotors, flown.instantaneous_rotors);
+      }
+      {
+        const std::lock_guard<std::mutex> lock(reduce_mutex);
+        if (observe) observe(index, run);
+        AddRun(result, index, run);
       }
       const int done = ++finished;
       if (progress) progress(done, runs);
@@ -173,35 +246,7 @@ RunBlock ShardRuns(int runs, Shard shard) {
 }
 
 int CrashCount(const MonteCarloResult& mc, std::size_t c) {
-  int crashes = 0;
-  for (const MonteCarloRun& run : mc.runs) {
-    if (c < run.diverged.size() && run.diverged[c]) ++crashes;
-  }
-  return crashes;
-}
-
-Distribution Summarise(std::vector<double> values) {
-  Distribution d;
-  d.count = static_cast<int>(values.size());
-  if (values.empty()) return d;
-  std::sort(values.begin(), values.end());
-  const auto quantile = [&values](double p) {
-    const double position = p * static_cast<double>(values.size() - 1);
-    const std::size_t lo = static_cast<std::size_t>(position);
-    const std::size_t hi = std::min(lo + 1, values.size() - 1);
-    return values[lo] + (position - static_cast<double>(lo)) * (values[hi] - values[lo]);
-  };
-  double sum = 0;
-  for (double v : values) sum += v;
-  d.mean = sum / static_cast<double>(values.size());
-  d.min = values.front();
-  d.max = values.back();
-  d.p05 = quantile(0.05);
-  d.q1 = quantile(0.25);
-  d.median = quantile(0.5);
-  d.q3 = quantile(0.75);
-  d.p95 = quantile(0.95);
-  return d;
+  return c < mc.per_controller.size() ? mc.per_controller[c].crashes : 0;
 }
 
 }  // namespace hoverlab::validate

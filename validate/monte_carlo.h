@@ -13,7 +13,9 @@
 // scenario's noise seed, so results depend on (seed, i) only: the same seed
 // gives bit-identical results whatever the thread count or scheduling
 // (tests/validate/monte_carlo_test.cpp). Workers take run indices from a
-// shared counter and write into their run's slot. For the same reason a
+// shared counter and reduce each finished run into the result's summaries
+// (AddRun, under a lock; order-independent, so the summaries are too). For the
+// same reason a
 // block of the runs (a shard, ShardRuns) and a rerun of one case are the
 // runs of the whole Monte Carlo, bit for bit (docs/monte-carlo.md).
 //
@@ -33,6 +35,7 @@
 #include <vector>
 
 #include "validate/evaluate.h"
+#include "validate/metric_summary.h"
 #include "validate/scenario.h"
 #include "validate/sil_controller.h"
 #include "validate/simulation.h"
@@ -71,6 +74,9 @@ PlantSetup ApplyDraw(const PlantSetup& nominal, const MonteCarloDraw& draw);
 // ValidationOptions::monte_carlo_case) share, so that the case is the run.
 SimulationOptions RunSimulationOptions(const MonteCarloDraw& draw, uint64_t index);
 
+// One run as flown, every controller on the same drawn vehicle. A Monte
+// Carlo does not keep it: AddRun reduces it into the summaries below as it
+// arrives (a MonteCarloObserver can look at it first).
 struct MonteCarloRun {
   MonteCarloDraw draw;
   std::vector<std::map<std::string, OutputMetrics>> metrics;  // per controller
@@ -80,17 +86,41 @@ struct MonteCarloRun {
   int instantaneous_rotors = 0;  // motors of this draw flown without lag (simulation.h, stiff motors)
 };
 
+// What the report needs of one controller's runs, mergeable: exact counts,
+// the lowest kMaxListedRuns indices of the crashed and of the unrecovered
+// runs (the cases to fly again with --monte-carlo-case; a rare failure is
+// then a short list, a controller that fails most runs does not fill the
+// file), and per output and metric (evaluate.h, MetricValue, finite values
+// only) a MetricSummary. Its size does not grow with the runs.
+inline constexpr std::size_t kMaxListedRuns = 100;
+struct ControllerSummary {
+  int successes = 0, settled = 0, crashes = 0;
+  std::vector<uint64_t> crash_runs, unrecovered_runs;  // ascending, at most kMaxListedRuns
+  std::map<std::string, std::map<std::string, MetricSummary>> metrics;  // output -> metric
+};
+
 struct MonteCarloResult {
   std::string scenario;
   MonteCarloSpread spread;  // what the runs drew from, with where each spread came from
   uint64_t seed = 0;
   int threads = 0;
   int shards = 1;           // processes the runs were spread over (monte_carlo_partial.h)
-  uint64_t first_run = 0;   // runs[j] is run first_run + j (a shard's block; 0 for a whole Monte Carlo)
+  uint64_t first_run = 0;   // the first run index (a shard's block; 0 for a whole Monte Carlo)
   std::vector<std::string> controllers;
-  std::vector<MonteCarloRun> runs;
+  int runs = 0;             // runs reduced into the summaries
+  int stiff_runs = 0;       // runs with a motor flown without lag (instantaneous_rotors > 0)
+  std::vector<ControllerSummary> per_controller;  // as controllers
   double wall_time_s = 0;   // summed over the shards of a merge
 };
+
+// Reduces run `index` into mc (mc.per_controller sized to mc.controllers).
+// Every step is exact or order-independent, so the summaries do not depend on
+// the order the runs arrive in.
+void AddRun(MonteCarloResult& mc, uint64_t index, const MonteCarloRun& run);
+// Adds the runs of `part` (same scenario and controllers, other run indices)
+// into mc: counts add, lists keep the lowest indices, summaries merge. The
+// result is the one of the runs reduced in one MonteCarloResult.
+void MergeRuns(MonteCarloResult& mc, const MonteCarloResult& part);
 
 // Recovered: not diverged, every stepped output inside the success band at the end.
 bool RunSucceeded(const Scenario& scenario, const std::map<std::string, OutputMetrics>& metrics);
@@ -100,13 +130,17 @@ bool RunSettled(const Scenario& scenario, const std::map<std::string, OutputMetr
 // Called after each finished run with (runs finished, runs), from any
 // worker thread: it must be thread-safe.
 using MonteCarloProgress = std::function<void(int done, int total)>;
+// Called with each finished run before it is reduced, one call at a time
+// (never concurrently), in the order the runs finish.
+using MonteCarloObserver = std::function<void(uint64_t index, const MonteCarloRun& run)>;
 
 // Flies runs first_run .. first_run + runs - 1 (a shard flies its block;
 // run i is the same whatever the block). Throws std::invalid_argument for
 // runs < 1 or threads < 1.
 MonteCarloResult RunMonteCarlo(const Scenario& scenario, const PlantSetup& nominal,
                                const std::vector<SilController>& controllers, int runs, uint64_t seed,
-                               int threads = 2, const MonteCarloProgress& progress = {}, uint64_t first_run = 0);
+                               int threads = 2, const MonteCarloProgress& progress = {}, uint64_t first_run = 0,
+                               const MonteCarloObserver& observe = {});
 
 // Shard k of n (1-based) of a Monte Carlo spread over processes.
 struct Shard {
@@ -124,12 +158,5 @@ RunBlock ShardRuns(int runs, Shard shard);
 
 // Runs of controller c that crashed (diverged).
 int CrashCount(const MonteCarloResult& mc, std::size_t c);
-
-// Distribution of one metric over the runs where it is defined.
-struct Distribution {
-  int count = 0;  // runs where the metric is defined
-  double mean = 0, min = 0, p05 = 0, q1 = 0, median = 0, q3 = 0, p95 = 0, max = 0;
-};
-Distribution Summarise(std::vector<double> values);
 
 }  // namespace hoverlab::validate

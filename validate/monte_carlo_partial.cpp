@@ -24,36 +24,28 @@ json Exact(double v) {
   if (std::isnan(v)) return "nan";
   return v > 0 ? "inf" : "-inf";
 }
-json Exact(const std::optional<double>& v) { return v ? Exact(*v) : json(nullptr); }
 
-json MetricsJson(const OutputMetrics& m) {
-  return {{"rise_time_s", Exact(m.step.rise_time_s)},
-          {"settling_time_s", Exact(m.step.settling_time_s)},
-          {"overshoot_pct", Exact(m.step.overshoot_pct)},
-          {"steady_state_error", Exact(m.step.steady_state_error)},
-          {"iae", Exact(m.step.iae)},
-          {"ise", Exact(m.step.ise)},
-          {"peak_motor_command", Exact(m.motor.peak_motor_command)},
-          {"rms_motor_command", Exact(m.motor.rms_motor_command)},
-          {"saturation_fraction", Exact(m.motor.saturation_fraction)},
-          {"rms_motor_deviation", Exact(m.motor.rms_motor_deviation)},
-          {"rms_motor_deviation_hf", Exact(m.motor.rms_motor_deviation_hf)},
-          {"max_tilt_rad", Exact(m.max_tilt_rad)},
-          {"diverged", m.diverged},
-          {"recovery_time_s", Exact(m.recovery_time_s)}};
+json SummaryJson(const MetricSummary& m) {
+  const auto bins = [](const std::map<int, uint64_t>& bins) {
+    json out = json::array();
+    for (const auto& [bin, n] : bins) out.push_back(json::array({bin, n}));
+    return out;
+  };
+  json sum = json::array();
+  for (double x : m.sum().partials()) sum.push_back(Exact(x));
+  return {{"count", m.count()}, {"min", Exact(m.min())}, {"max", Exact(m.max())}, {"max_run", m.max_run()},
+          {"sum", sum}, {"zeros", m.zeros()}, {"positive", bins(m.positive())}, {"negative", bins(m.negative())}};
 }
 
-json RunJson(const MonteCarloRun& run, uint64_t index) {
-  json metrics = json::array();
-  for (const auto& per_controller : run.metrics) {
-    json outputs = json::object();
-    for (const auto& [output, m] : per_controller) outputs[output] = MetricsJson(m);
-    metrics.push_back(outputs);
+json ControllerSummaryJson(const ControllerSummary& s) {
+  json metrics = json::object();
+  for (const auto& [output, per_metric] : s.metrics) {
+    json o = json::object();
+    for (const auto& [metric, summary] : per_metric) o[metric] = SummaryJson(summary);
+    metrics[output] = o;
   }
-  std::vector<int> success(run.success.begin(), run.success.end()), settled(run.settled.begin(), run.settled.end()),
-      diverged(run.diverged.begin(), run.diverged.end());
-  return {{"index", index}, {"success", success}, {"settled", settled}, {"diverged", diverged},
-          {"instantaneous_rotors", run.instantaneous_rotors}, {"metrics", metrics}};
+  return {{"successes", s.successes}, {"settled", s.settled}, {"crashes", s.crashes},
+          {"crash_runs", s.crash_runs}, {"unrecovered_runs", s.unrecovered_runs}, {"metrics", metrics}};
 }
 
 // Typed access to a partial's JSON; every failure is an InputError naming
@@ -100,31 +92,68 @@ class Reader {
   std::string file_;
 };
 
-OutputMetrics ReadMetrics(const Reader& r, const json& j, const std::string& key) {
-  const auto number = [&](const char* name) { return r.Number(r.At(j, name, key + "." + name), key + "." + name); };
-  const auto optional = [&](const char* name) { return r.Optional(r.At(j, name, key + "." + name), key + "." + name); };
-  OutputMetrics m;
-  m.step.rise_time_s = optional("rise_time_s");
-  m.step.settling_time_s = optional("settling_time_s");
-  m.step.overshoot_pct = optional("overshoot_pct");
-  m.step.steady_state_error = number("steady_state_error");
-  m.step.iae = number("iae");
-  m.step.ise = number("ise");
-  m.motor.peak_motor_command = number("peak_motor_command");
-  m.motor.rms_motor_command = number("rms_motor_command");
-  m.motor.saturation_fraction = number("saturation_fraction");
-  m.motor.rms_motor_deviation = optional("rms_motor_deviation");
-  m.motor.rms_motor_deviation_hf = number("rms_motor_deviation_hf");
-  m.max_tilt_rad = number("max_tilt_rad");
-  m.diverged = r.Field<bool>(j, "diverged", key + ".diverged");
-  m.recovery_time_s = optional("recovery_time_s");
-  return m;
+std::map<int, uint64_t> ReadBins(const Reader& r, const json& parent, const char* name, const std::string& key) {
+  const std::string at = key + "." + name;
+  const json& bins = r.At(parent, name, at);
+  if (!bins.is_array()) r.Fail(at, "must be an array of [bin, count]");
+  std::map<int, uint64_t> out;
+  for (std::size_t i = 0; i < bins.size(); ++i) {
+    const auto pair = r.Get<std::pair<int, uint64_t>>(bins[i], at + "[" + std::to_string(i) + "]");
+    if (pair.second == 0 || !out.emplace(pair.first, pair.second).second) {
+      r.Fail(at + "[" + std::to_string(i) + "]", "a bin must appear once, with a count of at least 1");
+    }
+  }
+  return out;
 }
 
-std::vector<bool> Flags(const Reader& r, const json& j, const char* name, const std::string& key, std::size_t n) {
-  const std::vector<int> values = r.Field<std::vector<int>>(j, name, key + "." + name);
-  if (values.size() != n) r.Fail(key + "." + name, "needs one entry per controller (" + std::to_string(n) + ")");
-  return {values.begin(), values.end()};
+MetricSummary ReadSummary(const Reader& r, const json& j, const std::string& key) {
+  std::vector<double> partials;
+  const json& sum = r.At(j, "sum", key + ".sum");
+  if (!sum.is_array()) r.Fail(key + ".sum", "must be an array of numbers");
+  for (std::size_t i = 0; i < sum.size(); ++i) partials.push_back(r.Number(sum[i], key + ".sum[" + std::to_string(i) + "]"));
+  try {
+    return MetricSummary::FromState(r.Field<int64_t>(j, "count", key + ".count"),
+                                    r.Number(r.At(j, "min", key + ".min"), key + ".min"),
+                                    r.Number(r.At(j, "max", key + ".max"), key + ".max"),
+                                    r.Field<uint64_t>(j, "max_run", key + ".max_run"), ExactSum::FromPartials(partials),
+                                    r.Field<uint64_t>(j, "zeros", key + ".zeros"), ReadBins(r, j, "positive", key),
+                                    ReadBins(r, j, "negative", key));
+  } catch (const std::invalid_argument& e) {
+    r.Fail(key, e.what());
+  }
+}
+
+ControllerSummary ReadControllerSummary(const Reader& r, const json& j, const std::string& key, int runs) {
+  ControllerSummary s;
+  const auto count = [&](const char* name) {
+    const int n = r.Field<int>(j, name, key + "." + name);
+    if (n < 0 || n > runs) r.Fail(key + "." + name, "must be between 0 and the shard's runs (" + std::to_string(runs) + ")");
+    return n;
+  };
+  s.successes = count("successes");
+  s.settled = count("settled");
+  s.crashes = count("crashes");
+  const auto list = [&](const char* name) {
+    std::vector<uint64_t> l = r.Field<std::vector<uint64_t>>(j, name, key + "." + name);
+    if (l.size() > kMaxListedRuns || !std::is_sorted(l.begin(), l.end()) ||
+        std::adjacent_find(l.begin(), l.end()) != l.end()) {
+      r.Fail(key + "." + name, "must list at most " + std::to_string(kMaxListedRuns) + " run indices, ascending, once each");
+    }
+    return l;
+  };
+  s.crash_runs = list("crash_runs");
+  s.unrecovered_runs = list("unrecovered_runs");
+  const json& metrics = r.At(j, "metrics", key + ".metrics");
+  if (!metrics.is_object()) r.Fail(key + ".metrics", "must be an object of outputs");
+  for (const auto& [output, per_metric] : metrics.items()) {
+    if (!per_metric.is_object()) r.Fail(key + ".metrics." + output, "must be an object of metrics");
+    for (const auto& [metric, summary] : per_metric.items()) {
+      const std::string at = key + ".metrics." + output + "." + metric;
+      s.metrics[output][metric] = ReadSummary(r, summary, at);
+      if (s.metrics[output][metric].count() > runs) r.Fail(at + ".count", "exceeds the shard's runs");
+    }
+  }
+  return s;
 }
 
 // The relative spreads and their sources (SpreadsJson) into `spread`.
@@ -147,7 +176,7 @@ void ReadSpreads(const Reader& r, const json& j, const std::string& key, MonteCa
   }
 }
 
-// The runs of one scenario's block, which must be first_run, first_run + 1, ...
+// The summaries of one scenario's block (runs first_run, first_run + 1, ...).
 MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::string& key, uint64_t seed) {
   MonteCarloResult mc;
   mc.seed = seed;
@@ -156,31 +185,16 @@ MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::strin
   mc.wall_time_s = r.Field<double>(j, "wall_time_s", key + ".wall_time_s");
   mc.first_run = r.Field<uint64_t>(j, "first_run", key + ".first_run");
   ReadSpreads(r, r.At(j, "spreads", key + ".spreads"), key + ".spreads", mc.spread);
-  const json& runs = r.At(j, "runs", key + ".runs");
-  if (!runs.is_array()) r.Fail(key + ".runs", "must be an array");
-  const std::size_t n = mc.controllers.size();
-  for (std::size_t i = 0; i < runs.size(); ++i) {
-    const std::string at = key + ".runs[" + std::to_string(i) + "]";
-    const json& run = runs[i];
-    if (r.Field<uint64_t>(run, "index", at + ".index") != mc.first_run + i) {
-      r.Fail(at + ".index", "runs must follow each other from first_run");
-    }
-    MonteCarloRun out;
-    out.success = Flags(r, run, "success", at, n);
-    out.settled = Flags(r, run, "settled", at, n);
-    out.diverged = Flags(r, run, "diverged", at, n);
-    out.instantaneous_rotors = r.Field<int>(run, "instantaneous_rotors", at + ".instantaneous_rotors");
-    const json& metrics = r.At(run, "metrics", at + ".metrics");
-    if (!metrics.is_array() || metrics.size() != n) r.Fail(at + ".metrics", "needs one object per controller");
-    for (std::size_t c = 0; c < n; ++c) {
-      std::map<std::string, OutputMetrics> per_output;
-      if (!metrics[c].is_object()) r.Fail(at + ".metrics", "needs one object per controller");
-      for (const auto& [output, m] : metrics[c].items()) {
-        per_output[output] = ReadMetrics(r, m, at + ".metrics[" + std::to_string(c) + "]." + output);
-      }
-      out.metrics.push_back(std::move(per_output));
-    }
-    mc.runs.push_back(std::move(out));
+  mc.runs = r.Field<int>(j, "runs", key + ".runs");
+  mc.stiff_runs = r.Field<int>(j, "stiff_runs", key + ".stiff_runs");
+  if (mc.stiff_runs < 0 || mc.stiff_runs > mc.runs) r.Fail(key + ".stiff_runs", "must be between 0 and runs");
+  const json& summaries = r.At(j, "summaries", key + ".summaries");
+  if (!summaries.is_array() || summaries.size() != mc.controllers.size()) {
+    r.Fail(key + ".summaries", "needs one object per controller (" + std::to_string(mc.controllers.size()) + ")");
+  }
+  for (std::size_t c = 0; c < summaries.size(); ++c) {
+    mc.per_controller.push_back(
+        ReadControllerSummary(r, summaries[c], key + ".summaries[" + std::to_string(c) + "]", mc.runs));
   }
   return mc;
 }
@@ -278,10 +292,11 @@ Shard ParseShard(const std::string& text, const std::string& option) {
 json PartialJson(const PartialInputs& in, const Validation& v) {
   json mcs = json::object();
   for (const MonteCarloResult& mc : v.monte_carlo) {
-    json runs = json::array();
-    for (std::size_t i = 0; i < mc.runs.size(); ++i) runs.push_back(RunJson(mc.runs[i], mc.first_run + i));
+    json summaries = json::array();
+    for (const ControllerSummary& c : mc.per_controller) summaries.push_back(ControllerSummaryJson(c));
     mcs[mc.scenario] = {{"controllers", mc.controllers}, {"threads", mc.threads}, {"wall_time_s", mc.wall_time_s},
-                        {"first_run", mc.first_run}, {"spreads", SpreadsJson(mc.spread)}, {"runs", runs}};
+                        {"first_run", mc.first_run}, {"spreads", SpreadsJson(mc.spread)}, {"runs", mc.runs},
+                        {"stiff_runs", mc.stiff_runs}, {"summaries", summaries}};
   }
   // Scenario order of the Monte Carlo blocks, which the merged report keeps.
   json order = json::array();
@@ -308,7 +323,14 @@ Partial ParsePartial(const std::string& file, const std::string& text) {
   } catch (const json::parse_error& e) {
     r.Fail("", std::string("not JSON: ") + e.what());
   }
-  if (!root.is_object() || !root.contains("format") || root["format"] != kPartialFormat) {
+  const json* format = root.is_object() && root.contains("format") ? &root["format"] : nullptr;
+  if (format && format->is_string() && *format != kPartialFormat &&
+      format->get<std::string>().rfind(kPartialFormatPrefix, 0) == 0) {
+    // An older (or newer) partial: format 2 carried every run, this one carries summaries.
+    r.Fail("format", "is " + format->get<std::string>() + ", a partial format this hoverlab does not read (it reads " +
+                         kPartialFormat + "); fly the shard again with this hoverlab");
+  }
+  if (!format || *format != kPartialFormat) {
     r.Fail("format", std::string("not a Monte Carlo partial (") + kPartialFormat + ") of `validate --shard`");
   }
   Partial p;
@@ -321,7 +343,7 @@ Partial ParsePartial(const std::string& file, const std::string& text) {
     const std::string key = "monte_carlo." + name;
     MonteCarloResult mc = ReadMonteCarlo(r, r.At(mcs, name, key), key, p.inputs.seed);
     mc.scenario = name;
-    if (mc.first_run != block.first || mc.runs.size() != static_cast<std::size_t>(block.count)) {
+    if (mc.first_run != block.first || mc.runs != block.count) {
       r.Fail(key + ".runs", "shard " + std::to_string(p.inputs.shard.index) + "/" + std::to_string(p.inputs.shard.count) +
                                 " of " + std::to_string(p.inputs.runs) + " runs must hold runs " +
                                 std::to_string(block.first) + " to " + std::to_string(block.first + block.count) +
@@ -361,11 +383,12 @@ std::vector<MonteCarloResult> MergePartials(const std::vector<Partial>& partials
     mc.controllers = first.monte_carlo[s].controllers;
     mc.spread = first.monte_carlo[s].spread;
     mc.shards = first.inputs.shard.count;
+    mc.per_controller.resize(mc.controllers.size());
     for (const Partial* p : by_shard) {
       const MonteCarloResult& part = p->monte_carlo[s];
       mc.threads = std::max(mc.threads, part.threads);
       mc.wall_time_s += part.wall_time_s;
-      mc.runs.insert(mc.runs.end(), part.runs.begin(), part.runs.end());
+      MergeRuns(mc, part);
     }
     merged.push_back(std::move(mc));
   }

@@ -6,21 +6,24 @@
 // (monte_carlo.h), so a run flown in a shard is bit for bit the run one
 // process flies. The shard writes DIR/monte_carlo_partial.json: the inputs
 // (airframe and gains bytes, the scenarios, numeric, seed, N, k/n), the
-// spreads each Monte Carlo drew from (SpreadsJson), and every run of its block with its verdicts and all of OutputMetrics, each
-// double written so that it reads back to the same bits (non-finite values
-// as the strings "nan", "inf", "-inf").
+// spreads each Monte Carlo drew from (SpreadsJson), and per controller the
+// summary of its block's runs (ControllerSummary: counts, the lowest listed
+// run indices, and per output and metric the MetricSummary state: count, min,
+// max, max_run, the exact sum's partials and the histogram bins), each
+// double written so that it reads back to the same bits.
 //
 // `hoverlab merge DIR... --report OUT` reads the partials, refuses (InputError,
 // naming the file and key) partials that do not belong together (another
-// format, version, airframe, gains, numeric, seed, N, scenarios, spreads or
+// format, version (an older format names its version), airframe, gains, numeric, seed, N, scenarios, spreads or
 // shard count), a shard given twice and a missing shard, and returns the Monte
-// Carlo results one process would have had: runs in index order. The
+// Carlo results one process would have had: the summaries merged (MergeRuns),
+// which give the same report bits as one process. The
 // caller flies the nominal scenarios again from the embedded inputs (they are
 // deterministic) and writes the report as `validate` does.
 //
-// Memory: a partial holds every run (per controller and output 14 values),
-// 5.9 MB of JSON per 1000 runs of recovery-45deg x 3 controllers
-// (docs/monte-carlo.md); the merge holds every run, as one process does.
+// Memory: a partial's size does not grow with its runs beyond the histogram
+// bins that fill (docs/monte-carlo.md gives its size); the merge holds one
+// summary per scenario, controller, output and metric.
 #pragma once
 
 #include <cstdint>
@@ -33,7 +36,10 @@
 
 namespace hoverlab::validate {
 
-inline constexpr const char* kPartialFormat = "hoverlab-monte-carlo-partial-2";
+// Version 3 carries per-controller summaries (monte_carlo.h, ControllerSummary);
+// version 2 carried every run and is refused.
+inline constexpr const char* kPartialFormatPrefix = "hoverlab-monte-carlo-partial-";
+inline constexpr const char* kPartialFormat = "hoverlab-monte-carlo-partial-3";
 inline constexpr const char* kPartialFileName = "monte_carlo_partial.json";
 
 // "k/n" with 1 <= k <= n <= 100000, plain decimal integers; InputError
@@ -75,7 +81,7 @@ struct Partial {
 Partial ParsePartial(const std::string& file, const std::string& text);
 
 // The Monte Carlo of one process from the partials of every shard: the
-// same runs in index order, threads the largest of the shards', shards = n,
+// summaries merged in shard order, threads the largest of the shards', shards = n,
 // wall_time_s summed. InputError naming the file of the offending partial
 // when they do not belong together or a shard is missing or repeated.
 std::vector<MonteCarloResult> MergePartials(const std::vector<Partial>& partials);

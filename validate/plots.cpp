@@ -180,11 +180,21 @@ PlotScript PlotScenario(const fs::path& root, const ScenarioOutcome& outcome, co
   return {script, points};
 }
 
-// One value per run for a Monte Carlo panel.
+// One metric of a Monte Carlo panel, drawn from its summary (metric_summary.h).
 struct McPanel {
   std::string title, output, metric;
   double scale = 1;
 };
+
+// The summary of controller c's panel metric; nullptr where no run defines it.
+const MetricSummary* PanelSummary(const MonteCarloResult& mc, std::size_t c, const McPanel& panel) {
+  if (c >= mc.per_controller.size()) return nullptr;
+  const auto& metrics = mc.per_controller[c].metrics;
+  const auto o = metrics.find(panel.output);
+  if (o == metrics.end()) return nullptr;
+  const auto m = o->second.find(panel.metric);
+  return m == o->second.end() || m->second.count() == 0 ? nullptr : &m->second;
+}
 
 std::vector<McPanel> McPanels(const MonteCarloResult& mc, const Scenario& scenario) {
   std::vector<McPanel> candidates;
@@ -199,12 +209,9 @@ std::vector<McPanel> McPanels(const MonteCarloResult& mc, const Scenario& scenar
   candidates.push_back({"z IAE (m s)", "z", "iae"});
   std::vector<McPanel> out;
   for (const McPanel& p : candidates) {
-    int defined = 0;
-    for (const MonteCarloRun& run : mc.runs) {
-      for (const auto& per_controller : run.metrics) {
-        const auto it = per_controller.find(p.output);
-        if (it != per_controller.end() && MetricValue(it->second, p.metric)) ++defined;
-      }
+    int64_t defined = 0;
+    for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      if (const MetricSummary* summary = PanelSummary(mc, c, p)) defined += summary->count();
     }
     if (defined > 0) out.push_back(p);
     if (out.size() == 6) break;
@@ -221,35 +228,35 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
   char head[600];
   std::snprintf(head, sizeof head, kGnuplotPreamble, 700, png.string().c_str());
   s += head;
-  s += "set key off\nset style data boxplot\nset style boxplot outliers pointtype 7\nset pointsize 0.4\n"
-       "set style fill solid 0.35 border -1\nset boxwidth 0.5\n";
+  // A box from q1 to q3 with the median, whiskers from p05 to p95 and the
+  // extremes as points, per controller, from the summaries: the figure does not
+  // need the runs (quantiles within metric_summary.h's bound).
+  s += "set key off\nset pointsize 0.6\nset style fill solid 0.35 border -1\nset boxwidth 0.5\n";
   s += "set xrange [0.4:" + std::to_string(mc.controllers.size()) + ".6]\n";
-  char layout[160];
-  std::snprintf(layout, sizeof layout, "set multiplot layout 2,3 title 'Monte Carlo: %s, %zu runs per controller' font 'DejaVu Sans,13'\n",
-                mc.scenario.c_str(), mc.runs.size());
+  char layout[200];
+  std::snprintf(layout, sizeof layout,
+                "set multiplot layout 2,3 title 'Monte Carlo: %s, %d runs per controller (whiskers p05-p95, points min and max)' font 'DejaVu Sans,13'\n",
+                mc.scenario.c_str(), mc.runs);
   s += layout;
   for (std::size_t p = 0; p < panels.size(); ++p) {
     const McPanel& panel = panels[p];
     const fs::path data = fs::path("plots") / ("mc_" + mc.scenario + "_" + std::to_string(p) + ".csv");
-    std::string text;
-    for (std::size_t c = 0; c < mc.controllers.size(); ++c) text += (c ? "," : "") + mc.controllers[c];
-    text += "\n";
-    std::vector<int> defined(mc.controllers.size(), 0);
-    for (const MonteCarloRun& run : mc.runs) {
-      for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-        std::optional<double> v;
-        if (c < run.metrics.size()) {
-          const auto it = run.metrics[c].find(panel.output);
-          if (it != run.metrics[c].end()) v = MetricValue(it->second, panel.metric);
-        }
-        if (v) ++defined[c];
-        text += (c ? "," : "") + (v ? Fmt(*v * panel.scale, 9) : std::string("NaN"));
-      }
+    std::string text = "x,min,p05,q1,median,q3,p95,max\n";
+    std::vector<int64_t> defined(mc.controllers.size(), 0);
+    std::vector<int> row(mc.controllers.size(), -1);  // the data row of controller c
+    int rows = 0;
+    for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
+      const MetricSummary* summary = PanelSummary(mc, c, panel);
+      if (summary == nullptr) continue;
+      defined[c] = summary->count();
+      row[c] = rows++;
+      const Distribution d = summary->Summary();
+      text += std::to_string(c + 1);
+      for (double v : {d.min, d.p05, d.q1, d.median, d.q3, d.p95, d.max}) text.append(",").append(Fmt(v * panel.scale, 9));
       text += "\n";
     }
     WriteText(root / data, text);
-    // gnuplot refuses a box plot of a column with no value: such a
-    // controller gets no box, and the title says so.
+    // A controller with no value gets no box, and the title says so.
     std::string title = panel.title, missing;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
       if (defined[c] == 0) missing += (missing.empty() ? "" : ", ") + mc.controllers[c];
@@ -265,10 +272,16 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
     s += xtics + ")\n";
     std::string plot;
     for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
-      if (defined[c] == 0) continue;
-      char item[600];
-      std::snprintf(item, sizeof item, "%s'%s' using (%zu):%zu lc rgb '%s'", plot.empty() ? "plot " : ", ",
-                    data.string().c_str(), c + 1, c + 1, ColourOf(mc.controllers[c], c).c_str());
+      if (row[c] < 0) continue;
+      char item[1200];
+      const std::string every = "every ::" + std::to_string(row[c]) + "::" + std::to_string(row[c]);
+      const std::string colour = ColourOf(mc.controllers[c], c);
+      std::snprintf(item, sizeof item,
+                    "%s'%s' %s using 1:4:3:7:6 with candlesticks whiskerbars lc rgb '%s', "
+                    "'' %s using 1:5:5:5:5 with candlesticks lc rgb '#000000', "
+                    "'' %s using 1:2 with points pointtype 7 lc rgb '%s', '' %s using 1:8 with points pointtype 7 lc rgb '%s'",
+                    plot.empty() ? "plot " : ", ", data.string().c_str(), every.c_str(), colour.c_str(), every.c_str(),
+                    every.c_str(), colour.c_str(), every.c_str(), colour.c_str());
       plot += item;
     }
     // An empty panel keeps its place in the layout.
@@ -277,7 +290,7 @@ PlotScript PlotMonteCarlo(const fs::path& root, const MonteCarloResult& mc, cons
   s += "unset multiplot\n";
   const fs::path script = fs::path("plots") / ("mc_" + mc.scenario + ".gp");
   WriteText(root / script, s);
-  return {script, static_cast<double>(mc.runs.size() * mc.controllers.size() * panels.size())};
+  return {script, static_cast<double>(mc.controllers.size() * panels.size())};
 }
 
 }  // namespace

@@ -94,48 +94,49 @@ json Interval(int events, std::size_t runs) {
   return json::array({ci.lo, ci.hi});
 }
 
-// {count, mean, min, p05, q1, median, q3, p95, max} of one metric over the
-// runs of controller c where it is defined and finite.
+// {count, mean, min, p05, q1, median, q3, p95, max, max_run} of one metric
+// over the runs of controller c where it is defined and finite, from its
+// MetricSummary (metric_summary.h: count, mean, min, max and max_run exact,
+// the quantiles within the bound "quantiles" states).
 json DistributionJson(const MonteCarloResult& mc, std::size_t c, const std::string& output, const std::string& metric) {
-  std::vector<double> values;
-  for (const MonteCarloRun& run : mc.runs) {
-    if (c >= run.metrics.size()) continue;
-    const auto it = run.metrics[c].find(output);
-    if (it == run.metrics[c].end()) continue;
-    if (const auto val = MetricValue(it->second, metric); val && std::isfinite(*val)) values.push_back(*val);
+  const MetricSummary* summary = nullptr;
+  if (c < mc.per_controller.size()) {
+    const auto& metrics = mc.per_controller[c].metrics;
+    if (const auto o = metrics.find(output); o != metrics.end()) {
+      if (const auto m = o->second.find(metric); m != o->second.end()) summary = &m->second;
+    }
   }
-  const Distribution d = Summarise(values);
+  const Distribution d = summary ? summary->Summary() : Distribution{};
   json jd = {{"count", d.count}};
   if (d.count > 0) {
     jd["mean"] = d.mean; jd["min"] = d.min; jd["p05"] = d.p05; jd["q1"] = d.q1;
     jd["median"] = d.median; jd["q3"] = d.q3; jd["p95"] = d.p95; jd["max"] = d.max;
+    jd["max_run"] = summary->max_run();  // the worst case, for --monte-carlo-case
   }
   return jd;
 }
 
-// The first kMaxListedRuns indices of the runs for which `pick` holds: the
-// cases to fly again with --monte-carlo-case (a rare failure is then a
-// short list; a controller that fails most runs does not fill the file).
-constexpr std::size_t kMaxListedRuns = 100;
-template <typename Pick>
-json RunIndices(const MonteCarloResult& mc, Pick pick) {
-  json out = json::array();
-  for (std::size_t i = 0; i < mc.runs.size() && out.size() < kMaxListedRuns; ++i) {
-    if (pick(mc.runs[i])) out.push_back(mc.first_run + i);
-  }
-  return out;
+// How exact the distributions are (metric_summary.h).
+json QuantileMethodJson() {
+  return {{"method", "log-histogram"},
+          {"relative_error", MetricSummary::kRelativeError},
+          {"zero_below", MetricSummary::kZeroBelow},
+          {"exact", json::array({"count", "mean", "min", "max", "max_run"})}};
 }
 
 // One Monte Carlo block of metrics.json. Every rate is its count over the
 // runs, and carries the 95 % Wilson interval of that count in "ci95".
+// crash_runs and unrecovered_runs: the lowest kMaxListedRuns indices.
 json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
   json j;
-  j["runs"] = mc.runs.size();
+  const std::size_t runs = static_cast<std::size_t>(mc.runs);
+  j["runs"] = mc.runs;
   j["seed"] = mc.seed;
   j["threads"] = mc.threads;
   j["shards"] = mc.shards;
   j["spreads"] = SpreadsJson(mc.spread);
   j["delay_max_s"] = mc.spread.delay_max_s;
+  j["quantiles"] = QuantileMethodJson();
   for (std::size_t c = 0; c < mc.controllers.size(); ++c) {
     json jc;
     int successes = 0;
@@ -146,12 +147,14 @@ json MonteCarloJson(const MonteCarloResult& mc, const Scenario* scenario) {
     jc["settled"] = settled;
     const int crashed = CrashCount(mc, c);
     jc["crashes"] = crashed;
-    jc["crash_rate"] = mc.runs.empty() ? 0.0 : static_cast<double>(crashed) / static_cast<double>(mc.runs.size());
-    jc["crash_runs"] = RunIndices(mc, [c](const MonteCarloRun& run) { return c < run.diverged.size() && run.diverged[c]; });
-    jc["unrecovered_runs"] = RunIndices(mc, [c](const MonteCarloRun& run) { return !(c < run.success.size() && run.success[c]); });
-    jc["ci95"] = {{"success_rate", Interval(successes, mc.runs.size())},
-                  {"settled_rate", Interval(settled, mc.runs.size())},
-                  {"crash_rate", Interval(crashed, mc.runs.size())}};
+    jc["crash_rate"] = runs == 0 ? 0.0 : static_cast<double>(crashed) / static_cast<double>(runs);
+    const ControllerSummary none;
+    const ControllerSummary& summary = c < mc.per_controller.size() ? mc.per_controller[c] : none;
+    jc["crash_runs"] = summary.crash_runs;
+    jc["unrecovered_runs"] = summary.unrecovered_runs;
+    jc["ci95"] = {{"success_rate", Interval(successes, runs)},
+                  {"settled_rate", Interval(settled, runs)},
+                  {"crash_rate", Interval(crashed, runs)}};
     const std::vector<std::string> outputs =
         scenario ? scenario->outputs : std::vector<std::string>{"roll", "pitch", "yaw", "z"};
     for (const std::string& output : outputs) {
@@ -378,7 +381,7 @@ std::vector<ControllerVerdict> ControllerVerdicts(const Validation& v) {
       const std::size_t ci = static_cast<std::size_t>(it - mc.controllers.begin());
       ControllerVerdict::MonteCarloCount count;
       count.scenario = mc.scenario;
-      count.runs = static_cast<int>(mc.runs.size());
+      count.runs = mc.runs;
       count.crashes = CrashCount(mc, ci);
       SuccessRate(mc, ci, &count.recovered);
       SuccessRate(mc, ci, &count.settled, true);

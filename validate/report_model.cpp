@@ -354,7 +354,7 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
                                                const ReportFigures& figures) {
   ReportModel::MonteCarloSection out;
   out.scenario = mc.scenario;
-  out.runs = mc.runs.size();
+  out.runs = static_cast<std::size_t>(mc.runs);
   out.seed = mc.seed;
   out.threads = mc.threads;
   out.shards = mc.shards;
@@ -388,10 +388,10 @@ ReportModel::MonteCarloSection BuildMonteCarlo(const Validation& v, const MonteC
     row.recovered_pct = Fmt(100 * SuccessRate(mc, c, &row.recovered), 4);
     row.settled_pct = Fmt(100 * SuccessRate(mc, c, &row.settled, true), 4);
     row.crashes = CrashCount(mc, c);
-    row.crash_pct = Fmt(100.0 * row.crashes / static_cast<double>(std::max<std::size_t>(1, mc.runs.size())), 4);
-    row.recovered_ci = IntervalPct(row.recovered, mc.runs.size());
-    row.settled_ci = IntervalPct(row.settled, mc.runs.size());
-    row.crash_ci = IntervalPct(row.crashes, mc.runs.size());
+    row.crash_pct = Fmt(100.0 * row.crashes / static_cast<double>(std::max(1, mc.runs)), 4);
+    row.recovered_ci = IntervalPct(row.recovered, static_cast<std::size_t>(mc.runs));
+    row.settled_ci = IntervalPct(row.settled, static_cast<std::size_t>(mc.runs));
+    row.crash_ci = IntervalPct(row.crashes, static_cast<std::size_t>(mc.runs));
   }
   if (const auto it = figures.monte_carlo.find(mc.scenario); it != figures.monte_carlo.end()) {
     out.figure = Figure{"Monte Carlo distributions of " + mc.scenario, it->second};
@@ -449,12 +449,9 @@ std::vector<MetricRow> MetricRows(const ScenarioOutcome& outcome) {
 
 double SuccessRate(const MonteCarloResult& mc, std::size_t c, int* successes, bool settled) {
   int ok = 0;
-  for (const MonteCarloRun& run : mc.runs) {
-    const std::vector<bool>& verdict = settled ? run.settled : run.success;
-    if (c < verdict.size() && verdict[c]) ++ok;
-  }
+  if (c < mc.per_controller.size()) ok = settled ? mc.per_controller[c].settled : mc.per_controller[c].successes;
   if (successes) *successes = ok;
-  return mc.runs.empty() ? 0 : static_cast<double>(ok) / static_cast<double>(mc.runs.size());
+  return mc.runs == 0 ? 0 : static_cast<double>(ok) / static_cast<double>(mc.runs);
 }
 
 ReportModel BuildReportModel(const ReportInputs& inputs, const Validation& v, const ReportFigures& figures) {

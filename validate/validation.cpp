@@ -45,11 +45,10 @@ std::string StiffMotorNote(const std::vector<std::string>& scenarios, const RunR
 }  // namespace
 
 void AddMonteCarlo(Validation& v, MonteCarloResult mc) {
-  int stiff_runs = 0;
-  for (const MonteCarloRun& run : mc.runs) stiff_runs += run.instantaneous_rotors > 0 ? 1 : 0;
+  const int stiff_runs = mc.stiff_runs;
   if (stiff_runs > 0) {
     v.notes.push_back("Monte Carlo " + mc.scenario + ": in " + std::to_string(stiff_runs) + " of " +
-                      std::to_string(mc.runs.size()) +
+                      std::to_string(mc.runs) +
                       " drawn vehicles a motor time constant fell below half the integration step; those "
                       "motors were simulated as instantaneous (rotor speed = commanded speed).");
   }
@@ -114,8 +113,14 @@ void RunMonteCarlos(const model::Airframe& airframe, const codegen::GainsFile& g
       progress = [&options, &scenario](int done, int total) { options.monte_carlo_progress(scenario.name, done, total); };
     }
     const RunBlock block = ShardRuns(options.monte_carlo_runs, options.shard);
+    MonteCarloObserver observe;
+    if (options.monte_carlo_observer) {
+      observe = [&options, &scenario](uint64_t index, const MonteCarloRun& run) {
+        options.monte_carlo_observer(scenario.name, index, run);
+      };
+    }
     MonteCarloResult mc = RunMonteCarlo(scenario, plant, controllers, block.count, options.seed, options.threads,
-                                        progress, block.first);
+                                        progress, block.first, observe);
     char line[200];
     std::snprintf(line, sizeof line, "Monte Carlo %s: %d runs x %zu controllers on %d threads in %.2f s",
                   scenario.name.c_str(), block.count, controllers.size(), options.threads, mc.wall_time_s);

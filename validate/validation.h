@@ -43,6 +43,9 @@ struct ValidationOptions {
   std::function<void(const std::string&)> progress;  // one line per step, may be empty
   // Monte Carlo runs finished of a scenario, from any worker thread (thread-safe); may be empty.
   std::function<void(const std::string& scenario, int done, int total)> monte_carlo_progress;
+  // Each Monte Carlo run of a scenario before it is reduced (MonteCarloObserver:
+  // one call at a time); may be empty. For tests that look at single runs.
+  std::function<void(const std::string& scenario, uint64_t index, const MonteCarloRun& run)> monte_carlo_observer;
 };
 
 struct ControllerRun {

@@ -67,11 +67,10 @@ void AddCrashes(const Validation& v, ControllerEvidence& e) {
 void AddMonteCarlo(const Validation& v, ControllerEvidence& e) {
   for (const MonteCarloResult& mc : v.monte_carlo) {
     const auto it = std::find(mc.controllers.begin(), mc.controllers.end(), e.controller);
-    if (it == mc.controllers.end() || mc.runs.empty()) continue;
+    if (it == mc.controllers.end() || mc.runs == 0) continue;
     const std::size_t c = static_cast<std::size_t>(it - mc.controllers.begin());
-    int recovered = 0;
-    for (const MonteCarloRun& run : mc.runs) recovered += c < run.success.size() && run.success[c] ? 1 : 0;
-    const int runs = static_cast<int>(mc.runs.size());
+    const int recovered = c < mc.per_controller.size() ? mc.per_controller[c].successes : 0;
+    const int runs = mc.runs;
     const bool worse = !e.has_monte_carlo() ||
                        static_cast<double>(recovered) / runs < e.recovered_rate();
     if (!worse) continue;

@@ -156,8 +156,8 @@ TEST(MonteCarloCli, MpirunOverTwoRanksGivesWhatOneProcessWrites) {
   EXPECT_FALSE(fs::exists(s.dir / "bad"));
 }
 
-// Partials that are not the shards of one Monte Carlo: exit 2 naming the
-// file (and key), no report written.
+// Partials that are not the shards of one Monte Carlo, or of an older
+// format: exit 2 naming the file (and key), no report written.
 TEST(MonteCarloCli, MergeRefusesPartialsThatDoNotBelongTogether) {
   const Scratch s("refuse");
   const std::string common = "--scenario recovery-45deg --monte-carlo 4 --seed 5";
@@ -188,6 +188,16 @@ TEST(MonteCarloCli, MergeRefusesPartialsThatDoNotBelongTogether) {
     EXPECT_NE(r.err.find(c.key), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(d + "out")) << c.dirs;
   }
+  // A partial of the older format (2: every run kept) is refused naming the file and its version.
+  fs::create_directories(d + "old");
+  nlohmann::json old = nlohmann::json::parse(Slurp(d + "s2/monte_carlo_partial.json"));
+  old["format"] = "hoverlab-monte-carlo-partial-2";
+  std::ofstream(d + "old/monte_carlo_partial.json") << old.dump();
+  const CliRun refused_old = merge(d + "s1 " + d + "old");
+  EXPECT_EQ(refused_old.exit_status, 2) << refused_old.err;
+  EXPECT_NE(refused_old.err.find(d + "old/monte_carlo_partial.json: key 'format': is hoverlab-monte-carlo-partial-2"),
+            std::string::npos) << refused_old.err;
+  EXPECT_FALSE(fs::exists(d + "out"));
   // The merge writes only where hoverlab may: a user's directory is refused and left as it was.
   fs::create_directories(d + "mine");
   std::ofstream(d + "mine/notes.txt") << "mine";

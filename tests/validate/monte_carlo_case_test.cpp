@@ -47,6 +47,8 @@ TEST(MonteCarloCase, EqualsThatRunOfTheFullMonteCarlo) {
   const Fixture f;
   ValidationOptions full = f.Options();
   full.monte_carlo_runs = 12;
+  std::vector<MonteCarloRun> runs(12);  // the Monte Carlo keeps summaries only: the runs as they are flown
+  full.monte_carlo_observer = [&runs](const std::string&, uint64_t index, const MonteCarloRun& run) { runs[index] = run; };
   const Validation mc = RunValidation(f.airframe, f.gains, full);
   ASSERT_EQ(mc.monte_carlo.size(), 1u);  // the fault demonstration has none
   const MonteCarloResult& result = mc.monte_carlo.front();
@@ -58,7 +60,7 @@ TEST(MonteCarloCase, EqualsThatRunOfTheFullMonteCarlo) {
     EXPECT_TRUE(c.monte_carlo.empty());
     ASSERT_EQ(c.scenarios.size(), 1u) << "only the scenarios the Monte Carlo flies";
     EXPECT_EQ(c.scenarios[0].scenario.name, "recovery-45deg");
-    const MonteCarloRun& run = result.runs[i];
+    const MonteCarloRun& run = runs[i];
     ASSERT_EQ(c.monte_carlo_case->draws.size(), 1u);
     EXPECT_TRUE(Same(c.monte_carlo_case->draws[0].mass_scale, run.draw.mass_scale));
     EXPECT_TRUE(Same(c.monte_carlo_case->draws[0].extra_delay_s, run.draw.extra_delay_s));
@@ -84,11 +86,14 @@ TEST(MonteCarloCase, RunIDoesNotDependOnTheNumberOfRuns) {
   small.monte_carlo_runs = 3;
   large.monte_carlo_runs = 7;
   large.threads = 1;
-  const MonteCarloResult a = RunValidation(f.airframe, f.gains, small).monte_carlo.front();
-  const MonteCarloResult b = RunValidation(f.airframe, f.gains, large).monte_carlo.front();
-  for (std::size_t i = 0; i < a.runs.size(); ++i) {
-    for (std::size_t k = 0; k < a.controllers.size(); ++k) {
-      ExpectSameMetrics(a.runs[i].metrics[k], b.runs[i].metrics[k], "run " + std::to_string(i));
+  std::vector<MonteCarloRun> a(3), b(7);
+  small.monte_carlo_observer = [&a](const std::string&, uint64_t index, const MonteCarloRun& run) { a[index] = run; };
+  large.monte_carlo_observer = [&b](const std::string&, uint64_t index, const MonteCarloRun& run) { b[index] = run; };
+  RunValidation(f.airframe, f.gains, small);
+  RunValidation(f.airframe, f.gains, large);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    for (std::size_t k = 0; k < a[i].metrics.size(); ++k) {
+      ExpectSameMetrics(a[i].metrics[k], b[i].metrics[k], "run " + std::to_string(i));
     }
   }
 }

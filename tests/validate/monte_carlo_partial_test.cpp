@@ -1,8 +1,8 @@
 // Shards of a Monte Carlo (validate/monte_carlo_partial.h): the blocks of
-// k = 1..n cover the runs once; a shard's runs are the runs of one process
-// bit for bit; a partial reads back to the same bits (non-finite values
-// included); merging the partials gives one process's runs in order, and
-// partials that do not belong together are refused naming the file.
+// k = 1..n cover the runs once; a partial's summaries read back to the same
+// bits; merging the partials gives one process's summaries bit for bit;
+// partials that do not belong together, and partials of the older format
+// that carried every run, are refused naming the file.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,45 +11,12 @@
 
 #include "common/errors.h"
 #include "model/airframe_loader.h"
+#include "tests/validate/monte_carlo_runs.h"
 #include "tests/validate/test_gains.h"
 #include "validate/monte_carlo_partial.h"
 
 namespace hoverlab::validate {
 namespace {
-
-bool Same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-bool Same(const std::optional<double>& a, const std::optional<double>& b) {
-  return a.has_value() == b.has_value() && (!a || Same(*a, *b));
-}
-
-void ExpectSameRun(const MonteCarloRun& a, const MonteCarloRun& b, const std::string& where) {
-  EXPECT_EQ(a.success, b.success) << where;
-  EXPECT_EQ(a.settled, b.settled) << where;
-  EXPECT_EQ(a.diverged, b.diverged) << where;
-  EXPECT_EQ(a.instantaneous_rotors, b.instantaneous_rotors) << where;
-  ASSERT_EQ(a.metrics.size(), b.metrics.size()) << where;
-  for (std::size_t c = 0; c < a.metrics.size(); ++c) {
-    ASSERT_EQ(a.metrics[c].size(), b.metrics[c].size()) << where;
-    for (const auto& [output, m] : a.metrics[c]) {
-      const OutputMetrics& n = b.metrics[c].at(output);
-      const std::string at = where + " " + std::to_string(c) + " " + output;
-      EXPECT_TRUE(Same(m.step.rise_time_s, n.step.rise_time_s)) << at;
-      EXPECT_TRUE(Same(m.step.settling_time_s, n.step.settling_time_s)) << at;
-      EXPECT_TRUE(Same(m.step.overshoot_pct, n.step.overshoot_pct)) << at;
-      EXPECT_TRUE(Same(m.step.steady_state_error, n.step.steady_state_error)) << at;
-      EXPECT_TRUE(Same(m.step.iae, n.step.iae)) << at;
-      EXPECT_TRUE(Same(m.step.ise, n.step.ise)) << at;
-      EXPECT_TRUE(Same(m.motor.peak_motor_command, n.motor.peak_motor_command)) << at;
-      EXPECT_TRUE(Same(m.motor.rms_motor_command, n.motor.rms_motor_command)) << at;
-      EXPECT_TRUE(Same(m.motor.saturation_fraction, n.motor.saturation_fraction)) << at;
-      EXPECT_TRUE(Same(m.motor.rms_motor_deviation, n.motor.rms_motor_deviation)) << at;
-      EXPECT_TRUE(Same(m.motor.rms_motor_deviation_hf, n.motor.rms_motor_deviation_hf)) << at;
-      EXPECT_TRUE(Same(m.max_tilt_rad, n.max_tilt_rad)) << at;
-      EXPECT_EQ(m.diverged, n.diverged) << at;
-      EXPECT_TRUE(Same(m.recovery_time_s, n.recovery_time_s)) << at;
-    }
-  }
-}
 
 TEST(ShardRuns, BlocksCoverEveryRunOnceInOrder) {
   for (int runs : {1, 2, 7, 100, 1000003}) {
@@ -125,27 +92,57 @@ TEST(MonteCarloPartial, ShardsWrittenReadAndMergedAreOneProcessBitForBit) {
   EXPECT_EQ(merged[0].scenario, "recovery-45deg");
   EXPECT_EQ(merged[0].shards, 2);
   EXPECT_EQ(merged[0].controllers, whole.controllers);
-  ASSERT_EQ(merged[0].runs.size(), whole.runs.size());
-  for (std::size_t i = 0; i < whole.runs.size(); ++i) ExpectSameRun(whole.runs[i], merged[0].runs[i], "run " + std::to_string(i));
+  testing::ExpectSameSummaries(whole, merged[0]);
 }
 
-TEST(MonteCarloPartial, NonFiniteAndUndefinedValuesReadBackExactly) {
+TEST(MonteCarloPartial, SummariesReadBackExactly) {
   const Fixture f;
   Validation v = RunValidation(f.airframe, f.gains, f.Options({1, 1}));
-  OutputMetrics& m = v.monte_carlo.front().runs[0].metrics[0].begin()->second;
-  m.step.iae = std::numeric_limits<double>::infinity();
-  m.step.ise = -std::numeric_limits<double>::infinity();
-  m.max_tilt_rad = std::numeric_limits<double>::quiet_NaN();
-  m.step.rise_time_s.reset();
-  m.step.settling_time_s = 0x1.fffffffffffffp-3;  // every bit of the mantissa
+  MonteCarloResult& mc = v.monte_carlo.front();
+  // Negative values, zeros, every bit of the mantissa, a listed run.
+  MetricSummary& m = mc.per_controller[0].metrics["roll"]["steady_state_error"];
+  m = MetricSummary{};  // at most one value per run of the 5
+  m.Add(-0x1.fffffffffffffp-3, 3);
+  m.Add(-0.0, 4);
+  m.Add(1e-300, 2);
+  m.Add(0x1.fffffffffffffp+40, 1);
+  mc.per_controller[1].unrecovered_runs = {0, 3};
   const Partial p = ParsePartial("p.json", PartialJson(f.Inputs({1, 1}), v).dump());
-  const OutputMetrics& n = p.monte_carlo.front().runs[0].metrics[0].begin()->second;
-  EXPECT_TRUE(std::isinf(n.step.iae) && n.step.iae > 0);
-  EXPECT_TRUE(std::isinf(n.step.ise) && n.step.ise < 0);
-  EXPECT_TRUE(std::isnan(n.max_tilt_rad));
-  EXPECT_FALSE(n.step.rise_time_s.has_value());
-  EXPECT_TRUE(Same(*n.step.settling_time_s, 0x1.fffffffffffffp-3));
-  ExpectSameRun(v.monte_carlo.front().runs[1], p.monte_carlo.front().runs[1], "run 1");
+  testing::ExpectSameSummaries(mc, p.monte_carlo.front());
+  const MetricSummary& n = p.monte_carlo.front().per_controller[0].metrics.at("roll").at("steady_state_error");
+  EXPECT_TRUE(testing::SameBits(n.max(), 0x1.fffffffffffffp+40));
+  EXPECT_EQ(n.max_run(), 1u);
+  EXPECT_LE(n.min(), -0x1.fffffffffffffp-3);
+  // A summary whose bins do not add up to its count is refused, naming the key.
+  nlohmann::json j = nlohmann::json::parse(PartialJson(f.Inputs({1, 1}), v).dump());
+  j["monte_carlo"]["recovery-45deg"]["summaries"][0]["metrics"]["roll"]["steady_state_error"]["zeros"] = 1000;
+  try {
+    ParsePartial("bins.json", j.dump());
+    ADD_FAILURE() << "accepted bins that do not add up";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "bins.json");
+    EXPECT_EQ(e.key(), "monte_carlo.recovery-45deg.summaries[0].metrics.roll.steady_state_error");
+  }
+}
+
+// A partial of format 2 (every run kept) is refused: the message names the
+// file and the version, and what to do.
+TEST(MonteCarloPartial, RefusesTheOlderFormatNamingItsVersion) {
+  const Fixture f;
+  nlohmann::json j =
+      nlohmann::json::parse(PartialJson(f.Inputs({1, 1}), RunValidation(f.airframe, f.gains, f.Options({1, 1}))).dump());
+  j["format"] = "hoverlab-monte-carlo-partial-2";
+  try {
+    ParsePartial("old/monte_carlo_partial.json", j.dump());
+    ADD_FAILURE() << "accepted format 2";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "old/monte_carlo_partial.json");
+    EXPECT_EQ(e.key(), "format");
+    const std::string what = e.what();
+    EXPECT_NE(what.find("old/monte_carlo_partial.json"), std::string::npos) << what;
+    EXPECT_NE(what.find("hoverlab-monte-carlo-partial-2"), std::string::npos) << what;
+    EXPECT_NE(what.find(kPartialFormat), std::string::npos) << what;
+  }
 }
 
 TEST(MonteCarloPartial, RefusesPartialsThatDoNotBelongTogetherNamingTheFile) {

@@ -142,15 +142,18 @@ TEST(MonteCarloSpread, ValidationFliesAndRecordsTheAirframeSpreads) {
   options.scenarios = {"recovery-45deg"};
   options.monte_carlo_runs = 4;
   options.seed = 3;
+  std::vector<MonteCarloRun> runs(4);
+  options.monte_carlo_observer = [&runs](const std::string&, uint64_t index, const MonteCarloRun& run) { runs[index] = run; };
   const Validation v = RunValidation(airframe, gains, options);
   ASSERT_EQ(v.monte_carlo.size(), 1u);
   const MonteCarloResult& mc = v.monte_carlo[0];
   EXPECT_EQ(mc.spread.mass_rel_std, 0.002);
   EXPECT_EQ(mc.spread.source[Index(UncertainParameter::kMass)], "airframe f450-measured.toml: kitchen scale");
-  for (std::size_t i = 0; i < mc.runs.size(); ++i) {
+  ASSERT_EQ(mc.runs, 4);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
     const MonteCarloDraw expected = DrawRun(mc.spread, 4, 3, i);
-    EXPECT_EQ(mc.runs[i].draw.mass_scale, expected.mass_scale) << i;
-    EXPECT_LE(std::abs(mc.runs[i].draw.mass_scale - 1), 3 * 0.002 + 1e-12) << "clipped at 3 sigma of 0.2 %";
+    EXPECT_EQ(runs[i].draw.mass_scale, expected.mass_scale) << i;
+    EXPECT_LE(std::abs(runs[i].draw.mass_scale - 1), 3 * 0.002 + 1e-12) << "clipped at 3 sigma of 0.2 %";
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include "model/airframe_loader.h"
 #include "common/errors.h"
+#include "tests/validate/monte_carlo_runs.h"
 #include "tests/validate/test_gains.h"
 #include "validate/monte_carlo.h"
 
@@ -29,15 +30,17 @@ struct Fixture {
 
 bool Same(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-void ExpectBitIdentical(const MonteCarloResult& a, const MonteCarloResult& b) {
-  ASSERT_EQ(a.runs.size(), b.runs.size());
-  for (std::size_t i = 0; i < a.runs.size(); ++i) {
-    ASSERT_TRUE(Same(a.runs[i].draw.mass_scale, b.runs[i].draw.mass_scale)) << i;
-    ASSERT_TRUE(Same(a.runs[i].draw.extra_delay_s, b.runs[i].draw.extra_delay_s)) << i;
-    ASSERT_EQ(a.runs[i].success, b.runs[i].success) << i;
-    for (std::size_t c = 0; c < a.runs[i].metrics.size(); ++c) {
-      for (const auto& [output, m] : a.runs[i].metrics[c]) {
-        const OutputMetrics& n = b.runs[i].metrics[c].at(output);
+void ExpectBitIdentical(const testing::FlownMonteCarlo& x, const testing::FlownMonteCarlo& y) {
+  testing::ExpectSameSummaries(x.result, y.result);
+  const std::vector<MonteCarloRun>&a = x.runs, &b = y.runs;
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_TRUE(Same(a[i].draw.mass_scale, b[i].draw.mass_scale)) << i;
+    ASSERT_TRUE(Same(a[i].draw.extra_delay_s, b[i].draw.extra_delay_s)) << i;
+    ASSERT_EQ(a[i].success, b[i].success) << i;
+    for (std::size_t c = 0; c < a[i].metrics.size(); ++c) {
+      for (const auto& [output, m] : a[i].metrics[c]) {
+        const OutputMetrics& n = b[i].metrics[c].at(output);
         for (const std::string& metric : MetricNames()) {
           const auto x = MetricValue(m, metric), y = MetricValue(n, metric);
           ASSERT_EQ(x.has_value(), y.has_value()) << i << " " << output << " " << metric;
@@ -51,11 +54,44 @@ void ExpectBitIdentical(const MonteCarloResult& a, const MonteCarloResult& b) {
 TEST(MonteCarlo, SameSeedGivesBitIdenticalResultsOnOneAndTwoThreads) {
   const Fixture f;
   const PlantSetup plant = MakePlant(f.airframe, f.gains, f.scenario);
-  const MonteCarloResult one = RunMonteCarlo(f.scenario, plant, f.controllers, 24, 42, 1);
-  const MonteCarloResult two = RunMonteCarlo(f.scenario, plant, f.controllers, 24, 42, 2);
-  const MonteCarloResult again = RunMonteCarlo(f.scenario, plant, f.controllers, 24, 42, 2);
+  const auto one = testing::FlyKeepingRuns(f.scenario, plant, f.controllers, 24, 42, 1);
+  const auto two = testing::FlyKeepingRuns(f.scenario, plant, f.controllers, 24, 42, 2);
+  const auto again = testing::FlyKeepingRuns(f.scenario, plant, f.controllers, 24, 42, 2);
   ExpectBitIdentical(one, two);
   ExpectBitIdentical(two, again);
+  // The summaries are those of the runs reduced in index order.
+  testing::ExpectSameSummaries(two.result, testing::Reduce(two.result, two.runs));
+  ASSERT_EQ(two.result.runs, 24);
+}
+
+// Streaming: the result is the reduction of its runs, which it does not keep;
+// a split of the runs merged (MergeRuns) is the whole, bit for bit, however
+// the runs were split (the same as shards and mpirun ranks are merged).
+TEST(MonteCarlo, MergedBlocksGiveTheSummariesOfTheWholeRun) {
+  const Fixture f;
+  const PlantSetup plant = MakePlant(f.airframe, f.gains, f.scenario);
+  const auto whole = testing::FlyKeepingRuns(f.scenario, plant, f.controllers, 20, 7, 2);
+  for (const std::vector<int>& sizes : {std::vector<int>{10, 10}, std::vector<int>{1, 6, 13}, std::vector<int>{19, 1}}) {
+    MonteCarloResult merged = whole.result;
+    merged.runs = 0;
+    merged.stiff_runs = 0;
+    merged.per_controller.assign(merged.controllers.size(), {});
+    uint64_t first = 0;
+    for (int size : sizes) {
+      const MonteCarloResult block = RunMonteCarlo(f.scenario, plant, f.controllers, size, 7, 1, {}, first);
+      MergeRuns(merged, block);
+      first += static_cast<uint64_t>(size);
+    }
+    testing::ExpectSameSummaries(whole.result, merged);
+  }
+  // The lists of runs to fly again are the lowest indices, whichever block found them.
+  for (std::size_t c = 0; c < whole.result.per_controller.size(); ++c) {
+    std::vector<uint64_t> unrecovered;
+    for (std::size_t i = 0; i < whole.runs.size(); ++i) {
+      if (!whole.runs[i].success[c]) unrecovered.push_back(i);
+    }
+    EXPECT_EQ(whole.result.per_controller[c].unrecovered_runs, unrecovered) << c;
+  }
 }
 
 TEST(MonteCarlo, DifferentSeedsDrawDifferentVehicles) {

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "model/airframe_loader.h"
+#include "tests/validate/monte_carlo_runs.h"
 #include "tests/validate/test_gains.h"
 #include "validate/binomial_interval.h"
 #include "validate/report.h"
@@ -32,11 +33,18 @@ struct Fixture {
   codegen::GainsFile gains = codegen::ParseGains("test-gains.json", gains_json.dump());
   fs::path dir = fs::temp_directory_path() / ("hoverlab-report-test-" + std::to_string(::getpid()));
 
-  Validation Run() const {
+  // With `runs`: the runs of the recovery-45deg Monte Carlo, which the result keeps as summaries only.
+  Validation Run(std::vector<MonteCarloRun>* runs = nullptr) const {
     ValidationOptions options;
     options.scenarios = {"recovery-45deg", "hover-noise", "fault-motor-order"};
     options.monte_carlo_runs = 16;
     options.seed = 5;
+    if (runs) {
+      runs->assign(16, {});
+      options.monte_carlo_observer = [runs](const std::string& scenario, uint64_t index, const MonteCarloRun& run) {
+        if (scenario == "recovery-45deg") (*runs)[index] = run;
+      };
+    }
     return RunValidation(airframe, gains, options);
   }
   ReportInputs Inputs() const {
@@ -93,12 +101,14 @@ TEST(Report, WritesEveryFileAndTheMetricsLayout) {
 // the old cards said "no crash" whenever the nominal scenarios flew.
 TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
   const Fixture f;
-  Validation v = f.Run();
+  std::vector<MonteCarloRun> runs;
+  Validation v = f.Run(&runs);
   ASSERT_EQ(v.monte_carlo.size(), 2u);
   MonteCarloResult& mc = v.monte_carlo.front();
   ASSERT_EQ(mc.controllers.front(), "pd");
-  for (MonteCarloRun& run : mc.runs) ASSERT_FALSE(run.diverged.front()) << "the fixture flies every draw";
-  for (int k : {2, 7, 11}) mc.runs[static_cast<std::size_t>(k)].diverged[0] = true;
+  for (MonteCarloRun& run : runs) ASSERT_FALSE(run.diverged.front()) << "the fixture flies every draw";
+  for (int k : {2, 7, 11}) runs[static_cast<std::size_t>(k)].diverged[0] = true;
+  mc = testing::Reduce(mc, runs);
 
   const std::vector<ControllerVerdict> counts = ControllerVerdicts(v);
   ASSERT_EQ(counts.size(), 3u);
@@ -156,16 +166,18 @@ TEST(Report, AControllerWithACrashedMonteCarloRunNeverShowsNoCrash) {
 // rates of each Monte Carlo block, and the recovered rate of the verdict.
 TEST(Report, EveryMonteCarloRateCarriesTheIntervalOfItsOwnCount) {
   const Fixture f;
-  Validation v = f.Run();
+  std::vector<MonteCarloRun> runs;
+  Validation v = f.Run(&runs);
   MonteCarloResult& mc = v.monte_carlo.front();
   // Distinct counts per verdict, so a rate paired with another's count shows.
-  ASSERT_EQ(mc.runs.size(), 16u);
+  ASSERT_EQ(runs.size(), 16u);
   for (int k = 0; k < 16; ++k) {
-    MonteCarloRun& run = mc.runs[static_cast<std::size_t>(k)];
+    MonteCarloRun& run = runs[static_cast<std::size_t>(k)];
     run.diverged[1] = k == 1 || k == 4;
     run.success[1] = !(run.diverged[1] || k == 0 || k == 9 || k == 12);
     run.settled[1] = k % 2 == 0 && k != 4 && k != 0;
   }
+  mc = testing::Reduce(mc, runs);
   const nlohmann::json m = MetricsJson(v, f.gains_json);
   const auto expect_interval = [](const nlohmann::json& pair, int events, int runs, const std::string& what) {
     const RateInterval ci = WilsonInterval(events, runs);
@@ -232,14 +244,12 @@ TEST(Report, TheVerdictNamesASafeControllerNeverOneThatCrashed) {
     for (const MonteCarloResult& mc : v.monte_carlo) {
       const std::size_t c = static_cast<std::size_t>(
           std::find(mc.controllers.begin(), mc.controllers.end(), name) - mc.controllers.begin());
-      int ok = 0;
-      for (const MonteCarloRun& run : mc.runs) ok += run.success[c] ? 1 : 0;
-      worst = std::min(worst, ok);
+      worst = std::min(worst, mc.per_controller[c].successes);
     }
     return worst;
   };
   ASSERT_EQ(v.monte_carlo.size(), 2u);
-  ASSERT_EQ(v.monte_carlo[0].runs.size(), v.monte_carlo[1].runs.size());
+  ASSERT_EQ(v.monte_carlo[0].runs, v.monte_carlo[1].runs);
   const std::string expected = worst_recovered("pd") > worst_recovered("pid") ? "pd" : "pid";
 
   WriteReport(inputs, v, (f.dir / "report").string());
