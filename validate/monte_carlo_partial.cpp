@@ -123,7 +123,12 @@ MetricSummary ReadSummary(const Reader& r, const json& j, const std::string& key
   }
 }
 
-ControllerSummary ReadControllerSummary(const Reader& r, const json& j, const std::string& key, int runs) {
+// The summary of one controller over the block's `runs` runs from `first_run`: every
+// count at most the runs, every run index inside the block.
+ControllerSummary ReadControllerSummary(const Reader& r, const json& j, const std::string& key, uint64_t first_run,
+                                        int runs) {
+  const uint64_t end = first_run + static_cast<uint64_t>(runs);
+  const std::string block = "the block's runs " + std::to_string(first_run) + " to " + std::to_string(end) + " (exclusive)";
   ControllerSummary s;
   const auto count = [&](const char* name) {
     const int n = r.Field<int>(j, name, key + "." + name);
@@ -136,8 +141,9 @@ ControllerSummary ReadControllerSummary(const Reader& r, const json& j, const st
   const auto list = [&](const char* name) {
     std::vector<uint64_t> l = r.Field<std::vector<uint64_t>>(j, name, key + "." + name);
     if (l.size() > kMaxListedRuns || !std::is_sorted(l.begin(), l.end()) ||
-        std::adjacent_find(l.begin(), l.end()) != l.end()) {
-      r.Fail(key + "." + name, "must list at most " + std::to_string(kMaxListedRuns) + " run indices, ascending, once each");
+        std::adjacent_find(l.begin(), l.end()) != l.end() || (!l.empty() && (l.front() < first_run || l.back() >= end))) {
+      r.Fail(key + "." + name, "must list at most " + std::to_string(kMaxListedRuns) +
+                                   " run indices of " + block + ", ascending, once each");
     }
     return l;
   };
@@ -149,8 +155,9 @@ ControllerSummary ReadControllerSummary(const Reader& r, const json& j, const st
     if (!per_metric.is_object()) r.Fail(key + ".metrics." + output, "must be an object of metrics");
     for (const auto& [metric, summary] : per_metric.items()) {
       const std::string at = key + ".metrics." + output + "." + metric;
-      s.metrics[output][metric] = ReadSummary(r, summary, at);
-      if (s.metrics[output][metric].count() > runs) r.Fail(at + ".count", "exceeds the shard's runs");
+      const MetricSummary& m = s.metrics[output][metric] = ReadSummary(r, summary, at);
+      if (m.count() > runs) r.Fail(at + ".count", "exceeds the shard's runs");
+      if (m.count() > 0 && (m.max_run() < first_run || m.max_run() >= end)) r.Fail(at + ".max_run", "must be one of " + block);
     }
   }
   return s;
@@ -186,6 +193,7 @@ MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::strin
   mc.first_run = r.Field<uint64_t>(j, "first_run", key + ".first_run");
   ReadSpreads(r, r.At(j, "spreads", key + ".spreads"), key + ".spreads", mc.spread);
   mc.runs = r.Field<int>(j, "runs", key + ".runs");
+  if (mc.runs < 1) r.Fail(key + ".runs", "must be at least 1");
   mc.stiff_runs = r.Field<int>(j, "stiff_runs", key + ".stiff_runs");
   if (mc.stiff_runs < 0 || mc.stiff_runs > mc.runs) r.Fail(key + ".stiff_runs", "must be between 0 and runs");
   const json& summaries = r.At(j, "summaries", key + ".summaries");
@@ -194,7 +202,7 @@ MonteCarloResult ReadMonteCarlo(const Reader& r, const json& j, const std::strin
   }
   for (std::size_t c = 0; c < summaries.size(); ++c) {
     mc.per_controller.push_back(
-        ReadControllerSummary(r, summaries[c], key + ".summaries[" + std::to_string(c) + "]", mc.runs));
+        ReadControllerSummary(r, summaries[c], key + ".summaries[" + std::to_string(c) + "]", mc.first_run, mc.runs));
   }
   return mc;
 }

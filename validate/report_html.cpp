@@ -324,7 +324,8 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, const std::filesy
   html << "</tbody></table>";
   WriteSpreads(mc, html);
   if (mc.figure) html << EmbeddedFigure(*mc.figure, root);
-  html << "<p class=\"muted\">Boxes: quartiles and median; whiskers 1.5 IQR; dots: outliers; n under each "
+  html << "<p class=\"muted\">Boxes: quartiles and median; whiskers: 5th to 95th percentile; dots: minimum and "
+          "maximum (quantiles from the streaming summaries, within 0.1 %: metrics.json \"quantiles\"); n under each "
           "box: the runs where the metric is defined (a run that crashed or never reached the band has no "
           "settling time). A run recovers (succeeds) when it "
           "does not diverge and every stepped output ends inside the success band of its step and stays there; "

@@ -154,7 +154,8 @@ void WriteMonteCarlo(const ReportModel::MonteCarloSection& mc, std::ostringstrea
   }
   if (mc.figure) {
     md << "\n![" << mc.figure->alt << "](" << mc.figure->file << ")\n\n"
-       << "n under each box: the runs where the metric is defined.\n\n";
+       << "Boxes: quartiles and median; whiskers: 5th to 95th percentile; dots: minimum and maximum (quantiles "
+          "within 0.1 %). n under each box: the runs where the metric is defined.\n\n";
   }
 }
 
