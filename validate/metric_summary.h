@@ -19,8 +19,9 @@
 // every estimate is clamped to [min, max]. Quantile(p) interpolates the
 // estimates of the order statistics at floor(p (n - 1)) and the next one as
 // Summarise does, so it differs from the exact quantile by at most
-// a * max(|x_lo|, |x_hi|) (+ kZeroBelow): within 0.1 % of the exact value
-// when the two neighbours have the same sign.
+// a * max(|x_lo|, |x_hi|) (+ kZeroBelow, and the rounding of the bin edges,
+// ~1e-16 relative): within 0.1 % of the exact value when the two neighbours
+// have the same sign.
 //
 // Merge adds bin counts, so the histogram of a split stream is that of the
 // whole stream: one process, mpirun and merged shards report the same bits.

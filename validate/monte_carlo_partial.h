@@ -14,12 +14,13 @@
 //
 // `hoverlab merge DIR... --report OUT` reads the partials, refuses (InputError,
 // naming the file and key) partials that do not belong together (another
-// format, version (an older format names its version), airframe, gains, numeric, seed, N, scenarios, spreads or
-// shard count), a shard given twice and a missing shard, and returns the Monte
-// Carlo results one process would have had: the summaries merged (MergeRuns),
-// which give the same report bits as one process. The
-// caller flies the nominal scenarios again from the embedded inputs (they are
-// deterministic) and writes the report as `validate` does.
+// format (an older one is named with its version), hoverlab version,
+// airframe, gains, numeric, seed, N, scenarios, spreads or shard count), a
+// shard given twice and a missing shard, and returns the Monte Carlo results
+// one process would have had: the summaries merged (MergeRuns), which give
+// the same report bits as one process. The caller flies the nominal
+// scenarios again from the embedded inputs (they are deterministic) and
+// writes the report as `validate` does.
 //
 // Memory: a partial's size does not grow with its runs beyond the histogram
 // bins that fill (docs/monte-carlo.md gives its size); the merge holds one
