@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cstdlib>
@@ -318,7 +319,9 @@ PilLink::PilLink(PilImage image, double answer_timeout_s) : image_(std::move(ima
       throw ExternalToolError("processor-in-the-loop: cannot create the pipe " + (fs::path(dir_) / name).string());
     }
   }
-  signal(SIGPIPE, SIG_IGN);  // a write to an image that has died fails with EPIPE instead
+  // A write to an image that has died must fail with EPIPE (reported with the step), not end
+  // the process: hoverlab ignores SIGPIPE from here on (it writes no other pipe).
+  signal(SIGPIPE, SIG_IGN);
   // Readers first, so that QEMU's opens for writing (the log, pil.out) find them.
   const int log_fd = open((fs::path(dir_) / "pil.log").c_str(), O_RDONLY | O_NONBLOCK);
   from_image_ = open((fs::path(dir_) / "pil.out").c_str(), O_RDONLY | O_NONBLOCK);
