@@ -320,7 +320,8 @@ PilLink::PilLink(PilImage image, double answer_timeout_s) : image_(std::move(ima
     }
   }
   // A write to an image that has died must fail with EPIPE (reported with the step), not end
-  // the process: hoverlab ignores SIGPIPE from here on (it writes no other pipe).
+  // the process: hoverlab ignores SIGPIPE from here on (a closed stdout then fails its writes
+  // instead of ending the process).
   signal(SIGPIPE, SIG_IGN);
   // Readers first, so that QEMU's opens for writing (the log, pil.out) find them.
   const int log_fd = open((fs::path(dir_) / "pil.log").c_str(), O_RDONLY | O_NONBLOCK);
