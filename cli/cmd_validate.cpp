@@ -2,6 +2,7 @@
 //                   [--stack px4|ardupilot]... [--stack-controller pd|pid|pid_tuned]
 //                   [--monte-carlo N --seed S] [--monte-carlo-case I]
 //                   [--numeric float|q15|q31] [--allow-airframe-mismatch] --report DIR
+// hoverlab validate ... --pil m4f|m0 [--pil-timeout S] --report DIR   (processor in the loop)
 // hoverlab validate ... --monte-carlo N --shard k/n --report DIR
 // hoverlab merge DIR... --report OUT
 // hoverlab run AIRFRAME --report DIR
