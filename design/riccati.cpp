@@ -55,11 +55,15 @@
 //     estimate for that factorisation. X is symmetrised.
 //  6. Refinement: Newton-Kleinman (CARE) / Hewer (DARE) corrections on the
 //     residual, X <- X + D with (A-BK)'D E + E'D (A-BK) = -res(X) (CARE) or
-//     (A-BK)'D (A-BK) - E'D E = -res(X) (DARE), solved by Bartels-Stewart on
-//     the real Schur form of (A-BK) E^-1 (dgees + dtrsyl, resp. a
-//     block-triangular Stein recursion). A step is kept only if it lowers
-//     the relative residual; at most max_refinement_iterations steps, and
-//     none once the residual is below refinement_target_residual.
+//     (A-BK)'D (A-BK) - E'D E = -res(X) (DARE). D is first computed to a few
+//     digits, which is all a correction of a residual near rounding needs, by
+//     the squared Smith iteration (on the Cayley transform for the CARE; see
+//     SmithCorrection); if that does not converge or does not lower the
+//     residual, exactly by Bartels-Stewart on the real Schur form of
+//     (A-BK) E^-1 (dgees + dtrsyl, resp. a block-triangular Stein
+//     recursion). A step is kept only if it lowers the relative residual; at
+//     most max_refinement_iterations steps, and none once the residual is
+//     below refinement_target_residual.
 //  7. Boundary: any Hamiltonian eigenvalue with |Re| <= tol ||H||_F (pencil:
 //     relative to ||L||/||M||), or a count of stable eigenvalues != n, is
 //     reported as "eigenvalues_on_imaginary_axis" ("..._unit_circle" for the
@@ -593,24 +597,91 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
   return true;
 }
 
-// One Newton (Kleinman / Hewer) correction D for the current X; false if the
-// Lyapunov (Stein) solve failed.
-bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
-  MatrixXd rhs = -e.residual_matrix;
-  MatrixXd T, U;
-  MatrixXd Ac = p.A - p.B * e.K;
+// An LU factorisation whose pivots do not show a (numerically) singular matrix.
+bool PivotsNonsingular(const Eigen::PartialPivLU<MatrixXd>& lu) {
+  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
+  return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
+}
+
+// The closed loop of the Newton (Kleinman / Hewer) equation for the current X and its right-hand
+// side, with a descriptor E taken out (Ac E^-1, E^-T rhs E^-1), so the equation has E = I:
+//   CARE: Ac' D + D Ac = -res,   DARE: Ac' D Ac - D = -res.
+struct NewtonEquation {
+  MatrixXd Ac;
+  MatrixXd rhs;  // -res
+};
+
+NewtonEquation NewtonEquationOf(const Problem& p, const Evaluation& e) {
+  NewtonEquation q{p.A - p.B * e.K, -e.residual_matrix};
   if (p.has_e) {
-    // Work with Ac E^-1 and E^-T rhs E^-1, so the equation has E = I.
-    Ac = p.et_lu.solve(Ac.transpose()).transpose();
-    const MatrixXd W = p.et_lu.solve(rhs);
-    rhs = p.et_lu.solve(W.transpose());
+    q.Ac = p.et_lu.solve(q.Ac.transpose()).transpose();
+    const MatrixXd W = p.et_lu.solve(q.rhs);
+    q.rhs = p.et_lu.solve(W.transpose());
   }
-  if (!RealSchur(Ac, T, U)) return false;
-  MatrixXd C = U.transpose() * rhs * U;
+  return q;
+}
+
+// One Newton correction D for the current X by Bartels-Stewart on the real
+// Schur form of the closed loop; false if the Lyapunov (Stein) solve failed.
+bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
+  const NewtonEquation q = NewtonEquationOf(p, e);
+  MatrixXd T, U;
+  if (!RealSchur(q.Ac, T, U)) return false;
+  MatrixXd C = U.transpose() * q.rhs * U;
   if (!SolveTriangularLyapunov(T, C, p.kind)) return false;
   D = U * C * U.transpose();
   D = (0.5 * (D + D.transpose())).eval();
   return D.allFinite();
+}
+
+// The same correction to a few digits, by the squared Smith iteration (R. A. Smith, "Matrix
+// equation XA + BX = C", SIAM J. Appl. Math. 16(1), 1968): D = sum_k S'^k T S^k, summed 2^j
+// terms at a time (D += S' D S, S = S^2), with
+//   DARE: S = Ac, T = -rhs = res;
+//   CARE: the Cayley transform S = (Ac - g I)^-1 (Ac + g I), T = 2 g (Ac - g I)^-T res (Ac - g I)^-1,
+//         g the geometric mean of |eig(Ac)| (|det Ac|^(1/n)), which maps the closed loop's
+//         eigenvalues into the unit disc (Ac' D + D Ac = -res is then D = S' D S + T).
+// A residual already near rounding needs only a few digits of D: a relative error d in D leaves
+// a residual of about d times the present one. So the sum stops once the next block is below
+// kSmithTail of it (||S||_F^2 <= kSmithTail), usually in 4 squarings of n x n products, where the
+// Schur form and its vectors cost several times that (measured, bench/compare_riccati_cli.py).
+// Returns false when it does not get there in kSmithMaxSquarings (a closed loop near the
+// boundary, or a singular Cayley shift); Refine then takes the Schur form's exact correction, as
+// it does when this step does not lower the residual.
+constexpr double kSmithTail = 1e-4;
+constexpr int kSmithMaxSquarings = 12;
+
+bool SmithCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
+  const Eigen::Index n = p.n;
+  const NewtonEquation q = NewtonEquationOf(p, e);
+  MatrixXd S;
+  if (p.kind == Kind::kContinuous) {
+    const Eigen::PartialPivLU<MatrixXd> ac_lu(q.Ac);
+    const double log_det = ac_lu.matrixLU().diagonal().cwiseAbs().array().log().sum();
+    const double g = std::exp(log_det / static_cast<double>(n));
+    if (!std::isfinite(g) || !(g > 0.0)) return false;
+    const Eigen::PartialPivLU<MatrixXd> lu(q.Ac - g * MatrixXd::Identity(n, n));
+    if (!PivotsNonsingular(lu)) return false;
+    const MatrixXd inverse = lu.inverse();  // (Ac - g I)^-1
+    S = inverse * (q.Ac + g * MatrixXd::Identity(n, n));
+    D = (-2.0 * g) * (inverse.transpose() * q.rhs * inverse);
+  } else {
+    S = q.Ac;
+    D = -q.rhs;
+  }
+  MatrixXd SD(n, n), Next(n, n);
+  for (int j = 0; j < kSmithMaxSquarings; ++j) {
+    SD.noalias() = D * S;
+    D.noalias() += S.transpose() * SD;
+    Next.noalias() = S * S;
+    S.swap(Next);
+    if (!S.allFinite()) return false;
+    if (S.squaredNorm() <= kSmithTail) {
+      D = (0.5 * (D + D.transpose())).eval();
+      return D.allFinite();
+    }
+  }
+  return false;
 }
 
 double ScaleFactor(double q_norm, double g_norm) {
@@ -836,12 +907,6 @@ void Symmetrize(MatrixXd& M) {
       M(j, i) = v;
     }
   }
-}
-
-// An LU factorisation whose pivots do not show a (numerically) singular matrix.
-bool PivotsNonsingular(const Eigen::PartialPivLU<MatrixXd>& lu) {
-  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
-  return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
 }
 
 struct DoublingSolution {
@@ -1269,10 +1334,17 @@ void Refine(const Problem& p, const RiccatiOptions& options, MatrixXd& X, Evalua
   const double initial_residual = eval.residual;
   while (result.iterations < options.max_refinement_iterations &&
          eval.residual > options.refinement_target_residual) {
+    // The few-digit correction first; the exact one when it fails or does not lower the residual.
     MatrixXd D;
-    if (!NewtonCorrection(p, eval, D)) break;
+    const bool inexact = SmithCorrection(p, eval, D);
+    if (!inexact && !NewtonCorrection(p, eval, D)) break;
     MatrixXd X_new = X + D;
     Evaluation eval_new = Evaluate(p, X_new);
+    if (!(eval_new.residual < eval.residual) && inexact) {
+      if (!NewtonCorrection(p, eval, D)) break;
+      X_new = X + D;
+      eval_new = Evaluate(p, X_new);
+    }
     if (!(eval_new.residual < eval.residual)) break;
     X = std::move(X_new);
     eval = std::move(eval_new);

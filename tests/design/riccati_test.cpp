@@ -21,6 +21,7 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "common/errors.h"
 #include "tests/test_support.h"
@@ -468,6 +469,46 @@ TEST(DiscreteRiccati, FiftyRandomStabilizableSystems) {
       EXPECT_TRUE(ClosedLoopStable(r, true));
       ExpectSymmetricPsd(r.X);
     }
+  }
+}
+
+// The refinement brings dense 12-state, 4-input answers to the rounding floor of a backward-stable
+// solve: the residual, normalised here (independently of the solver's report) by the sizes of the
+// equation's terms, has a median of a few eps. On these CAREs doubling alone leaves a median of
+// 86 eps and a worst case of 6100 eps (measured with max_refinement_iterations = 0), so a
+// refinement that stopped working fails this; the DARE's doubling is already near the floor
+// (median 3.4 eps, worst 110), and the bound checks that refinement does not spoil it.
+double NormalizedResidual(bool discrete, const RandomSystem& s, const MatrixXd& X) {
+  if (!discrete) {
+    const MatrixXd AtX = s.A.transpose() * X;
+    const MatrixXd XB = X * s.B;
+    const MatrixXd quadratic = XB * s.R.llt().solve(XB.transpose());
+    return (AtX + AtX.transpose() - quadratic + s.Q).norm() / (2 * AtX.norm() + quadratic.norm() + s.Q.norm());
+  }
+  const MatrixXd AtXA = s.A.transpose() * X * s.A;
+  const MatrixXd BtXA = s.B.transpose() * X * s.A;
+  const MatrixXd quadratic = BtXA.transpose() * (s.R + s.B.transpose() * X * s.B).llt().solve(BtXA);
+  return (AtXA - X - quadratic + s.Q).norm() / (AtXA.norm() + X.norm() + quadratic.norm() + s.Q.norm());
+}
+
+TEST(RiccatiRefinement, DenseAnswersReachTheRoundingFloor) {
+  std::mt19937 rng(1218);
+  for (const bool discrete : {false, true}) {
+    SCOPED_TRACE(discrete ? "DARE" : "CARE");
+    std::vector<double> in_eps;
+    for (int trial = 0; trial < 200; ++trial) {
+      RandomSystem s = MakeRandomSystem(rng, 12, 4, (discrete ? 0.9 : 1.0) / std::sqrt(12.0));
+      s.Q = s.Q / 12.0 + 0.1 * MatrixXd::Identity(12, 12);
+      const RiccatiResult r = discrete ? DiscreteRiccati(s.A, s.B, s.Q, s.R)
+                                       : ContinuousRiccati(s.A, s.B, s.Q, s.R);
+      ASSERT_EQ(r.method, RiccatiMethod::kDoubling);
+      in_eps.push_back(NormalizedResidual(discrete, s, r.X) / kEps);
+    }
+    std::sort(in_eps.begin(), in_eps.end());
+    EXPECT_LE(in_eps[in_eps.size() / 2], 10.0);
+    EXPECT_LE(in_eps.back(), 500.0);
+    std::printf("%s normalised residual / eps: median %.2f, max %.1f\n", discrete ? "DARE" : "CARE",
+                in_eps[in_eps.size() / 2], in_eps.back());
   }
 }
 
