@@ -5,6 +5,7 @@ set(hoverlab_validate_sources
   metrics.cpp
   monte_carlo.cpp
   monte_carlo_partial.cpp
+  monte_carlo_result.cpp
   plots.cpp
   report.cpp
   report_html.cpp

@@ -338,6 +338,8 @@ Partial ParsePartial(const std::string& file, const std::string& text) {
     root = json::parse(text);
   } catch (const json::parse_error& e) {
     r.Fail("", std::string("not JSON: ") + e.what());
+  } catch (const json::out_of_range& e) {  // a number beyond double's range (1e999)
+    r.Fail("", std::string("a number out of range: ") + e.what());
   }
   const json* format = root.is_object() && root.contains("format") ? &root["format"] : nullptr;
   if (format && format->is_string() && *format != kPartialFormat &&

@@ -145,6 +145,23 @@ TEST(MonteCarloPartial, RefusesTheOlderFormatNamingItsVersion) {
   }
 }
 
+// A number beyond double's range is bad input naming the file (the fuzz target found that it
+// escaped as nlohmann's out_of_range, an internal error with exit 1).
+TEST(MonteCarloPartial, RefusesANumberOutOfRangeNamingTheFile) {
+  const Fixture f;
+  std::string text = PartialJson(f.Inputs({1, 1}), RunValidation(f.airframe, f.gains, f.Options({1, 1}))).dump();
+  const std::size_t seed = text.find("\"seed\":");
+  ASSERT_NE(seed, std::string::npos);
+  text.insert(seed + 7, "1e999,\"x\":");
+  try {
+    ParsePartial("big/monte_carlo_partial.json", text);
+    ADD_FAILURE() << "accepted 1e999";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "big/monte_carlo_partial.json");
+    EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MonteCarloPartial, RefusesPartialsThatDoNotBelongTogetherNamingTheFile) {
   const Fixture f;
   const auto partial = [&](Shard shard, const std::string& file, uint64_t seed = 9) {
