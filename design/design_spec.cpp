@@ -9,6 +9,7 @@
 
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "common/toml_text.h"
 #include "model/state_names.h"
 
 namespace hoverlab::design {
@@ -180,6 +181,7 @@ class SpecParser {
   }
 
   DesignSpec Parse(const std::string& text) const {
+    CheckTomlText(text, file_, "design spec");  // toml++ 3.3 has undefined behaviour on some text
     toml::table root;
     try {
       root = toml::parse(text, file_);

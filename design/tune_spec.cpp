@@ -9,6 +9,7 @@
 #include "design/design_spec.h"
 #include "common/errors.h"
 #include "common/file_io.h"
+#include "common/toml_text.h"
 
 namespace hoverlab::design {
 namespace {
@@ -248,6 +249,7 @@ TuneSpec DefaultTuneSpec() {
 TuneSpec ParseTuneSpec(const std::string& text, const std::string& name_for_messages) {
   TuneSpec spec = DefaultTuneSpec();
   spec.source = name_for_messages;
+  CheckTomlText(text, name_for_messages, "tune spec");  // toml++ 3.3 has undefined behaviour on some text
   toml::table root;
   try {
     root = toml::parse(text, name_for_messages);

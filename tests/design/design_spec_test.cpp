@@ -1,4 +1,5 @@
 #include "design/design_spec.h"
+#include "design/tune_spec.h"
 
 #include <gtest/gtest.h>
 
@@ -83,6 +84,27 @@ TEST(ParseDesignSpec, BadValuesNameTheKey) {
 
 TEST(ParseDesignSpec, SyntaxErrorNamesTheLine) {
   ExpectInputError("loop_rate_hz = 500\n[pd\n", 2, "");
+}
+
+// A no-break space (U+00A0) where TOML expects whitespace reaches undefined behaviour inside
+// toml++ 3.3 (found by tests/design/fuzz/spec_fuzz.cpp): both spec readers refuse non-ASCII
+// text with the file and line before parsing, as the airframe and scenario readers do.
+TEST(ParseSpecs, NonAsciiTextIsRefusedWithFileAndLine) {
+  const std::string text = "# design\nloop_rate_hz\xc2\xa0= 500\n";
+  for (const bool tune : {false, true}) {
+    try {
+      if (tune) {
+        (void)ParseTuneSpec(text, "nbsp.toml");
+      } else {
+        (void)ParseDesignSpec(text, "nbsp.toml");
+      }
+      ADD_FAILURE() << "accepted a no-break space";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "nbsp.toml");
+      EXPECT_EQ(e.line(), 2);
+      EXPECT_NE(std::string(e.what()).find("non-ASCII"), std::string::npos) << e.what();
+    }
+  }
 }
 
 }  // namespace
