@@ -156,6 +156,34 @@ TEST(MonteCarloCli, MpirunOverTwoRanksGivesWhatOneProcessWrites) {
   EXPECT_FALSE(fs::exists(s.dir / "bad"));
 }
 
+// A flight stack in the loop spreads over the ranks as the gains' controllers do: mpirun -np 2 with
+// --stack px4 writes what one process writes (on the crazyflie2, which PX4 can express).
+TEST(MonteCarloCli, MpirunWithAFlightStackGivesWhatOneProcessWrites) {
+  const std::string mpirun = HOVERLAB_MPIRUN;
+  if (mpirun.empty()) GTEST_SKIP() << "built without MPI";
+  const Scratch s("mpi_stack");
+  const std::string gains = (s.dir / "crazyflie2.json").string();
+  std::ofstream(gains) << hoverlab::validate::testing::MakeTestGains(
+                              hoverlab::model::LoadAirframe("airframes/crazyflie2.toml"))
+                              .dump(2);
+  const std::string launch = "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 " + mpirun +
+                             " --oversubscribe -np 2 " + std::string(HOVERLAB_CLI) + " ";
+  const auto validate = [&](const std::string& report) {
+    return "validate airframes/crazyflie2.toml --gains " + gains +
+           " --quiet --stack px4 --scenario recovery-45deg --monte-carlo 6 --seed 5 --threads 1 --report " +
+           (s.dir / report).string();
+  };
+  const CliRun one = RunCli(validate("one"));
+  ASSERT_EQ(one.exit_status, 0) << one.err;
+  const CliRun r = hoverlab::testing::RunCommand(launch + validate("ranks"));
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const nlohmann::json a = s.Metrics("one"), b = s.Metrics("ranks");
+  ASSERT_TRUE(a["monte_carlo"]["recovery-45deg"].contains("px4")) << a["monte_carlo"].dump();
+  EXPECT_EQ(b["monte_carlo"]["recovery-45deg"]["shards"], 2);
+  EXPECT_EQ(WithoutSpread(a).dump(), WithoutSpread(b).dump());
+  EXPECT_EQ(Slurp(s.dir / "one" / "report.md"), Slurp(s.dir / "ranks" / "report.md"));
+}
+
 // Partials that are not the shards of one Monte Carlo, or of an older
 // format: exit 2 naming the file (and key), no report written.
 TEST(MonteCarloCli, MergeRefusesPartialsThatDoNotBelongTogether) {
