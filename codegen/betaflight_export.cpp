@@ -14,6 +14,9 @@ namespace {
 const char* const kBetaflight = "Betaflight";
 constexpr int kMaxMotors = 8;  // MAX_SUPPORTED_MOTORS of the full (not quad-only) builds
 constexpr double kDegPerRad = 180.0 / M_PI;
+// angle_p_gain's range is checked on the rounded setting (Rounded), so any positive root of the
+// cascade's attitude P is taken here (CascadeOf).
+constexpr StackRange kAnyAttitudeP{0.0, 1e300};
 
 void CheckGeometry(const GainsFile& g) {
   if (g.effectiveness.size() != static_cast<size_t>(HL_NUM_VIRTUAL)) {
@@ -175,7 +178,7 @@ double Rounded(const GainsFile& g, const std::string& name, double target, int m
 }
 
 void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string& axis, int j, BetaflightExport& out) {
-  const CascadeAxis a = CascadeOf(g, c, axis, 1.0 / out.torque(j, j), kBetaflight);
+  const CascadeAxis a = CascadeOf(g, c, axis, 1.0 / out.torque(j, j), kBetaflight, kAnyAttitudeP);
   // P term = PTERM_SCALE p (deg/s error), so p = rate_p (PID sum per rad/s) / (PTERM_SCALE 180/pi); I likewise.
   const double p = Rounded(g, "p_" + axis, a.rate_p / (kBetaflightPTermScale * kDegPerRad), kBetaflightPidGainMax,
                            "kd of " + a.key + " in PID-sum units per deg/s over PTERM_SCALE", out);
@@ -186,24 +189,27 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string&
   out.settings.push_back({"d_" + axis, 0, true});
   out.settings.push_back({"f_" + axis, 0, true});
   if (axis != "yaw") out.settings.push_back({"d_max_" + axis, 0, true});
-  if (a.rate_i > 0) {
-    out.notes.push_back(axis + ": Betaflight integrates the rate error, not the angle error; for a constant "
-                        "setpoint this adds " + StackPercent(a.proportional_growth) +
-                        " to the proportional action of the exported PID");
+  if (a.rate_i > 0 && a.exact) {
+    out.notes.push_back(axis + ": the PID's zeros are real, so the cascade is exact with the attitude P the larger "
+                        "root of kd P^2 - kp P + ki = 0 (" + StackNumber(a.attitude_p) + " 1/s)");
+  } else if (a.rate_i > 0) {
+    out.notes.push_back(axis + ": Betaflight integrates the rate error, not the angle error, and the PID's zeros are "
+                        "complex (kp^2 < 4 kd ki); for a constant setpoint this adds " +
+                        StackPercent(a.proportional_growth) + " to the proportional action of the exported PID");
   }
 }
 
 // angle_p_gain: one value for roll and pitch (rate setpoint deg/s = angle error deg * value / 10).
 void ExportAngleGain(const GainsFile& g, const ControllerGains& c, BetaflightExport& out) {
-  const CascadeAxis roll = CascadeOf(g, c, "roll", 1.0, kBetaflight);
-  const CascadeAxis pitch = CascadeOf(g, c, "pitch", 1.0, kBetaflight);
+  const CascadeAxis roll = CascadeOf(g, c, "roll", 1.0, kBetaflight, kAnyAttitudeP);
+  const CascadeAxis pitch = CascadeOf(g, c, "pitch", 1.0, kBetaflight, kAnyAttitudeP);
   const double mean = 0.5 * (roll.attitude_p + pitch.attitude_p);
   const double value = Rounded(g, "angle_p_gain", 10.0 * mean, kBetaflightAngleGainMax,
-                               "10 kp / kd of roll and pitch (one gain for both)", out);
+                               "10 times the attitude P of roll and pitch (one gain for both)", out);
   out.settings.push_back({"angle_p_gain", value, true});
   const double spread = std::abs(roll.attitude_p - pitch.attitude_p) / mean;
   if (spread > 0.01) {
-    out.notes.push_back("angle_p_gain is the mean of roll's and pitch's kp/kd (" + StackNumber(roll.attitude_p) +
+    out.notes.push_back("angle_p_gain is the mean of roll's and pitch's attitude P (" + StackNumber(roll.attitude_p) +
                         " and " + StackNumber(pitch.attitude_p) + " 1/s): Betaflight has one angle gain");
   }
 }

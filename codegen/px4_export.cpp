@@ -76,7 +76,8 @@ double FitPx4ThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, doub
 // Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so
 // P_att = kp / kd and K P = kd scale exactly; ki int e becomes I int e_rate with
 // K I = (ki / P_att) scale, which for a constant setpoint is ki int e plus (ki / P_att) e: the
-// proportional action grows by ki kd / kp^2 (noted in the file).
+// proportional action grows by ki kd / kp^2 (noted in the file), unless the PID's zeros are real:
+// then P_att is a root of kd P^2 - kp P + ki = 0 and the cascade is exact (CascadeOf).
 struct AxisNames {
   const char* axis;        // "roll"
   const char* attitude_p;  // MC_ROLL_P
@@ -86,8 +87,9 @@ struct AxisNames {
 };
 
 void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, Px4Export& out) {
-  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4);
-  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range, "kp / kd of " + a.key);
+  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4, n.attitude_range);
+  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range,
+             std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
   // K scales P, I and D: it brings P into PX4's range when the normalised kd falls outside it.
   double p = std::clamp(a.rate_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
   const double k = a.rate_p / p;
@@ -100,9 +102,13 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   out.parameters.push_back({rate + "_FF", 0.0, false});
   out.parameters.push_back({rate + "_K", k, false});
   out.parameters.push_back({std::string(n.int_limit), a.integrator_limit, false});
-  if (a.rate_i > 0) {
-    out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error; for a constant "
-                        "setpoint this adds " + StackPercent(a.proportional_growth) +
+  if (a.rate_i > 0 && a.exact) {
+    out.notes.push_back(std::string(n.axis) + ": the PID's zeros are real, so PX4's cascade is exact: " +
+                        n.attitude_p + " is the root of kd P^2 - kp P + ki = 0 in its range (the larger when both are)");
+  } else if (a.rate_i > 0) {
+    out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error, and the PID's "
+                        "zeros are complex (kp^2 < 4 kd ki), so no " + n.attitude_p + " makes the cascade equal to "
+                        "it; for a constant setpoint this adds " + StackPercent(a.proportional_growth) +
                         " to the proportional action of the exported PID");
   }
 }

@@ -57,7 +57,7 @@ const PidAxisGains& StackAxis(const GainsFile& g, const ControllerGains& c, cons
 }
 
 CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::string& axis, double torque_scale,
-                      const std::string& stack) {
+                      const std::string& stack, StackRange attitude_range) {
   const PidAxisGains& a = StackAxis(g, c, axis, stack);
   CascadeAxis out;
   out.key = "controllers." + c.name + ".axes." + axis;
@@ -66,11 +66,26 @@ CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::s
                      stack + "'s cascade (attitude P -> rate PID) needs kp > 0 and kd > 0 (here kp " +
                          StackNumber(a.kp) + ", kd " + StackNumber(a.kd) + ")");
   }
-  out.attitude_p = a.kp / a.kd;
+  // The roots of kd P^2 - kp P + ki, the PID's zeros: the larger without cancellation, the
+  // smaller from their product ki / kd.
+  const double discriminant = a.kp * a.kp - 4 * a.kd * a.ki;
+  const auto in_range = [&](double p) { return p > 0 && p >= attitude_range.min && p <= attitude_range.max; };
+  if (discriminant >= 0) {
+    const double larger = (a.kp + std::sqrt(discriminant)) / (2 * a.kd);
+    const double smaller = a.ki / (a.kd * larger);
+    if (in_range(larger)) {
+      out.attitude_p = larger;
+      out.exact = true;
+    } else if (in_range(smaller)) {
+      out.attitude_p = smaller;
+      out.exact = true;
+    }
+  }
+  if (!out.exact) out.attitude_p = a.kp / a.kd;
   out.rate_p = a.kd * torque_scale;
   out.rate_i = a.ki / out.attitude_p * torque_scale;
   out.integrator_limit = a.integrator_limit * torque_scale;
-  out.proportional_growth = a.ki * a.kd / (a.kp * a.kp);
+  out.proportional_growth = out.exact ? 0.0 : a.ki * a.kd / (a.kp * a.kp);
   out.rate_filter_hz = a.derivative_filter_rad_s / (2.0 * M_PI);
   return out;
 }

@@ -60,21 +60,28 @@ const PidAxisGains& StackAxis(const GainsFile& g, const ControllerGains& c, cons
 
 // One hoverlab axis, torque = kp e + ki int(e) - kd rate (derivative on the measured rate), as a
 // stack's cascade: rate_sp = attitude_p e; output = rate_p (rate_sp - rate) + rate_i int(rate_sp - rate),
-// the output in the stack's normalised unit, torque_scale of them per N*m. Then
-//   attitude_p = kp / kd (1/s),  rate_p = kd * torque_scale,  rate_i = ki / attitude_p * torque_scale,
-//   integrator_limit = integrator_limit (N*m) * torque_scale.
-// The PD is exact (for small attitude errors); the stack integrates the rate error, so for a
-// constant setpoint its I adds (ki / attitude_p) e to the proportional action: the fraction
-// ki kd / kp^2, `proportional_growth`. Throws InputError (key controllers.C.axes.A.kd) unless
-// kp > 0 and kd > 0.
+// the output in the stack's normalised unit, torque_scale of them per N*m. For a constant
+// setpoint int(-rate) = e - e(0), so the cascade is kp' = rate_p' attitude_p + rate_i',
+// ki' = rate_i' attitude_p, kd' = rate_p' (primes: per N*m). rate_p = kd * torque_scale always;
+//   - exact, when kd P^2 - kp P + ki = 0 has a root P in attitude_range (the PID's zeros are real,
+//     kp^2 >= 4 kd ki): attitude_p = that root, the larger when both lie in the range (a faster
+//     attitude loop and a smaller rate I), rate_i = ki / attitude_p * torque_scale; the PD
+//     (ki = 0) is the root kp / kd;
+//   - otherwise approximate: attitude_p = kp / kd, rate_i = ki / attitude_p * torque_scale, and
+//     the stack's I adds (ki / attitude_p) e to the proportional action: the fraction
+//     ki kd / kp^2, `proportional_growth` (0 when exact).
+// integrator_limit = integrator_limit (N*m) * torque_scale. The caller checks attitude_p against
+// the range (the approximation may lie outside it). Throws InputError (key
+// controllers.C.axes.A.kd) unless kp > 0 and kd > 0.
 struct CascadeAxis {
   std::string key;  // "controllers.pd.axes.roll"
   double attitude_p = 0, rate_p = 0, rate_i = 0, integrator_limit = 0;
+  bool exact = false;
   double proportional_growth = 0;
   double rate_filter_hz = 0;  // derivative_filter_rad_s / (2 pi)
 };
 CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::string& axis, double torque_scale,
-                      const std::string& stack);
+                      const std::string& stack, StackRange attitude_range);
 
 // The thrust model T = full_i (f s^2 + (1 - f) s), s = (u - origin) / (full_command - origin), of
 // PX4 (origin 0, full_command 1, f = THR_MDL_FAC) and ArduPilot (origin MOT_SPIN_MIN,

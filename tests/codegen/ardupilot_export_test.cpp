@@ -119,14 +119,16 @@ TEST(ArduPilotExport, RoundTripThroughTheFileGivesThePhysicalGains) {
   const auto parsed = hoverlab::codegen::ParseArduPilotParameterFile("v.param", text);
   ASSERT_EQ(parsed.size(), e.parameters.size());
   auto p = ByName(parsed);
+  // Real zeros (kp^2 = 0.09 >= 4 kd ki = 0.048), the larger root 3.156 in [3, 12]: exact.
   const double kd = p["ATC_RAT_RLL_P"] / e.scale(0);
+  const double rate_i = p["ATC_RAT_RLL_I"] / e.scale(0);
   EXPECT_NEAR(kd, 0.08, 1e-8);
-  EXPECT_NEAR(p["ATC_ANG_RLL_P"] * kd, 0.3, 1e-8);
-  EXPECT_NEAR(p["ATC_RAT_RLL_I"] / e.scale(0) * p["ATC_ANG_RLL_P"], 0.15, 1e-8);
+  EXPECT_NEAR(p["ATC_ANG_RLL_P"] * kd + rate_i, 0.3, 1e-8);
+  EXPECT_NEAR(rate_i * p["ATC_ANG_RLL_P"], 0.15, 1e-8);
   EXPECT_NEAR(p["ATC_RAT_RLL_IMAX"] / e.scale(0), 0.2, 1e-8);
   EXPECT_NE(text.find("\nFRAME_CLASS,1\nFRAME_TYPE,3\nSERVO1_FUNCTION,33\n"), std::string::npos);
   EXPECT_NE(text.find("# Written by hoverlab export ardupilot"), std::string::npos);
-  EXPECT_NE(text.find("# Note: roll: ArduPilot integrates the rate error"), std::string::npos);
+  EXPECT_NE(text.find("# Note: roll: the PID's zeros are real and ATC_ANG_RLL_P is the root"), std::string::npos);
   EXPECT_TRUE(parsed[0].integer);  // FRAME_CLASS
 }
 

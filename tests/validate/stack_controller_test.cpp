@@ -8,6 +8,8 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
+#include <stdexcept>
+#include <vector>
 
 #include "codegen/gains_file.h"
 #include "codegen/ardupilot_export.h"
@@ -140,6 +142,140 @@ TEST(StackControllerPx4, ExportedPdReproducesThePdClosedLoopEigenvaluesPerAxis) 
   }
 }
 
+// d tau_axis / d x_index of the second of two periods at the same state (the first's rate
+// integral carried), by central differences: minus the first period's slope, it is one period's
+// increment of the stack's rate integrator.
+double SecondSlope(const codegen::GainsFile& g, const ThrustOf& t, StackController c, int axis, int index,
+                   double h) {
+  const auto second = [&](double x) {
+    double state[12] = {0}, sp[6] = {0};
+    state[index] = x;
+    c.Reset();
+    std::vector<double> u(static_cast<std::size_t>(g.rotor_count));
+    c.Step(state, sp, u.data());
+    Eigen::Vector3d tau = Eigen::Vector3d::Zero();
+    c.Step(state, sp, u.data());
+    for (int i = 0; i < g.rotor_count; ++i) {
+      const double thrust = t(i, u[static_cast<std::size_t>(i)]);
+      for (int a = 0; a < 3; ++a) tau(a) += g.effectiveness[static_cast<std::size_t>(a + 1)][static_cast<std::size_t>(i)] * thrust;
+    }
+    return tau(axis);
+  };
+  return (second(h) - second(-h)) / (2 * h);
+}
+
+// The stack's cascade on one axis read back as hoverlab's PID, torque = kp e + ki int(e) - kd
+// omega: over the first two periods from reset, torque = -(R P theta + R omega) - I int(P theta +
+// omega) per axis (R, I the rate P and I per N*m, P the attitude P), and for a constant setpoint
+// int(-omega) = e - e(0), so kd' = R, ki' = I P, kp' = R P + I. `integrate_first`: the stack adds
+// this period's increment before its output (ArduPilot's AC_PID), else after (PX4).
+struct CascadeAsPid {
+  double kp = 0, ki = 0, kd = 0;
+};
+CascadeAsPid CascadeGains(const codegen::GainsFile& g, const ThrustOf& t, const StackController& c, int axis,
+                          double dt, bool integrate_first) {
+  const double h = 1e-5;
+  const double s_theta = Slope(g, t, c, axis, 6 + axis, h), s_omega = Slope(g, t, c, axis, 9 + axis, h);
+  const double d_theta = SecondSlope(g, t, c, axis, 6 + axis, h) - s_theta;  // -I P dt
+  const double d_omega = SecondSlope(g, t, c, axis, 9 + axis, h) - s_omega;  // -I dt
+  const double n = integrate_first ? 1.0 : 0.0;
+  const double rate_p = -(s_omega - n * d_omega), rate_p_times_p = -(s_theta - n * d_theta);
+  const double rate_i = -d_omega / dt;
+  return {rate_p_times_p + rate_i, -d_theta / dt, rate_p};
+}
+
+// Roots of J s^3 + kd s^2 + kp s + ki (the PID on 1/(J s^2)), sorted.
+std::vector<std::complex<double>> PidRoots(double j, double kd, double kp, double ki) {
+  Eigen::Matrix3d companion;
+  companion << -kd / j, -kp / j, -ki / j, 1, 0, 0, 0, 1, 0;
+  const Eigen::Vector3cd e = companion.eigenvalues();
+  std::vector<std::complex<double>> r(e.data(), e.data() + 3);
+  std::sort(r.begin(), r.end(), [](auto a, auto b) { return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag(); });
+  return r;
+}
+
+const codegen::PidAxisGains& AxisOf(const codegen::GainsFile& g, const char* controller, const char* axis) {
+  for (const codegen::ControllerGains& k : g.controllers) {
+    if (k.name != controller) continue;
+    for (const codegen::PidAxisGains& a : k.axes) {
+      if (a.name == axis) return a;
+    }
+  }
+  throw std::runtime_error(std::string("no axis ") + controller + "." + axis);
+}
+
+// The PID of the default design with its attitude extra poles at 0.15 omega_n, stated in the
+// spec: low enough for real zeros, kp^2 > 4 kd ki, on the discrete gains of every shipped vehicle
+// (the default 0.4 omega_n gives about 0.71 of 4 kd ki; docs/flight-stacks.md).
+codegen::GainsFile RealZeroPidGains(const model::Airframe& airframe) {
+  const design::HoverDesign first = design::DesignHoverControllers(airframe, design::DesignSpec{});
+  design::DesignSpec spec;
+  for (const design::AxisResult& a : first.pid.axes) {
+    if (a.axis != "z") spec.pid[a.axis].extra_pole_rad_s = 0.15 * a.targets.natural_frequency_rad_s;
+  }
+  return codegen::ParseGains("real-zeros.json", design::GainsJson(design::DesignHoverControllers(airframe, spec), airframe).dump(2));
+}
+
+// Export pid -> parse -> PX4 law (the filters off, as for the PD) for a PID whose zeros are real:
+// MC_*_P is the larger root of kd P^2 - kp P + ki = 0 and, through PX4's own thrust model, the
+// cascade read back as a PID gives kp, ki and kd to 1e-6 per axis; the linear model's closed
+// loop J s^3 + kd s^2 + kp s + ki then has our PID's roots to 1e-6, with no cross-axis torque.
+// (The equivalence is that of the continuous integral, int(-omega) = e - e(0); in discrete time
+// the stack sums the rate, hoverlab the angle.)
+TEST(StackControllerPx4, ExportedPidWithRealZerosReproducesThePidClosedLoopEigenvaluesPerAxis) {
+  for (const char* file : {"airframes/plus-quad.toml", "airframes/carbon-h.toml", "airframes/crazyflie2.toml"}) {
+    SCOPED_TRACE(file);
+    const model::Airframe airframe = model::LoadAirframe(file);
+    const codegen::GainsFile g = RealZeroPidGains(airframe);
+    const StackController c =
+        BuildStackController(g, Stack::kPx4, "pid", {{"IMU_GYRO_CUTOFF", 0, false}, {"MC_YAW_TQ_CUTOFF", 0, false}});
+    ThrustOf model{&g, {}, c.law().thrust_model_factor};
+    for (const codegen::Px4Rotor& r : codegen::ExportPx4(g, "pid").rotors) model.ct.push_back(r.ct);
+    const char* names[3] = {"roll", "pitch", "yaw"};
+    for (int axis = 0; axis < 3; ++axis) {
+      SCOPED_TRACE(names[axis]);
+      const codegen::PidAxisGains& a = AxisOf(g, "pid", names[axis]);
+      ASSERT_GT(a.ki, 0);
+      ASSERT_GT(a.kp * a.kp, 4 * a.kd * a.ki);
+      EXPECT_NEAR(c.law().attitude_p(axis) * 2 * a.kd / (a.kp + std::sqrt(a.kp * a.kp - 4 * a.kd * a.ki)), 1.0, 1e-6);
+      const CascadeAsPid k = CascadeGains(g, model, c, axis, c.law().dt, false);
+      EXPECT_NEAR(k.kp / a.kp, 1.0, 1e-6);
+      EXPECT_NEAR(k.ki / a.ki, 1.0, 1e-6);
+      EXPECT_NEAR(k.kd / a.kd, 1.0, 1e-6);
+      const double j = airframe.mass.inertia_kg_m2(axis, axis);
+      const auto stack = PidRoots(j, k.kd, k.kp, k.ki), ours = PidRoots(j, a.kd, a.kp, a.ki);
+      for (int r = 0; r < 3; ++r) EXPECT_LT(std::abs(stack[r] - ours[r]), 1e-6 * std::abs(ours[r])) << r;
+      for (int other = 0; other < 3; ++other) {
+        if (other != axis) EXPECT_LT(std::abs(Slope(g, model, c, other, 6 + axis, 1e-5)), 1e-6 * a.kp);
+      }
+    }
+  }
+}
+
+// The default PID (extra pole 0.4 omega_n) has complex zeros and cannot be matched: the export
+// keeps MC_*_P = kp / kd, and the cascade read back has kd and ki exact and kp grown by
+// ki kd / kp^2, the fraction the file's note states.
+TEST(StackControllerPx4, ExportedPidWithComplexZerosGrowsTheProportionalActionByTheNotedFraction) {
+  const model::Airframe airframe = model::LoadAirframe("airframes/plus-quad.toml");
+  const codegen::GainsFile g = DesignedGains(airframe);
+  const codegen::PidAxisGains& a = AxisOf(g, "pid", "roll");
+  ASSERT_LT(a.kp * a.kp, 4 * a.kd * a.ki);
+  const StackController c =
+      BuildStackController(g, Stack::kPx4, "pid", {{"IMU_GYRO_CUTOFF", 0, false}, {"MC_YAW_TQ_CUTOFF", 0, false}});
+  EXPECT_NEAR(c.law().attitude_p(0) / (a.kp / a.kd), 1.0, 1e-6);
+  ThrustOf model{&g, {}, c.law().thrust_model_factor};
+  for (const codegen::Px4Rotor& r : codegen::ExportPx4(g, "pid").rotors) model.ct.push_back(r.ct);
+  const CascadeAsPid k = CascadeGains(g, model, c, 0, c.law().dt, false);
+  EXPECT_NEAR(k.kd / a.kd, 1.0, 1e-6);
+  EXPECT_NEAR(k.ki / a.ki, 1.0, 1e-6);
+  EXPECT_NEAR(k.kp / a.kp, 1.0 + a.ki * a.kd / (a.kp * a.kp), 1e-6);
+  const std::string text = codegen::Px4ParameterFile(g, "pid", codegen::ExportPx4(g, "pid"));
+  EXPECT_NE(text.find("roll: PX4 integrates the rate error"), std::string::npos) << text;
+  const std::string exact = codegen::Px4ParameterFile(RealZeroPidGains(airframe), "pid",
+                                                      codegen::ExportPx4(RealZeroPidGains(airframe), "pid"));
+  EXPECT_NE(exact.find("roll: the PID's zeros are real, so PX4's cascade is exact"), std::string::npos) << exact;
+}
+
 // The law reads only the parsed text: MC_ROLL_P of the file is the law's roll attitude gain and
 // K multiplies P, I and D.
 TEST(StackControllerPx4, TheLawCarriesTheParsedParameterValues) {
@@ -234,6 +370,41 @@ TEST(StackControllerArduPilot, ExportedPdReproducesThePdClosedLoopEigenvaluesPer
     std::printf("carbon-h %s: ArduPilot loop gain through the thrust curve / through MOT_THST_EXPO's model = %.4f\n",
                 names[axis], f_theta);
     EXPECT_GT(f_theta, 0.5);
+  }
+}
+
+// The PID round trip for ArduPilot on carbon-h, with real zeros (extra poles 0.15 omega_n): roll
+// and pitch have a root of kd P^2 - kp P + ki in ATC_ANG_*_P's range [3, 12], so their cascade
+// gives kp, ki, kd to 1e-6 (AC_PID adds the period's I before its output); yaw's roots lie below
+// 3, so ATC_ANG_YAW_P = kp / kd and its kp grows by ki kd / kp^2, as the file's note says.
+TEST(StackControllerArduPilot, ExportedPidIsExactWhereARootLiesInTheAnglePRange) {
+  const model::Airframe airframe = model::LoadAirframe("airframes/carbon-h.toml");
+  const codegen::GainsFile g = RealZeroPidGains(airframe);
+  std::vector<codegen::StackParameter> off = {{"INS_GYRO_FILTER", 0, false}};
+  for (const char* axis : {"RLL", "PIT", "YAW"}) {
+    off.push_back({std::string("ATC_RAT_") + axis + "_FLTT", 0, false});
+    off.push_back({std::string("ATC_RAT_") + axis + "_FLTE", 0, false});
+  }
+  const StackController c = BuildStackController(g, Stack::kArduPilot, "pid", off);
+  const codegen::ArduPilotExport e = codegen::ExportArduPilot(g, "pid");
+  const ThrustOf model{&g, e.full_thrust_n, e.expo, e.spin_min, e.spin_max};
+  const char* names[3] = {"roll", "pitch", "yaw"};
+  for (int axis = 0; axis < 3; ++axis) {
+    SCOPED_TRACE(names[axis]);
+    const codegen::PidAxisGains& a = AxisOf(g, "pid", names[axis]);
+    const double larger = (a.kp + std::sqrt(a.kp * a.kp - 4 * a.kd * a.ki)) / (2 * a.kd);
+    const bool exact = larger >= 3.0;
+    EXPECT_EQ(exact, axis != 2);
+    EXPECT_NEAR(c.ardupilot_law().angle_p(axis) / (exact ? larger : a.kp / a.kd), 1.0, 1e-6);
+    const CascadeAsPid k = CascadeGains(g, model, c, axis, c.ardupilot_law().dt, true);
+    EXPECT_NEAR(k.kd / a.kd, 1.0, 1e-6);
+    EXPECT_NEAR(k.ki / a.ki, 1.0, 1e-6);
+    EXPECT_NEAR(k.kp / a.kp, exact ? 1.0 : 1.0 + a.ki * a.kd / (a.kp * a.kp), 1e-6);
+    if (exact) {
+      const double j = airframe.mass.inertia_kg_m2(axis, axis);
+      const auto stack = PidRoots(j, k.kd, k.kp, k.ki), ours = PidRoots(j, a.kd, a.kp, a.ki);
+      for (int r = 0; r < 3; ++r) EXPECT_LT(std::abs(stack[r] - ours[r]), 1e-6 * std::abs(ours[r])) << r;
+    }
   }
 }
 
