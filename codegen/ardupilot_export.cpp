@@ -189,7 +189,7 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   CheckStackRange(g, kArduPilot, rate + "_P", a.rate_p, n.rate_p, "kd of " + a.key + " over the mixer's torque scale");
   if (a.rate_i != 0) {  // 0 turns the integrator off (the PD); the documented range is for a running I
     CheckStackRange(g, kArduPilot, rate + "_I", a.rate_i, n.rate_i,
-                    std::string(a.exact ? "ki / " : "ki / (kp / kd), ") + n.angle + " of " + a.key);
+                    "ki / " + std::string(n.angle) + " of " + a.key);
   }
   CheckStackRange(g, kArduPilot, rate + "_IMAX", a.integrator_limit, kImax, "integrator_limit of " + a.key);
   CheckStackRange(g, kArduPilot, rate + "_FLTE", a.rate_filter_hz, n.flte, "derivative_filter_rad_s of " + a.key);
@@ -202,15 +202,7 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   out.parameters.push_back({rate + "_IMAX", a.integrator_limit, false});
   out.parameters.push_back({rate + "_FLTE", a.rate_filter_hz, false});
   out.parameters.push_back({rate + "_FLTD", a.rate_filter_hz, false});
-  if (a.rate_i > 0 && a.exact) {
-    out.notes.push_back(std::string(n.axis) + ": the PID's zeros are real and " + n.angle +
-                        " is the root of kd P^2 - kp P + ki = 0 in its range (the larger when both are), so ArduPilot's cascade is exact");
-  } else if (a.rate_i > 0) {
-    out.notes.push_back(std::string(n.axis) + ": ArduPilot integrates the rate error, not the angle error, and no root "
-                        "of kd P^2 - kp P + ki = 0 lies in " + n.angle + "'s range (or the PID's zeros are complex), "
-                        "so " + n.angle + " = kp / kd; for a constant setpoint this adds " +
-                        StackPercent(a.proportional_growth) + " to the proportional action of the exported PID");
-  }
+  if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kArduPilot, n.angle));
 }
 
 void ExportMotors(const GainsFile& g, ArduPilotExport& out) {

@@ -183,20 +183,13 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string&
   const double p = Rounded(g, "p_" + axis, a.rate_p / (kBetaflightPTermScale * kDegPerRad), kBetaflightPidGainMax,
                            "kd of " + a.key + " in PID-sum units per deg/s over PTERM_SCALE", out);
   const double i = Rounded(g, "i_" + axis, a.rate_i / (kBetaflightITermScale * kDegPerRad), kBetaflightPidGainMax,
-                           "ki / (kp / kd) of " + a.key + " over ITERM_SCALE", out);
+                           "ki / the attitude P of " + a.key + " over ITERM_SCALE", out);
   out.settings.push_back({"p_" + axis, p, true});
   out.settings.push_back({"i_" + axis, i, true});
   out.settings.push_back({"d_" + axis, 0, true});
   out.settings.push_back({"f_" + axis, 0, true});
   if (axis != "yaw") out.settings.push_back({"d_max_" + axis, 0, true});
-  if (a.rate_i > 0 && a.exact) {
-    out.notes.push_back(axis + ": the PID's zeros are real, so the cascade is exact with the attitude P the larger "
-                        "root of kd P^2 - kp P + ki = 0 (" + StackNumber(a.attitude_p) + " 1/s)");
-  } else if (a.rate_i > 0) {
-    out.notes.push_back(axis + ": Betaflight integrates the rate error, not the angle error, and the PID's zeros are "
-                        "complex (kp^2 < 4 kd ki); for a constant setpoint this adds " +
-                        StackPercent(a.proportional_growth) + " to the proportional action of the exported PID");
-  }
+  if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kBetaflight, "the attitude P"));
 }
 
 // angle_p_gain: one value for roll and pitch (rate setpoint deg/s = angle error deg * value / 10).

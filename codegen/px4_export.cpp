@@ -73,11 +73,11 @@ double FitPx4ThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, doub
 
 // One attitude axis as PX4's cascade: rate_sp = P_att e; torque = K (P e_rate + I int e_rate) with
 // e_rate = rate_sp - rate, in the allocator's normalised torque (physical = normalised / scale).
-// Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so
-// P_att = kp / kd and K P = kd scale exactly; ki int e becomes I int e_rate with
-// K I = (ki / P_att) scale, which for a constant setpoint is ki int e plus (ki / P_att) e: the
-// proportional action grows by ki kd / kp^2 (noted in the file), unless the PID's zeros are real:
-// then P_att is a root of kd P^2 - kp P + ki = 0 and the cascade is exact (CascadeOf).
+// Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so K P = kd
+// scale and K I = (ki / P_att) scale; for a constant setpoint I int e_rate is ki int e plus
+// (ki / P_att) e, so the cascade is exact when P_att is a root of kd P^2 - kp P + ki = 0 (real
+// zeros) and otherwise grows the proportional action, least at the P_att CascadeOf picks (noted
+// in the file).
 struct AxisNames {
   const char* axis;        // "roll"
   const char* attitude_p;  // MC_ROLL_P
@@ -102,15 +102,7 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   out.parameters.push_back({rate + "_FF", 0.0, false});
   out.parameters.push_back({rate + "_K", k, false});
   out.parameters.push_back({std::string(n.int_limit), a.integrator_limit, false});
-  if (a.rate_i > 0 && a.exact) {
-    out.notes.push_back(std::string(n.axis) + ": the PID's zeros are real, so PX4's cascade is exact: " +
-                        n.attitude_p + " is the root of kd P^2 - kp P + ki = 0 in its range (the larger when both are)");
-  } else if (a.rate_i > 0) {
-    out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error, and the PID's "
-                        "zeros are complex (kp^2 < 4 kd ki), so no " + n.attitude_p + " makes the cascade equal to "
-                        "it; for a constant setpoint this adds " + StackPercent(a.proportional_growth) +
-                        " to the proportional action of the exported PID");
-  }
+  if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kPx4, n.attitude_p));
 }
 
 }  // namespace

@@ -70,6 +70,7 @@ CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::s
   // smaller from their product ki / kd.
   const double discriminant = a.kp * a.kp - 4 * a.kd * a.ki;
   const auto in_range = [&](double p) { return p > 0 && p >= attitude_range.min && p <= attitude_range.max; };
+  out.real_zeros = discriminant >= 0;
   if (discriminant >= 0) {
     const double larger = (a.kp + std::sqrt(discriminant)) / (2 * a.kd);
     const double smaller = a.ki / (a.kd * larger);
@@ -81,13 +82,38 @@ CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::s
       out.exact = true;
     }
   }
-  if (!out.exact) out.attitude_p = a.kp / a.kd;
+  if (!out.exact) {
+    // kd and ki kept, kp' = kd P + ki / P. Its error is smallest at the larger root (real
+    // zeros) or at sqrt(ki / kd) (complex zeros: kp' = 2 sqrt(kd ki), the double zero) and grows
+    // monotonically from there towards kp / kd, the earlier approximation (error ki kd / kp^2).
+    // The point of that interval in the range nearest the best one: never a larger error than
+    // kp / kd, never a vehicle refused at kp / kd accepted (a PD's interval is the point kp / kd).
+    const double ratio = a.kp / a.kd;
+    const double best = discriminant >= 0 ? (a.kp + std::sqrt(discriminant)) / (2 * a.kd) : std::sqrt(a.ki / a.kd);
+    const double lo = std::max(std::min(best, ratio), attitude_range.min);
+    const double hi = std::min(std::max(best, ratio), attitude_range.max);
+    out.attitude_p = lo <= hi ? std::clamp(best, lo, hi) : ratio;
+  }
   out.rate_p = a.kd * torque_scale;
   out.rate_i = a.ki / out.attitude_p * torque_scale;
   out.integrator_limit = a.integrator_limit * torque_scale;
-  out.proportional_growth = out.exact ? 0.0 : a.ki * a.kd / (a.kp * a.kp);
+  out.proportional_growth = out.exact ? 0.0 : (a.kd * out.attitude_p + a.ki / out.attitude_p) / a.kp - 1;
   out.rate_filter_hz = a.derivative_filter_rad_s / (2.0 * M_PI);
   return out;
+}
+
+std::string CascadeNote(const CascadeAxis& a, const std::string& stack, const std::string& attitude_p) {
+  const std::string axis = a.key.substr(a.key.rfind('.') + 1);
+  if (a.exact) {
+    return axis + ": the PID's zeros are real, so " + stack + "'s cascade is exact: " + attitude_p +
+           " is the root of kd P^2 - kp P + ki = 0 in its range (the larger when both are)";
+  }
+  return axis + ": " + stack + " integrates the rate error, not the angle error, and " +
+         (a.real_zeros ? "no root of kd P^2 - kp P + ki = 0 lies in " + attitude_p + "'s range"
+                       : std::string("the PID's zeros are complex (kp^2 < 4 kd ki)")) +
+         ", so no " + attitude_p + " makes the cascade equal to it; kd and ki are kept and " + attitude_p + " = " +
+         StackNumber(a.attitude_p) + " is the one in range of least proportional error: for a constant setpoint it adds " +
+         StackPercent(a.proportional_growth) + " to the proportional action of the exported PID";
 }
 
 ThrustModelFit FitThrustModel(const GainsFile& g, double origin, double full_command, StackRange f_range) {

@@ -67,9 +67,12 @@ const PidAxisGains& StackAxis(const GainsFile& g, const ControllerGains& c, cons
 //     kp^2 >= 4 kd ki): attitude_p = that root, the larger when both lie in the range (a faster
 //     attitude loop and a smaller rate I), rate_i = ki / attitude_p * torque_scale; the PD
 //     (ki = 0) is the root kp / kd;
-//   - otherwise approximate: attitude_p = kp / kd, rate_i = ki / attitude_p * torque_scale, and
-//     the stack's I adds (ki / attitude_p) e to the proportional action: the fraction
-//     ki kd / kp^2, `proportional_growth` (0 when exact).
+//   - otherwise approximate, with kd and ki kept: kp' = kd P + ki / P, whose error is least at
+//     the larger root (real zeros outside the range) or at sqrt(ki / kd) (complex zeros,
+//     kp^2 < 4 kd ki: kp' = 2 sqrt(kd ki)) and grows from there to kp / kd (error ki kd / kp^2).
+//     attitude_p = the point of that interval inside attitude_range nearest the least error, or
+//     kp / kd when none is (the caller's range check then refuses it); `proportional_growth` =
+//     kp' / kp - 1 (0 when exact). A PD's interval is the point kp / kd.
 // integrator_limit = integrator_limit (N*m) * torque_scale. The caller checks attitude_p against
 // the range (the approximation may lie outside it). Throws InputError (key
 // controllers.C.axes.A.kd) unless kp > 0 and kd > 0.
@@ -77,11 +80,16 @@ struct CascadeAxis {
   std::string key;  // "controllers.pd.axes.roll"
   double attitude_p = 0, rate_p = 0, rate_i = 0, integrator_limit = 0;
   bool exact = false;
+  bool real_zeros = false;  // kp^2 >= 4 kd ki
   double proportional_growth = 0;
   double rate_filter_hz = 0;  // derivative_filter_rad_s / (2 pi)
 };
 CascadeAxis CascadeOf(const GainsFile& g, const ControllerGains& c, const std::string& axis, double torque_scale,
                       const std::string& stack, StackRange attitude_range);
+
+// The file note of an exported PID axis (a.rate_i > 0): exact, or the approximation and its
+// proportional growth. `attitude_p` is the stack's parameter name (MC_ROLL_P).
+std::string CascadeNote(const CascadeAxis& a, const std::string& stack, const std::string& attitude_p);
 
 // The thrust model T = full_i (f s^2 + (1 - f) s), s = (u - origin) / (full_command - origin), of
 // PX4 (origin 0, full_command 1, f = THR_MDL_FAC) and ArduPilot (origin MOT_SPIN_MIN,

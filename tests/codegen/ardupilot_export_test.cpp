@@ -128,7 +128,8 @@ TEST(ArduPilotExport, RoundTripThroughTheFileGivesThePhysicalGains) {
   EXPECT_NEAR(p["ATC_RAT_RLL_IMAX"] / e.scale(0), 0.2, 1e-8);
   EXPECT_NE(text.find("\nFRAME_CLASS,1\nFRAME_TYPE,3\nSERVO1_FUNCTION,33\n"), std::string::npos);
   EXPECT_NE(text.find("# Written by hoverlab export ardupilot"), std::string::npos);
-  EXPECT_NE(text.find("# Note: roll: the PID's zeros are real and ATC_ANG_RLL_P is the root"), std::string::npos);
+  EXPECT_NE(text.find("# Note: roll: the PID's zeros are real, so ArduPilot's cascade is exact: ATC_ANG_RLL_P is the root"),
+            std::string::npos);
   EXPECT_TRUE(parsed[0].integer);  // FRAME_CLASS
 }
 

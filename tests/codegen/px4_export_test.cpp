@@ -121,25 +121,30 @@ TEST(Px4Export, RoundTripThroughTheFileGivesThePhysicalGains) {
   EXPECT_NEAR(p["MC_RR_INT_LIM"] / scale(0), 0.2, 1e-8);
   EXPECT_NE(text.find("1\t1\tCA_ROTOR_COUNT\t4\t6\n"), std::string::npos);
   EXPECT_NE(text.find("# Note: roll: the PID's zeros are real, so PX4's cascade is exact"), std::string::npos);
-  // Yaw (kp 0.2, kd 0.1): kp^2 = 0.04 < 4 kd ki = 0.06, approximated.
-  EXPECT_NEAR(p["MC_YAW_P"], 2.0, 1e-7);
+  // Yaw (kp 0.2, kd 0.1): kp^2 = 0.04 < 4 kd ki = 0.06, approximated at sqrt(ki / kd).
+  EXPECT_NEAR(p["MC_YAW_P"], std::sqrt(1.5), 1e-7);
   EXPECT_NE(text.find("# Note: yaw: PX4 integrates the rate error"), std::string::npos) << text;
   EXPECT_EQ(text.find("# Note: roll: PX4 integrates the rate error"), std::string::npos) << text;
 }
 
-// kp^2 = 0.09 < 4 kd ki = 0.128 (complex zeros): no attitude P matches, MC_ROLL_P = kp / kd, ki and
-// kd are kept and kp grows by ki kd / kp^2 = 35.6 %, which the note states.
-TEST(Px4Export, PidWithComplexZerosIsApproximatedWithTheGrowthNoted) {
+// kp^2 = 0.09 < 4 kd ki = 0.128 (complex zeros): no attitude P matches. kd and ki are kept and
+// kp' = kd P + ki / P is least at P = sqrt(ki / kd) = 2.236, kp' = 2 sqrt(kd ki) = 0.358: 19.3 %
+// more than kp, which the note states (P = kp / kd would add ki kd / kp^2 = 35.6 %).
+TEST(Px4Export, PidWithComplexZerosIsApproximatedWithTheLeastGrowthNoted) {
   const GainsFile g = Vehicle(kX, 8.0, 0.5, 0.016, 0.4);
   const Px4Export e = hoverlab::codegen::ExportPx4(g, "pid");
   auto p = ByName(e.parameters);
   const double s = e.allocation.scale(0);
-  EXPECT_NEAR(p["MC_ROLL_P"], 0.3 / 0.08, 1e-12);
-  EXPECT_NEAR(p["MC_ROLLRATE_I"] * p["MC_ROLLRATE_K"] / s * p["MC_ROLL_P"], 0.4, 1e-12);
+  EXPECT_NEAR(p["MC_ROLL_P"], std::sqrt(0.4 / 0.08), 1e-12);
+  const double kd = p["MC_ROLLRATE_P"] * p["MC_ROLLRATE_K"] / s, rate_i = p["MC_ROLLRATE_I"] * p["MC_ROLLRATE_K"] / s;
+  EXPECT_NEAR(kd, 0.08, 1e-12);
+  EXPECT_NEAR(rate_i * p["MC_ROLL_P"], 0.4, 1e-12);
+  EXPECT_NEAR(kd * p["MC_ROLL_P"] + rate_i, 2 * std::sqrt(0.08 * 0.4), 1e-12);
   const std::string text = hoverlab::codegen::Px4ParameterFile(g, "pid", e);
   EXPECT_NE(text.find("# Note: roll: PX4 integrates the rate error, not the angle error, and the PID's zeros are "
-                      "complex (kp^2 < 4 kd ki), so no MC_ROLL_P makes the cascade equal to it; for a constant "
-                      "setpoint this adds 35.6 % to the proportional action"),
+                      "complex (kp^2 < 4 kd ki), so no MC_ROLL_P makes the cascade equal to it; kd and ki are kept "
+                      "and MC_ROLL_P = 2.23606798 is the one in range of least proportional error: for a constant "
+                      "setpoint it adds 19.3 % to the proportional action"),
             std::string::npos)
       << text;
 }

@@ -253,22 +253,23 @@ TEST(StackControllerPx4, ExportedPidWithRealZerosReproducesThePidClosedLoopEigen
 }
 
 // The default PID (extra pole 0.4 omega_n) has complex zeros and cannot be matched: the export
-// keeps MC_*_P = kp / kd, and the cascade read back has kd and ki exact and kp grown by
-// ki kd / kp^2, the fraction the file's note states.
-TEST(StackControllerPx4, ExportedPidWithComplexZerosGrowsTheProportionalActionByTheNotedFraction) {
+// takes MC_*_P = sqrt(ki / kd), and the cascade read back has kd and ki exact and kp grown to
+// 2 sqrt(kd ki), the least growth of any attitude P, which the file's note states.
+TEST(StackControllerPx4, ExportedPidWithComplexZerosHasKdKiAndTheLeastProportionalGrowth) {
   const model::Airframe airframe = model::LoadAirframe("airframes/plus-quad.toml");
   const codegen::GainsFile g = DesignedGains(airframe);
   const codegen::PidAxisGains& a = AxisOf(g, "pid", "roll");
   ASSERT_LT(a.kp * a.kp, 4 * a.kd * a.ki);
   const StackController c =
       BuildStackController(g, Stack::kPx4, "pid", {{"IMU_GYRO_CUTOFF", 0, false}, {"MC_YAW_TQ_CUTOFF", 0, false}});
-  EXPECT_NEAR(c.law().attitude_p(0) / (a.kp / a.kd), 1.0, 1e-6);
+  EXPECT_NEAR(c.law().attitude_p(0) / std::sqrt(a.ki / a.kd), 1.0, 1e-6);
   ThrustOf model{&g, {}, c.law().thrust_model_factor};
   for (const codegen::Px4Rotor& r : codegen::ExportPx4(g, "pid").rotors) model.ct.push_back(r.ct);
   const CascadeAsPid k = CascadeGains(g, model, c, 0, c.law().dt, false);
   EXPECT_NEAR(k.kd / a.kd, 1.0, 1e-6);
   EXPECT_NEAR(k.ki / a.ki, 1.0, 1e-6);
-  EXPECT_NEAR(k.kp / a.kp, 1.0 + a.ki * a.kd / (a.kp * a.kp), 1e-6);
+  EXPECT_NEAR(k.kp / (2 * std::sqrt(a.kd * a.ki)), 1.0, 1e-6);
+  EXPECT_LT(k.kp / a.kp, 1.0 + a.ki * a.kd / (a.kp * a.kp));  // less than P = kp / kd would add
   const std::string text = codegen::Px4ParameterFile(g, "pid", codegen::ExportPx4(g, "pid"));
   EXPECT_NE(text.find("roll: PX4 integrates the rate error"), std::string::npos) << text;
   const std::string exact = codegen::Px4ParameterFile(RealZeroPidGains(airframe), "pid",
@@ -376,7 +377,8 @@ TEST(StackControllerArduPilot, ExportedPdReproducesThePdClosedLoopEigenvaluesPer
 // The PID round trip for ArduPilot on carbon-h, with real zeros (extra poles 0.15 omega_n): roll
 // and pitch have a root of kd P^2 - kp P + ki in ATC_ANG_*_P's range [3, 12], so their cascade
 // gives kp, ki, kd to 1e-6 (AC_PID adds the period's I before its output); yaw's roots lie below
-// 3, so ATC_ANG_YAW_P = kp / kd and its kp grows by ki kd / kp^2, as the file's note says.
+// 3, so ATC_ANG_YAW_P = 3, the in-range P nearest the larger root, with kd and ki kept and kp
+// grown to 3 kd + ki / 3.
 TEST(StackControllerArduPilot, ExportedPidIsExactWhereARootLiesInTheAnglePRange) {
   const model::Airframe airframe = model::LoadAirframe("airframes/carbon-h.toml");
   const codegen::GainsFile g = RealZeroPidGains(airframe);
@@ -395,11 +397,11 @@ TEST(StackControllerArduPilot, ExportedPidIsExactWhereARootLiesInTheAnglePRange)
     const double larger = (a.kp + std::sqrt(a.kp * a.kp - 4 * a.kd * a.ki)) / (2 * a.kd);
     const bool exact = larger >= 3.0;
     EXPECT_EQ(exact, axis != 2);
-    EXPECT_NEAR(c.ardupilot_law().angle_p(axis) / (exact ? larger : a.kp / a.kd), 1.0, 1e-6);
+    EXPECT_NEAR(c.ardupilot_law().angle_p(axis) / (exact ? larger : 3.0), 1.0, 1e-6);
     const CascadeAsPid k = CascadeGains(g, model, c, axis, c.ardupilot_law().dt, true);
     EXPECT_NEAR(k.kd / a.kd, 1.0, 1e-6);
     EXPECT_NEAR(k.ki / a.ki, 1.0, 1e-6);
-    EXPECT_NEAR(k.kp / a.kp, exact ? 1.0 : 1.0 + a.ki * a.kd / (a.kp * a.kp), 1e-6);
+    EXPECT_NEAR(k.kp / a.kp, exact ? 1.0 : (3 * a.kd + a.ki / 3) / a.kp, 1e-6);
     if (exact) {
       const double j = airframe.mass.inertia_kg_m2(axis, axis);
       const auto stack = PidRoots(j, k.kd, k.kp, k.ki), ours = PidRoots(j, a.kd, a.kp, a.ki);
