@@ -166,13 +166,19 @@ Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
   ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), out);
   ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), out);
   ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), out);
+  // PX4 low-passes the yaw torque setpoint (default 2 Hz, 12.6 rad/s) against vibration from rotor
+  // acceleration; the designed yaw loop has no such filter, and its lag sits within a factor of a
+  // few of the yaw pair (3 rad/s on plus-quad), where the design has no phase to spare for it.
+  out.parameters.push_back({"MC_YAW_TQ_CUTOFF", 0.0, false});
   out.notes.push_back("THR_MDL_FAC fits the thrust curve to within " + StackPercent(out.thrust_model_residual) +
                       " of CT (PX4's model has no thrust at zero output; the curve starts at the idle command)");
   out.notes.push_back("PWM_MAIN_MIN/MAX (or the DShot range) must map actuator output 0..1 to the motor commands "
                       "0..1 of the thrust curve: the ESC calibration the throttle map was measured with");
+  out.notes.push_back("MC_YAW_TQ_CUTOFF = 0 (PX4's yaw torque low-pass off): the exported yaw loop was designed "
+                      "without it; if yaw vibration needs it, set it and fly hoverlab validate --stack px4 again");
   out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter IMU_GYRO_CUTOFF (the exported "
                       "controller filters the rate at " + Text(StackAxis(g, c, "roll", kPx4).derivative_filter_rad_s) +
-                      " rad/s), MC_*RATE_MAX, MC_YAW_TQ_CUTOFF, the position controller (MPC_*)");
+                      " rad/s), MC_*RATE_MAX, the position controller (MPC_*)");
   return out;
 }
 

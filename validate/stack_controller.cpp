@@ -188,7 +188,7 @@ std::string StackDescription(Stack stack) {
   }
   return "PX4's quaternion attitude P -> rate PID (K, integrator limits, D on the measured rate) -> "
          "normalised allocation with sequential desaturation (airmode off) -> THR_MDL_FAC; parameters the "
-         "export leaves to the vehicle at PX4's defaults (IMU_GYRO_CUTOFF 30 Hz, MC_YAW_TQ_CUTOFF 2 Hz, "
+         "export leaves to the vehicle at PX4's defaults (IMU_GYRO_CUTOFF 30 Hz, MC_YAW_TQ_CUTOFF 2 Hz unless set, "
          "MC_YAW_WEIGHT 0.4, MC_*RATE_MAX 220/220/200 deg/s, MPC_Z_P 1, MPC_Z_VEL_P_ACC 4, MPC_Z_VEL_I_ACC 2, "
          "MPC_THR_MIN 0.12)";
 }
