@@ -236,8 +236,9 @@ void AddNotes(const GainsFile& g, const ControllerGains& c, ArduPilotExport& out
   out.notes.push_back("MOT_PWM_MIN/MAX (or the DShot range) must map ArduPilot's output 0..1 to the motor commands "
                       "0..1 of the thrust curve; battery-voltage compensation (MOT_BAT_VOLT_MAX) is assumed off, "
                       "since the curve is for one voltage");
-  out.notes.push_back("attitude P = kp/kd is exact for small errors: ArduPilot's angle loop is a square-root "
-                      "controller with acceleration limits (ATC_ACCEL_*_MAX) and input shaping (ATC_INPUT_TC)");
+  out.notes.push_back("the attitude P (ATC_ANG_*_P, per axis above for a PID) holds for small errors only: ArduPilot's "
+                      "angle loop is a square-root controller with acceleration limits (ATC_ACCEL_*_MAX) and input "
+                      "shaping (ATC_INPUT_TC)");
   out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter INS_GYRO_FILTER (the exported "
                       "controller filters the rate at " +
                       StackNumber(StackAxis(g, c, "roll", kArduPilot).derivative_filter_rad_s) +
