@@ -182,12 +182,14 @@ struct AxisNames {
 };
 
 void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, ArduPilotExport& out) {
-  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kArduPilot);
+  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kArduPilot, kAngleP);
   const std::string rate(n.rate);
-  CheckStackRange(g, kArduPilot, n.angle, a.attitude_p, kAngleP, "kp / kd of " + a.key);
+  CheckStackRange(g, kArduPilot, n.angle, a.attitude_p, kAngleP,
+                  std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
   CheckStackRange(g, kArduPilot, rate + "_P", a.rate_p, n.rate_p, "kd of " + a.key + " over the mixer's torque scale");
   if (a.rate_i != 0) {  // 0 turns the integrator off (the PD); the documented range is for a running I
-    CheckStackRange(g, kArduPilot, rate + "_I", a.rate_i, n.rate_i, "ki / (kp / kd) of " + a.key);
+    CheckStackRange(g, kArduPilot, rate + "_I", a.rate_i, n.rate_i,
+                    "ki / " + std::string(n.angle) + " of " + a.key);
   }
   CheckStackRange(g, kArduPilot, rate + "_IMAX", a.integrator_limit, kImax, "integrator_limit of " + a.key);
   CheckStackRange(g, kArduPilot, rate + "_FLTE", a.rate_filter_hz, n.flte, "derivative_filter_rad_s of " + a.key);
@@ -200,11 +202,7 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   out.parameters.push_back({rate + "_IMAX", a.integrator_limit, false});
   out.parameters.push_back({rate + "_FLTE", a.rate_filter_hz, false});
   out.parameters.push_back({rate + "_FLTD", a.rate_filter_hz, false});
-  if (a.rate_i > 0) {
-    out.notes.push_back(std::string(n.axis) + ": ArduPilot integrates the rate error, not the angle error; for a "
-                        "constant setpoint this adds " + StackPercent(a.proportional_growth) +
-                        " to the proportional action of the exported PID");
-  }
+  if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kArduPilot, n.angle));
 }
 
 void ExportMotors(const GainsFile& g, ArduPilotExport& out) {
@@ -238,8 +236,9 @@ void AddNotes(const GainsFile& g, const ControllerGains& c, ArduPilotExport& out
   out.notes.push_back("MOT_PWM_MIN/MAX (or the DShot range) must map ArduPilot's output 0..1 to the motor commands "
                       "0..1 of the thrust curve; battery-voltage compensation (MOT_BAT_VOLT_MAX) is assumed off, "
                       "since the curve is for one voltage");
-  out.notes.push_back("attitude P = kp/kd is exact for small errors: ArduPilot's angle loop is a square-root "
-                      "controller with acceleration limits (ATC_ACCEL_*_MAX) and input shaping (ATC_INPUT_TC)");
+  out.notes.push_back("the attitude P (ATC_ANG_*_P, per axis above for a PID) holds for small errors only: ArduPilot's "
+                      "angle loop is a square-root controller with acceleration limits (ATC_ACCEL_*_MAX) and input "
+                      "shaping (ATC_INPUT_TC)");
   out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter INS_GYRO_FILTER (the exported "
                       "controller filters the rate at " +
                       StackNumber(StackAxis(g, c, "roll", kArduPilot).derivative_filter_rad_s) +

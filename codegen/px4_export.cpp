@@ -73,10 +73,11 @@ double FitPx4ThrustModel(const GainsFile& g, std::vector<Px4Rotor>& rotors, doub
 
 // One attitude axis as PX4's cascade: rate_sp = P_att e; torque = K (P e_rate + I int e_rate) with
 // e_rate = rate_sp - rate, in the allocator's normalised torque (physical = normalised / scale).
-// Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so
-// P_att = kp / kd and K P = kd scale exactly; ki int e becomes I int e_rate with
-// K I = (ki / P_att) scale, which for a constant setpoint is ki int e plus (ki / P_att) e: the
-// proportional action grows by ki kd / kp^2 (noted in the file).
+// Our axis is torque = kp e + ki int e - kd rate (derivative on the measured rate), so K P = kd
+// scale and K I = (ki / P_att) scale; for a constant setpoint I int e_rate is ki int e plus
+// (ki / P_att) e, so the cascade is exact when P_att is a root of kd P^2 - kp P + ki = 0 (real
+// zeros) and otherwise grows the proportional action, least at the P_att CascadeOf picks (noted
+// in the file).
 struct AxisNames {
   const char* axis;        // "roll"
   const char* attitude_p;  // MC_ROLL_P
@@ -86,8 +87,9 @@ struct AxisNames {
 };
 
 void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, Px4Export& out) {
-  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4);
-  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range, "kp / kd of " + a.key);
+  const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4, n.attitude_range);
+  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range,
+             std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
   // K scales P, I and D: it brings P into PX4's range when the normalised kd falls outside it.
   double p = std::clamp(a.rate_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
   const double k = a.rate_p / p;
@@ -100,11 +102,7 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   out.parameters.push_back({rate + "_FF", 0.0, false});
   out.parameters.push_back({rate + "_K", k, false});
   out.parameters.push_back({std::string(n.int_limit), a.integrator_limit, false});
-  if (a.rate_i > 0) {
-    out.notes.push_back(std::string(n.axis) + ": PX4 integrates the rate error, not the angle error; for a constant "
-                        "setpoint this adds " + StackPercent(a.proportional_growth) +
-                        " to the proportional action of the exported PID");
-  }
+  if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kPx4, n.attitude_p));
 }
 
 }  // namespace
@@ -168,13 +166,19 @@ Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
   ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), out);
   ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), out);
   ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), out);
+  // PX4 low-passes the yaw torque setpoint (default 2 Hz, 12.6 rad/s) against vibration from rotor
+  // acceleration; the designed yaw loop has no such filter, and its lag sits within a factor of a
+  // few of the yaw pair (3 rad/s on plus-quad), where the design has no phase to spare for it.
+  out.parameters.push_back({"MC_YAW_TQ_CUTOFF", 0.0, false});
   out.notes.push_back("THR_MDL_FAC fits the thrust curve to within " + StackPercent(out.thrust_model_residual) +
                       " of CT (PX4's model has no thrust at zero output; the curve starts at the idle command)");
   out.notes.push_back("PWM_MAIN_MIN/MAX (or the DShot range) must map actuator output 0..1 to the motor commands "
                       "0..1 of the thrust curve: the ESC calibration the throttle map was measured with");
+  out.notes.push_back("MC_YAW_TQ_CUTOFF = 0 (PX4's yaw torque low-pass off): the exported yaw loop was designed "
+                      "without it; if yaw vibration needs it, set it and fly hoverlab validate --stack px4 again");
   out.notes.push_back("not set (left to the vehicle's defaults): the gyro filter IMU_GYRO_CUTOFF (the exported "
                       "controller filters the rate at " + Text(StackAxis(g, c, "roll", kPx4).derivative_filter_rad_s) +
-                      " rad/s), MC_*RATE_MAX, MC_YAW_TQ_CUTOFF, the position controller (MPC_*)");
+                      " rad/s), MC_*RATE_MAX, the position controller (MPC_*)");
   return out;
 }
 
