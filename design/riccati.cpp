@@ -643,8 +643,9 @@ bool NewtonCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
 //         eigenvalues into the unit disc (Ac' D + D Ac = -res is then D = S' D S + T).
 // A residual already near rounding needs only a few digits of D: a relative error d in D leaves
 // a residual of about d times the present one. So the sum stops once the next block is below
-// kSmithTail of it (||S||_F^2 <= kSmithTail), usually in 4 squarings of n x n products, where the
-// Schur form and its vectors cost several times that (measured, bench/compare_riccati_cli.py).
+// kSmithTail of it (||S||_F^2 <= kSmithTail), after a few squarings of n x n products, which on
+// dense 12-state problems cost less than half of the Schur form and its vectors (callgrind on
+// bench/compare_riccati_cli.py's problems: the refinement went from 144 M to 65 M instructions).
 // Returns false when it does not get there in kSmithMaxSquarings (a closed loop near the
 // boundary, or a singular Cayley shift); Refine then takes the Schur form's exact correction, as
 // it does when this step does not lower the residual.
