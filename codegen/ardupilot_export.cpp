@@ -181,19 +181,20 @@ struct AxisNames {
   StackRange rate_p, rate_i, flte, fltd;
 };
 
-void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, ArduPilotExport& out) {
+void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale,
+                StackRangeCheck& check, ArduPilotExport& out) {
   const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kArduPilot, kAngleP);
   const std::string rate(n.rate);
-  CheckStackRange(g, kArduPilot, n.angle, a.attitude_p, kAngleP,
+  check(n.angle, a.attitude_p, kAngleP,
                   std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
-  CheckStackRange(g, kArduPilot, rate + "_P", a.rate_p, n.rate_p, "kd of " + a.key + " over the mixer's torque scale");
+  check(rate + "_P", a.rate_p, n.rate_p, "kd of " + a.key + " over the mixer's torque scale");
   if (a.rate_i != 0) {  // 0 turns the integrator off (the PD); the documented range is for a running I
-    CheckStackRange(g, kArduPilot, rate + "_I", a.rate_i, n.rate_i,
+    check(rate + "_I", a.rate_i, n.rate_i,
                     "ki / " + std::string(n.angle) + " of " + a.key);
   }
-  CheckStackRange(g, kArduPilot, rate + "_IMAX", a.integrator_limit, kImax, "integrator_limit of " + a.key);
-  CheckStackRange(g, kArduPilot, rate + "_FLTE", a.rate_filter_hz, n.flte, "derivative_filter_rad_s of " + a.key);
-  CheckStackRange(g, kArduPilot, rate + "_FLTD", a.rate_filter_hz, n.fltd, "derivative_filter_rad_s of " + a.key);
+  check(rate + "_IMAX", a.integrator_limit, kImax, "integrator_limit of " + a.key);
+  check(rate + "_FLTE", a.rate_filter_hz, n.flte, "derivative_filter_rad_s of " + a.key);
+  check(rate + "_FLTD", a.rate_filter_hz, n.fltd, "derivative_filter_rad_s of " + a.key);
   out.parameters.push_back({n.angle, a.attitude_p, false});
   out.parameters.push_back({rate + "_P", a.rate_p, false});
   out.parameters.push_back({rate + "_I", a.rate_i, false});
@@ -205,11 +206,12 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   if (a.rate_i > 0) out.notes.push_back(CascadeNote(a, kArduPilot, n.angle));
 }
 
-void ExportMotors(const GainsFile& g, ArduPilotExport& out) {
+void ExportMotors(const GainsFile& g, StackRangeCheck& check, ArduPilotExport& out) {
   out.spin_min = ZeroThrustCommand(g);
   out.spin_max = LastCommand(g);
-  CheckStackRange(g, kArduPilot, "MOT_SPIN_MIN", out.spin_min, kSpinMin, "the command of zero thrust on the curve");
-  CheckStackRange(g, kArduPilot, "MOT_SPIN_MAX", out.spin_max, kSpinMax, "the last command of the thrust curve");
+  check("MOT_SPIN_MIN", out.spin_min, kSpinMin, "the command of zero thrust on the curve");
+  check("MOT_SPIN_MAX", out.spin_max, kSpinMax, "the last command of the thrust curve");
+  check.Refuse();  // the thrust fit below is on this command range
   const ThrustModelFit fit = FitThrustModel(g, out.spin_min, out.spin_max, kExpo);
   out.expo = fit.f;
   out.full_thrust_n = fit.full_thrust_n;
@@ -217,8 +219,8 @@ void ExportMotors(const GainsFile& g, ArduPilotExport& out) {
   double full = 0;
   for (double t : out.full_thrust_n) full += t;
   out.thrust_hover = g.hover_thrust_n / full;
-  CheckStackRange(g, kArduPilot, "MOT_THST_EXPO", out.expo, kExpo, "the thrust curve's shape");
-  CheckStackRange(g, kArduPilot, "MOT_THST_HOVER", out.thrust_hover, kThrustHover,
+  check("MOT_THST_EXPO", out.expo, kExpo, "the thrust curve's shape");
+  check("MOT_THST_HOVER", out.thrust_hover, kThrustHover,
                   "the hover thrust over the rotors' thrust at MOT_SPIN_MAX");
   out.parameters.push_back({"MOT_SPIN_ARM", out.spin_min, false});
   out.parameters.push_back({"MOT_SPIN_MIN", out.spin_min, false});
@@ -291,7 +293,8 @@ ArduPilotExport ExportArduPilot(const GainsFile& g, const std::string& controlle
   const ControllerGains& c = StackController(g, controller, kArduPilot);
   ArduPilotExport out;
   LayoutOf(g);  // the geometry's refusals come before the thrust curve's
-  ExportMotors(g, out);
+  StackRangeCheck check(g, kArduPilot);
+  ExportMotors(g, check, out);
   const std::vector<StackParameter> motors = std::move(out.parameters);
   out.parameters.clear();
   out.mixer = ArduPilotMixerOf(g, out.full_thrust_n);
@@ -304,11 +307,12 @@ ArduPilotExport ExportArduPilot(const GainsFile& g, const std::string& controlle
   out.parameters.insert(out.parameters.end(), motors.begin(), motors.end());
   for (int j = 0; j < 3; ++j) out.scale(j) = 1.0 / out.mixer.torque(j, j);
   ExportAxis(g, c, {"roll", "ATC_ANG_RLL_P", "ATC_RAT_RLL", {0.01, 0.5}, {0.01, 2.0}, {0, 100}, {5, 100}}, out.scale(0),
-             out);
+             check, out);
   ExportAxis(g, c, {"pitch", "ATC_ANG_PIT_P", "ATC_RAT_PIT", {0.01, 0.5}, {0.01, 2.0}, {0, 100}, {5, 100}},
-             out.scale(1), out);
+             out.scale(1), check, out);
   ExportAxis(g, c, {"yaw", "ATC_ANG_YAW_P", "ATC_RAT_YAW", {0.1, 2.5}, {0.01, 1.0}, {0, 20}, {5, 50}}, out.scale(2),
-             out);
+             check, out);
+  check.Refuse();
   AddNotes(g, c, out);
   return out;
 }

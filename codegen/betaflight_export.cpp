@@ -140,15 +140,15 @@ void TorqueOf(const GainsFile& g, BetaflightExport& out) {
   }
 }
 
-void ExportMotors(const GainsFile& g, BetaflightExport& out) {
+void ExportMotors(const GainsFile& g, StackRangeCheck& check, BetaflightExport& out) {
   const size_t n = static_cast<size_t>(g.rotor_count);
   double first = 1.0;
   for (size_t i = 0; i < n; ++i) {
     if (!g.curve_command[i].empty()) first = std::min(first, g.curve_command[i].front());
   }
   const double idle_setting = std::round(first * 10000.0);
-  CheckStackRange(g, kBetaflight, "motor_idle", idle_setting, StackRange{0, kBetaflightMotorIdleMax},
-                  "the first command of the thrust curve, in 0.01 %");
+  check("motor_idle", idle_setting, StackRange{0, kBetaflightMotorIdleMax},
+        "the first command of the thrust curve, in 0.01 %");
   out.motor_idle = idle_setting / 10000.0;
   out.hover_command.resize(n);
   out.hover_slope.resize(n);
@@ -165,11 +165,11 @@ void ExportMotors(const GainsFile& g, BetaflightExport& out) {
 
 // A gain rounded to Betaflight's integer; refuses 0 for a nonzero target (the term would be off)
 // and values above the range; notes rounding above 1 %.
-double Rounded(const GainsFile& g, const std::string& name, double target, int max, const std::string& why,
+double Rounded(const std::string& name, double target, int max, const std::string& why, StackRangeCheck& check,
                BetaflightExport& out) {
   const double value = std::round(target);
-  CheckStackRange(g, kBetaflight, name, value, StackRange{target > 0 ? 1.0 : 0.0, static_cast<double>(max)},
-                  why + ", " + StackNumber(target) + " before rounding to an integer");
+  check(name, value, StackRange{target > 0 ? 1.0 : 0.0, static_cast<double>(max)},
+        why + ", " + StackNumber(target) + " before rounding to an integer");
   if (target > 0 && std::abs(value - target) > 0.01 * target) {
     out.notes.push_back(name + " = " + StackNumber(value) + " is " + StackNumber(target) + " rounded (" +
                         StackPercent(std::abs(value - target) / target) + ")");
@@ -177,13 +177,14 @@ double Rounded(const GainsFile& g, const std::string& name, double target, int m
   return value;
 }
 
-void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string& axis, int j, BetaflightExport& out) {
+void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string& axis, int j, StackRangeCheck& check,
+                BetaflightExport& out) {
   const CascadeAxis a = CascadeOf(g, c, axis, 1.0 / out.torque(j, j), kBetaflight, kAnyAttitudeP);
   // P term = PTERM_SCALE p (deg/s error), so p = rate_p (PID sum per rad/s) / (PTERM_SCALE 180/pi); I likewise.
-  const double p = Rounded(g, "p_" + axis, a.rate_p / (kBetaflightPTermScale * kDegPerRad), kBetaflightPidGainMax,
-                           "kd of " + a.key + " in PID-sum units per deg/s over PTERM_SCALE", out);
-  const double i = Rounded(g, "i_" + axis, a.rate_i / (kBetaflightITermScale * kDegPerRad), kBetaflightPidGainMax,
-                           "ki / the attitude P of " + a.key + " over ITERM_SCALE", out);
+  const double p = Rounded("p_" + axis, a.rate_p / (kBetaflightPTermScale * kDegPerRad), kBetaflightPidGainMax,
+                           "kd of " + a.key + " in PID-sum units per deg/s over PTERM_SCALE", check, out);
+  const double i = Rounded("i_" + axis, a.rate_i / (kBetaflightITermScale * kDegPerRad), kBetaflightPidGainMax,
+                           "ki / the attitude P of " + a.key + " over ITERM_SCALE", check, out);
   out.settings.push_back({"p_" + axis, p, true});
   out.settings.push_back({"i_" + axis, i, true});
   out.settings.push_back({"d_" + axis, 0, true});
@@ -193,12 +194,12 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const std::string&
 }
 
 // angle_p_gain: one value for roll and pitch (rate setpoint deg/s = angle error deg * value / 10).
-void ExportAngleGain(const GainsFile& g, const ControllerGains& c, BetaflightExport& out) {
+void ExportAngleGain(const GainsFile& g, const ControllerGains& c, StackRangeCheck& check, BetaflightExport& out) {
   const CascadeAxis roll = CascadeOf(g, c, "roll", 1.0, kBetaflight, kAnyAttitudeP);
   const CascadeAxis pitch = CascadeOf(g, c, "pitch", 1.0, kBetaflight, kAnyAttitudeP);
   const double mean = 0.5 * (roll.attitude_p + pitch.attitude_p);
-  const double value = Rounded(g, "angle_p_gain", 10.0 * mean, kBetaflightAngleGainMax,
-                               "10 times the attitude P of roll and pitch (one gain for both)", out);
+  const double value = Rounded("angle_p_gain", 10.0 * mean, kBetaflightAngleGainMax,
+                               "10 times the attitude P of roll and pitch (one gain for both)", check, out);
   out.settings.push_back({"angle_p_gain", value, true});
   const double spread = std::abs(roll.attitude_p - pitch.attitude_p) / mean;
   if (spread > 0.01) {
@@ -230,11 +231,13 @@ BetaflightExport ExportBetaflight(const GainsFile& g, const std::string& control
   const ControllerGains& c = StackController(g, controller, kBetaflight);
   CheckGeometry(g);
   BetaflightExport out;
-  ExportMotors(g, out);
-  ExportAxis(g, c, "roll", 0, out);
-  ExportAxis(g, c, "pitch", 1, out);
-  ExportAxis(g, c, "yaw", 2, out);
-  ExportAngleGain(g, c, out);
+  StackRangeCheck check(g, kBetaflight);
+  ExportMotors(g, check, out);
+  ExportAxis(g, c, "roll", 0, check, out);
+  ExportAxis(g, c, "pitch", 1, check, out);
+  ExportAxis(g, c, "yaw", 2, check, out);
+  ExportAngleGain(g, c, check, out);
+  check.Refuse();
   AddNotes(out);
   return out;
 }

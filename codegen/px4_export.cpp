@@ -25,10 +25,6 @@ std::string Text(double v) { return StackNumber(v); }
 // mc_rate_control and mc_pos_control modules).
 using Range = StackRange;
 
-void CheckRange(const GainsFile& g, const std::string& name, double value, Range r, const std::string& why) {
-  CheckStackRange(g, kPx4, name, value, r, why);
-}
-
 // FLU effectiveness column i (per newton of rotor thrust: thrust, tau_x, tau_y, tau_z) to PX4's
 // FRD rotor: tau = p x (0, 0, T) gives tau_x = p_y T, tau_y = -p_x T in FLU; FRD flips y and z.
 // The height of a rotor does not enter the torque of a vertical thrust, so it is not in the
@@ -86,15 +82,16 @@ struct AxisNames {
   Range attitude_range, rate_p_range;
 };
 
-void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale, Px4Export& out) {
+void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n, double scale,
+                StackRangeCheck& check, Px4Export& out) {
   const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kPx4, n.attitude_range);
-  CheckRange(g, n.attitude_p, a.attitude_p, n.attitude_range,
-             std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
+  check(n.attitude_p, a.attitude_p, n.attitude_range,
+        std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
   // K scales P, I and D: it brings P into PX4's range when the normalised kd falls outside it.
   double p = std::clamp(a.rate_p, std::max(n.rate_p_range.min, 1e-300), n.rate_p_range.max);
   const double k = a.rate_p / p;
   const std::string rate(n.rate);
-  CheckRange(g, rate + "_K", k, Range{0.01, 5.0}, "the factor that brings " + rate + "_P into its range");
+  check(rate + "_K", k, Range{0.01, 5.0}, "the factor that brings " + rate + "_P into its range");
   out.parameters.push_back({std::string(n.attitude_p), a.attitude_p, false});
   out.parameters.push_back({rate + "_P", p, false});
   out.parameters.push_back({rate + "_I", a.rate_i / k, false});
@@ -158,14 +155,17 @@ Px4Export ExportPx4(const GainsFile& g, const std::string& controller) {
       out.parameters.push_back({p + suffix, value, false});
     }
   }
-  CheckRange(g, "THR_MDL_FAC", thr_mdl_fac, Range{0.0, 1.0}, "the thrust curve's shape");
+  StackRangeCheck check(g, kPx4);
+  check("THR_MDL_FAC", thr_mdl_fac, Range{0.0, 1.0}, "the thrust curve's shape");
   out.parameters.push_back({"THR_MDL_FAC", thr_mdl_fac, false});
   const double hover = g.hover_thrust_n * s(5);
-  CheckRange(g, "MPC_THR_HOVER", hover, Range{0.1, 0.8}, "the hover thrust over the allocator's thrust scale");
+  check("MPC_THR_HOVER", hover, Range{0.1, 0.8}, "the hover thrust over the allocator's thrust scale");
   out.parameters.push_back({"MPC_THR_HOVER", hover, false});
-  ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), out);
-  ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), out);
-  ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), out);
+  ExportAxis(g, c, {"roll", "MC_ROLL_P", "MC_ROLLRATE", "MC_RR_INT_LIM", {0.0, 12.0}, {0.01, 0.5}}, s(0), check, out);
+  ExportAxis(g, c, {"pitch", "MC_PITCH_P", "MC_PITCHRATE", "MC_PR_INT_LIM", {0.0, 12.0}, {0.01, 0.6}}, s(1), check,
+             out);
+  ExportAxis(g, c, {"yaw", "MC_YAW_P", "MC_YAWRATE", "MC_YR_INT_LIM", {0.0, 5.0}, {0.0, 0.6}}, s(2), check, out);
+  check.Refuse();
   // PX4 low-passes the yaw torque setpoint (default 2 Hz, 12.6 rad/s) against vibration from rotor
   // acceleration; the designed yaw loop has no such filter, and its lag sits within a factor of a
   // few of the yaw pair (3 rad/s on plus-quad), where the design has no phase to spare for it.

@@ -24,14 +24,20 @@ std::string StackPercent(double fraction) {
   return buffer;
 }
 
-void CheckStackRange(const GainsFile& g, const std::string& stack, const std::string& name, double value,
-                     StackRange r, const std::string& why) {
-  if (!(value >= r.min && value <= r.max)) {
-    throw InputError(g.path, 0, name,
-                     "would be " + StackNumber(value) + ", outside " + stack + "'s documented range [" +
-                         StackNumber(r.min) + ", " + StackNumber(r.max) + "] (" + why +
-                         "): this vehicle and controller cannot be expressed in " + stack);
+void StackRangeCheck::operator()(const std::string& name, double value, StackRange r, const std::string& why) {
+  if (value >= r.min && value <= r.max) return;
+  outside_.push_back({name, "would be " + StackNumber(value) + ", outside " + stack_ + "'s documented range [" +
+                                StackNumber(r.min) + ", " + StackNumber(r.max) + "] (" + why + ")"});
+}
+
+void StackRangeCheck::Refuse() const {
+  if (outside_.empty()) return;
+  std::string message = outside_.front().text;
+  for (size_t i = 1; i < outside_.size(); ++i) {
+    message += (i == 1 ? "; also outside theirs: " : "; ") + outside_[i].name + " " + outside_[i].text;
   }
+  throw InputError(gains_.path, 0, outside_.front().name,
+                   message + ": this vehicle and controller cannot be expressed in " + stack_);
 }
 
 const ControllerGains& StackController(const GainsFile& g, const std::string& name, const std::string& stack) {

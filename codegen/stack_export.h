@@ -6,6 +6,7 @@
 #pragma once
 
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "codegen/gains_file.h"
@@ -45,10 +46,27 @@ std::string StackNumber(double v);
 // 100 * fraction with 3 significant digits and " %".
 std::string StackPercent(double fraction);
 
-// Throws InputError (key = `name`) unless min <= value <= max: "would be V, outside STACK's
-// documented range [min, max] (why): this vehicle and controller cannot be expressed in STACK".
-void CheckStackRange(const GainsFile& g, const std::string& stack, const std::string& name, double value,
-                     StackRange range, const std::string& why);
+// The documented-range check of one export. Every value outside its range is collected, so a
+// refusal names all of them at once: a user who changes the design for one learns of the next in
+// the same message. Refuse() throws InputError keyed by the first, "would be V, outside STACK's
+// documented range [min, max] (why); also outside theirs: NAME would be V, [min, max] (why); ...:
+// this vehicle and controller cannot be expressed in STACK", and does nothing when all were in
+// range. An export calls it before a value it collected is used for another (a thrust fit on a
+// motor range it refused) and once at its end.
+class StackRangeCheck {
+ public:
+  StackRangeCheck(const GainsFile& g, std::string stack) : gains_(g), stack_(std::move(stack)) {}
+  void operator()(const std::string& name, double value, StackRange range, const std::string& why);
+  void Refuse() const;
+
+ private:
+  struct Outside {
+    std::string name, text;  // text: "would be V, ... (why)"
+  };
+  const GainsFile& gains_;
+  std::string stack_;
+  std::vector<Outside> outside_;
+};
 
 // The controller `name` of the gains file; throws InputError naming controllers.NAME when it is
 // missing or not a per-axis controller (type pid_axes), the only kind the stacks' cascades take.

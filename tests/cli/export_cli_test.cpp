@@ -114,6 +114,12 @@ TEST(ExportCli, ArduPilotFileOfAnXFrameAndTheVehiclesItRefuses) {
   run = RunCli("export ardupilot " + Gains("plus-quad") + " -o " + out);
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("ATC_ANG_RLL_P"), std::string::npos) << run.err;
+  // The PID's refusal names its yaw attitude P (2.22 < 3) and, in the same message, its yaw rate
+  // P (0.0136 < 0.1): no attitude P alone would make plus-quad expressible.
+  run = RunCli("export ardupilot " + Gains("plus-quad") + " -o " + out + " --controller pid");
+  EXPECT_EQ(run.exit_status, 2);
+  EXPECT_NE(run.err.find("key 'ATC_ANG_YAW_P'"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("also outside theirs: ATC_RAT_YAW_P would be 0.0136"), std::string::npos) << run.err;
   run = RunCli("export ardupilot " + Gains("dji-f450") + " -o " + out);
   EXPECT_EQ(run.exit_status, 2);
   EXPECT_NE(run.err.find("MOT_THST_HOVER"), std::string::npos) << run.err;

@@ -160,6 +160,14 @@ TEST(ArduPilotExport, RefusesWhatArduPilotCannotExpress) {
   GainsFile soft = g;
   soft.controllers[0].axes[0].kp = 0.1;  // kp / kd = 1.25 < 3
   EXPECT_EQ(key(soft, "pd"), "ATC_ANG_RLL_P");
+  // Every value outside its range is named in the one refusal, the first as its key.
+  soft.controllers[0].axes[2].kp = 0.05;  // yaw kp / kd = 1 < 3
+  const auto both = InputErrorOf([&] { ExportArduPilot(soft, "pd"); });
+  EXPECT_EQ(both.key, "ATC_ANG_RLL_P");
+  EXPECT_NE(both.message.find("would be 1.25,"), std::string::npos) << both.message;
+  EXPECT_NE(both.message.find("; also outside theirs: ATC_ANG_YAW_P would be 1,"), std::string::npos)
+      << both.message;
+  EXPECT_EQ(both.message.find("ATC_ANG_PIT_P"), std::string::npos) << both.message;  // 3.89: in range
   GainsFile stiff = g;
   stiff.controllers[0].axes[1].kd = 3.0;  // kd over 3.2 N*m = 0.94 > 0.5
   stiff.controllers[0].axes[1].kp = 15.0;
