@@ -186,11 +186,10 @@ void ExportAxis(const GainsFile& g, const ControllerGains& c, const AxisNames& n
   const CascadeAxis a = CascadeOf(g, c, n.axis, scale, kArduPilot, kAngleP);
   const std::string rate(n.rate);
   check(n.angle, a.attitude_p, kAngleP,
-                  std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
+        std::string(a.exact ? "a root of kd P^2 - kp P + ki" : "kp / kd") + " of " + a.key);
   check(rate + "_P", a.rate_p, n.rate_p, "kd of " + a.key + " over the mixer's torque scale");
   if (a.rate_i != 0) {  // 0 turns the integrator off (the PD); the documented range is for a running I
-    check(rate + "_I", a.rate_i, n.rate_i,
-                    "ki / " + std::string(n.angle) + " of " + a.key);
+    check(rate + "_I", a.rate_i, n.rate_i, "ki / " + std::string(n.angle) + " of " + a.key);
   }
   check(rate + "_IMAX", a.integrator_limit, kImax, "integrator_limit of " + a.key);
   check(rate + "_FLTE", a.rate_filter_hz, n.flte, "derivative_filter_rad_s of " + a.key);
@@ -221,7 +220,7 @@ void ExportMotors(const GainsFile& g, StackRangeCheck& check, ArduPilotExport& o
   out.thrust_hover = g.hover_thrust_n / full;
   check("MOT_THST_EXPO", out.expo, kExpo, "the thrust curve's shape");
   check("MOT_THST_HOVER", out.thrust_hover, kThrustHover,
-                  "the hover thrust over the rotors' thrust at MOT_SPIN_MAX");
+        "the hover thrust over the rotors' thrust at MOT_SPIN_MAX");
   out.parameters.push_back({"MOT_SPIN_ARM", out.spin_min, false});
   out.parameters.push_back({"MOT_SPIN_MIN", out.spin_min, false});
   out.parameters.push_back({"MOT_SPIN_MAX", out.spin_max, false});
