@@ -603,6 +603,50 @@ bool PivotsNonsingular(const Eigen::PartialPivLU<MatrixXd>& lu) {
   return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
 }
 
+// y -= sum_k c[k * c_stride] rows[k * r .. k * r + r) for k < count: four rows per pass, so
+// that y is loaded and stored once for four of them.
+void SubtractRowCombination(double* y, const double* rows, const double* c, Eigen::Index c_stride,
+                            Eigen::Index count, Eigen::Index r) {
+  Eigen::Index k = 0;
+  for (; k + 4 <= count; k += 4) {
+    const double c0 = c[k * c_stride], c1 = c[(k + 1) * c_stride];
+    const double c2 = c[(k + 2) * c_stride], c3 = c[(k + 3) * c_stride];
+    const double* const r0 = rows + k * r;
+    const double* const r1 = r0 + r;
+    const double* const r2 = r1 + r;
+    const double* const r3 = r2 + r;
+    for (Eigen::Index j = 0; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
+  }
+  for (; k < count; ++k) {
+    const double ck = c[k * c_stride];
+    const double* const rk = rows + k * r;
+    for (Eigen::Index j = 0; j < r; ++j) y[j] -= ck * rk[j];
+  }
+}
+
+// Y = W^-1 B for an n x r right-hand side B, both given as transposes (Bt, Yt: r x n, so that
+// row i of B is the contiguous column i of Bt), from the LU factors of W (P W = L U): forward
+// and back substitution, row by row (SubtractRowCombination). On the doubling step (n = 12,
+// r = 24) Eigen's triangular solves, mostly blocking overhead at that size, took 25 thousand
+// instructions a call; this takes 13 thousand (callgrind, a loop of such solves).
+void SolveTransposed(const Eigen::PartialPivLU<MatrixXd>& lu, const MatrixXd& Bt, MatrixXd& Yt) {
+  const Eigen::Index n = lu.rows();
+  const Eigen::Index r = Bt.rows();
+  const double* const lu_data = lu.matrixLU().data();  // column-major: (i, k) at i + k n
+  const auto& to = lu.permutationP().indices();       // row i of B is row to(i) of P B
+  for (Eigen::Index i = 0; i < n; ++i) Yt.col(to(i)) = Bt.col(i);
+  double* const y = Yt.data();
+  for (Eigen::Index i = 1; i < n; ++i) {  // L Z = P B, L unit lower triangular: L(i, 0..i-1)
+    SubtractRowCombination(y + i * r, y, lu_data + i, n, i, r);
+  }
+  for (Eigen::Index i = n - 1; i >= 0; --i) {  // U Y = Z: U(i, i+1..n-1), then U(i, i)
+    double* const yi = y + i * r;
+    SubtractRowCombination(yi, y + (i + 1) * r, lu_data + i + (i + 1) * n, n, n - 1 - i, r);
+    const double u = lu_data[i + i * n];
+    for (Eigen::Index j = 0; j < r; ++j) yi[j] /= u;
+  }
+}
+
 // The closed loop of the Newton (Kleinman / Hewer) equation for the current X and its right-hand
 // side, with a descriptor E taken out (Ac E^-1, E^-T rhs E^-1), so the equation has E = I:
 //   CARE: Ac' D + D Ac = -res,   DARE: Ac' D Ac - D = -res.
@@ -663,9 +707,10 @@ bool SmithCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
     if (!std::isfinite(g) || !(g > 0.0)) return false;
     const Eigen::PartialPivLU<MatrixXd> lu(q.Ac - g * MatrixXd::Identity(n, n));
     if (!PivotsNonsingular(lu)) return false;
-    const MatrixXd inverse = lu.inverse();  // (Ac - g I)^-1
-    S = inverse * (q.Ac + g * MatrixXd::Identity(n, n));
-    D = (-2.0 * g) * (inverse.transpose() * q.rhs * inverse);
+    MatrixXd inverse_t(n, n);  // (Ac - g I)^-T
+    SolveTransposed(lu, MatrixXd::Identity(n, n), inverse_t);
+    S = inverse_t.transpose() * (q.Ac + g * MatrixXd::Identity(n, n));
+    D = (-2.0 * g) * (inverse_t * q.rhs * inverse_t.transpose());
   } else {
     S = q.Ac;
     D = -q.rhs;
@@ -943,16 +988,21 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     sol.gamma = gamma;
     const Eigen::PartialPivLU<MatrixXd> ag_lu(F - gamma * MatrixXd::Identity(n, n));
     if (!PivotsNonsingular(ag_lu)) return std::nullopt;
-    const MatrixXd AgInv = ag_lu.inverse();
-    const MatrixXd AgInvG = AgInv * G;
-    const MatrixXd QAgInv = Qf * AgInv;
+    MatrixXd AgInvT(n, n);
+    SolveTransposed(ag_lu, MatrixXd::Identity(n, n), AgInvT);
+    const MatrixXd AgInvG = AgInvT.transpose() * G;
+    const MatrixXd QAgInv = Qf * AgInvT.transpose();
     const Eigen::PartialPivLU<MatrixXd> v_lu(F.transpose() - gamma * MatrixXd::Identity(n, n) +
                                              Qf * AgInvG);
     if (!rcond_of(v_lu)) return std::nullopt;
-    const MatrixXd VInvT = v_lu.inverse().transpose();
+    MatrixXd VInvT(n, n);
+    SolveTransposed(v_lu, MatrixXd::Identity(n, n), VInvT);
     E = MatrixXd::Identity(n, n) + 2.0 * gamma * VInvT;
     G = 2.0 * gamma * AgInvG * VInvT.transpose();
-    P = 2.0 * gamma * v_lu.solve(QAgInv);
+    // (V^-1 Qf Ag^-1)' = P' in place of P: P is symmetrised below, which is the same for both.
+    P.resize(n, n);
+    SolveTransposed(v_lu, QAgInv.transpose(), P);
+    P *= 2.0 * gamma;
   } else {
     h_norm = 0.0;
     E = F;
@@ -963,7 +1013,8 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
 
   // Buffers reused by every step; W's LU is checked by its pivots (a
   // breakdown) and its rcond estimated once, after the last step.
-  MatrixXd Wm(n, n), EG(n, 2 * n), T(n, n), D(n, n);
+  // [E G]' and [W^-1 E, W^-1 G]' (SolveTransposed); EY = [E W^-1 E, E W^-1 G] in one product.
+  MatrixXd Wm(n, n), Bt(2 * n, n), Yt(2 * n, n), EY(n, 2 * n), T(n, n), D(n, n);
   Eigen::PartialPivLU<MatrixXd> w_lu(n);
   for (int k = 0; k < options.max_doubling_iterations; ++k) {
     Wm.noalias() = G * P;
@@ -971,19 +1022,18 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     w_lu.compute(Wm);
     if (!PivotsNonsingular(w_lu)) return std::nullopt;
     if (k == 0 && p.kind == Kind::kDiscrete) rcond_of(w_lu);
-    EG.leftCols(n) = E;
-    EG.rightCols(n) = G;
-    EG = w_lu.solve(EG);  // [W^-1 E, W^-1 G]
+    Bt.topRows(n) = E.transpose();
+    Bt.bottomRows(n) = G;  // G' = G
+    SolveTransposed(w_lu, Bt, Yt);
     // P W^-1 = W'^-1 P, so P + E' P W^-1 E = P + (E' P) (W^-1 E), and
     // likewise G + E W^-1 G E'; both are symmetrised from their lower
     // triangles (Eigen's triangular products are slower at these sizes).
     // E is updated last: both use the old E.
     T.noalias() = E.transpose() * P;
-    D.noalias() = T * EG.leftCols(n);
-    T.noalias() = E * EG.rightCols(n);
-    G.noalias() += T * E.transpose();
-    T.noalias() = E * EG.leftCols(n);
-    E.swap(T);
+    D.noalias() = T * Yt.topRows(n).transpose();
+    EY.noalias() = E * Yt.transpose();
+    G.noalias() += EY.rightCols(n) * E.transpose();
+    E = EY.leftCols(n);
     double change2 = 0.0;
     double size2 = 0.0;
     for (Eigen::Index j = 0; j < n; ++j) {
