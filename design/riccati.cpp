@@ -140,6 +140,14 @@ void dgetrs_(const char* trans, const int* n, const int* nrhs, const double* a, 
 void dgecon_(const char* norm, const int* n, const double* a, const int* lda,
              const double* anorm, double* rcond, double* work, int* iwork, int* info,
              std::size_t);
+void dgebal_(const char* job, const int* n, double* a, const int* lda, int* ilo, int* ihi,
+             double* scale, int* info, std::size_t);
+void dgehrd_(const int* n, const int* ilo, const int* ihi, double* a, const int* lda, double* tau,
+             double* work, const int* lwork, int* info);
+void dhseqr_(const char* job, const char* compz, const int* n, const int* ilo, const int* ihi,
+             double* h, const int* ldh, double* wr, double* wi, double* z, const int* ldz,
+             double* work, const int* lwork, int* info, std::size_t, std::size_t);
+double dlamch_(const char* cmach, std::size_t);
 void dtrsyl_(const char* trana, const char* tranb, const int* isgn, const int* m, const int* n,
              const double* a, const int* lda, const double* b, const int* ldb, double* c,
              const int* ldc, double* scale, int* info, std::size_t, std::size_t);
@@ -1242,6 +1250,48 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
   return r;
 }
 
+// The eigenvalues of M (no vectors) as LAPACK's dgeev computes them, and the Frobenius norm of M
+// as dgebal balances it (BalancedNorm): dgeev's own steps (dgebal "B", dgehrd, dhseqr "E") are
+// called here directly, so the balancing is done once for both, where dgeev and BalancedNorm
+// did it twice. Only below 75 states, where dhseqr always takes dlahqr and dgehrd its unblocked
+// code, so that neither result depends on the workspace dgeev would hand over; and only for a
+// matrix dgeev would not first scale (its rule: largest entry in [smlnum, 1 / smlnum],
+// smlnum = sqrt(safe minimum) / precision). Anything else goes through BalancedEigenvalues and
+// BalancedNorm as before.
+struct BalancedSpectrum {
+  VectorXcd eigenvalues;  // NaN when the QR algorithm failed
+  double balanced_norm = 0;
+};
+
+constexpr int kDirectSpectrumMaxStates = 74;
+
+BalancedSpectrum SpectrumOf(MatrixXd M) {
+  const int n = static_cast<int>(M.rows());
+  static const double smlnum = std::sqrt(dlamch_("S", 1)) / dlamch_("P", 1);
+  const double largest = M.allFinite() && n > 0 ? M.cwiseAbs().maxCoeff() : std::nan("");
+  if (n > kDirectSpectrumMaxStates || !(largest >= 0.0) || (largest > 0.0 && largest < smlnum) ||
+      largest > 1.0 / smlnum) {
+    return {BalancedEigenvalues(M), BalancedNorm(M)};
+  }
+  BalancedSpectrum out;
+  int ilo = 0, ihi = 0, info = 0, one = 1;
+  std::vector<double> scale(static_cast<std::size_t>(n)), tau(static_cast<std::size_t>(n)),
+      work(static_cast<std::size_t>(n)), wr(static_cast<std::size_t>(n)), wi(static_cast<std::size_t>(n));
+  double unused = 0;
+  dgebal_("B", &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
+  out.balanced_norm = M.norm();
+  dgehrd_(&n, &ilo, &ihi, M.data(), &n, tau.data(), work.data(), &n, &info);
+  dhseqr_("E", "N", &n, &ilo, &ihi, M.data(), &n, wr.data(), wi.data(), &unused, &one, work.data(), &n, &info, 1,
+          1);
+  out.eigenvalues.resize(n);
+  if (info != 0) {
+    out.eigenvalues.setConstant(std::complex<double>(std::nan(""), std::nan("")));
+    return out;
+  }
+  for (int i = 0; i < n; ++i) out.eigenvalues(i) = {wr[static_cast<std::size_t>(i)], wi[static_cast<std::size_t>(i)]};
+  return out;
+}
+
 // The answer is checked by what it claims, independently of how it was
 // computed (doubling, Schur, decoupled blocks, refinement): K is formed from
 // the returned X exactly as the user gets it, the eigenvalues of the closed
@@ -1271,14 +1321,15 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
   // The closed loop's eigenvalues by LAPACK's dgeev, which balances first: those of a matrix
   // whose states are in mixed units are otherwise computed inaccurately. The noise floor
   // below is taken on the matrix as dgeev balances it, whose norm mixed units do not inflate.
-  const VectorXcd closed_loop = BalancedEigenvalues(Ac);
+  const BalancedSpectrum spectrum = SpectrumOf(Ac);
+  const VectorXcd& closed_loop = spectrum.eigenvalues;
   if (!closed_loop.allFinite()) {
     throw NumericalError("no_convergence", "A - B K", "the closed loop's eigenvalues could not be computed");
   }
   // Eigenvalues within rounding of the boundary are not proof of stability.
   // dgebal can over-balance a matrix with entries at rounding level (a deadbeat closed loop),
   // so the smaller of the two norms is the scale.
-  const double noise = 100.0 * p.n * kEps * std::max(1.0, std::min(Ac.norm(), BalancedNorm(Ac)));
+  const double noise = 100.0 * p.n * kEps * std::max(1.0, std::min(Ac.norm(), spectrum.balanced_norm));
   for (Eigen::Index i = 0; i < closed_loop.size(); ++i) {
     const std::complex<double> z = closed_loop(i);
     const bool stable = p.kind == Kind::kContinuous ? z.real() < -noise : std::abs(z) < 1.0 - noise;

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "design/balance.h"
 #include "tests/test_support.h"
 
 namespace hoverlab::design {
@@ -927,6 +928,40 @@ TEST(RiccatiFailures, RefinementIsBounded) {
                                             MatrixXd::Identity(2, 2), MatrixXd::Identity(1, 1),
                                             std::nullopt, std::nullopt, options);
   EXPECT_EQ(r.iterations, 0);
+}
+
+// The answer check computes the closed loop's eigenvalues through dgeev's own steps (dgebal,
+// dgehrd, dhseqr) below 75 states and through dgeev above: either way they must be exactly
+// dgeev's eigenvalues of A - B K for the K returned (design/balance.h), not the solver's.
+TEST(RiccatiAnswerCheck, ClosedLoopEigenvaluesAreExactlyDgeevsOfTheReturnedGain) {
+  std::mt19937_64 rng(14);
+  std::normal_distribution<double> normal;
+  const auto random = [&](int rows, int cols) {
+    MatrixXd M(rows, cols);
+    for (Eigen::Index j = 0; j < cols; ++j) {
+      for (Eigen::Index i = 0; i < rows; ++i) M(i, j) = normal(rng);
+    }
+    return M;
+  };
+  for (const int n : {1, 12, 74, 75, 90}) {
+    for (const bool discrete : {false, true}) {
+      SCOPED_TRACE("n = " + std::to_string(n) + (discrete ? ", DARE" : ", CARE"));
+      const int m = std::max(1, n / 3);
+      const MatrixXd A = random(n, n) / std::sqrt(static_cast<double>(n));
+      const MatrixXd B = random(n, m);
+      const MatrixXd C = random(n, n);
+      const MatrixXd Q = C * C.transpose() / n + 0.1 * MatrixXd::Identity(n, n);
+      const MatrixXd D = random(m, m);
+      const MatrixXd R = D * D.transpose() / m + 0.5 * MatrixXd::Identity(m, m);
+      const RiccatiResult r = discrete ? DiscreteRiccati(A, B, Q, R) : ContinuousRiccati(A, B, Q, R);
+      const Eigen::VectorXcd expected = BalancedEigenvalues(A - B * r.K);
+      ASSERT_EQ(r.closed_loop_eigenvalues.size(), expected.size());
+      for (Eigen::Index i = 0; i < expected.size(); ++i) {
+        EXPECT_EQ(r.closed_loop_eigenvalues(i).real(), expected(i).real()) << i;
+        EXPECT_EQ(r.closed_loop_eigenvalues(i).imag(), expected(i).imag()) << i;
+      }
+    }
+  }
 }
 
 // ---------------------------------------------------------------- SciPy cross-check (optional)
