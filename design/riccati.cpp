@@ -115,8 +115,8 @@
 #include <cmath>
 #include <complex>
 #include <cstddef>
+#include <cstdio>
 #include <limits>
-#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -178,11 +178,13 @@ std::string ShapeOf(const MatrixXd& M) {
   return std::to_string(M.rows()) + "x" + std::to_string(M.cols());
 }
 
+// As an ostream of precision 6 writes v (the standard defines that as printf's "%.6g"),
+// without constructing a stream: 682 calls took 3.9 million instructions in the refinement's
+// diagnostics on 400 problems (callgrind).
 std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(6);
-  out << v;
-  return out.str();
+  char text[32];
+  const int length = std::snprintf(text, sizeof text, "%.6g", v);
+  return std::string(text, static_cast<std::size_t>(std::max(0, length)));
 }
 
 // The problem after validation: symmetric Q and R, optional parts made explicit.
