@@ -1,6 +1,7 @@
 set(hoverlab_design_sources
   analysis.cpp
   balance.cpp
+  dense_kernels.cpp
   bryson.cpp
   design_spec.cpp
   gains_file.cpp

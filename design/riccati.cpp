@@ -109,6 +109,7 @@
 //    theory", IEEE Trans. Automat. Control 26(1), 111-129, 1981.
 #include "design/riccati.h"
 #include "design/balance.h"
+#include "design/dense_kernels.h"
 #include "design/staircase.h"
 
 #include <algorithm>
@@ -608,53 +609,21 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
 }
 
 // An LU factorisation whose pivots do not show a (numerically) singular matrix.
-bool PivotsNonsingular(const Eigen::PartialPivLU<MatrixXd>& lu) {
-  const auto pivots = lu.matrixLU().diagonal().cwiseAbs();
+// The pivots of an LU (the diagonal of its U) are all above n eps times the largest.
+bool PivotsNonsingular(const MatrixXd& lu) {
+  const auto pivots = lu.diagonal().cwiseAbs();
   return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
 }
 
-// y -= sum_k c[k * c_stride] rows[k * r .. k * r + r) for k < count: four rows per pass, so
-// that y is loaded and stored once for four of them.
-void SubtractRowCombination(double* y, const double* rows, const double* c, Eigen::Index c_stride,
-                            Eigen::Index count, Eigen::Index r) {
-  Eigen::Index k = 0;
-  for (; k + 4 <= count; k += 4) {
-    const double c0 = c[k * c_stride], c1 = c[(k + 1) * c_stride];
-    const double c2 = c[(k + 2) * c_stride], c3 = c[(k + 3) * c_stride];
-    const double* const r0 = rows + k * r;
-    const double* const r1 = r0 + r;
-    const double* const r2 = r1 + r;
-    const double* const r3 = r2 + r;
-    for (Eigen::Index j = 0; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
-  }
-  for (; k < count; ++k) {
-    const double ck = c[k * c_stride];
-    const double* const rk = rows + k * r;
-    for (Eigen::Index j = 0; j < r; ++j) y[j] -= ck * rk[j];
-  }
-}
+double LogAbsDeterminant(const MatrixXd& lu) { return lu.diagonal().cwiseAbs().array().log().sum(); }
 
-// Y = W^-1 B for an n x r right-hand side B, both given as transposes (Bt, Yt: r x n, so that
-// row i of B is the contiguous column i of Bt), from the LU factors of W (P W = L U): forward
-// and back substitution, row by row (SubtractRowCombination). On the doubling step (n = 12,
-// r = 24) Eigen's triangular solves, mostly blocking overhead at that size, took 25 thousand
-// instructions a call; this takes 13 thousand (callgrind, a loop of such solves).
+// Y = W^-1 B from Eigen's LU, B and Y given as transposes (SolveTransposedFactors; the LU's
+// permutation sends row i of B to row to(i) of P B).
 void SolveTransposed(const Eigen::PartialPivLU<MatrixXd>& lu, const MatrixXd& Bt, MatrixXd& Yt) {
-  const Eigen::Index n = lu.rows();
-  const Eigen::Index r = Bt.rows();
-  const double* const lu_data = lu.matrixLU().data();  // column-major: (i, k) at i + k n
-  const auto& to = lu.permutationP().indices();       // row i of B is row to(i) of P B
-  for (Eigen::Index i = 0; i < n; ++i) Yt.col(to(i)) = Bt.col(i);
-  double* const y = Yt.data();
-  for (Eigen::Index i = 1; i < n; ++i) {  // L Z = P B, L unit lower triangular: L(i, 0..i-1)
-    SubtractRowCombination(y + i * r, y, lu_data + i, n, i, r);
-  }
-  for (Eigen::Index i = n - 1; i >= 0; --i) {  // U Y = Z: U(i, i+1..n-1), then U(i, i)
-    double* const yi = y + i * r;
-    SubtractRowCombination(yi, y + (i + 1) * r, lu_data + i + (i + 1) * n, n, n - 1 - i, r);
-    const double u = lu_data[i + i * n];
-    for (Eigen::Index j = 0; j < r; ++j) yi[j] /= u;
-  }
+  const auto& to = lu.permutationP().indices();
+  std::vector<int> row_of(static_cast<std::size_t>(lu.rows()));
+  for (Eigen::Index i = 0; i < lu.rows(); ++i) row_of[static_cast<std::size_t>(to(i))] = static_cast<int>(i);
+  SolveTransposedFactors(lu.matrixLU().data(), lu.rows(), row_of.data(), Bt, Yt);
 }
 
 // The closed loop of the Newton (Kleinman / Hewer) equation for the current X and its right-hand
@@ -711,25 +680,29 @@ bool SmithCorrection(const Problem& p, const Evaluation& e, MatrixXd& D) {
   const NewtonEquation q = NewtonEquationOf(p, e);
   MatrixXd S;
   if (p.kind == Kind::kContinuous) {
-    const Eigen::PartialPivLU<MatrixXd> ac_lu(q.Ac);
-    const double log_det = ac_lu.matrixLU().diagonal().cwiseAbs().array().log().sum();
-    const double g = std::exp(log_det / static_cast<double>(n));
+    const double g = std::exp(LogAbsDeterminant(SmallLu(q.Ac).lu()) / static_cast<double>(n));
     if (!std::isfinite(g) || !(g > 0.0)) return false;
-    const Eigen::PartialPivLU<MatrixXd> lu(q.Ac - g * MatrixXd::Identity(n, n));
-    if (!PivotsNonsingular(lu)) return false;
+    const SmallLu lu(q.Ac - g * MatrixXd::Identity(n, n));
+    if (!PivotsNonsingular(lu.lu())) return false;
     MatrixXd inverse_t(n, n);  // (Ac - g I)^-T
-    SolveTransposed(lu, MatrixXd::Identity(n, n), inverse_t);
-    S = inverse_t.transpose() * (q.Ac + g * MatrixXd::Identity(n, n));
-    D = (-2.0 * g) * (inverse_t * q.rhs * inverse_t.transpose());
+    lu.SolveTransposed(MatrixXd::Identity(n, n), inverse_t);
+    S.resize(n, n);
+    Multiply(S, inverse_t.transpose(), q.Ac + g * MatrixXd::Identity(n, n));
+    MatrixXd T(n, n);
+    Multiply(T, inverse_t, q.rhs);
+    D.resize(n, n);
+    Multiply(D, T, inverse_t.transpose());
+    D *= -2.0 * g;
   } else {
     S = q.Ac;
     D = -q.rhs;
   }
-  MatrixXd SD(n, n), Next(n, n);
+  MatrixXd SD(n, n), St(n, n), Next(n, n);
   for (int j = 0; j < kSmithMaxSquarings; ++j) {
-    SD.noalias() = D * S;
-    D.noalias() += S.transpose() * SD;
-    Next.noalias() = S * S;
+    Multiply(SD, D, S);
+    St = S.transpose();
+    Multiply(D, St, SD, /*accumulate=*/true);
+    Multiply(Next, S, S);
     S.swap(Next);
     if (!S.allFinite()) return false;
     if (S.squaredNorm() <= kSmithTail) {
@@ -992,14 +965,14 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     h_norm = std::sqrt(2.0 * f2 + G.squaredNorm() + Qf.squaredNorm());
     MatrixXd H(2 * n, 2 * n);
     H << F, -G, -Qf, -F.transpose();
-    const double log_det = H.partialPivLu().matrixLU().diagonal().cwiseAbs().array().log().sum();
+    const double log_det = LogAbsDeterminant(SmallLu(H).lu());
     double gamma = std::exp(log_det / static_cast<double>(2 * n));
     if (!std::isfinite(gamma) || !(gamma > 1e-8 * h_norm)) return std::nullopt;
     sol.gamma = gamma;
-    const Eigen::PartialPivLU<MatrixXd> ag_lu(F - gamma * MatrixXd::Identity(n, n));
-    if (!PivotsNonsingular(ag_lu)) return std::nullopt;
+    const SmallLu ag_lu(F - gamma * MatrixXd::Identity(n, n));
+    if (!PivotsNonsingular(ag_lu.lu())) return std::nullopt;
     MatrixXd AgInvT(n, n);
-    SolveTransposed(ag_lu, MatrixXd::Identity(n, n), AgInvT);
+    ag_lu.SolveTransposed(MatrixXd::Identity(n, n), AgInvT);
     const MatrixXd AgInvG = AgInvT.transpose() * G;
     const MatrixXd QAgInv = Qf * AgInvT.transpose();
     const Eigen::PartialPivLU<MatrixXd> v_lu(F.transpose() - gamma * MatrixXd::Identity(n, n) +
@@ -1024,25 +997,28 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
   // Buffers reused by every step; W's LU is checked by its pivots (a
   // breakdown) and its rcond estimated once, after the last step.
   // [E G]' and [W^-1 E, W^-1 G]' (SolveTransposed); EY = [E W^-1 E, E W^-1 G] in one product.
-  MatrixXd Wm(n, n), Bt(2 * n, n), Yt(2 * n, n), EY(n, 2 * n), T(n, n), D(n, n);
-  Eigen::PartialPivLU<MatrixXd> w_lu(n);
+  // Y = Yt' = [W^-1 E, W^-1 G], and Bt's top rows are E' (the old E until the step ends).
+  MatrixXd Wm(n, n), Bt(2 * n, n), Yt(2 * n, n), Y(n, 2 * n), EY(n, 2 * n), T(n, n), D(n, n);
+  SmallLu w_lu;
   for (int k = 0; k < options.max_doubling_iterations; ++k) {
-    Wm.noalias() = G * P;
+    Multiply(Wm, G, P);
     Wm.diagonal().array() += 1.0;
-    w_lu.compute(Wm);
-    if (!PivotsNonsingular(w_lu)) return std::nullopt;
-    if (k == 0 && p.kind == Kind::kDiscrete) rcond_of(w_lu);
+    w_lu.Compute(Wm);
+    if (!PivotsNonsingular(w_lu.lu())) return std::nullopt;
+    if (k == 0 && p.kind == Kind::kDiscrete) rcond_of(Eigen::PartialPivLU<MatrixXd>(Wm));
     Bt.topRows(n) = E.transpose();
     Bt.bottomRows(n) = G;  // G' = G
-    SolveTransposed(w_lu, Bt, Yt);
+    w_lu.SolveTransposed(Bt, Yt);
+    Y = Yt.transpose();
     // P W^-1 = W'^-1 P, so P + E' P W^-1 E = P + (E' P) (W^-1 E), and
     // likewise G + E W^-1 G E'; both are symmetrised from their lower
-    // triangles (Eigen's triangular products are slower at these sizes).
+    // triangles (triangular products are slower at these sizes).
     // E is updated last: both use the old E.
-    T.noalias() = E.transpose() * P;
-    D.noalias() = T * Yt.topRows(n).transpose();
-    EY.noalias() = E * Yt.transpose();
-    G.noalias() += EY.rightCols(n) * E.transpose();
+    const auto Et = Bt.topRows(n);
+    Multiply(T, Et, P);
+    Multiply(D, T, Y.leftCols(n));
+    Multiply(EY, E, Y);
+    Multiply(G, EY.rightCols(n), Et, /*accumulate=*/true);
     E = EY.leftCols(n);
     double change2 = 0.0;
     double size2 = 0.0;

@@ -1,0 +1,219 @@
+#include "design/dense_kernels.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <utility>
+
+#include "common/errors.h"
+
+namespace hoverlab::design {
+namespace {
+
+using Eigen::Index;
+
+// Each kernel twice, baseline x86-64 and AVX2, chosen once by the loader
+// (an ifunc). AVX2 without FMA: no product is fused into a sum, so both give
+// the same bits. Elsewhere, the one portable version.
+#if defined(__x86_64__) && defined(__ELF__) && defined(__GNUC__)
+#define HOVERLAB_KERNEL_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define HOVERLAB_KERNEL_CLONES
+#endif
+
+// Four doubles (a GCC/Clang vector extension): one AVX register in the AVX2
+// clone, two SSE2 registers in the baseline one. Loaded and stored with
+// memcpy, which compiles to unaligned moves.
+typedef double Packet __attribute__((vector_size(4 * sizeof(double))));
+
+// C (m x n) = A (m x k) B (k x n), or C += A B, column-major with leading
+// dimensions lda, ldb, ldc. Every element is summed over p in order, from
+// zero or from its old value, whichever block it falls in: the 4 x 4 blocks
+// keep 16 sums in registers, the edges are the same sums one at a time.
+HOVERLAB_KERNEL_CLONES
+void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const double* B,
+                    Index ldb, double* C, Index ldc, bool accumulate) {
+  const Index m4 = m - m % 4;
+  Index j = 0;
+  for (; j + 4 <= n; j += 4) {
+    const double* const b0 = B + j * ldb;
+    const double* const b1 = b0 + ldb;
+    const double* const b2 = b1 + ldb;
+    const double* const b3 = b2 + ldb;
+    double* const c0 = C + j * ldc;
+    double* const c1 = c0 + ldc;
+    double* const c2 = c1 + ldc;
+    double* const c3 = c2 + ldc;
+    for (Index i = 0; i < m4; i += 4) {
+      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {};
+      if (accumulate) {
+        std::memcpy(&s0, c0 + i, sizeof s0);
+        std::memcpy(&s1, c1 + i, sizeof s1);
+        std::memcpy(&s2, c2 + i, sizeof s2);
+        std::memcpy(&s3, c3 + i, sizeof s3);
+      }
+      const double* a = A + i;
+      for (Index p = 0; p < k; ++p, a += lda) {
+        Packet ap;
+        std::memcpy(&ap, a, sizeof ap);
+        s0 += ap * b0[p];
+        s1 += ap * b1[p];
+        s2 += ap * b2[p];
+        s3 += ap * b3[p];
+      }
+      std::memcpy(c0 + i, &s0, sizeof s0);
+      std::memcpy(c1 + i, &s1, sizeof s1);
+      std::memcpy(c2 + i, &s2, sizeof s2);
+      std::memcpy(c3 + i, &s3, sizeof s3);
+    }
+    for (Index i = m4; i < m; ++i) {
+      double s0 = accumulate ? c0[i] : 0.0, s1 = accumulate ? c1[i] : 0.0;
+      double s2 = accumulate ? c2[i] : 0.0, s3 = accumulate ? c3[i] : 0.0;
+      for (Index p = 0; p < k; ++p) {
+        const double a = A[i + p * lda];
+        s0 += a * b0[p];
+        s1 += a * b1[p];
+        s2 += a * b2[p];
+        s3 += a * b3[p];
+      }
+      c0[i] = s0;
+      c1[i] = s1;
+      c2[i] = s2;
+      c3[i] = s3;
+    }
+  }
+  for (; j < n; ++j) {
+    const double* const b = B + j * ldb;
+    double* const c = C + j * ldc;
+    for (Index i = 0; i < m4; i += 4) {
+      Packet s = {};
+      if (accumulate) std::memcpy(&s, c + i, sizeof s);
+      const double* a = A + i;
+      for (Index p = 0; p < k; ++p, a += lda) {
+        Packet ap;
+        std::memcpy(&ap, a, sizeof ap);
+        s += ap * b[p];
+      }
+      std::memcpy(c + i, &s, sizeof s);
+    }
+    for (Index i = m4; i < m; ++i) {
+      double s = accumulate ? c[i] : 0.0;
+      for (Index p = 0; p < k; ++p) s += A[i + p * lda] * b[p];
+      c[i] = s;
+    }
+  }
+}
+
+// y[0..r) -= sum_k c[k c_stride] rows[k r .. k r + r) for k < count, four rows per pass, so
+// that y is loaded and stored once for four of them. y, rows and c do not overlap.
+HOVERLAB_KERNEL_CLONES
+void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict rows,
+                                  const double* __restrict c, Index c_stride, Index count, Index r) {
+  Index k = 0;
+  for (; k + 4 <= count; k += 4) {
+    const double c0 = c[k * c_stride], c1 = c[(k + 1) * c_stride];
+    const double c2 = c[(k + 2) * c_stride], c3 = c[(k + 3) * c_stride];
+    const double* const r0 = rows + k * r;
+    const double* const r1 = r0 + r;
+    const double* const r2 = r1 + r;
+    const double* const r3 = r2 + r;
+    for (Index j = 0; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
+  }
+  for (; k < count; ++k) {
+    const double ck = c[k * c_stride];
+    const double* const rk = rows + k * r;
+    for (Index j = 0; j < r; ++j) y[j] -= ck * rk[j];
+  }
+}
+
+// Right-looking LU of the column-major n x n matrix a, in place (dgetf2's
+// steps: pivot, swap whole rows, divide the column below the pivot by it,
+// rank-one update of the rest). A zero pivot leaves its column as it is.
+HOVERLAB_KERNEL_CLONES
+void LuKernel(Index n, double* a, int* row_of) {
+  for (Index i = 0; i < n; ++i) row_of[i] = static_cast<int>(i);
+  for (Index k = 0; k < n; ++k) {
+    double* const ck = a + k * n;
+    Index pivot_row = k;
+    double largest = std::abs(ck[k]);
+    for (Index i = k + 1; i < n; ++i) {
+      const double v = std::abs(ck[i]);
+      if (v > largest) {
+        largest = v;
+        pivot_row = i;
+      }
+    }
+    if (pivot_row != k) {
+      for (Index j = 0; j < n; ++j) std::swap(a[k + j * n], a[pivot_row + j * n]);
+      std::swap(row_of[k], row_of[pivot_row]);
+    }
+    const double pivot = ck[k];
+    if (pivot == 0.0) continue;
+    for (Index i = k + 1; i < n; ++i) ck[i] /= pivot;
+    // Explicit packets: the columns are short (n - k - 1), where the
+    // vectoriser's alias checks and peeling would cost more than the update.
+    const Index tail = k + 1 + (n - k - 1) / 4 * 4;
+    for (Index j = k + 1; j < n; ++j) {
+      double* const cj = a + j * n;
+      const double f = cj[k];
+      for (Index i = k + 1; i < tail; i += 4) {
+        Packet l, u;
+        std::memcpy(&l, ck + i, sizeof l);
+        std::memcpy(&u, cj + i, sizeof u);
+        u -= l * f;
+        std::memcpy(cj + i, &u, sizeof u);
+      }
+      for (Index i = tail; i < n; ++i) cj[i] -= ck[i] * f;
+    }
+  }
+}
+
+}  // namespace
+
+void Multiply(Eigen::Ref<Eigen::MatrixXd> C, const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::MatrixXd>& B, bool accumulate) {
+  HOVERLAB_CHECK(A.rows() == C.rows() && B.cols() == C.cols() && A.cols() == B.rows(),
+                 "Multiply: C = A B needs conforming shapes");
+  const Index m = C.rows(), n = C.cols(), k = A.cols();
+  if (std::max({m, n, k}) > kKernelLimit) {
+    if (accumulate) {
+      C.noalias() += A * B;
+    } else {
+      C.noalias() = A * B;
+    }
+    return;
+  }
+  MultiplyKernel(m, n, k, A.data(), A.outerStride(), B.data(), B.outerStride(), C.data(),
+                 C.outerStride(), accumulate);
+}
+
+void SmallLu::Compute(const Eigen::MatrixXd& M) {
+  HOVERLAB_CHECK(M.rows() == M.cols(), "SmallLu: the matrix must be square");
+  lu_ = M;
+  row_of_.resize(static_cast<std::size_t>(M.rows()));
+  LuKernel(M.rows(), lu_.data(), row_of_.data());
+}
+
+void SmallLu::SolveTransposed(const Eigen::MatrixXd& Bt, Eigen::MatrixXd& Yt) const {
+  SolveTransposedFactors(lu_.data(), lu_.rows(), row_of_.data(), Bt, Yt);
+}
+
+void SolveTransposedFactors(const double* lu, Index n, const int* row_of, const Eigen::MatrixXd& Bt,
+                            Eigen::MatrixXd& Yt) {
+  HOVERLAB_CHECK(Bt.cols() == n && Yt.rows() == Bt.rows() && Yt.cols() == n,
+                 "SolveTransposed: Bt and Yt must be r x n");
+  const Index r = Bt.rows();
+  for (Index i = 0; i < n; ++i) Yt.col(i) = Bt.col(row_of[i]);
+  double* const y = Yt.data();
+  for (Index i = 1; i < n; ++i) {  // L Z = P B, L unit lower triangular: L(i, 0..i-1)
+    SubtractRowCombinationKernel(y + i * r, y, lu + i, n, i, r);
+  }
+  for (Index i = n - 1; i >= 0; --i) {  // U Y = Z: U(i, i+1..n-1), then U(i, i)
+    double* const yi = y + i * r;
+    SubtractRowCombinationKernel(yi, y + (i + 1) * r, lu + i + (i + 1) * n, n, n - 1 - i, r);
+    const double u = lu[i + i * n];
+    for (Index j = 0; j < r; ++j) yi[j] /= u;
+  }
+}
+
+}  // namespace hoverlab::design
