@@ -1,72 +1,81 @@
 #include "cli/json_writer.h"
 
-#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <cstring>
 #include <system_error>
 
 namespace hoverlab::cli {
+
+namespace {
+
+// Room WriteJsonNumber needs at `out`: its fixed-size copies reach 33 bytes
+// past it; the text itself is at most 24 ("-1.2345678901234567e-308").
+constexpr std::size_t kJsonNumberRoom = 40;
+
+// Writes the finite `value` at `out` in nlohmann's notation and returns the
+// end of the text. The digits come from std::to_chars' shortest scientific
+// form [-]d[.ddd]e(+|-)XX[X], whose exponent already has nlohmann's layout
+// (a sign, at least two digits); fixed notation moves the point. The copies
+// have fixed sizes (bytes past the digits are overwritten or left beyond the
+// returned end), so they compile to a few moves instead of loops.
+char* WriteJsonNumber(char* out, double value) {
+  char sci[40] = {};
+  const char* const end = std::to_chars(sci, sci + 32, value, std::chars_format::scientific).ptr;
+  const bool negative = sci[0] == '-';
+  const char* const digits = sci + (negative ? 1 : 0);
+  // The exponent's sign is 3 or 4 characters before the end.
+  const bool three_digit_exponent = end[-4] == '+' || end[-4] == '-';
+  const char* const e = end - (three_digit_exponent ? 5 : 4);
+  const int magnitude =
+      (three_digit_exponent ? (end[-3] - '0') * 100 : 0) + (end[-2] - '0') * 10 + (end[-1] - '0');
+  const int exponent = e[1] == '-' ? -magnitude : magnitude;
+  // digits[0], then digits[2] .. e when there is a point: len <= 17.
+  const int len = e - digits == 1 ? 1 : static_cast<int>(e - digits) - 1;
+  // value = 0.ddd x 10^n, n the position of the decimal point (nlohmann's
+  // format_buffer with its limits -4 < n <= 15).
+  const int n = exponent + 1;
+  constexpr int kMinExp = -4, kMaxExp = 15;
+  if (n <= kMinExp || n > kMaxExp) {
+    std::memcpy(out, sci, 24);
+    return out + (end - sci);
+  }
+  out[0] = '-';  // overwritten below unless negative
+  char* const p = out + (negative ? 1 : 0);
+  if (n > 0) {
+    // All digits first, then the point at n (whole numbers: zeros to n, ".0").
+    p[0] = digits[0];
+    std::memcpy(p + 1, digits + 2, 16);
+    if (len <= n) {
+      std::memset(p + len, '0', 16);
+      std::memcpy(p + n, ".0", 2);
+      return p + n + 2;
+    }
+    std::memcpy(p + n + 1, digits + 1 + n, 16);
+    p[n] = '.';
+    return p + len + 1;
+  }
+  // "0." and -n zeros (at most 3), then the digits.
+  std::memcpy(p, "0.000", 5);
+  char* const q = p + 2 - n;
+  q[0] = digits[0];
+  std::memcpy(q + 1, digits + 2, 16);
+  return q + len;
+}
+
+}  // namespace
 
 void AppendJsonNumber(std::string& out, double value) {
   if (!std::isfinite(value)) {
     out += "null";
     return;
   }
-  // The shortest round-trip digits, in scientific form [-]d.ddde[+-]X, then
-  // rearranged into `text` and appended once.
-  char buffer[40];
-  const char* const end = std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::scientific).ptr;
-  char text[48];
-  char* t = text;
-  const char* p = buffer;
-  if (*p == '-') *t++ = *p++;
-  const char* const e = std::find(p, end, 'e');
-  int exponent = 0;
-  std::from_chars(e + 1 + (e[1] == '+' ? 1 : 0), end, exponent);
-  // The digits without the point: p[0], then p[2] .. e (at most 17).
-  char digits[24];
-  int len = 0;
-  digits[len++] = p[0];
-  for (const char* q = p + 2; q < e; ++q) digits[len++] = *q;
-  // value = 0.digits x 10^n, n the position of the decimal point (nlohmann's
-  // format_buffer with its limits -4 < n <= 15).
-  const int n = exponent + 1;
-  constexpr int kMinExp = -4, kMaxExp = 15;
-  const auto copy = [&t](const char* from, int count) {
-    for (int i = 0; i < count; ++i) *t++ = from[i];
-  };
-  const auto zeros = [&t](int count) {
-    for (int i = 0; i < count; ++i) *t++ = '0';
-  };
-  if (len <= n && n <= kMaxExp) {
-    copy(digits, len);
-    zeros(n - len);
-    copy(".0", 2);
-  } else if (0 < n && n <= kMaxExp) {
-    copy(digits, n);
-    *t++ = '.';
-    copy(digits + n, len - n);
-  } else if (kMinExp < n && n <= 0) {
-    copy("0.", 2);
-    zeros(-n);
-    copy(digits, len);
-  } else {
-    *t++ = digits[0];
-    if (len > 1) {
-      *t++ = '.';
-      copy(digits + 1, len - 1);
-    }
-    // nlohmann's exponent: 'e', a sign, at least two digits.
-    *t++ = 'e';
-    *t++ = exponent < 0 ? '-' : '+';
-    const int magnitude = std::abs(exponent);
-    if (magnitude < 10) *t++ = '0';
-    t = std::to_chars(t, text + sizeof text, magnitude).ptr;
-  }
-  out.append(text, static_cast<std::size_t>(t - text));
+  // Written in place at the end of `out`, then cut to its length.
+  const std::size_t size = out.size();
+  out.resize(size + kJsonNumberRoom);
+  char* const end = WriteJsonNumber(out.data() + size, value);
+  out.resize(static_cast<std::size_t>(end - out.data()));
 }
 
 void JsonWriter::NewLine() {

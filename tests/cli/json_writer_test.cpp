@@ -5,7 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -53,6 +58,82 @@ TEST(JsonWriter, RandomDoublesParseBackToTheSameValue) {
   }
   // grisu2 is shortest in all but rare cases: the texts agree nearly always.
   EXPECT_GT(same_text, count * 99 / 100);
+}
+
+// The reference for the text, written for clarity, not speed: to_chars'
+// scientific digits, reparsed and laid out case by case in nlohmann's notation.
+std::string ReferenceText(double value) {
+  if (!std::isfinite(value)) return "null";
+  char buffer[40];
+  const char* const end = std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::scientific).ptr;
+  std::string text;
+  const char* p = buffer;
+  if (*p == '-') text += *p++;
+  const char* const e = std::find(p, end, 'e');
+  int exponent = 0;
+  std::from_chars(e + 1 + (e[1] == '+' ? 1 : 0), end, exponent);
+  const std::string digits = std::string(1, p[0]) + std::string(p + 2 < e ? p + 2 : e, e);
+  const int len = static_cast<int>(digits.size());
+  const int n = exponent + 1;
+  if (len <= n && n <= 15) {
+    text += digits + std::string(static_cast<std::size_t>(n - len), '0') + ".0";
+  } else if (0 < n && n <= 15) {
+    text += digits.substr(0, static_cast<std::size_t>(n)) + "." + digits.substr(static_cast<std::size_t>(n));
+  } else if (-4 < n && n <= 0) {
+    text += "0." + std::string(static_cast<std::size_t>(-n), '0') + digits;
+  } else {
+    text += digits.substr(0, 1);
+    if (len > 1) text += "." + digits.substr(1);
+    const int magnitude = std::abs(exponent);
+    text += std::string("e") + (exponent < 0 ? "-" : "+") + (magnitude < 10 ? "0" : "") + std::to_string(magnitude);
+  }
+  return text;
+}
+
+// The same text as the reference, and it parses back to the same bits.
+void ExpectSameTextAndValue(double v) {
+  const std::string ours = Written(v);
+  ASSERT_EQ(ours, ReferenceText(v)) << std::hexfloat << v;
+  double back = 0;
+  const std::from_chars_result r = std::from_chars(ours.data(), ours.data() + ours.size(), back);
+  ASSERT_EQ(r.ptr, ours.data() + ours.size()) << ours;
+  ASSERT_EQ(std::memcmp(&back, &v, sizeof v), 0) << ours;
+}
+
+TEST(JsonWriter, NumbersAtTheLimitsAsTheReferenceWritesThem) {
+  const std::vector<double> values = {1e-320, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 0.0, 0.1,
+                                      100.0, 1e15, 1e16, 999999999999999.9, 1e-5, 1e-4, 9.999999999999999e-5,
+                                      123456789012345678.0, 123456789012345.0, 1.5e15, 0.000123, 3e-7, 1e21, 1e100,
+                                      1.0 / 3.0, 12345.678, 9007199254740993.0, 4.35e-10};
+  for (const double v : values) {
+    ExpectSameTextAndValue(v);
+    ExpectSameTextAndValue(-v);
+  }
+  EXPECT_EQ(Written(-0.0), "-0.0");
+  EXPECT_EQ(Written(1e-320), "1e-320");
+  EXPECT_EQ(Written(1e15), "1e+15");
+  EXPECT_EQ(Written(123456789012345.0), "123456789012345.0");
+  EXPECT_EQ(Written(1e-4), "0.0001");
+  EXPECT_EQ(Written(1e-5), "1e-05");
+  EXPECT_EQ(Written(-1.7976931348623157e308), "-1.7976931348623157e+308");
+}
+
+TEST(JsonWriter, RandomBitPatternsAsTheReferenceWritesThem) {
+  // Every finite double is as likely as its bit pattern (most have large
+  // exponents), plus doubles spread over the fixed notation and its limits,
+  // and whole numbers there.
+  std::mt19937_64 rng(20261218);
+  std::uniform_int_distribution<int> exponent(-7, 18);
+  std::uniform_real_distribution<double> mantissa(1.0, 10.0);
+  for (int i = 0; i < 100000; ++i) {
+    const std::uint64_t bits = rng();
+    double v;
+    std::memcpy(&v, &bits, sizeof v);
+    if (std::isfinite(v)) ExpectSameTextAndValue(v);
+    const double spread = mantissa(rng) * std::pow(10.0, exponent(rng));
+    ExpectSameTextAndValue(spread);
+    ExpectSameTextAndValue(-std::round(spread));
+  }
 }
 
 // One document through both writers.
