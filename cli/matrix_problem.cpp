@@ -143,38 +143,30 @@ class PlainReader {
     p_ += 4;
     return true;
   }
-  // A JSON number (RFC 8259 grammar, checked here: from_chars alone accepts "inf", "1.", ...),
-  // correctly rounded as nlohmann::json's strtod is; an integer literal is read as nlohmann reads
-  // it (an integer converted to double, so "-0" is +0). Beyond double range: false.
+  // A JSON number (RFC 8259 grammar), correctly rounded as nlohmann::json's strtod is; an integer
+  // literal is read as nlohmann reads it (an integer converted to double, so "-0" is +0). Beyond
+  // double range: false.
+  //
+  // from_chars finds the token's end; only what it accepts beyond the grammar is checked here,
+  // so the fraction and exponent digits are scanned once: "inf", "nan", ".5" (no digit first),
+  // "01" (a leading zero), "1." and "1.e5" (no digit after the point). Where it stops before an
+  // exponent without digits ("1e", "1e+"), the 'e' it leaves makes the caller's next token fail.
   bool Number(double& value) {
     SkipSpace();
-    const char* start = p_;
-    const char* q = p_;
-    if (q != end_ && *q == '-') ++q;
-    if (q == end_ || !IsDigit(*q)) return false;
+    const std::from_chars_result r = std::from_chars(p_, end_, value);
+    if (r.ec != std::errc()) return false;
+    const char* q = p_ + (*p_ == '-' ? 1 : 0);
+    if (q == r.ptr || !IsDigit(*q)) return false;
     if (*q == '0') {
       ++q;
+      if (q != r.ptr && IsDigit(*q)) return false;
     } else {
-      while (q != end_ && IsDigit(*q)) ++q;
+      while (q != r.ptr && IsDigit(*q)) ++q;
     }
-    bool integer = true;
-    if (q != end_ && *q == '.') {
-      integer = false;
-      ++q;
-      if (q == end_ || !IsDigit(*q)) return false;
-      while (q != end_ && IsDigit(*q)) ++q;
-    }
-    if (q != end_ && (*q == 'e' || *q == 'E')) {
-      integer = false;
-      ++q;
-      if (q != end_ && (*q == '+' || *q == '-')) ++q;
-      if (q == end_ || !IsDigit(*q)) return false;
-      while (q != end_ && IsDigit(*q)) ++q;
-    }
-    const std::from_chars_result r = std::from_chars(start, q, value);
-    if (r.ec != std::errc() || r.ptr != q) return false;
+    const bool integer = q == r.ptr;
+    if (!integer && *q == '.' && (q + 1 == r.ptr || !IsDigit(q[1]))) return false;
     if (integer && value == 0.0) value = 0.0;  // nlohmann: the integer 0, whatever its sign
-    p_ = q;
+    p_ = r.ptr;
     return true;
   }
   // [[x, ...], ...]: rows of one length, at least one row of at least one number.
@@ -222,8 +214,12 @@ class PlainReader {
 
  private:
   static bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+  // Most calls stop at once, at a character above ' '.
   void SkipSpace() {
-    while (p_ != end_ && (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) ++p_;
+    while (p_ != end_ && static_cast<unsigned char>(*p_) <= ' ' &&
+           (*p_ == ' ' || *p_ == '\n' || *p_ == '\r' || *p_ == '\t')) {
+      ++p_;
+    }
   }
   bool Pole(double& re, double& im) {
     Consume('{');
