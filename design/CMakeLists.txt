@@ -5,6 +5,7 @@ set(hoverlab_design_sources
   bryson.cpp
   design_spec.cpp
   gains_file.cpp
+  hessenberg_eigenvalues.cpp
   hover_design.cpp
   lyapunov.cpp
   pid_synthesis.cpp
@@ -20,6 +21,9 @@ set(hoverlab_design_sources
   tune_spec.cpp
 )
 hoverlab_check_listed(${hoverlab_design_sources})
+# No product may be fused into a sum (-mfma or -march=native in CMAKE_CXX_FLAGS would let the
+# compiler): the kernels promise the same bits on every machine, the QR dhseqr's.
+set_source_files_properties(dense_kernels.cpp hessenberg_eigenvalues.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 add_library(hoverlab_design ${hoverlab_design_sources} ${CMAKE_SOURCE_DIR}/cmake/empty.cpp)
 target_link_libraries(hoverlab_design PUBLIC hoverlab_linearize ${LAPACK_LIBRARIES} PkgConfig::IPOPT
   PRIVATE hoverlab_warnings)

@@ -110,6 +110,7 @@
 #include "design/riccati.h"
 #include "design/balance.h"
 #include "design/dense_kernels.h"
+#include "design/hessenberg_eigenvalues.h"
 #include "design/staircase.h"
 
 #include <algorithm>
@@ -1235,7 +1236,9 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
 // code, so that neither result depends on the workspace dgeev would hand over; and only for a
 // matrix dgeev would not first scale (its rule: largest entry in [smlnum, 1 / smlnum],
 // smlnum = sqrt(safe minimum) / precision). Anything else goes through BalancedEigenvalues and
-// BalancedNorm as before.
+// BalancedNorm as before. dhseqr's dlahqr steps are HessenbergEigenvalues's, bit for bit and
+// without the calls (design/hessenberg_eigenvalues.h); dhseqr itself takes over where that
+// routine would need LAPACK's rescaling or does not converge.
 struct BalancedSpectrum {
   VectorXcd eigenvalues;  // NaN when the QR algorithm failed
   double balanced_norm = 0;
@@ -1259,8 +1262,13 @@ BalancedSpectrum SpectrumOf(MatrixXd M) {
   dgebal_("B", &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
   out.balanced_norm = M.norm();
   dgehrd_(&n, &ilo, &ihi, M.data(), &n, tau.data(), work.data(), &n, &info);
-  dhseqr_("E", "N", &n, &ilo, &ihi, M.data(), &n, wr.data(), wi.data(), &unused, &one, work.data(), &n, &info, 1,
-          1);
+  const MatrixXd hessenberg = M;
+  if (HessenbergEigenvalues(M.data(), n, n, ilo - 1, ihi - 1, wr.data(), wi.data()) !=
+      HessenbergQrStatus::kConverged) {
+    M = hessenberg;
+    dhseqr_("E", "N", &n, &ilo, &ihi, M.data(), &n, wr.data(), wi.data(), &unused, &one, work.data(), &n, &info, 1,
+            1);
+  }
   out.eigenvalues.resize(n);
   if (info != 0) {
     out.eigenvalues.setConstant(std::complex<double>(std::nan(""), std::nan("")));

@@ -7,6 +7,7 @@ hoverlab_add_fuzzer(cli_matrix_fuzz
     ${CMAKE_SOURCE_DIR}/cli/matrix_problem.cpp
     ${CMAKE_SOURCE_DIR}/design/riccati.cpp
     ${CMAKE_SOURCE_DIR}/design/dense_kernels.cpp
+    ${CMAKE_SOURCE_DIR}/design/hessenberg_eigenvalues.cpp
     ${CMAKE_SOURCE_DIR}/design/place.cpp
     ${CMAKE_SOURCE_DIR}/design/staircase.cpp
     ${CMAKE_SOURCE_DIR}/design/balance.cpp

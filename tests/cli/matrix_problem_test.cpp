@@ -39,9 +39,13 @@ void ExpectSameAsFullReader(MatrixCommand command, const std::string& text) {
     EXPECT_TRUE(SameBits(p.Q, full.Q));
     EXPECT_TRUE(SameBits(p.R, full.R));
     ASSERT_EQ(p.S.has_value(), full.S.has_value());
-    if (p.S) EXPECT_TRUE(SameBits(*p.S, *full.S));
+    if (p.S) {
+      EXPECT_TRUE(SameBits(*p.S, *full.S));
+    }
     ASSERT_EQ(p.E.has_value(), full.E.has_value());
-    if (p.E) EXPECT_TRUE(SameBits(*p.E, *full.E));
+    if (p.E) {
+      EXPECT_TRUE(SameBits(*p.E, *full.E));
+    }
     ASSERT_EQ(p.poles.size(), full.poles.size());
     for (Eigen::Index k = 0; k < p.poles.size(); ++k) EXPECT_EQ(p.poles(k), full.poles(k));
   }
