@@ -28,8 +28,9 @@ typedef double Packet __attribute__((vector_size(4 * sizeof(double))));
 
 // C (m x n) = A (m x k) B (k x n), or C += A B, column-major with leading
 // dimensions lda, ldb, ldc. Every element is summed over p in order, from
-// zero or from its old value, whichever block it falls in: the 4 x 4 blocks
-// keep 16 sums in registers, the edges are the same sums one at a time.
+// zero or from its old value, whichever block it falls in: 8 x 4 and 4 x 4
+// blocks keep their sums in registers, the edges are the same sums one at a
+// time.
 HOVERLAB_KERNEL_CLONES
 void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const double* B,
                     Index ldb, double* C, Index ldc, bool accumulate) {
@@ -44,7 +45,44 @@ void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const
     double* const c1 = c0 + ldc;
     double* const c2 = c1 + ldc;
     double* const c3 = c2 + ldc;
-    for (Index i = 0; i < m4; i += 4) {
+    Index i = 0;
+    for (; i + 8 <= m; i += 8) {  // 8 x 4: 32 sums in 8 packets, two loads of A per p
+      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {}, u0 = {}, u1 = {}, u2 = {}, u3 = {};
+      if (accumulate) {
+        std::memcpy(&s0, c0 + i, sizeof s0);
+        std::memcpy(&s1, c1 + i, sizeof s1);
+        std::memcpy(&s2, c2 + i, sizeof s2);
+        std::memcpy(&s3, c3 + i, sizeof s3);
+        std::memcpy(&u0, c0 + i + 4, sizeof u0);
+        std::memcpy(&u1, c1 + i + 4, sizeof u1);
+        std::memcpy(&u2, c2 + i + 4, sizeof u2);
+        std::memcpy(&u3, c3 + i + 4, sizeof u3);
+      }
+      const double* a = A + i;
+      for (Index p = 0; p < k; ++p, a += lda) {
+        Packet ap, aq;
+        std::memcpy(&ap, a, sizeof ap);
+        std::memcpy(&aq, a + 4, sizeof aq);
+        const double x0 = b0[p], x1 = b1[p], x2 = b2[p], x3 = b3[p];
+        s0 += ap * x0;
+        s1 += ap * x1;
+        s2 += ap * x2;
+        s3 += ap * x3;
+        u0 += aq * x0;
+        u1 += aq * x1;
+        u2 += aq * x2;
+        u3 += aq * x3;
+      }
+      std::memcpy(c0 + i, &s0, sizeof s0);
+      std::memcpy(c1 + i, &s1, sizeof s1);
+      std::memcpy(c2 + i, &s2, sizeof s2);
+      std::memcpy(c3 + i, &s3, sizeof s3);
+      std::memcpy(c0 + i + 4, &u0, sizeof u0);
+      std::memcpy(c1 + i + 4, &u1, sizeof u1);
+      std::memcpy(c2 + i + 4, &u2, sizeof u2);
+      std::memcpy(c3 + i + 4, &u3, sizeof u3);
+    }
+    for (; i < m4; i += 4) {
       Packet s0 = {}, s1 = {}, s2 = {}, s3 = {};
       if (accumulate) {
         std::memcpy(&s0, c0 + i, sizeof s0);
@@ -126,14 +164,17 @@ void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict
   }
 }
 
-// Right-looking LU of the column-major n x n matrix a, in place (dgetf2's
-// steps: pivot, swap whole rows, divide the column below the pivot by it,
-// rank-one update of the rest). A zero pivot leaves its column as it is.
+// Right-looking LU of the column-major n x n matrix a (leading dimension
+// ld >= n + 3, the rows below n zero), in place (dgetf2's steps: pivot, swap
+// whole rows, divide the column below the pivot by it, rank-one update of the
+// rest). A zero pivot leaves its column as it is. The division and the update
+// run in packets of four from row k + 1 on, into the padding: the rows below
+// n stay zero and are never read.
 HOVERLAB_KERNEL_CLONES
-void LuKernel(Index n, double* a, int* row_of) {
+void LuKernel(Index n, Index ld, double* a, int* row_of) {
   for (Index i = 0; i < n; ++i) row_of[i] = static_cast<int>(i);
   for (Index k = 0; k < n; ++k) {
-    double* const ck = a + k * n;
+    double* const ck = a + k * ld;
     Index pivot_row = k;
     double largest = std::abs(ck[k]);
     for (Index i = k + 1; i < n; ++i) {
@@ -144,26 +185,27 @@ void LuKernel(Index n, double* a, int* row_of) {
       }
     }
     if (pivot_row != k) {
-      for (Index j = 0; j < n; ++j) std::swap(a[k + j * n], a[pivot_row + j * n]);
+      for (Index j = 0; j < n; ++j) std::swap(a[k + j * ld], a[pivot_row + j * ld]);
       std::swap(row_of[k], row_of[pivot_row]);
     }
     const double pivot = ck[k];
     if (pivot == 0.0) continue;
-    for (Index i = k + 1; i < n; ++i) ck[i] /= pivot;
-    // Explicit packets: the columns are short (n - k - 1), where the
-    // vectoriser's alias checks and peeling would cost more than the update.
-    const Index tail = k + 1 + (n - k - 1) / 4 * 4;
+    for (Index i = k + 1; i < n; i += 4) {
+      Packet l;
+      std::memcpy(&l, ck + i, sizeof l);
+      l /= pivot;
+      std::memcpy(ck + i, &l, sizeof l);
+    }
     for (Index j = k + 1; j < n; ++j) {
-      double* const cj = a + j * n;
+      double* const cj = a + j * ld;
       const double f = cj[k];
-      for (Index i = k + 1; i < tail; i += 4) {
+      for (Index i = k + 1; i < n; i += 4) {
         Packet l, u;
         std::memcpy(&l, ck + i, sizeof l);
         std::memcpy(&u, cj + i, sizeof u);
         u -= l * f;
         std::memcpy(cj + i, &u, sizeof u);
       }
-      for (Index i = tail; i < n; ++i) cj[i] -= ck[i] * f;
     }
   }
 }
@@ -189,16 +231,19 @@ void Multiply(Eigen::Ref<Eigen::MatrixXd> C, const Eigen::Ref<const Eigen::Matri
 
 void SmallLu::Compute(const Eigen::MatrixXd& M) {
   HOVERLAB_CHECK(M.rows() == M.cols(), "SmallLu: the matrix must be square");
-  lu_ = M;
-  row_of_.resize(static_cast<std::size_t>(M.rows()));
-  LuKernel(M.rows(), lu_.data(), row_of_.data());
+  const Index n = M.rows();
+  padded_.resize(n + 3, n);
+  padded_.topRows(n) = M;
+  padded_.bottomRows(3).setZero();
+  row_of_.resize(static_cast<std::size_t>(n));
+  LuKernel(n, n + 3, padded_.data(), row_of_.data());
 }
 
 void SmallLu::SolveTransposed(const Eigen::MatrixXd& Bt, Eigen::MatrixXd& Yt) const {
-  SolveTransposedFactors(lu_.data(), lu_.rows(), row_of_.data(), Bt, Yt);
+  SolveTransposedFactors(padded_.data(), padded_.cols(), padded_.rows(), row_of_.data(), Bt, Yt);
 }
 
-void SolveTransposedFactors(const double* lu, Index n, const int* row_of, const Eigen::MatrixXd& Bt,
+void SolveTransposedFactors(const double* lu, Index n, Index ld, const int* row_of, const Eigen::MatrixXd& Bt,
                             Eigen::MatrixXd& Yt) {
   HOVERLAB_CHECK(Bt.cols() == n && Yt.rows() == Bt.rows() && Yt.cols() == n,
                  "SolveTransposed: Bt and Yt must be r x n");
@@ -206,12 +251,12 @@ void SolveTransposedFactors(const double* lu, Index n, const int* row_of, const 
   for (Index i = 0; i < n; ++i) Yt.col(i) = Bt.col(row_of[i]);
   double* const y = Yt.data();
   for (Index i = 1; i < n; ++i) {  // L Z = P B, L unit lower triangular: L(i, 0..i-1)
-    SubtractRowCombinationKernel(y + i * r, y, lu + i, n, i, r);
+    SubtractRowCombinationKernel(y + i * r, y, lu + i, ld, i, r);
   }
   for (Index i = n - 1; i >= 0; --i) {  // U Y = Z: U(i, i+1..n-1), then U(i, i)
     double* const yi = y + i * r;
-    SubtractRowCombinationKernel(yi, y + (i + 1) * r, lu + i + (i + 1) * n, n, n - 1 - i, r);
-    const double u = lu[i + i * n];
+    SubtractRowCombinationKernel(yi, y + (i + 1) * r, lu + i + (i + 1) * ld, ld, n - 1 - i, r);
+    const double u = lu[i + i * ld];
     for (Index j = 0; j < r; ++j) yi[j] /= u;
   }
 }

@@ -31,28 +31,31 @@ void Multiply(Eigen::Ref<Eigen::MatrixXd> C, const Eigen::Ref<const Eigen::Matri
 // L unit lower triangular and U upper, stored together in lu() as LAPACK
 // does. Row i of P M is row row_of()[i] of M. A zero pivot is kept, not
 // raised: the caller judges the pivots (PivotsNonsingular in riccati.cpp).
+// The factors are kept with three rows of padding below them, so that the
+// elimination updates whole packets of four down to the last row.
 class SmallLu {
  public:
   SmallLu() = default;
   explicit SmallLu(const Eigen::MatrixXd& M) { Compute(M); }
   void Compute(const Eigen::MatrixXd& M);
 
-  Eigen::Index rows() const { return lu_.rows(); }
-  const Eigen::MatrixXd& lu() const { return lu_; }
+  Eigen::Index rows() const { return padded_.cols(); }
+  Eigen::Block<const Eigen::MatrixXd> lu() const { return padded_.topRows(padded_.cols()); }
   const std::vector<int>& row_of() const { return row_of_; }
   // Y = M^-1 B for B and Y given as transposes (SolveTransposedFactors).
   void SolveTransposed(const Eigen::MatrixXd& Bt, Eigen::MatrixXd& Yt) const;
 
  private:
-  Eigen::MatrixXd lu_;
+  Eigen::MatrixXd padded_;  // (n + 3) x n
   std::vector<int> row_of_;
 };
 
-// Y = M^-1 B from the factors of P M = L U (lu column-major n x n, as SmallLu
-// and LAPACK store them; row i of P B is row row_of[i] of B), for B and Y
+// Y = M^-1 B from the factors of P M = L U (lu column-major n x n with leading
+// dimension ld, as SmallLu and LAPACK store them; row i of P B is row
+// row_of[i] of B), for B and Y
 // given as their transposes (Bt, Yt: r x n, so that row i of B is the
 // contiguous column i of Bt): forward and back substitution row by row.
-void SolveTransposedFactors(const double* lu, Eigen::Index n, const int* row_of,
+void SolveTransposedFactors(const double* lu, Eigen::Index n, Eigen::Index ld, const int* row_of,
                             const Eigen::MatrixXd& Bt, Eigen::MatrixXd& Yt);
 
 }  // namespace hoverlab::design

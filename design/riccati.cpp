@@ -511,10 +511,12 @@ Evaluation Evaluate(const Problem& p, const MatrixXd& X) {
   e.terms = p.Q.norm();
   if (p.kind == Kind::kContinuous) {
     const MatrixXd XE = p.has_e ? MatrixXd(X * p.E) : X;
-    const MatrixXd BtXE_S = p.B.transpose() * XE + p.S.transpose();  // m x n
+    MatrixXd BtXE_S = p.S.transpose();  // m x n
+    Multiply(BtXE_S, p.B.transpose(), XE, /*accumulate=*/true);
     e.K = p.r_chol.solve(BtXE_S);
-    const MatrixXd AtXE = p.A.transpose() * XE;
-    const MatrixXd quadratic = BtXE_S.transpose() * e.K;
+    MatrixXd AtXE(p.n, p.n), quadratic(p.n, p.n);
+    Multiply(AtXE, p.A.transpose(), XE);
+    Multiply(quadratic, BtXE_S.transpose(), e.K);
     e.residual_matrix = AtXE + AtXE.transpose() - quadratic + p.Q;
     e.terms += 2.0 * AtXE.norm() + quadratic.norm();
   } else {
@@ -611,12 +613,12 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
 
 // An LU factorisation whose pivots do not show a (numerically) singular matrix.
 // The pivots of an LU (the diagonal of its U) are all above n eps times the largest.
-bool PivotsNonsingular(const MatrixXd& lu) {
+bool PivotsNonsingular(const Eigen::Ref<const MatrixXd>& lu) {
   const auto pivots = lu.diagonal().cwiseAbs();
   return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
 }
 
-double LogAbsDeterminant(const MatrixXd& lu) { return lu.diagonal().cwiseAbs().array().log().sum(); }
+double LogAbsDeterminant(const Eigen::Ref<const MatrixXd>& lu) { return lu.diagonal().cwiseAbs().array().log().sum(); }
 
 // Y = W^-1 B from Eigen's LU, B and Y given as transposes (SolveTransposedFactors; the LU's
 // permutation sends row i of B to row to(i) of P B).
@@ -624,7 +626,7 @@ void SolveTransposed(const Eigen::PartialPivLU<MatrixXd>& lu, const MatrixXd& Bt
   const auto& to = lu.permutationP().indices();
   std::vector<int> row_of(static_cast<std::size_t>(lu.rows()));
   for (Eigen::Index i = 0; i < lu.rows(); ++i) row_of[static_cast<std::size_t>(to(i))] = static_cast<int>(i);
-  SolveTransposedFactors(lu.matrixLU().data(), lu.rows(), row_of.data(), Bt, Yt);
+  SolveTransposedFactors(lu.matrixLU().data(), lu.rows(), lu.rows(), row_of.data(), Bt, Yt);
 }
 
 // The closed loop of the Newton (Kleinman / Hewer) equation for the current X and its right-hand
@@ -635,8 +637,15 @@ struct NewtonEquation {
   MatrixXd rhs;  // -res
 };
 
+// A - B K, the closed loop of the gain K.
+MatrixXd ClosedLoop(const Problem& p, const MatrixXd& K) {
+  MatrixXd BK(p.n, p.n);
+  Multiply(BK, p.B, K);
+  return p.A - BK;
+}
+
 NewtonEquation NewtonEquationOf(const Problem& p, const Evaluation& e) {
-  NewtonEquation q{p.A - p.B * e.K, -e.residual_matrix};
+  NewtonEquation q{ClosedLoop(p, e.K), -e.residual_matrix};
   if (p.has_e) {
     q.Ac = p.et_lu.solve(q.Ac.transpose()).transpose();
     const MatrixXd W = p.et_lu.solve(q.rhs);
@@ -1302,7 +1311,7 @@ void CheckAnswer(const Problem& p, RiccatiResult& r, const RiccatiOptions& optio
                              Num(normalized) + ", above the bound " + Num(bound) + " (rcond of the solve " +
                              Num(r.rcond) + "): no answer accurate in double precision was found");
   }
-  MatrixXd Ac = p.A - p.B * e.K;
+  MatrixXd Ac = ClosedLoop(p, e.K);
   if (p.has_e) Ac = p.e_lu.solve(Ac);
   // The closed loop's eigenvalues by LAPACK's dgeev, which balances first: those of a matrix
   // whose states are in mixed units are otherwise computed inaccurately. The noise floor
