@@ -33,9 +33,10 @@ double Pythag(double x, double y) {
   return w * std::sqrt(1.0 + r * r);
 }
 
-// dlarfg for the 2- or 3-vector (alpha, x): overwrites alpha with beta and x
-// with the reflector's tail, returns tau; false where LAPACK would rescale.
-bool Reflector(int count, double& alpha, double* x, double& tau) {
+// dlarfg for the vector (alpha, x[0..count-1)): overwrites alpha with beta
+// and x with the reflector's tail, sets tau; false where LAPACK would rescale.
+// Inlined: the QR step calls it with two or three entries, where the call would cost more than it.
+[[gnu::always_inline]] inline bool Reflector(int count, double& alpha, double* x, double& tau) {
   double sum = 0.0;
   for (int k = 0; k + 1 < count; ++k) {
     const double ax = std::abs(x[k]);
@@ -128,6 +129,69 @@ bool BlockEigenvalues(double a, double b, double c, double d, double& rt1r, doub
     rt2i = -rt1i;
   }
   return true;
+}
+
+// ILADLC / ILADLR: the last column of the m x n matrix c (leading dimension
+// ldc) with a nonzero, and its last row with a nonzero (1-based, 0 if none).
+int LastNonzeroColumn(int m, int n, const double* c, int ldc) {
+  const auto C = [c, ldc](int i, int j) { return c[(i - 1) + static_cast<std::ptrdiff_t>(j - 1) * ldc]; };
+  if (n == 0) return n;
+  if (C(1, n) != 0.0 || C(m, n) != 0.0) return n;
+  for (int j = n; j >= 1; --j) {
+    for (int i = 1; i <= m; ++i) {
+      if (C(i, j) != 0.0) return j;
+    }
+  }
+  return 0;
+}
+
+int LastNonzeroRow(int m, int n, const double* c, int ldc) {
+  const auto C = [c, ldc](int i, int j) { return c[(i - 1) + static_cast<std::ptrdiff_t>(j - 1) * ldc]; };
+  if (m == 0) return m;
+  if (C(m, 1) != 0.0 || C(m, n) != 0.0) return m;
+  int last = 0;
+  for (int j = 1; j <= n; ++j) {
+    int i = m;
+    while (i >= 1 && C(i, j) == 0.0) --i;
+    last = std::max(last, i);
+  }
+  return last;
+}
+
+// dlarf: C (m x nc, leading dimension ldc) := H C (left) or C H (right),
+// H = I - tau v v', over the trailing zeros of v and the zero columns (left)
+// or rows (right) of C left out, with reference BLAS's dgemv and dger loops.
+void ApplyReflector(bool left, int m, int nc, const double* v, double tau, double* c, int ldc, double* work) {
+  if (tau == 0.0) return;
+  const auto C = [c, ldc](int i, int j) -> double& { return c[(i - 1) + static_cast<std::ptrdiff_t>(j - 1) * ldc]; };
+  int lastv = left ? m : nc;
+  while (lastv > 0 && v[lastv - 1] == 0.0) --lastv;
+  const int lastc = left ? LastNonzeroColumn(lastv, nc, c, ldc) : LastNonzeroRow(m, lastv, c, ldc);
+  if (lastv == 0 || lastc == 0) return;
+  const double alpha = -tau;
+  if (left) {
+    // w = C(1:lastv, 1:lastc)' v, then C -= tau v w'.
+    for (int j = 1; j <= lastc; ++j) {
+      double temp = 0.0;
+      for (int i = 1; i <= lastv; ++i) temp = temp + C(i, j) * v[i - 1];
+      work[j - 1] = 0.0 + 1.0 * temp;
+    }
+    for (int j = 1; j <= lastc; ++j) {
+      const double temp = alpha * work[j - 1];
+      for (int i = 1; i <= lastv; ++i) C(i, j) = C(i, j) + v[i - 1] * temp;
+    }
+  } else {
+    // w = C(1:lastc, 1:lastv) v, then C -= tau w v'.
+    for (int i = 0; i < lastc; ++i) work[i] = 0.0;
+    for (int j = 1; j <= lastv; ++j) {
+      const double temp = 1.0 * v[j - 1];
+      for (int i = 1; i <= lastc; ++i) work[i - 1] = work[i - 1] + temp * C(i, j);
+    }
+    for (int j = 1; j <= lastv; ++j) {
+      const double temp = alpha * v[j - 1];
+      for (int i = 1; i <= lastc; ++i) C(i, j) = C(i, j) + work[i - 1] * temp;
+    }
+  }
 }
 
 }  // namespace
@@ -330,6 +394,27 @@ HessenbergQrStatus HessenbergEigenvalues(double* h, int n, int ldh, int ilo0, in
     }
     kdefl = 0;
     i = l - 1;
+  }
+  return HessenbergQrStatus::kConverged;
+}
+
+}  // namespace hoverlab::design
+
+namespace hoverlab::design {
+
+HessenbergQrStatus HessenbergReduction(double* a, int n, int lda, int ilo0, int ihi0, double* work) {
+  const auto A = [a, lda](int i, int j) -> double& { return a[(i - 1) + static_cast<std::ptrdiff_t>(j - 1) * lda]; };
+  const int ilo = ilo0 + 1, ihi = ihi0 + 1;
+  for (int i = ilo; i <= ihi - 1; ++i) {
+    // The reflector that annihilates A(i+2:ihi, i), applied from the right to A(1:ihi, i+1:ihi)
+    // and from the left to A(i+1:ihi, i+1:n).
+    double tau = 0.0;
+    if (!Reflector(ihi - i, A(i + 1, i), &A(std::min(i + 2, n), i), tau)) return HessenbergQrStatus::kNeedsLapack;
+    const double aii = A(i + 1, i);
+    A(i + 1, i) = 1.0;
+    ApplyReflector(/*left=*/false, ihi, ihi - i, &A(i + 1, i), tau, &A(1, i + 1), lda, work);
+    ApplyReflector(/*left=*/true, ihi - i, n - i, &A(i + 1, i), tau, &A(i + 1, i + 1), lda, work);
+    A(i + 1, i) = aii;
   }
   return HessenbergQrStatus::kConverged;
 }

@@ -1,4 +1,8 @@
 #pragma once
+// The steps of LAPACK's dgeev after the balancing, for the eigenvalues only,
+// without its calls: the reduction to Hessenberg form (dgehrd) and the
+// eigenvalues of the Hessenberg matrix (dhseqr).
+//
 // Eigenvalues of an upper Hessenberg matrix by the implicit double-shift QR
 // algorithm (J. G. F. Francis, "The QR transformation, a unitary analogue to
 // the LR transformation", The Computer Journal 4, 1961-62), eigenvalues only:
@@ -33,5 +37,15 @@ enum class HessenbergQrStatus { kConverged, kNeedsLapack };
 // consecutively, positive imaginary part first.
 HessenbergQrStatus HessenbergEigenvalues(double* h, int n, int ldh, int ilo, int ihi, double* wr,
                                          double* wi);
+
+// The reduction to upper Hessenberg form by Householder reflectors that
+// precedes it in dgeev: LAPACK's dgehrd on a matrix below 128 rows (its
+// unblocked dgehd2), operation for operation, so the result is dgehrd's bit
+// for bit (reflectors below the subdiagonal included). a: column-major n x n,
+// leading dimension lda, balanced by dgebal with ilo..ihi (0-based,
+// inclusive); overwritten. work: n doubles. kNeedsLapack where dlarfg would
+// rescale (a reflector's entries beyond 2^-511 or 2^486, or its norm below
+// 2^-969): the caller then calls dgehrd on its own copy of the matrix.
+HessenbergQrStatus HessenbergReduction(double* a, int n, int lda, int ilo, int ihi, double* work);
 
 }  // namespace hoverlab::design

@@ -1245,9 +1245,7 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
 // code, so that neither result depends on the workspace dgeev would hand over; and only for a
 // matrix dgeev would not first scale (its rule: largest entry in [smlnum, 1 / smlnum],
 // smlnum = sqrt(safe minimum) / precision). Anything else goes through BalancedEigenvalues and
-// BalancedNorm as before. dhseqr's dlahqr steps are HessenbergEigenvalues's, bit for bit and
-// without the calls (design/hessenberg_eigenvalues.h); dhseqr itself takes over where that
-// routine would need LAPACK's rescaling or does not converge.
+// BalancedNorm as before.
 struct BalancedSpectrum {
   VectorXcd eigenvalues;  // NaN when the QR algorithm failed
   double balanced_norm = 0;
@@ -1270,11 +1268,17 @@ BalancedSpectrum SpectrumOf(MatrixXd M) {
   double unused = 0;
   dgebal_("B", &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
   out.balanced_norm = M.norm();
-  dgehrd_(&n, &ilo, &ihi, M.data(), &n, tau.data(), work.data(), &n, &info);
-  const MatrixXd hessenberg = M;
+  // dgehrd and dhseqr's steps without their calls (design/hessenberg_eigenvalues.h), LAPACK's
+  // own routines where those would rescale or not converge.
+  MatrixXd copy = M;
+  if (HessenbergReduction(M.data(), n, n, ilo - 1, ihi - 1, work.data()) != HessenbergQrStatus::kConverged) {
+    M = copy;
+    dgehrd_(&n, &ilo, &ihi, M.data(), &n, tau.data(), work.data(), &n, &info);
+  }
+  copy = M;
   if (HessenbergEigenvalues(M.data(), n, n, ilo - 1, ihi - 1, wr.data(), wi.data()) !=
       HessenbergQrStatus::kConverged) {
-    M = hessenberg;
+    M = copy;
     dhseqr_("E", "N", &n, &ilo, &ihi, M.data(), &n, wr.data(), wi.data(), &unused, &one, work.data(), &n, &info, 1,
             1);
   }

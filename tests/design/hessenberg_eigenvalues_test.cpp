@@ -1,5 +1,5 @@
-// Tests of design/hessenberg_eigenvalues.h: on every matrix it converges on,
-// its eigenvalues are LAPACK dhseqr's bit for bit (the promise that lets the
+// Tests of design/hessenberg_eigenvalues.h: on every matrix they take, the
+// Hessenberg form is LAPACK dgehrd's and the eigenvalues dhseqr's, bit for bit (the promise that lets the
 // Riccati answer check use it in dhseqr's place), on random matrices and on
 // the structures that exercise each branch (exceptional shifts, deflation at
 // zero, isolated eigenvalues, 2 x 2 blocks with real and complex
@@ -37,21 +37,33 @@ struct Outcome {
   std::string first_difference;
 };
 
-// Balances and reduces M as dgeev does, then compares HessenbergEigenvalues
-// with dhseqr("E", "N") on copies of the same Hessenberg matrix.
+// Balances M as dgeev does, then compares HessenbergReduction with dgehrd
+// (the whole matrix, bit for bit) and HessenbergEigenvalues with
+// dhseqr("E", "N") on the two Hessenberg forms.
 Outcome Compare(MatrixXd M) {
   const int n = static_cast<int>(M.rows());
   int ilo = 0, ihi = 0, info = 0, one = 1;
   std::vector<double> scale(static_cast<std::size_t>(n) + 1), tau(static_cast<std::size_t>(n) + 1),
       work(static_cast<std::size_t>(n) + 1);
   dgebal_("B", &n, M.data(), &n, &ilo, &ihi, scale.data(), &info, 1);
-  dgehrd_(&n, &ilo, &ihi, M.data(), &n, tau.data(), work.data(), &n, &info);
   MatrixXd lapack = M, ours = M;
+  dgehrd_(&n, &ilo, &ihi, lapack.data(), &n, tau.data(), work.data(), &n, &info);
+  Outcome out;
+  out.status = HessenbergReduction(ours.data(), n, n, ilo - 1, ihi - 1, work.data());
+  if (out.status != HessenbergQrStatus::kConverged) return out;
+  for (int k = 0; k < n * n; ++k) {
+    if (std::memcmp(lapack.data() + k, ours.data() + k, sizeof(double)) != 0) {
+      out.same_bits = false;
+      out.first_difference = "Hessenberg form, entry " + std::to_string(k % n) + ", " + std::to_string(k / n) +
+                             ": dgehrd " + std::to_string(lapack.data()[k]) + ", here " +
+                             std::to_string(ours.data()[k]);
+      return out;
+    }
+  }
   std::vector<double> wr(static_cast<std::size_t>(n) + 1), wi(wr), wr2(wr), wi2(wr);
   double unused = 0;
   dhseqr_("E", "N", &n, &ilo, &ihi, lapack.data(), &n, wr.data(), wi.data(), &unused, &one, work.data(), &n,
           &info, 1, 1);
-  Outcome out;
   out.status = HessenbergEigenvalues(ours.data(), n, n, ilo - 1, ihi - 1, wr2.data(), wi2.data());
   if (out.status != HessenbergQrStatus::kConverged) return out;
   EXPECT_EQ(info, 0);
