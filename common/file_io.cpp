@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include <openssl/evp.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -21,6 +22,27 @@
 namespace hoverlab {
 
 const char* Version() { return HOVERLAB_VERSION; }
+
+namespace {
+
+// Asks the kernel for transparent huge pages (2 MiB) under the whole 2 MiB blocks of a large
+// buffer before it is first written, so that the first write faults once a block instead of
+// once every 4 KiB. On a virtual machine each small fault costs about 3 us (a 15 MB batch of
+// matrix problems took 3 700 of them, 5 us a problem). Advice only: where transparent huge
+// pages are off, or the buffer is small, nothing changes.
+void AdviseHugePages(char* data, std::size_t size) {
+#ifdef MADV_HUGEPAGE
+  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
+  const std::uintptr_t begin = (reinterpret_cast<std::uintptr_t>(data) + kHuge - 1) & ~(kHuge - 1);
+  const std::uintptr_t end = (reinterpret_cast<std::uintptr_t>(data) + size) & ~(kHuge - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)data;
+  (void)size;
+#endif
+}
+
+}  // namespace
 
 std::string ReadFile(const std::string& path) {
   std::error_code ec;
@@ -41,6 +63,10 @@ std::string ReadFile(const std::string& path) {
   std::string bytes;
   std::size_t used = 0;
   for (std::size_t block = first_block;; block = std::min<std::size_t>(2 * block, std::size_t{1} << 26)) {
+    if (bytes.capacity() < used + block) {
+      bytes.reserve(used + block);
+      AdviseHugePages(bytes.data(), bytes.capacity());
+    }
     bytes.resize(used + block);
     in.read(bytes.data() + used, static_cast<std::streamsize>(block));
     used += static_cast<std::size_t>(in.gcount());
