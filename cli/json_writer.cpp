@@ -159,10 +159,26 @@ void JsonWriter::AppendEscaped(std::string_view value) {
 }
 
 void JsonWriter::Rows(const Eigen::MatrixXd& m) {
+  // A square matrix's entry below the diagonal whose bits equal its mirror's above (a
+  // symmetric X: 66 of 144 numbers at n = 12) copies the text written for that one instead of
+  // formatting the same double again.
+  const bool square = m.rows() == m.cols();
+  if (square) upper_text_.assign(static_cast<std::size_t>(m.size()), {0, 0});
   BeginArray();
   for (Eigen::Index r = 0; r < m.rows(); ++r) {
     BeginArray();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) Number(m(r, c));
+    for (Eigen::Index c = 0; c < m.cols(); ++c) {
+      const double value = m(r, c);
+      BeforeValue();
+      if (square && c < r && std::memcmp(&value, &m(c, r), sizeof value) == 0) {
+        const auto [offset, length] = upper_text_[static_cast<std::size_t>(c + r * m.rows())];
+        out_.append(out_, offset, length);
+        continue;
+      }
+      const std::size_t start = out_.size();
+      AppendJsonNumber(out_, value);
+      if (square && c > r) upper_text_[static_cast<std::size_t>(r + c * m.rows())] = {start, out_.size() - start};
+    }
     EndArray();
   }
   EndArray();

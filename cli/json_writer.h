@@ -21,6 +21,7 @@
 #include <Eigen/Dense>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace hoverlab::cli {
@@ -60,6 +61,8 @@ class JsonWriter {
   // Per open container: whether it has an element yet.
   std::vector<bool> has_element_;
   bool after_key_ = false;
+  // Rows: where each entry above the diagonal of a square matrix was written (offset, length).
+  std::vector<std::pair<std::size_t, std::size_t>> upper_text_;
 };
 
 // The characters nlohmann::json writes for a double (see above), appended.

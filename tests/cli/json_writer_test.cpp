@@ -183,5 +183,44 @@ TEST(JsonWriter, DocumentsAsNlohmannDumpsThemCompactAndIndented) {
   }
 }
 
+// Rows copies the text of an entry above the diagonal for its mirror below only where the two
+// doubles have the same bits: a symmetric matrix, one whose mirrors differ in the last bit, a
+// signed zero against a zero, a NaN pair, and non-square ones all read as nlohmann writes them.
+TEST(JsonWriter, RowsOfSymmetricAndNearlySymmetricMatricesAsNlohmannDumpsThem) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd symmetric(5, 5);
+  for (Eigen::Index j = 0; j < 5; ++j) {
+    for (Eigen::Index i = j; i < 5; ++i) symmetric(i, j) = symmetric(j, i) = normal(rng) * std::pow(10.0, i - 2.0 * j);
+  }
+  Eigen::MatrixXd nearly = symmetric;
+  nearly(3, 1) = std::nextafter(nearly(1, 3), 1e300);
+  nearly(0, 4) = 0.0;
+  nearly(4, 0) = -0.0;
+  nearly(2, 0) = nearly(0, 2) = std::numeric_limits<double>::quiet_NaN();
+  for (const Eigen::MatrixXd& m :
+       {symmetric, nearly, Eigen::MatrixXd(Eigen::MatrixXd::Ones(2, 3)), Eigen::MatrixXd(symmetric.leftCols(4))}) {
+    for (const int indent : {-1, 2}) {
+      std::string text;
+      JsonWriter w(text, indent);
+      w.BeginArray();
+      w.Rows(m);
+      w.Rows(m.transpose());
+      w.EndArray();
+      json reference = json::array();
+      for (const Eigen::MatrixXd& part : {m, Eigen::MatrixXd(m.transpose())}) {
+        json rows = json::array();
+        for (Eigen::Index r = 0; r < part.rows(); ++r) {
+          json row = json::array();
+          for (Eigen::Index c = 0; c < part.cols(); ++c) row.push_back(part(r, c));
+          rows.push_back(row);
+        }
+        reference.push_back(rows);
+      }
+      EXPECT_EQ(text, reference.dump(indent)) << m;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace hoverlab::cli
