@@ -620,15 +620,6 @@ bool PivotsNonsingular(const Eigen::Ref<const MatrixXd>& lu) {
 
 double LogAbsDeterminant(const Eigen::Ref<const MatrixXd>& lu) { return lu.diagonal().cwiseAbs().array().log().sum(); }
 
-// Y = W^-1 B from Eigen's LU, B and Y given as transposes (SolveTransposedFactors; the LU's
-// permutation sends row i of B to row to(i) of P B).
-void SolveTransposed(const Eigen::PartialPivLU<MatrixXd>& lu, const MatrixXd& Bt, MatrixXd& Yt) {
-  const auto& to = lu.permutationP().indices();
-  std::vector<int> row_of(static_cast<std::size_t>(lu.rows()));
-  for (Eigen::Index i = 0; i < lu.rows(); ++i) row_of[static_cast<std::size_t>(to(i))] = static_cast<int>(i);
-  SolveTransposedFactors(lu.matrixLU().data(), lu.rows(), lu.rows(), row_of.data(), Bt, Yt);
-}
-
 // The closed loop of the Newton (Kleinman / Hewer) equation for the current X and its right-hand
 // side, with a descriptor E taken out (Ac E^-1, E^-T rhs E^-1), so the equation has E = I:
 //   CARE: Ac' D + D Ac = -res,   DARE: Ac' D Ac - D = -res.
@@ -983,18 +974,24 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
     if (!PivotsNonsingular(ag_lu.lu())) return std::nullopt;
     MatrixXd AgInvT(n, n);
     ag_lu.SolveTransposed(MatrixXd::Identity(n, n), AgInvT);
-    const MatrixXd AgInvG = AgInvT.transpose() * G;
-    const MatrixXd QAgInv = Qf * AgInvT.transpose();
-    const Eigen::PartialPivLU<MatrixXd> v_lu(F.transpose() - gamma * MatrixXd::Identity(n, n) +
-                                             Qf * AgInvG);
-    if (!rcond_of(v_lu)) return std::nullopt;
+    MatrixXd AgInvG(n, n), QAgInv(n, n), V = F.transpose() - gamma * MatrixXd::Identity(n, n);
+    Multiply(AgInvG, AgInvT.transpose(), G);
+    Multiply(QAgInv, Qf, AgInvT.transpose());
+    Multiply(V, Qf, AgInvG, /*accumulate=*/true);
+    const SmallLu v_lu(V);
+    if (!PivotsNonsingular(v_lu.lu())) return std::nullopt;
     MatrixXd VInvT(n, n);
-    SolveTransposed(v_lu, MatrixXd::Identity(n, n), VInvT);
+    v_lu.SolveTransposed(MatrixXd::Identity(n, n), VInvT);
+    // V's inverse is at hand, so its 1-norm condition is exact, not estimated: the 1-norm of
+    // V^-1 is the largest row sum of |V^-T|.
+    const double rc = 1.0 / (V.cwiseAbs().colwise().sum().maxCoeff() * VInvT.cwiseAbs().rowwise().sum().maxCoeff());
+    sol.rcond = std::min(sol.rcond, rc);
+    if (!(rc > static_cast<double>(n) * kEps)) return std::nullopt;
     E = MatrixXd::Identity(n, n) + 2.0 * gamma * VInvT;
     G = 2.0 * gamma * AgInvG * VInvT.transpose();
     // (V^-1 Qf Ag^-1)' = P' in place of P: P is symmetrised below, which is the same for both.
     P.resize(n, n);
-    SolveTransposed(v_lu, QAgInv.transpose(), P);
+    v_lu.SolveTransposed(QAgInv.transpose(), P);
     P *= 2.0 * gamma;
   } else {
     h_norm = 0.0;
