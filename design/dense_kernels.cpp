@@ -142,8 +142,9 @@ void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const
   }
 }
 
-// y[0..r) -= sum_k c[k c_stride] rows[k r .. k r + r) for k < count, four rows per pass, so
-// that y is loaded and stored once for four of them. y, rows and c do not overlap.
+// y[0..r) -= sum_k c[k c_stride] rows[k r .. k r + r) for k < count, four rows per pass (and
+// the last one to three in one), so that y is loaded and stored once a pass. y, rows and c do
+// not overlap.
 HOVERLAB_KERNEL_CLONES
 void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict rows,
                                   const double* __restrict c, Index c_stride, Index count, Index r) {
@@ -157,10 +158,22 @@ void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict
     const double* const r3 = r2 + r;
     for (Index j = 0; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
   }
-  for (; k < count; ++k) {
-    const double ck = c[k * c_stride];
-    const double* const rk = rows + k * r;
-    for (Index j = 0; j < r; ++j) y[j] -= ck * rk[j];
+  // The last one to three rows in one pass, subtracted one after the other as separate passes
+  // would (the same bits).
+  const Index left = count - k;
+  if (left == 0) return;
+  const double* const r0 = rows + k * r;
+  const double* const r1 = r0 + r;
+  const double* const r2 = r1 + r;
+  const double c0 = c[k * c_stride];
+  const double c1 = left > 1 ? c[(k + 1) * c_stride] : 0.0;
+  const double c2 = left > 2 ? c[(k + 2) * c_stride] : 0.0;
+  if (left == 1) {
+    for (Index j = 0; j < r; ++j) y[j] -= c0 * r0[j];
+  } else if (left == 2) {
+    for (Index j = 0; j < r; ++j) y[j] = (y[j] - c0 * r0[j]) - c1 * r1[j];
+  } else {
+    for (Index j = 0; j < r; ++j) y[j] = ((y[j] - c0 * r0[j]) - c1 * r1[j]) - c2 * r2[j];
   }
 }
 
