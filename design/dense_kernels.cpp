@@ -28,9 +28,9 @@ typedef double Packet __attribute__((vector_size(4 * sizeof(double))));
 
 // C (m x n) = A (m x k) B (k x n), or C += A B, column-major with leading
 // dimensions lda, ldb, ldc. Every element is summed over p in order, from
-// zero or from its old value, whichever block it falls in: 8 x 4 and 4 x 4
-// blocks keep their sums in registers, the edges are the same sums one at a
-// time.
+// zero or from its old value, whichever block it falls in: 12 x 4, 8 x 4 and
+// 4 x 4 blocks keep their sums in registers, the edges are the same sums one
+// at a time.
 HOVERLAB_KERNEL_CLONES
 void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const double* B,
                     Index ldb, double* C, Index ldc, bool accumulate) {
@@ -46,6 +46,56 @@ void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const
     double* const c2 = c1 + ldc;
     double* const c3 = c2 + ldc;
     Index i = 0;
+    for (; i + 12 <= m; i += 12) {  // 12 x 4: 48 sums in 12 packets (of AVX2's 16 registers)
+      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {}, u0 = {}, u1 = {}, u2 = {}, u3 = {};
+      Packet w0 = {}, w1 = {}, w2 = {}, w3 = {};
+      if (accumulate) {
+        std::memcpy(&s0, c0 + i, sizeof s0);
+        std::memcpy(&s1, c1 + i, sizeof s1);
+        std::memcpy(&s2, c2 + i, sizeof s2);
+        std::memcpy(&s3, c3 + i, sizeof s3);
+        std::memcpy(&u0, c0 + i + 4, sizeof u0);
+        std::memcpy(&u1, c1 + i + 4, sizeof u1);
+        std::memcpy(&u2, c2 + i + 4, sizeof u2);
+        std::memcpy(&u3, c3 + i + 4, sizeof u3);
+        std::memcpy(&w0, c0 + i + 8, sizeof w0);
+        std::memcpy(&w1, c1 + i + 8, sizeof w1);
+        std::memcpy(&w2, c2 + i + 8, sizeof w2);
+        std::memcpy(&w3, c3 + i + 8, sizeof w3);
+      }
+      const double* a = A + i;
+      for (Index p = 0; p < k; ++p, a += lda) {
+        Packet ap, aq, ar;
+        std::memcpy(&ap, a, sizeof ap);
+        std::memcpy(&aq, a + 4, sizeof aq);
+        std::memcpy(&ar, a + 8, sizeof ar);
+        const double x0 = b0[p], x1 = b1[p], x2 = b2[p], x3 = b3[p];
+        s0 += ap * x0;
+        s1 += ap * x1;
+        s2 += ap * x2;
+        s3 += ap * x3;
+        u0 += aq * x0;
+        u1 += aq * x1;
+        u2 += aq * x2;
+        u3 += aq * x3;
+        w0 += ar * x0;
+        w1 += ar * x1;
+        w2 += ar * x2;
+        w3 += ar * x3;
+      }
+      std::memcpy(c0 + i, &s0, sizeof s0);
+      std::memcpy(c1 + i, &s1, sizeof s1);
+      std::memcpy(c2 + i, &s2, sizeof s2);
+      std::memcpy(c3 + i, &s3, sizeof s3);
+      std::memcpy(c0 + i + 4, &u0, sizeof u0);
+      std::memcpy(c1 + i + 4, &u1, sizeof u1);
+      std::memcpy(c2 + i + 4, &u2, sizeof u2);
+      std::memcpy(c3 + i + 4, &u3, sizeof u3);
+      std::memcpy(c0 + i + 8, &w0, sizeof w0);
+      std::memcpy(c1 + i + 8, &w1, sizeof w1);
+      std::memcpy(c2 + i + 8, &w2, sizeof w2);
+      std::memcpy(c3 + i + 8, &w3, sizeof w3);
+    }
     for (; i + 8 <= m; i += 8) {  // 8 x 4: 32 sums in 8 packets, two loads of A per p
       Packet s0 = {}, s1 = {}, s2 = {}, s3 = {}, u0 = {}, u1 = {}, u2 = {}, u3 = {};
       if (accumulate) {
