@@ -1136,8 +1136,16 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
     }
     return i;
   };
-  const auto join = [&](int a, int b) { parent[static_cast<std::size_t>(find(a))] = find(b); };
-  for (int j = 0; j < n; ++j) {
+  int components = N;
+  const auto join = [&](int a, int b) {
+    const int ra = find(a), rb = find(b);
+    if (ra != rb) {
+      parent[static_cast<std::size_t>(ra)] = rb;
+      --components;
+    }
+  };
+  // A dense problem is one block after its first column or so: the scan stops there.
+  for (int j = 0; j < n && components > 1; ++j) {
     for (int i = 0; i < n; ++i) {
       if (i != j && (p.A(i, j) != 0.0 || p.Q(i, j) != 0.0)) join(i, j);
     }
@@ -1145,11 +1153,12 @@ std::optional<RiccatiResult> SolveDecoupled(const Problem& p, const RiccatiOptio
       if (p.B(j, k) != 0.0 || p.S(j, k) != 0.0) join(j, n + k);
     }
   }
-  for (int k = 0; k < m; ++k) {
+  for (int k = 0; k < m && components > 1; ++k) {
     for (int l = 0; l < m; ++l) {
       if (k != l && p.R(k, l) != 0.0) join(n + k, n + l);
     }
   }
+  if (components == 1) return std::nullopt;
   std::vector<std::vector<int>> states, inputs;
   std::vector<int> group_of(static_cast<std::size_t>(N), -1);
   for (int i = 0; i < N; ++i) {

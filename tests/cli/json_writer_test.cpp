@@ -141,7 +141,7 @@ json Reference() {
   return json{{"K", {{1.5, -2.0}, {0.0, 3e-7}}},
               {"balanced", false},
               {"closed_loop_eigenvalues", {{{"im", 0.5}, {"re", -1.0}}, {{"im", -0.5}, {"re", -1.0}}}},
-              {"diagnostics", {"method: \"doubling\"\tok\n", std::string("ctl\x01")}},
+              {"diagnostics", {"method: \"doubling\"\tok\n", std::string("ctl\x01"), "\\path\\ \u00fc\x1f\b\f\r", ""}},
               {"empty", json::array()},
               {"iterations", 3},
               {"method", "doubling"}};
@@ -160,7 +160,7 @@ void WriteReference(JsonWriter& w) {
   w.Key("closed_loop_eigenvalues");
   w.ComplexList(ev);
   w.Key("diagnostics");
-  w.Strings({"method: \"doubling\"\tok\n", std::string("ctl\x01")});
+  w.Strings({"method: \"doubling\"\tok\n", std::string("ctl\x01"), "\\path\\ \u00fc\x1f\b\f\r", ""});
   w.Key("empty");
   w.Numbers(Eigen::VectorXd());
   w.Key("iterations");
