@@ -201,13 +201,40 @@ void JsonWriter::Strings(const std::vector<std::string>& v) {
 }
 
 void JsonWriter::ComplexList(const Eigen::VectorXcd& v) {
+  // The second of a complex-conjugate pair (the real part's bits the same, the imaginary part's
+  // negated, both finite) copies the text of the element before it, with the sign of "im"
+  // turned.
+  const auto same_bits = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  std::size_t im_at = 0, im_length = 0, re_at = 0, re_length = 0;
   BeginArray();
   for (Eigen::Index k = 0; k < v.size(); ++k) {
+    const double im = v(k).imag(), re = v(k).real();
+    const bool conjugate = k > 0 && std::isfinite(im) && std::isfinite(re) && same_bits(re, v(k - 1).real()) &&
+                           same_bits(im, -v(k - 1).imag());
     BeginObject();
     Key("im");
-    Number(v(k).imag());
+    BeforeValue();
+    const std::size_t im_start = out_.size();
+    if (!conjugate) {
+      AppendJsonNumber(out_, im);
+    } else if (out_[im_at] == '-') {
+      out_.append(out_, im_at + 1, im_length - 1);
+    } else {
+      out_ += '-';
+      out_.append(out_, im_at, im_length);
+    }
+    im_at = im_start;
+    im_length = out_.size() - im_start;
     Key("re");
-    Number(v(k).real());
+    BeforeValue();
+    const std::size_t re_start = out_.size();
+    if (conjugate) {
+      out_.append(out_, re_at, re_length);
+    } else {
+      AppendJsonNumber(out_, re);
+    }
+    re_at = re_start;
+    re_length = out_.size() - re_start;
     EndObject();
   }
   EndArray();

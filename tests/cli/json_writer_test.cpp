@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -219,6 +220,29 @@ TEST(JsonWriter, RowsOfSymmetricAndNearlySymmetricMatricesAsNlohmannDumpsThem) {
       }
       EXPECT_EQ(text, reference.dump(indent)) << m;
     }
+  }
+}
+
+// ComplexList copies a conjugate's text from the element before it only when the real part's
+// bits are the same and the imaginary part's are negated: pairs, a run of alternating signs,
+// real repeated eigenvalues (+0 and +0 are not conjugate, +0 and -0 are), NaN and infinity.
+TEST(JsonWriter, ComplexListsAsNlohmannDumpsThem) {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const std::vector<std::complex<double>> values = {
+      {-1.0, 0.5}, {-1.0, -0.5}, {-1.0, 0.5}, {-1.0, -0.5}, {-2.0, 0.0}, {-2.0, 0.0}, {-2.0, -0.0},
+      {0.25, -3e-7}, {0.25, 3e-7}, {nan, 1.0}, {nan, -1.0}, {1.0, nan}, {1.0, -nan}, {1.0, nan}, {inf, 2.0},
+      {inf, -2.0}, {-1.0, 1e300}, {-1.0, -1e300}, {3.0, 1.0 / 3.0}, {3.0, -1.0 / 3.0 + 1e-17}};
+  Eigen::VectorXcd v(static_cast<Eigen::Index>(values.size()));
+  json reference = json::array();
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    v(static_cast<Eigen::Index>(k)) = values[k];
+    reference.push_back({{"im", values[k].imag()}, {"re", values[k].real()}});
+  }
+  for (const int indent : {-1, 2}) {
+    std::string text;
+    JsonWriter w(text, indent);
+    w.ComplexList(v);
+    EXPECT_EQ(text, reference.dump(indent));
   }
 }
 
