@@ -227,6 +227,13 @@ void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict
   }
 }
 
+// y[0..r) /= u: the back substitution's divisions, four at a time in the AVX2 clone (a
+// division's throughput, not its instruction, is what it costs).
+HOVERLAB_KERNEL_CLONES
+void DivideKernel(double* y, Index r, double u) {
+  for (Index j = 0; j < r; ++j) y[j] /= u;
+}
+
 // Right-looking LU of the column-major n x n matrix a (leading dimension
 // ld >= n + 3, the rows below n zero), in place (dgetf2's steps: pivot, swap
 // whole rows, divide the column below the pivot by it, rank-one update of the
@@ -319,8 +326,7 @@ void SolveTransposedFactors(const double* lu, Index n, Index ld, const int* row_
   for (Index i = n - 1; i >= 0; --i) {  // U Y = Z: U(i, i+1..n-1), then U(i, i)
     double* const yi = y + i * r;
     SubtractRowCombinationKernel(yi, y + (i + 1) * r, lu + i + (i + 1) * ld, ld, n - 1 - i, r);
-    const double u = lu[i + i * ld];
-    for (Index j = 0; j < r; ++j) yi[j] /= u;
+    DivideKernel(yi, r, lu[i + i * ld]);
   }
 }
 
