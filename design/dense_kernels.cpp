@@ -206,7 +206,18 @@ void SubtractRowCombinationKernel(double* __restrict y, const double* __restrict
     const double* const r1 = r0 + r;
     const double* const r2 = r1 + r;
     const double* const r3 = r2 + r;
-    for (Index j = 0; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
+    Index j = 0;
+    for (; j + 4 <= r; j += 4) {  // the same sums in explicit packets: no vectoriser prologue
+      Packet y4, x0, x1, x2, x3;
+      std::memcpy(&y4, y + j, sizeof y4);
+      std::memcpy(&x0, r0 + j, sizeof x0);
+      std::memcpy(&x1, r1 + j, sizeof x1);
+      std::memcpy(&x2, r2 + j, sizeof x2);
+      std::memcpy(&x3, r3 + j, sizeof x3);
+      y4 -= (c0 * x0 + c1 * x1) + (c2 * x2 + c3 * x3);
+      std::memcpy(y + j, &y4, sizeof y4);
+    }
+    for (; j < r; ++j) y[j] -= (c0 * r0[j] + c1 * r1[j]) + (c2 * r2[j] + c3 * r3[j]);
   }
   // The last one to three rows in one pass, subtracted one after the other as separate passes
   // would (the same bits).
