@@ -1,11 +1,9 @@
 set(hoverlab_design_sources
   analysis.cpp
   balance.cpp
-  dense_kernels.cpp
   bryson.cpp
   design_spec.cpp
   gains_file.cpp
-  hessenberg_eigenvalues.cpp
   hover_design.cpp
   lyapunov.cpp
   pid_synthesis.cpp
@@ -20,13 +18,22 @@ set(hoverlab_design_sources
   tune_problem.cpp
   tune_spec.cpp
 )
-hoverlab_check_listed(${hoverlab_design_sources})
-# No product may be fused into a sum (-mfma or -march=native in CMAKE_CXX_FLAGS would let the
-# compiler): the kernels promise the same bits on every machine, the QR dhseqr's.
-set_source_files_properties(dense_kernels.cpp hessenberg_eigenvalues.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The Riccati solvers' small dense kernels and dgeev's steps without the calls
+# (dense_kernels.h, hessenberg_eigenvalues.h): a library of their own that
+# needs only Eigen's headers, so that their tests run in the sanitizer subset
+# (tests/CMakeLists.txt) without building the rest of design/. No product may
+# be fused into a sum (-mfma or -march=native in CMAKE_CXX_FLAGS would let the
+# compiler): the kernels promise the same bits on every machine, the
+# Hessenberg steps LAPACK's.
+set(hoverlab_design_kernel_sources dense_kernels.cpp hessenberg_eigenvalues.cpp)
+hoverlab_check_listed(${hoverlab_design_sources} ${hoverlab_design_kernel_sources})
+add_library(hoverlab_design_kernels ${hoverlab_design_kernel_sources})
+target_include_directories(hoverlab_design_kernels PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(hoverlab_design_kernels PUBLIC Eigen3::Eigen PRIVATE hoverlab_warnings)
+target_compile_options(hoverlab_design_kernels PRIVATE -ffp-contract=off)
 add_library(hoverlab_design ${hoverlab_design_sources} ${CMAKE_SOURCE_DIR}/cmake/empty.cpp)
-target_link_libraries(hoverlab_design PUBLIC hoverlab_linearize ${LAPACK_LIBRARIES} PkgConfig::IPOPT
-  PRIVATE hoverlab_warnings)
+target_link_libraries(hoverlab_design PUBLIC hoverlab_linearize hoverlab_design_kernels ${LAPACK_LIBRARIES}
+  PkgConfig::IPOPT PRIVATE hoverlab_warnings)
 # SuiteSparse (KLU, UMFPACK, CHOLMOD through Eigen's support modules): the
 # sparse paths of the tuner (design/lyapunov.cpp, design/tune_*.cpp).
 find_path(SUITESPARSE_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse)

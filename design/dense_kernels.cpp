@@ -26,6 +26,104 @@ using Eigen::Index;
 // memcpy, which compiles to unaligned moves.
 typedef double Packet __attribute__((vector_size(4 * sizeof(double))));
 
+// Four columns of B and the same four of C, for the blocks below.
+struct FourColumns {
+  const double* b0;
+  const double* b1;
+  const double* b2;
+  const double* b3;
+  double* c0;
+  double* c1;
+  double* c2;
+  double* c3;
+};
+
+// Rows i..i+4R-1 of the four columns: 4R x 4 sums in R x 4 packets, R loads
+// of A and four broadcasts of B per p. Written out for R = 3, 2, 1 (12 of
+// AVX2's 16 registers at R = 3): a generic version on arrays of packets kept
+// them in memory.
+[[gnu::always_inline]] inline void Load(Packet& x, const double* p, bool accumulate) {
+  if (accumulate) {
+    std::memcpy(&x, p, sizeof x);
+  } else {
+    x = Packet{};
+  }
+}
+
+[[gnu::always_inline]] inline void Block12(const FourColumns& q, Index i, Index k, const double* A, Index lda,
+                                           bool accumulate) {
+  Packet s0, s1, s2, s3, u0, u1, u2, u3, w0, w1, w2, w3;
+  Load(s0, q.c0 + i, accumulate), Load(s1, q.c1 + i, accumulate), Load(s2, q.c2 + i, accumulate);
+  Load(s3, q.c3 + i, accumulate), Load(u0, q.c0 + i + 4, accumulate), Load(u1, q.c1 + i + 4, accumulate);
+  Load(u2, q.c2 + i + 4, accumulate), Load(u3, q.c3 + i + 4, accumulate), Load(w0, q.c0 + i + 8, accumulate);
+  Load(w1, q.c1 + i + 8, accumulate), Load(w2, q.c2 + i + 8, accumulate), Load(w3, q.c3 + i + 8, accumulate);
+  const double* a = A + i;
+  for (Index p = 0; p < k; ++p, a += lda) {
+    Packet ap, aq, ar;
+    std::memcpy(&ap, a, sizeof ap);
+    std::memcpy(&aq, a + 4, sizeof aq);
+    std::memcpy(&ar, a + 8, sizeof ar);
+    const double x0 = q.b0[p], x1 = q.b1[p], x2 = q.b2[p], x3 = q.b3[p];
+    s0 += ap * x0, s1 += ap * x1, s2 += ap * x2, s3 += ap * x3;
+    u0 += aq * x0, u1 += aq * x1, u2 += aq * x2, u3 += aq * x3;
+    w0 += ar * x0, w1 += ar * x1, w2 += ar * x2, w3 += ar * x3;
+  }
+  std::memcpy(q.c0 + i, &s0, sizeof s0), std::memcpy(q.c1 + i, &s1, sizeof s1);
+  std::memcpy(q.c2 + i, &s2, sizeof s2), std::memcpy(q.c3 + i, &s3, sizeof s3);
+  std::memcpy(q.c0 + i + 4, &u0, sizeof u0), std::memcpy(q.c1 + i + 4, &u1, sizeof u1);
+  std::memcpy(q.c2 + i + 4, &u2, sizeof u2), std::memcpy(q.c3 + i + 4, &u3, sizeof u3);
+  std::memcpy(q.c0 + i + 8, &w0, sizeof w0), std::memcpy(q.c1 + i + 8, &w1, sizeof w1);
+  std::memcpy(q.c2 + i + 8, &w2, sizeof w2), std::memcpy(q.c3 + i + 8, &w3, sizeof w3);
+}
+
+[[gnu::always_inline]] inline void Block8(const FourColumns& q, Index i, Index k, const double* A, Index lda,
+                                          bool accumulate) {
+  Packet s0, s1, s2, s3, u0, u1, u2, u3;
+  Load(s0, q.c0 + i, accumulate), Load(s1, q.c1 + i, accumulate), Load(s2, q.c2 + i, accumulate);
+  Load(s3, q.c3 + i, accumulate), Load(u0, q.c0 + i + 4, accumulate), Load(u1, q.c1 + i + 4, accumulate);
+  Load(u2, q.c2 + i + 4, accumulate), Load(u3, q.c3 + i + 4, accumulate);
+  const double* a = A + i;
+  for (Index p = 0; p < k; ++p, a += lda) {
+    Packet ap, aq;
+    std::memcpy(&ap, a, sizeof ap);
+    std::memcpy(&aq, a + 4, sizeof aq);
+    const double x0 = q.b0[p], x1 = q.b1[p], x2 = q.b2[p], x3 = q.b3[p];
+    s0 += ap * x0, s1 += ap * x1, s2 += ap * x2, s3 += ap * x3;
+    u0 += aq * x0, u1 += aq * x1, u2 += aq * x2, u3 += aq * x3;
+  }
+  std::memcpy(q.c0 + i, &s0, sizeof s0), std::memcpy(q.c1 + i, &s1, sizeof s1);
+  std::memcpy(q.c2 + i, &s2, sizeof s2), std::memcpy(q.c3 + i, &s3, sizeof s3);
+  std::memcpy(q.c0 + i + 4, &u0, sizeof u0), std::memcpy(q.c1 + i + 4, &u1, sizeof u1);
+  std::memcpy(q.c2 + i + 4, &u2, sizeof u2), std::memcpy(q.c3 + i + 4, &u3, sizeof u3);
+}
+
+[[gnu::always_inline]] inline void Block4(const FourColumns& q, Index i, Index k, const double* A, Index lda,
+                                          bool accumulate) {
+  Packet s0, s1, s2, s3;
+  Load(s0, q.c0 + i, accumulate), Load(s1, q.c1 + i, accumulate), Load(s2, q.c2 + i, accumulate);
+  Load(s3, q.c3 + i, accumulate);
+  const double* a = A + i;
+  for (Index p = 0; p < k; ++p, a += lda) {
+    Packet ap;
+    std::memcpy(&ap, a, sizeof ap);
+    s0 += ap * q.b0[p], s1 += ap * q.b1[p], s2 += ap * q.b2[p], s3 += ap * q.b3[p];
+  }
+  std::memcpy(q.c0 + i, &s0, sizeof s0), std::memcpy(q.c1 + i, &s1, sizeof s1);
+  std::memcpy(q.c2 + i, &s2, sizeof s2), std::memcpy(q.c3 + i, &s3, sizeof s3);
+}
+
+// One row of the four columns, one sum at a time.
+[[gnu::always_inline]] inline void Row4(const FourColumns& q, Index i, Index k, const double* A, Index lda,
+                                        bool accumulate) {
+  double s0 = accumulate ? q.c0[i] : 0.0, s1 = accumulate ? q.c1[i] : 0.0;
+  double s2 = accumulate ? q.c2[i] : 0.0, s3 = accumulate ? q.c3[i] : 0.0;
+  for (Index p = 0; p < k; ++p) {
+    const double a = A[i + p * lda];
+    s0 += a * q.b0[p], s1 += a * q.b1[p], s2 += a * q.b2[p], s3 += a * q.b3[p];
+  }
+  q.c0[i] = s0, q.c1[i] = s1, q.c2[i] = s2, q.c3[i] = s3;
+}
+
 // C (m x n) = A (m x k) B (k x n), or C += A B, column-major with leading
 // dimensions lda, ldb, ldc. Every element is summed over p in order, from
 // zero or from its old value, whichever block it falls in: 12 x 4, 8 x 4 and
@@ -37,145 +135,20 @@ void MultiplyKernel(Index m, Index n, Index k, const double* A, Index lda, const
   const Index m4 = m - m % 4;
   Index j = 0;
   for (; j + 4 <= n; j += 4) {
-    const double* const b0 = B + j * ldb;
-    const double* const b1 = b0 + ldb;
-    const double* const b2 = b1 + ldb;
-    const double* const b3 = b2 + ldb;
-    double* const c0 = C + j * ldc;
-    double* const c1 = c0 + ldc;
-    double* const c2 = c1 + ldc;
-    double* const c3 = c2 + ldc;
+    const FourColumns q{B + j * ldb,       B + (j + 1) * ldb, B + (j + 2) * ldb, B + (j + 3) * ldb,
+                        C + j * ldc,       C + (j + 1) * ldc, C + (j + 2) * ldc, C + (j + 3) * ldc};
     Index i = 0;
-    for (; i + 12 <= m; i += 12) {  // 12 x 4: 48 sums in 12 packets (of AVX2's 16 registers)
-      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {}, u0 = {}, u1 = {}, u2 = {}, u3 = {};
-      Packet w0 = {}, w1 = {}, w2 = {}, w3 = {};
-      if (accumulate) {
-        std::memcpy(&s0, c0 + i, sizeof s0);
-        std::memcpy(&s1, c1 + i, sizeof s1);
-        std::memcpy(&s2, c2 + i, sizeof s2);
-        std::memcpy(&s3, c3 + i, sizeof s3);
-        std::memcpy(&u0, c0 + i + 4, sizeof u0);
-        std::memcpy(&u1, c1 + i + 4, sizeof u1);
-        std::memcpy(&u2, c2 + i + 4, sizeof u2);
-        std::memcpy(&u3, c3 + i + 4, sizeof u3);
-        std::memcpy(&w0, c0 + i + 8, sizeof w0);
-        std::memcpy(&w1, c1 + i + 8, sizeof w1);
-        std::memcpy(&w2, c2 + i + 8, sizeof w2);
-        std::memcpy(&w3, c3 + i + 8, sizeof w3);
-      }
-      const double* a = A + i;
-      for (Index p = 0; p < k; ++p, a += lda) {
-        Packet ap, aq, ar;
-        std::memcpy(&ap, a, sizeof ap);
-        std::memcpy(&aq, a + 4, sizeof aq);
-        std::memcpy(&ar, a + 8, sizeof ar);
-        const double x0 = b0[p], x1 = b1[p], x2 = b2[p], x3 = b3[p];
-        s0 += ap * x0;
-        s1 += ap * x1;
-        s2 += ap * x2;
-        s3 += ap * x3;
-        u0 += aq * x0;
-        u1 += aq * x1;
-        u2 += aq * x2;
-        u3 += aq * x3;
-        w0 += ar * x0;
-        w1 += ar * x1;
-        w2 += ar * x2;
-        w3 += ar * x3;
-      }
-      std::memcpy(c0 + i, &s0, sizeof s0);
-      std::memcpy(c1 + i, &s1, sizeof s1);
-      std::memcpy(c2 + i, &s2, sizeof s2);
-      std::memcpy(c3 + i, &s3, sizeof s3);
-      std::memcpy(c0 + i + 4, &u0, sizeof u0);
-      std::memcpy(c1 + i + 4, &u1, sizeof u1);
-      std::memcpy(c2 + i + 4, &u2, sizeof u2);
-      std::memcpy(c3 + i + 4, &u3, sizeof u3);
-      std::memcpy(c0 + i + 8, &w0, sizeof w0);
-      std::memcpy(c1 + i + 8, &w1, sizeof w1);
-      std::memcpy(c2 + i + 8, &w2, sizeof w2);
-      std::memcpy(c3 + i + 8, &w3, sizeof w3);
-    }
-    for (; i + 8 <= m; i += 8) {  // 8 x 4: 32 sums in 8 packets, two loads of A per p
-      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {}, u0 = {}, u1 = {}, u2 = {}, u3 = {};
-      if (accumulate) {
-        std::memcpy(&s0, c0 + i, sizeof s0);
-        std::memcpy(&s1, c1 + i, sizeof s1);
-        std::memcpy(&s2, c2 + i, sizeof s2);
-        std::memcpy(&s3, c3 + i, sizeof s3);
-        std::memcpy(&u0, c0 + i + 4, sizeof u0);
-        std::memcpy(&u1, c1 + i + 4, sizeof u1);
-        std::memcpy(&u2, c2 + i + 4, sizeof u2);
-        std::memcpy(&u3, c3 + i + 4, sizeof u3);
-      }
-      const double* a = A + i;
-      for (Index p = 0; p < k; ++p, a += lda) {
-        Packet ap, aq;
-        std::memcpy(&ap, a, sizeof ap);
-        std::memcpy(&aq, a + 4, sizeof aq);
-        const double x0 = b0[p], x1 = b1[p], x2 = b2[p], x3 = b3[p];
-        s0 += ap * x0;
-        s1 += ap * x1;
-        s2 += ap * x2;
-        s3 += ap * x3;
-        u0 += aq * x0;
-        u1 += aq * x1;
-        u2 += aq * x2;
-        u3 += aq * x3;
-      }
-      std::memcpy(c0 + i, &s0, sizeof s0);
-      std::memcpy(c1 + i, &s1, sizeof s1);
-      std::memcpy(c2 + i, &s2, sizeof s2);
-      std::memcpy(c3 + i, &s3, sizeof s3);
-      std::memcpy(c0 + i + 4, &u0, sizeof u0);
-      std::memcpy(c1 + i + 4, &u1, sizeof u1);
-      std::memcpy(c2 + i + 4, &u2, sizeof u2);
-      std::memcpy(c3 + i + 4, &u3, sizeof u3);
-    }
-    for (; i < m4; i += 4) {
-      Packet s0 = {}, s1 = {}, s2 = {}, s3 = {};
-      if (accumulate) {
-        std::memcpy(&s0, c0 + i, sizeof s0);
-        std::memcpy(&s1, c1 + i, sizeof s1);
-        std::memcpy(&s2, c2 + i, sizeof s2);
-        std::memcpy(&s3, c3 + i, sizeof s3);
-      }
-      const double* a = A + i;
-      for (Index p = 0; p < k; ++p, a += lda) {
-        Packet ap;
-        std::memcpy(&ap, a, sizeof ap);
-        s0 += ap * b0[p];
-        s1 += ap * b1[p];
-        s2 += ap * b2[p];
-        s3 += ap * b3[p];
-      }
-      std::memcpy(c0 + i, &s0, sizeof s0);
-      std::memcpy(c1 + i, &s1, sizeof s1);
-      std::memcpy(c2 + i, &s2, sizeof s2);
-      std::memcpy(c3 + i, &s3, sizeof s3);
-    }
-    for (Index i = m4; i < m; ++i) {
-      double s0 = accumulate ? c0[i] : 0.0, s1 = accumulate ? c1[i] : 0.0;
-      double s2 = accumulate ? c2[i] : 0.0, s3 = accumulate ? c3[i] : 0.0;
-      for (Index p = 0; p < k; ++p) {
-        const double a = A[i + p * lda];
-        s0 += a * b0[p];
-        s1 += a * b1[p];
-        s2 += a * b2[p];
-        s3 += a * b3[p];
-      }
-      c0[i] = s0;
-      c1[i] = s1;
-      c2[i] = s2;
-      c3[i] = s3;
-    }
+    for (; i + 12 <= m; i += 12) Block12(q, i, k, A, lda, accumulate);
+    for (; i + 8 <= m; i += 8) Block8(q, i, k, A, lda, accumulate);
+    for (; i < m4; i += 4) Block4(q, i, k, A, lda, accumulate);
+    for (; i < m; ++i) Row4(q, i, k, A, lda, accumulate);
   }
-  for (; j < n; ++j) {
+  for (; j < n; ++j) {  // the last one to three columns, one at a time
     const double* const b = B + j * ldb;
     double* const c = C + j * ldc;
     for (Index i = 0; i < m4; i += 4) {
-      Packet s = {};
-      if (accumulate) std::memcpy(&s, c + i, sizeof s);
+      Packet s;
+      Load(s, c + i, accumulate);
       const double* a = A + i;
       for (Index p = 0; p < k; ++p, a += lda) {
         Packet ap;

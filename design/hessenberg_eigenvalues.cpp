@@ -194,201 +194,239 @@ void ApplyReflector(bool left, int m, int nc, const double* v, double tau, doubl
   }
 }
 
+// dlahqr's iteration on the active block of a Hessenberg matrix, in LAPACK's
+// 1-based indices so that each step can be read against it: H(i, j) is row i,
+// column j, counted from 1. Each member is one of dlahqr's steps.
+class FrancisQr {
+ public:
+  FrancisQr(double* h, int ldh, int ilo, int ihi)
+      : h_(h), ldh_(ldh), ilo_(ilo), ihi_(ihi),
+        smlnum_(kSafeMinimum * (static_cast<double>(ihi - ilo + 1) / kPrecision)) {}
+
+  double& H(int i, int j) { return h_[(i - 1) + static_cast<std::ptrdiff_t>(j - 1) * ldh_]; }
+
+  // The last k in l+1..i whose subdiagonal H(k, k-1) is negligible (Ahues and Tisseur's
+  // criterion), l if none.
+  [[gnu::always_inline]] int SmallSubdiagonal(int l, int i) {
+    const double ulp = kPrecision;
+    int k = i;
+    for (; k >= l + 1; --k) {
+      if (std::abs(H(k, k - 1)) <= smlnum_) break;
+      double tst = std::abs(H(k - 1, k - 1)) + std::abs(H(k, k));
+      if (tst == 0.0) {
+        if (k - 2 >= ilo_) tst = tst + std::abs(H(k - 1, k - 2));
+        if (k + 1 <= ihi_) tst = tst + std::abs(H(k + 1, k));
+      }
+      if (std::abs(H(k, k - 1)) <= ulp * tst) {
+        const double ab = std::max(std::abs(H(k, k - 1)), std::abs(H(k - 1, k)));
+        const double ba = std::min(std::abs(H(k, k - 1)), std::abs(H(k - 1, k)));
+        const double aa = std::max(std::abs(H(k, k)), std::abs(H(k - 1, k - 1) - H(k, k)));
+        const double bb = std::min(std::abs(H(k, k)), std::abs(H(k - 1, k - 1) - H(k, k)));
+        const double s = aa + ab;
+        if (ba * (ab / s) <= std::max(smlnum_, ulp * (bb * (aa / s)))) break;
+      }
+    }
+    return k;
+  }
+
+  // The two shifts (rt1r + i rt1i, rt2r + i rt2i): Francis' double shift from the trailing
+  // 2 x 2 block, or an exceptional one after 10 and 20 steps without a deflation.
+  struct Shifts {
+    double rt1r = 0.0, rt1i = 0.0, rt2r = 0.0, rt2i = 0.0;
+  };
+  [[gnu::always_inline]] Shifts ShiftsFor(int l, int i, int kdefl) {
+    constexpr int kExceptionalShift = 10;
+    constexpr double kDat1 = 3.0 / 4.0, kDat2 = -0.4375;
+    double h11, h12, h21, h22;
+    if (kdefl % (2 * kExceptionalShift) == 0) {
+      const double s = std::abs(H(i, i - 1)) + std::abs(H(i - 1, i - 2));
+      h11 = kDat1 * s + H(i, i);
+      h12 = kDat2 * s;
+      h21 = s;
+      h22 = h11;
+    } else if (kdefl % kExceptionalShift == 0) {
+      const double s = std::abs(H(l + 1, l)) + std::abs(H(l + 2, l + 1));
+      h11 = kDat1 * s + H(l, l);
+      h12 = kDat2 * s;
+      h21 = s;
+      h22 = h11;
+    } else {
+      h11 = H(i - 1, i - 1);
+      h21 = H(i, i - 1);
+      h12 = H(i - 1, i);
+      h22 = H(i, i);
+    }
+    Shifts r;
+    const double s = std::abs(h11) + std::abs(h12) + std::abs(h21) + std::abs(h22);
+    if (s == 0.0) return r;
+    h11 = h11 / s;
+    h21 = h21 / s;
+    h12 = h12 / s;
+    h22 = h22 / s;
+    const double tr = (h11 + h22) / 2.0;
+    const double det = (h11 - tr) * (h22 - tr) - h12 * h21;
+    const double rtdisc = std::sqrt(std::abs(det));
+    if (det >= 0.0) {
+      r.rt1r = tr * s;
+      r.rt2r = r.rt1r;
+      r.rt1i = rtdisc * s;
+      r.rt2i = -r.rt1i;
+    } else {
+      // Real shifts: the one closer to h22, twice.
+      r.rt1r = tr + rtdisc;
+      r.rt2r = tr - rtdisc;
+      if (std::abs(r.rt1r - h22) <= std::abs(r.rt2r - h22)) {
+        r.rt1r = r.rt1r * s;
+        r.rt2r = r.rt1r;
+      } else {
+        r.rt2r = r.rt2r * s;
+        r.rt1r = r.rt2r;
+      }
+    }
+    return r;
+  }
+
+  // Where the step starts: the last m in l..i-2 after which two consecutive subdiagonal
+  // elements are small, with the first column v of the shifted product there.
+  [[gnu::always_inline]] int StartingRow(int l, int i, const Shifts& z, double* v) {
+    const double ulp = kPrecision;
+    int m = i - 2;
+    for (;; --m) {
+      double h21s = H(m + 1, m);
+      double sm = std::abs(H(m, m) - z.rt2r) + std::abs(z.rt2i) + std::abs(h21s);
+      h21s = H(m + 1, m) / sm;
+      v[0] = h21s * H(m, m + 1) + (H(m, m) - z.rt1r) * ((H(m, m) - z.rt2r) / sm) - z.rt1i * (z.rt2i / sm);
+      v[1] = h21s * (H(m, m) + H(m + 1, m + 1) - z.rt1r - z.rt2r);
+      v[2] = h21s * H(m + 2, m + 1);
+      sm = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]);
+      v[0] = v[0] / sm;
+      v[1] = v[1] / sm;
+      v[2] = v[2] / sm;
+      if (m == l) break;
+      const double h00 = std::abs(H(m, m - 1)) * (std::abs(v[1]) + std::abs(v[2]));
+      const double h01 =
+          ulp * std::abs(v[0]) * (std::abs(H(m - 1, m - 1)) + std::abs(H(m, m)) + std::abs(H(m + 1, m + 1)));
+      if (h00 <= h01) break;
+    }
+    return m;
+  }
+
+  // The double-shift step on the active block l..i: a bulge from v at row m, chased down to
+  // row i by 3-element reflectors. False where dlarfg would rescale.
+  [[gnu::always_inline]] bool Sweep(int l, int i, int m, double* v) {
+    for (int kk = m; kk <= i - 1; ++kk) {
+      const int nr = std::min(3, i - kk + 1);
+      if (kk > m) {
+        for (int r = 0; r < nr; ++r) v[r] = H(kk + r, kk - 1);
+      }
+      double t1 = 0.0;
+      if (!Reflector(nr, v[0], v + 1, t1)) return false;
+      if (kk > m) {
+        H(kk, kk - 1) = v[0];
+        H(kk + 1, kk - 1) = 0.0;
+        if (kk < i - 1) H(kk + 2, kk - 1) = 0.0;
+      } else if (m > l) {
+        // Not H(kk, kk - 1) = -H(kk, kk - 1), which is wrong when v[1] and v[2] underflow.
+        H(kk, kk - 1) = H(kk, kk - 1) * (1.0 - t1);
+      }
+      Apply(l, i, kk, nr, v, t1);
+    }
+    return true;
+  }
+
+ private:
+  // The reflector (1, v[1], v[2]) with t1 from the left on rows kk.. of columns kk..i and
+  // from the right on columns kk.. of rows l..min(kk + 3, i): the active block only.
+  [[gnu::always_inline]] void Apply(int l, int i, int kk, int nr, const double* v, double t1) {
+    const double v2 = v[1];
+    const double t2 = t1 * v2;
+    if (nr == 3) {
+      const double v3 = v[2];
+      const double t3 = t1 * v3;
+      for (int j = kk; j <= i; ++j) {
+        const double sum = H(kk, j) + v2 * H(kk + 1, j) + v3 * H(kk + 2, j);
+        H(kk, j) = H(kk, j) - sum * t1;
+        H(kk + 1, j) = H(kk + 1, j) - sum * t2;
+        H(kk + 2, j) = H(kk + 2, j) - sum * t3;
+      }
+      for (int j = l; j <= std::min(kk + 3, i); ++j) {
+        const double sum = H(j, kk) + v2 * H(j, kk + 1) + v3 * H(j, kk + 2);
+        H(j, kk) = H(j, kk) - sum * t1;
+        H(j, kk + 1) = H(j, kk + 1) - sum * t2;
+        H(j, kk + 2) = H(j, kk + 2) - sum * t3;
+      }
+    } else if (nr == 2) {
+      for (int j = kk; j <= i; ++j) {
+        const double sum = H(kk, j) + v2 * H(kk + 1, j);
+        H(kk, j) = H(kk, j) - sum * t1;
+        H(kk + 1, j) = H(kk + 1, j) - sum * t2;
+      }
+      for (int j = l; j <= i; ++j) {
+        const double sum = H(j, kk) + v2 * H(j, kk + 1);
+        H(j, kk) = H(j, kk) - sum * t1;
+        H(j, kk + 1) = H(j, kk + 1) - sum * t2;
+      }
+    }
+  }
+
+  double* h_;
+  int ldh_, ilo_, ihi_;
+  double smlnum_;
+};
+
 }  // namespace
 
 HessenbergQrStatus HessenbergEigenvalues(double* h, int n, int ldh, int ilo0, int ihi0, double* wr,
                                          double* wi) {
-  // The body keeps LAPACK's 1-based indices, so that each line can be read
-  // against dlahqr: H(i, j) is row i, column j, counted from 1.
-  const auto H = [h, ldh](int i, int j) -> double& { return h[(i - 1) + (j - 1) * ldh]; };
+  // 1-based, as in FrancisQr.
   const auto WR = [wr](int i) -> double& { return wr[i - 1]; };
   const auto WI = [wi](int i) -> double& { return wi[i - 1]; };
   const int ilo = ilo0 + 1, ihi = ihi0 + 1;
   if (n == 0) return HessenbergQrStatus::kConverged;
+  FrancisQr qr(h, ldh, ilo, ihi);
   // Eigenvalues isolated by the balancing (dhseqr).
-  for (int i = 1; i < ilo; ++i) {
-    WR(i) = H(i, i);
-    WI(i) = 0.0;
-  }
-  for (int i = ihi + 1; i <= n; ++i) {
-    WR(i) = H(i, i);
+  for (int i = 1; i <= n; ++i) {
+    if (i >= ilo && i <= ihi) continue;
+    WR(i) = qr.H(i, i);
     WI(i) = 0.0;
   }
   if (ilo == ihi) {
-    WR(ilo) = H(ilo, ilo);
+    WR(ilo) = qr.H(ilo, ilo);
     WI(ilo) = 0.0;
     return HessenbergQrStatus::kConverged;
   }
   for (int j = ilo; j <= ihi - 3; ++j) {
-    H(j + 2, j) = 0.0;
-    H(j + 3, j) = 0.0;
+    qr.H(j + 2, j) = 0.0;
+    qr.H(j + 3, j) = 0.0;
   }
-  if (ilo <= ihi - 2) H(ihi, ihi - 2) = 0.0;
+  if (ilo <= ihi - 2) qr.H(ihi, ihi - 2) = 0.0;
 
-  const int nh = ihi - ilo + 1;
-  const double ulp = kPrecision;
-  const double smlnum = kSafeMinimum * (static_cast<double>(nh) / ulp);
-  const int itmax = 30 * std::max(10, nh);
-  constexpr int kExceptionalShift = 10;
-  constexpr double kDat1 = 3.0 / 4.0, kDat2 = -0.4375;
+  const int itmax = 30 * std::max(10, ihi - ilo + 1);
   int kdefl = 0;  // steps since the last deflation
-
   int i = ihi;
   while (i >= ilo) {
     int l = ilo;
     bool split = false;
     for (int its = 0; its <= itmax; ++its) {
-      // A single small subdiagonal element.
-      int k = i;
-      for (; k >= l + 1; --k) {
-        if (std::abs(H(k, k - 1)) <= smlnum) break;
-        double tst = std::abs(H(k - 1, k - 1)) + std::abs(H(k, k));
-        if (tst == 0.0) {
-          if (k - 2 >= ilo) tst = tst + std::abs(H(k - 1, k - 2));
-          if (k + 1 <= ihi) tst = tst + std::abs(H(k + 1, k));
-        }
-        if (std::abs(H(k, k - 1)) <= ulp * tst) {
-          const double ab = std::max(std::abs(H(k, k - 1)), std::abs(H(k - 1, k)));
-          const double ba = std::min(std::abs(H(k, k - 1)), std::abs(H(k - 1, k)));
-          const double aa = std::max(std::abs(H(k, k)), std::abs(H(k - 1, k - 1) - H(k, k)));
-          const double bb = std::min(std::abs(H(k, k)), std::abs(H(k - 1, k - 1) - H(k, k)));
-          const double s = aa + ab;
-          if (ba * (ab / s) <= std::max(smlnum, ulp * (bb * (aa / s)))) break;
-        }
-      }
-      l = k;
-      if (l > ilo) H(l, l - 1) = 0.0;
-      if (l >= i - 1) {
+      l = qr.SmallSubdiagonal(l, i);
+      if (l > ilo) qr.H(l, l - 1) = 0.0;
+      if (l >= i - 1) {  // a 1 x 1 or 2 x 2 block has split off
         split = true;
         break;
       }
       ++kdefl;
-      const int i1 = l, i2 = i;  // eigenvalues only: the active block alone
-
-      double h11, h12, h21, h22;
-      if (kdefl % (2 * kExceptionalShift) == 0) {
-        const double s = std::abs(H(i, i - 1)) + std::abs(H(i - 1, i - 2));
-        h11 = kDat1 * s + H(i, i);
-        h12 = kDat2 * s;
-        h21 = s;
-        h22 = h11;
-      } else if (kdefl % kExceptionalShift == 0) {
-        const double s = std::abs(H(l + 1, l)) + std::abs(H(l + 2, l + 1));
-        h11 = kDat1 * s + H(l, l);
-        h12 = kDat2 * s;
-        h21 = s;
-        h22 = h11;
-      } else {
-        // Francis' double shift (the second-degree generalised Rayleigh quotient).
-        h11 = H(i - 1, i - 1);
-        h21 = H(i, i - 1);
-        h12 = H(i - 1, i);
-        h22 = H(i, i);
-      }
-      double rt1r = 0.0, rt1i = 0.0, rt2r = 0.0, rt2i = 0.0;
-      const double s = std::abs(h11) + std::abs(h12) + std::abs(h21) + std::abs(h22);
-      if (s != 0.0) {
-        h11 = h11 / s;
-        h21 = h21 / s;
-        h12 = h12 / s;
-        h22 = h22 / s;
-        const double tr = (h11 + h22) / 2.0;
-        const double det = (h11 - tr) * (h22 - tr) - h12 * h21;
-        const double rtdisc = std::sqrt(std::abs(det));
-        if (det >= 0.0) {
-          rt1r = tr * s;
-          rt2r = rt1r;
-          rt1i = rtdisc * s;
-          rt2i = -rt1i;
-        } else {
-          // Real shifts: the one closer to h22, twice.
-          rt1r = tr + rtdisc;
-          rt2r = tr - rtdisc;
-          if (std::abs(rt1r - h22) <= std::abs(rt2r - h22)) {
-            rt1r = rt1r * s;
-            rt2r = rt1r;
-          } else {
-            rt2r = rt2r * s;
-            rt1r = rt2r;
-          }
-        }
-      }
-
-      // Two consecutive small subdiagonal elements: where the step starts.
+      const FrancisQr::Shifts shifts = qr.ShiftsFor(l, i, kdefl);
       double v[3];
-      int m = i - 2;
-      for (;; --m) {
-        double h21s = H(m + 1, m);
-        double sm = std::abs(H(m, m) - rt2r) + std::abs(rt2i) + std::abs(h21s);
-        h21s = H(m + 1, m) / sm;
-        v[0] = h21s * H(m, m + 1) + (H(m, m) - rt1r) * ((H(m, m) - rt2r) / sm) - rt1i * (rt2i / sm);
-        v[1] = h21s * (H(m, m) + H(m + 1, m + 1) - rt1r - rt2r);
-        v[2] = h21s * H(m + 2, m + 1);
-        sm = std::abs(v[0]) + std::abs(v[1]) + std::abs(v[2]);
-        v[0] = v[0] / sm;
-        v[1] = v[1] / sm;
-        v[2] = v[2] / sm;
-        if (m == l) break;
-        const double h00 = std::abs(H(m, m - 1)) * (std::abs(v[1]) + std::abs(v[2]));
-        const double h01 =
-            ulp * std::abs(v[0]) * (std::abs(H(m - 1, m - 1)) + std::abs(H(m, m)) + std::abs(H(m + 1, m + 1)));
-        if (h00 <= h01) break;
-      }
-
-      // The double-shift step: a bulge from v, chased down to row i.
-      for (int kk = m; kk <= i - 1; ++kk) {
-        const int nr = std::min(3, i - kk + 1);
-        if (kk > m) {
-          for (int r = 0; r < nr; ++r) v[r] = H(kk + r, kk - 1);
-        }
-        double t1 = 0.0;
-        if (!Reflector(nr, v[0], v + 1, t1)) return HessenbergQrStatus::kNeedsLapack;
-        if (kk > m) {
-          H(kk, kk - 1) = v[0];
-          H(kk + 1, kk - 1) = 0.0;
-          if (kk < i - 1) H(kk + 2, kk - 1) = 0.0;
-        } else if (m > l) {
-          // Not H(kk, kk - 1) = -H(kk, kk - 1), which is wrong when v[1] and v[2] underflow.
-          H(kk, kk - 1) = H(kk, kk - 1) * (1.0 - t1);
-        }
-        const double v2 = v[1];
-        const double t2 = t1 * v2;
-        if (nr == 3) {
-          const double v3 = v[2];
-          const double t3 = t1 * v3;
-          for (int j = kk; j <= i2; ++j) {
-            const double sum = H(kk, j) + v2 * H(kk + 1, j) + v3 * H(kk + 2, j);
-            H(kk, j) = H(kk, j) - sum * t1;
-            H(kk + 1, j) = H(kk + 1, j) - sum * t2;
-            H(kk + 2, j) = H(kk + 2, j) - sum * t3;
-          }
-          for (int j = i1; j <= std::min(kk + 3, i); ++j) {
-            const double sum = H(j, kk) + v2 * H(j, kk + 1) + v3 * H(j, kk + 2);
-            H(j, kk) = H(j, kk) - sum * t1;
-            H(j, kk + 1) = H(j, kk + 1) - sum * t2;
-            H(j, kk + 2) = H(j, kk + 2) - sum * t3;
-          }
-        } else if (nr == 2) {
-          for (int j = kk; j <= i2; ++j) {
-            const double sum = H(kk, j) + v2 * H(kk + 1, j);
-            H(kk, j) = H(kk, j) - sum * t1;
-            H(kk + 1, j) = H(kk + 1, j) - sum * t2;
-          }
-          for (int j = i1; j <= i; ++j) {
-            const double sum = H(j, kk) + v2 * H(j, kk + 1);
-            H(j, kk) = H(j, kk) - sum * t1;
-            H(j, kk + 1) = H(j, kk + 1) - sum * t2;
-          }
-        }
-      }
+      const int m = qr.StartingRow(l, i, shifts, v);
+      if (!qr.Sweep(l, i, m, v)) return HessenbergQrStatus::kNeedsLapack;
     }
     if (!split) return HessenbergQrStatus::kNeedsLapack;  // no convergence in itmax steps
     if (l == i) {
-      WR(i) = H(i, i);
+      WR(i) = qr.H(i, i);
       WI(i) = 0.0;
     } else if (l == i - 1) {
-      if (!BlockEigenvalues(H(i - 1, i - 1), H(i - 1, i), H(i, i - 1), H(i, i), WR(i - 1), WI(i - 1), WR(i),
-                            WI(i))) {
+      if (!BlockEigenvalues(qr.H(i - 1, i - 1), qr.H(i - 1, i), qr.H(i, i - 1), qr.H(i, i), WR(i - 1), WI(i - 1),
+                            WR(i), WI(i))) {
         return HessenbergQrStatus::kNeedsLapack;
       }
     }

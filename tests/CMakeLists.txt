@@ -4,8 +4,10 @@ include(GoogleTest)
 # The test executables scripts/test-sanitize runs by default (CTest label
 # `sanitize`, built by the target hoverlab_sanitize_subset): the airframe
 # loader and the model library, the output-path ownership code, the firmware
-# host library and the matrix commands' JSON writer. They need neither design/ nor the hoverlab binary,
-# whose Eigen-heavy objects take about 40 s each under ASan on this machine:
+# host library, the matrix commands' JSON writer and the Riccati solvers' dense
+# kernels and Hessenberg steps (their own small library). They need neither the
+# rest of design/ nor the hoverlab binary, whose Eigen-heavy objects take about
+# 40 s each under ASan on this machine:
 # that keeps the job within CI's time. The readers that design/, codegen and
 # validate/ feed (gains.json, scenarios, the matrix problems) are exercised
 # under ASan + UBSan by the fuzz targets (label `fuzz`), codegen and the
@@ -14,7 +16,7 @@ include(GoogleTest)
 set(HOVERLAB_SANITIZE_SUBSET
   test_model_airframe_loader test_model_units test_model_throttle_map test_model_mixer
   test_model_mass_properties test_common_file_io test_common_output_paths
-  test_firmware_controller test_cli_json_writer)
+  test_firmware_controller test_cli_json_writer test_design_dense_kernels test_design_hessenberg_eigenvalues)
 add_custom_target(hoverlab_sanitize_subset DEPENDS ${HOVERLAB_SANITIZE_SUBSET})
 
 # hoverlab_add_test(NAME SOURCES... LIBS ...): one gtest executable whose
@@ -133,6 +135,12 @@ foreach(folder common model identify linearize design codegen firmware validate 
     endif()
     if(stem MATCHES "^(matrix_problem|json_writer)$" AND folder STREQUAL "cli")
       set(library hoverlab_cli_matrix)  # the readers and the writer alone, without the command
+    endif()
+    if(stem STREQUAL "dense_kernels" AND folder STREQUAL "design")
+      set(library hoverlab_design_kernels)  # the kernels alone, without the rest of design/
+    endif()
+    if(stem STREQUAL "hessenberg_eigenvalues" AND folder STREQUAL "design")
+      set(library hoverlab_design_kernels ${LAPACK_LIBRARIES})  # compared with LAPACK's own
     endif()
     if(folder STREQUAL "firmware")
       set(library hoverlab_firmware_host)
