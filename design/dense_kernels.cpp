@@ -38,10 +38,7 @@ struct FourColumns {
   double* c3;
 };
 
-// Rows i..i+4R-1 of the four columns: 4R x 4 sums in R x 4 packets, R loads
-// of A and four broadcasts of B per p. Written out for R = 3, 2, 1 (12 of
-// AVX2's 16 registers at R = 3): a generic version on arrays of packets kept
-// them in memory.
+// A block's starting sums: C's entries when accumulating, else zero.
 [[gnu::always_inline]] inline void Load(Packet& x, const double* p, bool accumulate) {
   if (accumulate) {
     std::memcpy(&x, p, sizeof x);
@@ -50,6 +47,10 @@ struct FourColumns {
   }
 }
 
+// Rows i..i+4R-1 of the four columns: 4R x 4 sums in R x 4 packets, R loads
+// of A and four broadcasts of B per p. Written out for R = 3, 2, 1 (12 of
+// AVX2's 16 registers at R = 3): a generic version on arrays of packets kept
+// them in memory.
 [[gnu::always_inline]] inline void Block12(const FourColumns& q, Index i, Index k, const double* A, Index lda,
                                            bool accumulate) {
   Packet s0, s1, s2, s3, u0, u1, u2, u3, w0, w1, w2, w3;

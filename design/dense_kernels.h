@@ -5,14 +5,14 @@
 //
 // At these sizes Eigen's blocked products and LU spend most of their time
 // packing and blocking: a 12 x 12 product takes about 6 300 instructions,
-// 3.6 per multiply-add. These kernels keep 4 x 4 blocks of the result in
-// registers and stream the operands once. Each kernel is compiled twice,
-// for the baseline x86-64 instruction set and for AVX2, and the loader picks
-// the one the processor has (GCC's target_clones). Neither uses fused
-// multiply-add and both add the terms of every element in the same order,
-// so the two give bit-identical results: a design does not depend on the
-// machine it was computed on. Above kKernelLimit rows, columns or depth,
-// Multiply hands over to Eigen, whose blocking then pays.
+// 3.6 per multiply-add. These kernels keep blocks of the result (12 x 4 down
+// to 4 x 4) in registers and stream the operands once: about 1 800. Each
+// kernel is compiled twice, for the baseline x86-64 instruction set and for
+// AVX2, and the loader picks the one the processor has (GCC's
+// target_clones). Neither uses fused multiply-add and both add the terms of
+// every element in the same order, so the two give bit-identical results:
+// the same design on every x86-64 processor. Above kKernelLimit rows,
+// columns or depth, Multiply hands over to Eigen, whose blocking then pays.
 #include <Eigen/Dense>
 
 #include <vector>
@@ -52,9 +52,9 @@ class SmallLu {
 
 // Y = M^-1 B from the factors of P M = L U (lu column-major n x n with leading
 // dimension ld, as SmallLu and LAPACK store them; row i of P B is row
-// row_of[i] of B), for B and Y
-// given as their transposes (Bt, Yt: r x n, so that row i of B is the
-// contiguous column i of Bt): forward and back substitution row by row.
+// row_of[i] of B), for B and Y given as their transposes (Bt, Yt: r x n, so
+// that row i of B is the contiguous column i of Bt): forward and back
+// substitution row by row.
 void SolveTransposedFactors(const double* lu, Eigen::Index n, Eigen::Index ld, const int* row_of,
                             const Eigen::MatrixXd& Bt, Eigen::MatrixXd& Yt);
 

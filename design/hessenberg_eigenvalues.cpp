@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 namespace hoverlab::design {
 namespace {
@@ -35,7 +36,7 @@ double Pythag(double x, double y) {
 
 // dlarfg for the vector (alpha, x[0..count-1)): overwrites alpha with beta
 // and x with the reflector's tail, sets tau; false where LAPACK would rescale.
-// Inlined: the QR step calls it with two or three entries, where the call would cost more than it.
+// Inlined: the QR step calls it with two or three entries, where a call costs more than the work.
 [[gnu::always_inline]] inline bool Reflector(int count, double& alpha, double* x, double& tau) {
   double sum = 0.0;
   for (int k = 0; k + 1 < count; ++k) {

@@ -611,8 +611,8 @@ bool SolveTriangularLyapunov(const MatrixXd& T, MatrixXd& C, Kind kind) {
   return true;
 }
 
-// An LU factorisation whose pivots do not show a (numerically) singular matrix.
-// The pivots of an LU (the diagonal of its U) are all above n eps times the largest.
+// An LU factorisation whose pivots (the diagonal of its U) do not show a (numerically) singular
+// matrix: all above n eps times the largest.
 bool PivotsNonsingular(const Eigen::Ref<const MatrixXd>& lu) {
   const auto pivots = lu.diagonal().cwiseAbs();
   return pivots.minCoeff() > static_cast<double>(lu.rows()) * kEps * pivots.maxCoeff();
@@ -1002,7 +1002,7 @@ std::optional<DoublingSolution> SolveDoubling(const Problem& p, const RiccatiOpt
   Symmetrize(P);
 
   // Buffers reused by every step; W's LU is checked by its pivots (a
-  // breakdown) and its rcond estimated once, after the last step.
+  // breakdown), and for the DARE its rcond is estimated once, at the first step.
   // [E G]' and [W^-1 E, W^-1 G]' (SolveTransposed); EY = [E W^-1 E, E W^-1 G] in one product.
   // Y = Yt' = [W^-1 E, W^-1 G], and Bt's top rows are E' (the old E until the step ends).
   MatrixXd Wm(n, n), Bt(2 * n, n), Yt(2 * n, n), Y(n, 2 * n), EY(n, 2 * n), T(n, n), D(n, n);
