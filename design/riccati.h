@@ -112,8 +112,10 @@ struct RiccatiResult {
   // ||res||_F / (sum of the Frobenius norms of the equation's terms): the
   // backward error the answer was accepted on (RiccatiOptions).
   double normalized_residual = 0;
-  // Reciprocal condition estimate of the solve for X: Schur method, of U1
-  // in X = U2 U1^-1; doubling, the smallest over its linear systems.
+  // Reciprocal condition (1-norm) of the solve for X: Schur method, LAPACK's
+  // estimate for U1 in X = U2 U1^-1; doubling, the smallest over its linear
+  // systems (the CARE's Cayley set-up exactly, from the inverse it forms; the
+  // DARE's first step estimated).
   double rcond = 0;
   int iterations = 0;                   // refinement iterations taken
   RiccatiMethod method = RiccatiMethod::kDoubling;
