@@ -6,6 +6,10 @@
 #include <cstdlib>
 #include <limits>
 #include <map>
+#include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "common/errors.h"
 #include "common/file_io.h"
@@ -62,11 +66,37 @@ class Reader {
   }
   template <typename T>
   T Get(const json& node, const std::string& key) const {
-    try {
-      return node.get<T>();
-    } catch (const json::exception&) {
-      Fail(key, "has the wrong type: " + std::string(node.type_name()));
+    if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+      return Integer<T>(node, key);
+    } else if constexpr (std::is_same_v<T, std::vector<uint64_t>>) {
+      if (!node.is_array()) Fail(key, "must be an array of integers");
+      T out;
+      for (std::size_t i = 0; i < node.size(); ++i) out.push_back(Integer<uint64_t>(node[i], key + "[" + std::to_string(i) + "]"));
+      return out;
+    } else {
+      try {
+        return node.get<T>();
+      } catch (const json::exception&) {
+        Fail(key, "has the wrong type: " + std::string(node.type_name()));
+      }
     }
+  }
+  // A JSON integer within T's range. nlohmann's get<int>() casts without a check: a float such
+  // as -1e61 is undefined behaviour there, an integer out of range silently another number.
+  template <typename T>
+  T Integer(const json& node, const std::string& key) const {
+    constexpr T kMin = std::numeric_limits<T>::min();
+    constexpr T kMax = std::numeric_limits<T>::max();
+    if (node.is_number_unsigned()) {
+      const uint64_t v = node.get<uint64_t>();
+      if (v <= static_cast<uint64_t>(kMax)) return static_cast<T>(v);
+    } else if (node.is_number_integer()) {
+      const int64_t v = node.get<int64_t>();
+      const bool fits = v >= 0 ? static_cast<uint64_t>(v) <= static_cast<uint64_t>(kMax)
+                               : std::is_signed_v<T> && v >= static_cast<int64_t>(kMin);
+      if (fits) return static_cast<T>(v);
+    }
+    Fail(key, "must be an integer from " + std::to_string(kMin) + " to " + std::to_string(kMax));
   }
   template <typename T>
   T Field(const json& parent, const std::string& name, const std::string& key) const {
@@ -98,9 +128,11 @@ std::map<int, uint64_t> ReadBins(const Reader& r, const json& parent, const char
   if (!bins.is_array()) r.Fail(at, "must be an array of [bin, count]");
   std::map<int, uint64_t> out;
   for (std::size_t i = 0; i < bins.size(); ++i) {
-    const auto pair = r.Get<std::pair<int, uint64_t>>(bins[i], at + "[" + std::to_string(i) + "]");
+    const std::string at_i = at + "[" + std::to_string(i) + "]";
+    if (!bins[i].is_array() || bins[i].size() != 2) r.Fail(at_i, "must be [bin, count]");
+    const std::pair<int, uint64_t> pair{r.Integer<int>(bins[i][0], at_i), r.Integer<uint64_t>(bins[i][1], at_i)};
     if (pair.second == 0 || !out.emplace(pair.first, pair.second).second) {
-      r.Fail(at + "[" + std::to_string(i) + "]", "a bin must appear once, with a count of at least 1");
+      r.Fail(at_i, "a bin must appear once, with a count of at least 1");
     }
   }
   return out;

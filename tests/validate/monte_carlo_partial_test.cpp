@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 
 #include "common/errors.h"
@@ -160,6 +161,48 @@ TEST(MonteCarloPartial, RefusesANumberOutOfRangeNamingTheFile) {
     EXPECT_EQ(e.file(), "big/monte_carlo_partial.json");
     EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
   }
+}
+
+// An integer field given a float, a negative count or a value beyond its type is bad input naming
+// the key (the fuzz target found a bin of -1e61, which nlohmann's get<int>() cast without a
+// check: undefined behaviour, reported by UBSan).
+TEST(MonteCarloPartial, RefusesIntegersThatAreNotIntegersOfTheirTypeNamingTheKey) {
+  const Fixture f;
+  const nlohmann::json good =
+      nlohmann::json::parse(PartialJson(f.Inputs({1, 1}), RunValidation(f.airframe, f.gains, f.Options({1, 1}))).dump());
+  const std::string summary = "monte_carlo.recovery-45deg.summaries[0].metrics.roll.steady_state_error";
+  struct Case {
+    std::string what;
+    std::function<void(nlohmann::json&)> edit;
+    std::string key;
+  };
+  const auto metric = [](nlohmann::json& j) -> nlohmann::json& {
+    return j["monte_carlo"]["recovery-45deg"]["summaries"][0]["metrics"]["roll"]["steady_state_error"];
+  };
+  const std::vector<Case> cases = {
+      {"a bin of -1e61", [&](nlohmann::json& j) { metric(j)["positive"] = {{-1e61, 1}}; }, summary + ".positive[0]"},
+      {"a bin of 2.5", [&](nlohmann::json& j) { metric(j)["negative"] = {{2.5, 1}}; }, summary + ".negative[0]"},
+      {"a bin beyond int", [&](nlohmann::json& j) { metric(j)["positive"] = {{int64_t{1} << 40, 1}}; },
+       summary + ".positive[0]"},
+      {"a count of -1", [&](nlohmann::json& j) { metric(j)["positive"] = {{3, -1}}; }, summary + ".positive[0]"},
+      {"a bin of three", [&](nlohmann::json& j) { metric(j)["positive"] = {{3, 1, 1}}; }, summary + ".positive[0]"},
+      {"a count of 1e300", [&](nlohmann::json& j) { metric(j)["count"] = 1e300; }, summary + ".count"},
+      {"zeros of -3", [&](nlohmann::json& j) { metric(j)["zeros"] = -3; }, summary + ".zeros"},
+      {"a seed of 1.5", [](nlohmann::json& j) { j["seed"] = 1.5; }, "seed"},
+      {"runs beyond int", [](nlohmann::json& j) { j["monte_carlo_runs"] = int64_t{1} << 33; }, "monte_carlo_runs"},
+  };
+  for (const Case& c : cases) {
+    nlohmann::json j = good;
+    c.edit(j);
+    try {
+      ParsePartial("ints.json", j.dump());
+      ADD_FAILURE() << "accepted " << c.what;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.file(), "ints.json") << c.what;
+      EXPECT_EQ(e.key(), c.key) << c.what << ": " << e.what();
+    }
+  }
+  EXPECT_NO_THROW(ParsePartial("good.json", good.dump()));  // the unedited partial still reads
 }
 
 TEST(MonteCarloPartial, RefusesPartialsThatDoNotBelongTogetherNamingTheFile) {
